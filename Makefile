@@ -1,0 +1,44 @@
+# Two commands do everything on a fresh machine: `make demo` and `make test`.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+PIP    := $(PY) -m pip
+STAMP  := $(VENV)/.installed
+DEVSTAMP := $(VENV)/.installed-dev
+
+.PHONY: install dev demo test lint bench clean
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+	$(PIP) install --quiet --upgrade pip
+
+$(STAMP): pyproject.toml | $(PY)
+	$(PIP) install --quiet -e .
+	touch $@
+
+$(DEVSTAMP): pyproject.toml $(STAMP)
+	$(PIP) install --quiet -e '.[dev]'
+	touch $@
+
+install: $(STAMP)
+
+dev: $(DEVSTAMP)
+
+# Solves the six canonical tasks (variant III) and writes out/postures.png and out/solutions/*.json.
+demo: $(STAMP)
+	$(VENV)/bin/mol-env demo --out out
+
+test: $(DEVSTAMP)
+	$(VENV)/bin/ruff check .
+	$(PY) -m pytest
+
+lint: $(DEVSTAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+bench: $(STAMP)
+	$(VENV)/bin/mol-env bench solve --variant II --trials 50 --json out/bench_II.json
+	$(VENV)/bin/mol-env bench solve --variant III --trials 50 --json out/bench_III.json
+
+clean:
+	rm -rf $(VENV) out .pytest_cache .ruff_cache

@@ -1,0 +1,1 @@
+"""mol_env package."""

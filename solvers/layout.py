@@ -1,0 +1,41 @@
+"""Named blocks of a flat vector: decision variables, parameters and constraints of the posture NLP."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class BlockLayout:
+    """An ordered set of named blocks of a flat vector, e.g. "b" → slice(0, 3), "rleg.x1" → slice(12, 15)."""
+
+    blocks: dict[str, slice] = field(default_factory=dict)
+    size: int = 0
+
+    def add(self, name: str, n: int) -> slice:
+        if name in self.blocks:
+            raise KeyError(f"block {name!r} added twice")
+        sl = slice(self.size, self.size + n)
+        self.blocks[name] = sl
+        self.size += n
+        return sl
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.blocks
+
+    def __getitem__(self, name: str) -> slice:
+        return self.blocks[name]
+
+    def names(self) -> list[str]:
+        return list(self.blocks)
+
+    def get(self, vector: np.ndarray, name: str) -> np.ndarray:
+        return np.asarray(vector[self.blocks[name]], dtype=float)
+
+    def put(self, vector: np.ndarray, name: str, value: np.ndarray) -> None:
+        vector[self.blocks[name]] = np.asarray(value, dtype=float).reshape(-1)
+
+    def to_dict(self) -> dict[str, list[int]]:
+        return {k: [s.start, s.stop] for k, s in self.blocks.items()}

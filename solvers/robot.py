@@ -1,0 +1,274 @@
+"""Robot model: a torso and four two-segment limbs, as in Fig. 2-3 of Faraji & Ijspeert (RA-L 2017).
+
+Frames and conventions (used everywhere in the project):
+
+* World frame: x forward, y left, z up; gravity along -z.
+* Torso frame (e1, e2, e3): forward, left, up, attached at the base point b (the pelvis centre,
+  midway between the hips). Limb roots (hips, shoulders) sit at b + s1 e1 + s2 e2 + s3 e3.
+* Limb frame of the upper segment (thigh / upper arm): (z1, y1, -x1), where x1 is the unit segment
+  vector from the root to the middle joint, y1 is the middle-joint axis (knee / elbow, "left" at zero)
+  and z1 = x1 × y1 ("forward" at zero). In the zero posture every limb hangs straight down and the
+  limb frame equals the torso frame.
+* Root joint angles (3 DOF): R_torso→limb = Ry(pitch) · Rx(roll) · Rz(yaw). Positive pitch swings the
+  limb backward, positive roll swings it to the left, yaw turns it about its own axis.
+* Middle joint angle (1 DOF, about y1): theta with sin(theta) = -x2·z1, cos(theta) = x1·x2. Knees flex
+  with theta > 0 (shank swings backward), elbows with theta < 0 (forearm swings forward).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any, Literal
+
+import numpy as np
+
+from solvers.errors import InvalidRobotError
+
+LIMB_NAMES: tuple[str, ...] = ("rleg", "lleg", "rarm", "larm")
+ROBOT_SCHEMA = "mol_env.robot/1"
+GRAVITY = 9.81  # [m/s²]
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One rigid segment modelled as a vector (paper eq. 5-6).
+
+    Attributes:
+        length: joint-to-joint length L [m].
+        mass: m [kg].
+        com_ratio: u, the CoM sits at u·L from the proximal joint [-].
+        inertia: I about any axis orthogonal to the segment, through its CoM [kg·m²].
+    """
+
+    length: float
+    mass: float
+    com_ratio: float
+    inertia: float
+
+
+@dataclass(frozen=True)
+class JointRange:
+    """Closed interval [lower, upper] of one joint angle [rad]."""
+
+    lower: float
+    upper: float
+
+    def contains(self, angle: float, tol: float = 1e-6) -> bool:
+        return self.lower - tol <= angle <= self.upper + tol
+
+
+@dataclass(frozen=True)
+class Limb:
+    """A two-segment limb: a 3-DOF root joint (hip/shoulder), a 1-DOF middle joint (knee/elbow), an end effector.
+
+    Attributes:
+        name: one of LIMB_NAMES.
+        root_offset: (s1, s2, s3), root position in the torso frame relative to the base [m].
+        upper, lower: the two segments (thigh/shank, upper arm/forearm).
+        root_pitch, root_roll, root_yaw: root joint ranges [rad] (see the module docstring).
+        middle: middle joint range [rad].
+        torque_limit: bound on each joint torque [N·m].
+        end_effector: "foot" (flat rectangular sole, patch contact) or "hand" (point contact).
+        patch_half_width: half-width of the square sole [m] (0 for hands).
+        middle_joint_points: where the knee/elbow protrudes, used by the β term of the objective:
+            "forward" (knees) or "backward" (elbows).
+    """
+
+    name: str
+    root_offset: tuple[float, float, float]
+    upper: Segment
+    lower: Segment
+    root_pitch: JointRange
+    root_roll: JointRange
+    root_yaw: JointRange
+    middle: JointRange
+    torque_limit: float
+    end_effector: Literal["foot", "hand"]
+    patch_half_width: float
+    middle_joint_points: Literal["forward", "backward"]
+
+    @property
+    def reach(self) -> float:
+        """Maximal root-to-end distance [m]."""
+        return self.upper.length + self.lower.length
+
+    @property
+    def mass(self) -> float:
+        return self.upper.mass + self.lower.mass
+
+    @property
+    def ranges(self) -> dict[str, JointRange]:
+        return {"root_pitch": self.root_pitch, "root_roll": self.root_roll,
+                "root_yaw": self.root_yaw, "middle": self.middle}
+
+
+@dataclass(frozen=True)
+class Torso:
+    """The torso (pelvis, trunk and head as one rigid body).
+
+    Attributes:
+        mass: [kg].
+        inertia: principal inertia about its CoM along e1, e2, e3 [kg·m²].
+        com_offset: CoM in the torso frame relative to the base [m].
+    """
+
+    mass: float
+    inertia: tuple[float, float, float]
+    com_offset: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class RobotModel:
+    """The whole robot. `height` [m] is the body length used to normalise lengths (paper Sec. III-A.5)."""
+
+    name: str
+    torso: Torso
+    limbs: dict[str, Limb]
+    height: float
+    gravity: float = GRAVITY
+    notes: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        validate_robot(self)
+
+    @property
+    def total_mass(self) -> float:
+        """[kg]"""
+        return self.torso.mass + sum(limb.mass for limb in self.limbs.values())
+
+    @property
+    def weight(self) -> float:
+        """M g [N]"""
+        return self.total_mass * self.gravity
+
+    def limb(self, name: str) -> Limb:
+        try:
+            return self.limbs[name]
+        except KeyError:
+            raise InvalidRobotError(f"unknown limb {name!r}; the robot has {sorted(self.limbs)}") from None
+
+    def with_changes(self, **changes: Any) -> RobotModel:
+        return replace(self, **changes)
+
+    # -- JSON ---------------------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        return {"schema": ROBOT_SCHEMA, **asdict(self)}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> RobotModel:
+        try:
+            if data.get("schema", ROBOT_SCHEMA) != ROBOT_SCHEMA:
+                raise InvalidRobotError(f"robot schema {data.get('schema')!r} is not {ROBOT_SCHEMA!r}")
+            t = data["torso"]
+            torso = Torso(float(t["mass"]), _vec3(t["inertia"]), _vec3(t["com_offset"]))
+            limbs = {}
+            for name, d in data["limbs"].items():
+                limbs[name] = Limb(
+                    name=str(d["name"]),
+                    root_offset=_vec3(d["root_offset"]),
+                    upper=Segment(**{k: float(v) for k, v in d["upper"].items()}),
+                    lower=Segment(**{k: float(v) for k, v in d["lower"].items()}),
+                    root_pitch=JointRange(**d["root_pitch"]),
+                    root_roll=JointRange(**d["root_roll"]),
+                    root_yaw=JointRange(**d["root_yaw"]),
+                    middle=JointRange(**d["middle"]),
+                    torque_limit=float(d["torque_limit"]),
+                    end_effector=d["end_effector"],
+                    patch_half_width=float(d["patch_half_width"]),
+                    middle_joint_points=d["middle_joint_points"],
+                )
+            return cls(name=str(data["name"]), torso=torso, limbs=limbs, height=float(data["height"]),
+                       gravity=float(data.get("gravity", GRAVITY)), notes=dict(data.get("notes", {})))
+        except (KeyError, TypeError) as exc:
+            raise InvalidRobotError(f"robot JSON is missing or mistypes a field: {exc!r}") from exc
+
+
+def _vec3(v: Any) -> tuple[float, float, float]:
+    arr = np.asarray(v, dtype=float).reshape(-1)
+    if arr.shape != (3,):
+        raise InvalidRobotError(f"expected 3 numbers, got {v!r}")
+    return (float(arr[0]), float(arr[1]), float(arr[2]))
+
+
+def validate_robot(robot: RobotModel) -> None:
+    """Raise `InvalidRobotError` naming the field at fault."""
+    if set(robot.limbs) != set(LIMB_NAMES):
+        raise InvalidRobotError(f"a robot needs exactly the limbs {LIMB_NAMES}, got {sorted(robot.limbs)}")
+    if not (robot.height > 0 and robot.gravity > 0):
+        raise InvalidRobotError("height and gravity must be positive")
+    if robot.torso.mass <= 0 or min(robot.torso.inertia) <= 0:
+        raise InvalidRobotError("torso mass and inertia must be positive")
+    for name, limb in robot.limbs.items():
+        if limb.name != name:
+            raise InvalidRobotError(f"limb stored under {name!r} is named {limb.name!r}")
+        for seg_name, seg in (("upper", limb.upper), ("lower", limb.lower)):
+            if seg.length <= 0 or seg.mass <= 0 or seg.inertia <= 0 or not 0 <= seg.com_ratio <= 1:
+                raise InvalidRobotError(
+                    f"{name}.{seg_name}: length, mass and inertia must be > 0 and com_ratio in [0, 1], got {seg}")
+        for jname, rng in limb.ranges.items():
+            if not rng.lower < rng.upper:
+                raise InvalidRobotError(f"{name}.{jname}: lower {rng.lower} must be below upper {rng.upper}")
+            if rng.upper - rng.lower >= math.pi:
+                raise InvalidRobotError(
+                    f"{name}.{jname}: range width {rng.upper - rng.lower:.3f} rad must be below pi; "
+                    "joint limits are encoded as two half-plane constraints on (sin, cos)")
+        if not -math.pi / 2 < limb.root_roll.lower < limb.root_roll.upper < math.pi / 2:
+            raise InvalidRobotError(f"{name}.root_roll must lie inside (-pi/2, pi/2)")
+        if limb.torque_limit <= 0:
+            raise InvalidRobotError(f"{name}.torque_limit must be positive")
+        if limb.end_effector not in ("foot", "hand"):
+            raise InvalidRobotError(f"{name}.end_effector must be 'foot' or 'hand'")
+        if limb.end_effector == "foot" and limb.patch_half_width <= 0:
+            raise InvalidRobotError(f"{name}: a foot needs patch_half_width > 0")
+        if limb.middle_joint_points not in ("forward", "backward"):
+            raise InvalidRobotError(f"{name}.middle_joint_points must be 'forward' or 'backward'")
+
+
+def coman() -> RobotModel:
+    """A COMAN-like humanoid: 30.0 kg, 0.95 m, 40 N·m joint torque limits (the paper's Sec. III numbers).
+
+    The paper gives only mass ≈ 30 kg, height ≈ 1 m and the 40 N·m torque limit. Everything else here is
+    an approximation chosen for this project from COMAN's published overall proportions (≈ 0.95 m tall,
+    thigh ≈ 0.226 m, shank ≈ 0.201 m, hip spacing ≈ 0.146 m) and human-like mass ratios; it is documented
+    field by field in `notes`, not measured on the robot.
+    """
+    leg_upper = Segment(length=0.226, mass=2.6, com_ratio=0.40, inertia=0.012)
+    leg_lower = Segment(length=0.201, mass=1.9, com_ratio=0.45, inertia=0.008)
+    arm_upper = Segment(length=0.160, mass=1.1, com_ratio=0.45, inertia=0.0025)
+    arm_lower = Segment(length=0.190, mass=0.8, com_ratio=0.45, inertia=0.0024)
+
+    def leg(name: str, side: float) -> Limb:
+        return Limb(
+            name=name, root_offset=(0.0, side * 0.073, 0.0), upper=leg_upper, lower=leg_lower,
+            root_pitch=JointRange(-2.0, 0.5),
+            root_roll=JointRange(-0.6, 0.35) if side < 0 else JointRange(-0.35, 0.6),
+            root_yaw=JointRange(-0.8, 0.8), middle=JointRange(0.0, 2.2), torque_limit=40.0,
+            end_effector="foot", patch_half_width=0.05, middle_joint_points="forward")
+
+    def arm(name: str, side: float) -> Limb:
+        return Limb(
+            name=name, root_offset=(0.0, side * 0.155, 0.30), upper=arm_upper, lower=arm_lower,
+            root_pitch=JointRange(-2.8, 0.3),
+            root_roll=JointRange(-1.4, 0.3) if side < 0 else JointRange(-0.3, 1.4),
+            root_yaw=JointRange(-1.5, 1.5), middle=JointRange(-2.2, 0.0), torque_limit=40.0,
+            end_effector="hand", patch_half_width=0.0, middle_joint_points="backward")
+
+    notes = {
+        "source": "Faraji & Ijspeert 2017 give only total mass ~30 kg, height ~1 m and 40 N·m torque limits; "
+                  "all other numbers are this project's approximations of COMAN (not measured).",
+        "torso": "pelvis+trunk+head lumped: 17.2 kg, box-like inertia of 0.20x0.30x0.45 m, CoM 0.16 m above the "
+                 "pelvis centre",
+        "legs": "thigh 0.226 m / 2.6 kg, shank 0.201 m / 1.9 kg (foot mass lumped into the shank), "
+                "hip spacing 0.146 m",
+        "arms": "upper arm 0.160 m / 1.1 kg, forearm+hand 0.190 m / 0.8 kg, shoulders 0.31 m apart, 0.30 m above "
+                "the pelvis",
+        "feet": "square sole of half-width 0.05 m (COMAN's sole is about 0.20 x 0.10 m)",
+        "ranges": "approximate human-like ranges, each narrower than pi (see validate_robot)",
+    }
+    return RobotModel(
+        name="coman",
+        torso=Torso(mass=17.2, inertia=(0.42, 0.35, 0.19), com_offset=(0.0, 0.0, 0.16)),
+        limbs={"rleg": leg("rleg", -1.0), "lleg": leg("lleg", 1.0),
+               "rarm": arm("rarm", -1.0), "larm": arm("larm", 1.0)},
+        height=0.95, notes=notes)

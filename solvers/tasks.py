@@ -1,0 +1,238 @@
+"""Posture tasks: per limb `free`, `reach` (a point to reach, no force) or `contact` (a point on a surface).
+
+JSON vocabulary (the same as in the solution file)::
+
+    {"schema": "mol_env.task/1", "name": "standing",
+     "limbs": {"rleg": {"mode": "contact", "target": [x, y, z],
+                        "surface_frame": [Nx, Ny, Nz], "friction": 0.8, "contact_type": "patch"},
+               "rarm": {"mode": "free"}, ...}}
+
+The surface frame rows are unit vectors in the world frame: Nz is the surface normal pointing out of the
+surface (toward the robot), Nx the sagittal ("toe") direction and Ny = Nz × Nx. Targets are in [m].
+Limbs left out of "limbs" are free. Extra keys are ignored.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from solvers.errors import InvalidTaskError
+from solvers.robot import LIMB_NAMES, RobotModel
+
+TASK_SCHEMA = "mol_env.task/1"
+Mode = Literal["free", "reach", "contact"]
+ContactType = Literal["point", "patch"]
+FRAME_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class LimbTask:
+    """What one limb must do.
+
+    Attributes:
+        mode: "free", "reach" or "contact".
+        target: end-effector point P [m] (reach and contact).
+        surface_frame: 3x3, rows Nx, Ny, Nz (contact only).
+        friction: Coulomb coefficient μ > 0 [-] (contact only).
+        contact_type: "point" (force only) or "patch" (force and contact torque, CoP inside the sole).
+    """
+
+    mode: Mode = "free"
+    target: tuple[float, float, float] | None = None
+    surface_frame: tuple[tuple[float, ...], ...] | None = None
+    friction: float | None = None
+    contact_type: ContactType | None = None
+
+    @property
+    def frame(self) -> np.ndarray:
+        """Surface frame as a 3x3 array with rows Nx, Ny, Nz."""
+        if self.surface_frame is None:
+            raise InvalidTaskError(f"a {self.mode!r} limb has no surface frame")
+        return np.asarray(self.surface_frame, dtype=float)
+
+    @property
+    def point(self) -> np.ndarray:
+        if self.target is None:
+            raise InvalidTaskError(f"a {self.mode!r} limb has no target")
+        return np.asarray(self.target, dtype=float)
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"mode": self.mode}
+        if self.target is not None:
+            out["target"] = list(self.target)
+        if self.surface_frame is not None:
+            out["surface_frame"] = [list(r) for r in self.surface_frame]
+            out["friction"] = self.friction
+            out["contact_type"] = self.contact_type
+        return out
+
+
+def contact(target: Any, normal: Any = (0.0, 0.0, 1.0), sagittal: Any = (1.0, 0.0, 0.0),
+            friction: float = 0.8, contact_type: ContactType = "point") -> LimbTask:
+    """A contact at `target` [m] on a surface with outward `normal`; `sagittal` is projected onto the surface."""
+    nz = np.asarray(normal, dtype=float)
+    nz = nz / np.linalg.norm(nz)
+    nx = np.asarray(sagittal, dtype=float)
+    nx = nx - nz * float(nx @ nz)
+    if np.linalg.norm(nx) < 1e-9:
+        raise InvalidTaskError("sagittal direction is parallel to the normal")
+    nx = nx / np.linalg.norm(nx)
+    ny = np.cross(nz, nx)
+    frame = tuple(tuple(float(v) for v in row) for row in (nx, ny, nz))
+    return LimbTask("contact", _vec3(target, "target"), frame, float(friction), contact_type)
+
+
+def reach(target: Any) -> LimbTask:
+    return LimbTask("reach", _vec3(target, "target"))
+
+
+FREE = LimbTask("free")
+
+
+@dataclass(frozen=True)
+class Task:
+    """A whole-body task: one `LimbTask` per limb (missing limbs are free)."""
+
+    name: str
+    limbs: dict[str, LimbTask]
+    description: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        full = {name: self.limbs.get(name, FREE) for name in LIMB_NAMES}
+        unknown = set(self.limbs) - set(LIMB_NAMES)
+        if unknown:
+            raise InvalidTaskError(
+                f"unknown limb(s) {sorted(unknown)}; limbs are {list(LIMB_NAMES)}", limb=sorted(unknown)[0])
+        object.__setattr__(self, "limbs", full)
+        for name, lt in full.items():
+            _check_limb_task(name, lt)
+        if not any(lt.mode == "contact" for lt in full.values()):
+            raise InvalidTaskError("the task has no contact at all: a static posture needs at least one "
+                                   "limb in 'contact' mode to carry the weight")
+
+    @property
+    def structure(self) -> tuple[tuple[str, str, str | None], ...]:
+        """What a built problem depends on: (limb, mode, contact_type) per limb."""
+        return tuple((n, self.limbs[n].mode, self.limbs[n].contact_type) for n in LIMB_NAMES)
+
+    def contacts(self) -> list[str]:
+        return [n for n in LIMB_NAMES if self.limbs[n].mode == "contact"]
+
+    def with_limb(self, name: str, limb_task: LimbTask) -> Task:
+        return Task(self.name, {**self.limbs, name: limb_task}, self.description, self.extra)
+
+    def scaled_friction(self, factor: float) -> Task:
+        limbs = {n: (LimbTask(lt.mode, lt.target, lt.surface_frame, lt.friction * factor, lt.contact_type)
+                     if lt.mode == "contact" else lt) for n, lt in self.limbs.items()}
+        return Task(self.name, limbs, self.description, self.extra)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"schema": TASK_SCHEMA, "name": self.name, "description": self.description,
+                "limbs": {n: lt.to_dict() for n, lt in self.limbs.items()}, **self.extra}
+
+    @classmethod
+    def from_dict(cls, data: Any) -> Task:
+        if not isinstance(data, dict) or not isinstance(data.get("limbs"), dict):
+            raise InvalidTaskError('a task is a JSON object with a "limbs" object: {"limbs": {"rleg": {...}}}')
+        limbs = {}
+        for name, d in data["limbs"].items():
+            if not isinstance(d, dict):
+                raise InvalidTaskError(f"limb {name!r}: expected an object, got {d!r}", limb=name)
+            mode = d.get("mode", "free")
+            frame = d.get("surface_frame")
+            if frame is not None:
+                try:
+                    frame = tuple(tuple(float(v) for v in row) for row in frame)
+                except (TypeError, ValueError) as exc:
+                    raise InvalidTaskError(f"limb {name!r}: surface_frame must be 3 rows of 3 numbers",
+                                           limb=name) from exc
+            target = d.get("target")
+            limbs[name] = LimbTask(
+                mode=mode, target=None if target is None else _vec3(target, f"{name}.target"),
+                surface_frame=frame if mode == "contact" else None,
+                friction=None if d.get("friction") is None or mode != "contact" else _float(d["friction"], name),
+                contact_type=d.get("contact_type", "point") if mode == "contact" else None)
+        known = {"schema", "name", "description", "limbs"}
+        return cls(name=str(data.get("name", "custom")), limbs=limbs,
+                   description=str(data.get("description", "")),
+                   extra={k: v for k, v in data.items() if k not in known})
+
+
+def _float(v: Any, limb: str) -> float:
+    try:
+        return float(v)
+    except (TypeError, ValueError) as exc:
+        raise InvalidTaskError(f"limb {limb!r}: friction must be a number, got {v!r}", limb=limb) from exc
+
+
+def _vec3(v: Any, what: str) -> tuple[float, float, float]:
+    try:
+        arr = np.asarray(v, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise InvalidTaskError(f"{what} must be 3 numbers, got {v!r}") from exc
+    if arr.shape != (3,):
+        raise InvalidTaskError(f"{what} must be 3 numbers, got {v!r}")
+    return (float(arr[0]), float(arr[1]), float(arr[2]))
+
+
+def _check_limb_task(name: str, lt: LimbTask) -> None:
+    def bad(msg: str) -> InvalidTaskError:
+        return InvalidTaskError(f"limb {name!r}: {msg}", limb=name)
+
+    if lt.mode not in ("free", "reach", "contact"):
+        raise bad(f"mode {lt.mode!r} is not one of 'free', 'reach', 'contact'")
+    if lt.mode == "free":
+        return
+    if lt.target is None:
+        raise bad(f"mode {lt.mode!r} needs a target [x, y, z] in metres")
+    if not np.all(np.isfinite(lt.point)):
+        raise bad(f"target {list(lt.target)} has NaN or inf")
+    if lt.mode == "reach":
+        return
+    if lt.surface_frame is None:
+        raise bad('a contact needs "surface_frame": [Nx, Ny, Nz] (rows, unit vectors, Nz the outward normal)')
+    frame = np.asarray(lt.surface_frame, dtype=float)
+    if frame.shape != (3, 3):
+        raise bad(f"surface_frame must be 3 rows of 3 numbers, got shape {frame.shape}")
+    if not np.all(np.isfinite(frame)):
+        raise bad("surface_frame has NaN or inf")
+    norms = np.linalg.norm(frame, axis=1)
+    if np.max(np.abs(norms - 1.0)) > FRAME_TOL:
+        raise bad(f"surface_frame rows must be unit vectors, their norms are {np.round(norms, 6).tolist()}")
+    gram = frame @ frame.T
+    if np.max(np.abs(gram - np.eye(3))) > FRAME_TOL:
+        raise bad("surface_frame rows must be mutually orthogonal (Nx·Ny = Nx·Nz = Ny·Nz = 0)")
+    if np.linalg.det(frame) < 0:
+        raise bad("surface_frame must be right-handed: Nz = Nx × Ny")
+    if lt.friction is None or not math.isfinite(lt.friction) or lt.friction <= 0:
+        raise bad(f"friction must be a finite number > 0, got {lt.friction!r}")
+    if lt.contact_type not in ("point", "patch"):
+        raise bad(f"contact_type must be 'point' or 'patch', got {lt.contact_type!r}")
+
+
+def validate_task(task: Task, robot: RobotModel) -> None:
+    """Checks that need the robot; raise `InvalidTaskError` before any solve.
+
+    * a patch contact needs a foot (a sole); hands are points;
+    * reachability: every pair of constrained end points must be closer than the two limbs' reaches plus
+      the distance between their roots on the torso — a necessary condition for any posture.
+    """
+    for name, lt in task.limbs.items():
+        if lt.mode == "contact" and lt.contact_type == "patch" and robot.limbs[name].patch_half_width <= 0:
+            raise InvalidTaskError(f"limb {name!r}: a patch contact needs a sole (patch_half_width > 0); "
+                                   "use contact_type 'point' for hands", limb=name)
+    placed = [n for n in LIMB_NAMES if task.limbs[n].mode != "free"]
+    for a, b in itertools.combinations(placed, 2):
+        la, lb = robot.limbs[a], robot.limbs[b]
+        gap = float(np.linalg.norm(task.limbs[a].point - task.limbs[b].point))
+        span = la.reach + lb.reach + float(np.linalg.norm(np.subtract(la.root_offset, lb.root_offset)))
+        if gap > span:
+            raise InvalidTaskError(
+                f"limbs {a!r} and {b!r}: targets are {gap:.3f} m apart but the robot spans at most "
+                f"{span:.3f} m between them; move the targets closer", limb=b)
