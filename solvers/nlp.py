@@ -11,8 +11,7 @@ forces by the body weight M g and torques by M g H. Decision variables (blocks o
     <limb>.t1, <limb>.t2     Cartesian joint torques, parent on child (only when the torque weight is > 0)
     <limb>.y1, <limb>.z1     middle-joint axis and third axis of the upper-segment frame (joint limits only)
 
-Parameters p (blocks): <limb>.P target, <limb>.N surface frame rows (9), <limb>.mu friction, and
-"forward", the sagittal direction used by the β term for limbs without a surface.
+Parameters p (blocks): <limb>.P target, <limb>.N surface frame rows (9), <limb>.mu friction.
 """
 
 from __future__ import annotations
@@ -37,7 +36,8 @@ UP = np.array([0.0, 0.0, 1.0])
 class ObjectiveWeights:
     """Paper eq. 8: Q_tau Σ|t|² + Q_F Σ|F|² + Q_lin (-αᵀb + β Σ σ (x1 - x2)ᵀ Nx), all normalised.
 
-    σ = +1 for limbs whose middle joint points backward (elbows), -1 for forward (knees): the paper's
+    The β sum runs over contact limbs (Nx is the contact surface's sagittal axis; free and reach limbs have
+    none). σ = +1 for limbs whose middle joint points backward (elbows), -1 for forward (knees): the paper's
     formula with each leg's Nx flipped, so that a task's Nx can always be the natural "toe" direction.
     """
 
@@ -147,7 +147,6 @@ def build_posture_nlp(robot: RobotModel, task: Task, *, joint_limits: bool,
         if modes[n] == "contact":
             P.add(f"{n}.N", 9)
             P.add(f"{n}.mu", 1)
-    P.add("forward", 3)
 
     w = ca.SX.sym("w", V.size)
     p = ca.SX.sym("p", P.size)
@@ -166,7 +165,7 @@ def build_posture_nlp(robot: RobotModel, task: Task, *, joint_limits: bool,
     G.eq("torso.unit", ca.vertcat(ca.dot(e1, e1) - 1, ca.dot(e2, e2) - 1, ca.dot(e1, e2)))
     G.eq("torso.handed", e3 - ca.cross(e1, e2))
 
-    com_sum = (robot.torso.mass / M) * (b + _in_frame(robot.torso.com_offset, e1, e2, e3))
+    com_sum = (robot.torso.mass / M) * (b + _in_frame(np.divide(robot.torso.com_offset, H), e1, e2, e3))
     force_sum = ca.SX.zeros(3)
     moment_sum = ca.SX.zeros(3)
     f_tau = ca.SX(0)
@@ -206,11 +205,8 @@ def build_posture_nlp(robot: RobotModel, task: Task, *, joint_limits: bool,
             G.geq(f"{n}.in_front", -ca.dot(x2, nz))  # eq. 15
             force_sum += F
             moment_sum += ca.cross(target, F) + T
-            sagittal = nx
-        else:
-            sagittal = par("forward")
-        sigma = 1.0 if limb.middle_joint_points == "backward" else -1.0
-        f_beta += sigma * ca.dot(x1 - x2, sagittal)
+            sigma = 1.0 if limb.middle_joint_points == "backward" else -1.0
+            f_beta += sigma * ca.dot(x1 - x2, nx)
         f_force += ca.sumsqr(F)
 
         if has_torques:
@@ -267,7 +263,7 @@ def _in_frame(offset: np.ndarray | tuple[float, float, float], e1: ca.SX, e2: ca
     return float(offset[0]) * e1 + float(offset[1]) * e2 + float(offset[2]) * e3
 
 
-def parameter_vector(nlp: PostureNLP, task: Task, forward: np.ndarray | None = None) -> np.ndarray:
+def parameter_vector(nlp: PostureNLP, task: Task) -> np.ndarray:
     """Numeric parameter vector of `task` for a problem built for its structure."""
     pv = np.zeros(nlp.parameters.size)
     for n, lt in task.limbs.items():
@@ -276,6 +272,4 @@ def parameter_vector(nlp: PostureNLP, task: Task, forward: np.ndarray | None = N
         if f"{n}.N" in nlp.parameters:
             nlp.parameters.put(pv, f"{n}.N", lt.frame.reshape(-1))
             nlp.parameters.put(pv, f"{n}.mu", np.array([lt.friction]))
-    fwd = np.array([1.0, 0.0, 0.0]) if forward is None else np.asarray(forward, dtype=float)
-    nlp.parameters.put(pv, "forward", fwd)
     return pv

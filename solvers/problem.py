@@ -176,7 +176,7 @@ class PostureProblem:
         viol = np.maximum(np.maximum(nlp.lbg - g, g - nlp.ubg), 0.0)
         residuals = {name: float(viol[sl].max()) for name, sl in nlp.constraints.blocks.items()}
         max_res = float(viol.max()) if viol.size else 0.0
-        ok = bool(stats.get("success", False)) and max_res <= RESIDUAL_TOL and np.all(np.isfinite(x))
+        ok = bool(stats.get("success", False)) and max_res <= RESIDUAL_TOL and bool(np.all(np.isfinite(x)))
         return {"x": x, "status": str(stats.get("return_status", "unknown")), "success": ok,
                 "iterations": int(stats.get("iter_count", 0)), "solve_time_s": dt,
                 "objective": float(r["f"]), "max_residual": max_res, "residuals": residuals}

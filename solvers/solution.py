@@ -167,7 +167,7 @@ class Solution:
 
     def to_json(self, path: str | os.PathLike[str] | None = None, indent: int = 2) -> str:
         """The JSON text; also written atomically to `path` when given."""
-        text = json.dumps(self.to_dict(), indent=indent)
+        text = json.dumps(self.to_dict(), indent=indent, default=_json_default)
         if path is not None:
             write_text_atomic(Path(path), text)
         return text
@@ -206,6 +206,14 @@ class Solution:
             return cls.from_dict(json.loads(text))
         except json.JSONDecodeError as exc:
             raise InvalidSolutionError(f"solution is not valid JSON: {exc}") from exc
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"{type(o).__name__} is not JSON serialisable")
 
 
 def write_text_atomic(path: Path, text: str) -> None:

@@ -1,0 +1,168 @@
+"""`mol-env`: one command line for the whole project.
+
+Exit codes: 0 success, 1 the solver (or verifier) reports failure, 2 bad input.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+
+from solvers import (
+    MolEnvError,
+    PostureProblem,
+    Solution,
+    Task,
+    canonical_task,
+    canonical_task_names,
+    coman,
+)
+from solvers.errors import InvalidTaskError
+from solvers.solution import write_text_atomic
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Molecule-inspired multi-contact posture planning for humanoids.")
+bench_app = typer.Typer(no_args_is_help=True, help="Benchmarks from random starts.")
+app.add_typer(bench_app, name="bench")
+
+
+def _fail(message: str, code: int = 2) -> None:
+    typer.echo(f"error: {message}", err=True)
+    raise typer.Exit(code)
+
+
+def _load_task(task: str | None, task_file: Path | None) -> Task:
+    if (task is None) == (task_file is None):
+        _fail("give exactly one of --task NAME or --task-file FILE")
+    if task_file is not None:
+        try:
+            return Task.from_dict(json.loads(task_file.read_text()))
+        except OSError as exc:
+            _fail(f"cannot read {task_file}: {exc}")
+        except json.JSONDecodeError as exc:
+            _fail(f"{task_file} is not valid JSON: {exc}")
+    return canonical_task(str(task))
+
+
+@app.command()
+def tasks(json_name: Annotated[str | None, typer.Option("--json", help="print this task's JSON")] = None) -> None:
+    """List the canonical tasks, or print one as JSON (a valid --task-file)."""
+    if json_name is not None:
+        typer.echo(json.dumps(canonical_task(json_name).to_dict(), indent=2))
+        return
+    for name in canonical_task_names():
+        typer.echo(name)
+    typer.echo("")
+    for name in canonical_task_names():
+        typer.echo(f"{name:16s} {canonical_task(name).description}")
+
+
+@app.command()
+def robot(as_json: Annotated[bool, typer.Option("--json", help="print the robot model as JSON")] = False) -> None:
+    """Show the default robot model (COMAN-like)."""
+    r = coman()
+    if as_json:
+        typer.echo(json.dumps(r.to_dict(), indent=2))
+        return
+    typer.echo(f"{r.name}: {r.total_mass:.1f} kg, height {r.height:.2f} m")
+    for n, limb in r.limbs.items():
+        typer.echo(f"  {n}: {limb.upper.length:.3f} m + {limb.lower.length:.3f} m, {limb.mass:.1f} kg, "
+                   f"torque limit {limb.torque_limit:.0f} N·m")
+
+
+@app.command()
+def solve(
+    task: Annotated[str | None, typer.Option(help="canonical task name (see `mol-env tasks`)")] = None,
+    task_file: Annotated[Path | None, typer.Option(help="task JSON file")] = None,
+    variant: Annotated[str, typer.Option(help="I, II or III")] = "III",
+    seed: Annotated[int, typer.Option(help="seed of the random start")] = 0,
+    friction: Annotated[str, typer.Option(help="inscribed (physical) or paper (eq. 14)")] = "inscribed",
+    json_out: Annotated[Path | None, typer.Option("--json", help="write the solution JSON here")] = None,
+    plot: Annotated[Path | None, typer.Option(help="write a PNG of the posture here")] = None,
+) -> None:
+    """Solve one task from a random start."""
+    t = _load_task(task, task_file)
+    problem = PostureProblem(coman(), t, variant=variant, friction=friction)  # type: ignore[arg-type]
+    sol = problem.solve(seed=seed)
+    if json_out is not None:
+        sol.to_json(json_out)
+    if plot is not None:
+        from eval.plot import plot_posture
+
+        plot_posture(sol, plot)
+    typer.echo(f"{t.name}: {sol.status}, objective {sol.objective:.6f}, {sol.iterations} iterations, "
+               f"{sol.solve_time_s * 1e3:.1f} ms, max residual {sol.max_residual:.1e}")
+    if not sol.success:
+        _fail(f"solver failed on {t.name}: {sol.status}", code=1)
+
+
+@app.command()
+def plot(solution: Annotated[Path, typer.Argument(help="solution JSON")],
+         out: Annotated[Path, typer.Argument(help="PNG to write")]) -> None:
+    """Draw a solution file as a 3D stick figure."""
+    from eval.plot import plot_posture
+
+    plot_posture(Solution.from_json(solution), out)
+    typer.echo(f"wrote {out}")
+
+
+@app.command()
+def demo(out: Annotated[Path, typer.Option(help="output folder")] = Path("out"),
+         variant: Annotated[str, typer.Option(help="I, II or III")] = "III",
+         seed: Annotated[int, typer.Option()] = 0) -> None:
+    """Solve the six canonical tasks; write OUT/postures.png and OUT/solutions/<task>.json."""
+    from eval.plot import plot_postures
+
+    sols = {}
+    r = coman()
+    for name in canonical_task_names():
+        sol = PostureProblem(r, canonical_task(name), variant=variant).solve(seed=seed)  # type: ignore[arg-type]
+        sol.to_json(out / "solutions" / f"{name}.json")
+        sols[name] = sol
+        typer.echo(f"{name:16s} {sol.status:24s} objective {sol.objective:9.5f} {sol.iterations:4d} it "
+                   f"{sol.solve_time_s * 1e3:7.1f} ms")
+    path = plot_postures(sols, out / "postures.png")
+    typer.echo(f"wrote {path}")
+    failed = [n for n, s in sols.items() if not s.success]
+    if failed:
+        _fail(f"solver failed on {failed}", code=1)
+
+
+@bench_app.command("solve")
+def bench_solve(
+    variant: Annotated[str, typer.Option(help="I, II or III")] = "II",
+    trials: Annotated[int, typer.Option(min=1, help="random starts per task")] = 50,
+    task: Annotated[list[str] | None, typer.Option(help="tasks (default: all six)")] = None,
+    friction: Annotated[str, typer.Option(help="inscribed or paper")] = "inscribed",
+    json_out: Annotated[Path | None, typer.Option("--json", help="write results JSON here")] = None,
+) -> None:
+    """Per task: median/p90 solve time, median iterations, success rate, share reaching the best optimum."""
+    from eval.bench import bench_task, format_bench_table, machine_info
+
+    names = task or canonical_task_names()
+    rows = [bench_task(coman(), canonical_task(n), variant, trials, friction=friction).summary()  # type: ignore[arg-type]
+            for n in names]
+    allt = np.array([r["median_ms"] for r in rows])
+    typer.echo(format_bench_table(rows))
+    typer.echo(f"median over tasks of the per-task medians: {np.median(allt):.1f} ms")
+    if json_out is not None:
+        write_text_atomic(json_out, json.dumps({"schema": "mol_env.bench_solve/1", "variant": variant,
+                                                "trials": trials, "friction": friction,
+                                                "machine": machine_info(), "tasks": rows}, indent=2))
+
+
+def main() -> None:
+    try:
+        app()
+    except (MolEnvError, InvalidTaskError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

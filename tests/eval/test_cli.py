@@ -1,0 +1,77 @@
+"""The `mol-env` command line, run as a user runs it (a subprocess), exit codes included."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from solvers import Solution, Task, canonical_task_names
+
+
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "eval.cli", *args], capture_output=True, text=True, timeout=120)
+
+
+def test_tasks_lists_the_six_names():
+    out = run("tasks")
+    assert out.returncode == 0
+    assert out.stdout.splitlines()[:6] == canonical_task_names()
+
+
+def test_task_json_is_a_valid_task_file_and_solves(tmp_path):
+    out = run("tasks", "--json", "standing")
+    assert out.returncode == 0
+    path = tmp_path / "task.json"
+    path.write_text(out.stdout)
+    assert Task.from_dict(json.loads(out.stdout)).name == "standing"
+    sol_path, png = tmp_path / "sol.json", tmp_path / "sol.png"
+    res = run("solve", "--task-file", str(path), "--variant", "III", "--json", str(sol_path), "--plot", str(png))
+    assert res.returncode == 0, res.stderr
+    assert Solution.from_json(sol_path).success
+    assert png.stat().st_size > 10_000
+    again = tmp_path / "again.png"
+    assert run("plot", str(sol_path), str(again)).returncode == 0 and again.exists()
+
+
+def test_robot_json():
+    out = run("robot", "--json")
+    assert out.returncode == 0 and json.loads(out.stdout)["name"] == "coman"
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("solve", "--task", "moonwalk"), "unknown canonical task"),
+        (("solve",), "exactly one of"),
+        (("plot", "/nonexistent.json", "/tmp/x.png"), "cannot read solution file"),
+        (("tasks", "--json", "nope"), "unknown canonical task"),
+    ],
+)
+def test_bad_input_exits_non_zero_with_one_line(args, message):
+    out = run(*args)
+    assert out.returncode == 2
+    assert message in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_bad_task_file_exits_non_zero(tmp_path):
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps({"limbs": {"rleg": {"mode": "contact", "target": [0, 0, 0],
+                                                    "surface_frame": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+                                                    "friction": -1}}}))
+    out = run("solve", "--task-file", str(path))
+    assert out.returncode == 2 and "friction must be" in out.stderr
+
+
+def test_solver_failure_exits_1(tmp_path):
+    """Feasible on its face (passes validation) but impossible: one foot on a wall, nothing else."""
+    path = tmp_path / "wall.json"
+    path.write_text(json.dumps({"limbs": {"lleg": {"mode": "contact", "target": [0, 0.3, 0.3],
+                                                    "surface_frame": [[1, 0, 0], [0, 0, 1], [0, -1, 0]],
+                                                    "friction": 0.3, "contact_type": "point"}}}))
+    out = run("solve", "--task-file", str(path), "--variant", "II")
+    assert out.returncode == 1, out.stdout + out.stderr
+    assert "solver failed" in out.stderr

@@ -1,0 +1,78 @@
+"""An independent check of a solution JSON: recomputes statics from the file alone (no solver code)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+LIMBS = ("rleg", "lleg", "rarm", "larm")
+
+
+def statics_failures(d: dict[str, Any], tol_force: float = 1e-3, tol_len: float = 1e-5) -> list[str]:
+    """Every violated physical fact, as text; empty when the posture is a valid static equilibrium.
+
+    tol_force is relative to body weight (forces [N]) and to body weight × 1 m (torques [N·m]).
+    """
+    out: list[str] = []
+    g = np.asarray(d["gravity"])
+    mass = d["torso"]["mass"] + sum(s["mass"] for n in LIMBS for s in d["limbs"][n]["segments"])
+    W = mass * float(np.linalg.norm(g))
+    if abs(mass - d["total_mass"]) > 1e-9:
+        out.append("total_mass differs from the sum of the masses")
+    bodies = [(d["torso"]["mass"], np.asarray(d["torso"]["com"]))]
+    for n in LIMBS:
+        bodies += [(s["mass"], np.asarray(s["com"])) for s in d["limbs"][n]["segments"]]
+    com = sum(m * c for m, c in bodies) / mass
+    if np.linalg.norm(com - np.asarray(d["com"])) > tol_len:
+        out.append("com differs from the mass-weighted segment CoMs")
+    net_f = mass * g
+    net_m = np.cross(com, mass * g)
+    for n in LIMBS:
+        L = d["limbs"][n]
+        J = np.asarray(L["joints"])
+        F, T = np.asarray(L["force"]), np.asarray(L["contact_torque"])
+        net_f = net_f + F
+        net_m = net_m + np.cross(J[2], F) + T
+        for k, seg in enumerate(L["segments"]):
+            if abs(np.linalg.norm(J[k + 1] - J[k]) - seg["length"]) > tol_len:
+                out.append(f"{n}: segment {k} length is off")
+        if L["mode"] in ("contact", "reach") and np.linalg.norm(J[2] - np.asarray(L["target"])) > tol_len:
+            out.append(f"{n}: end point misses the target")
+        if L["mode"] != "contact":
+            if np.linalg.norm(F) > 1e-9 or np.linalg.norm(T) > 1e-9:
+                out.append(f"{n}: force on a limb without contact")
+        else:
+            nx, ny, nz = np.asarray(L["surface_frame"])
+            fn = F @ nz
+            mu = L["friction"] / (math.sqrt(2.0) if d["friction_model"] == "inscribed" else 1.0)
+            slack = tol_force * W
+            if fn < -slack or abs(F @ nx) > mu * fn + slack or abs(F @ ny) > mu * fn + slack:
+                out.append(f"{n}: force outside the friction pyramid")
+            if L["contact_type"] == "patch":
+                h = L["cop_half_width"]
+                if h > L["patch_half_width"] / math.sqrt(2.0) + 1e-12:
+                    out.append(f"{n}: CoP bound larger than the sole allows at any yaw")
+                if abs(T @ nx) > h * fn + slack or abs(T @ ny) > h * fn + slack or abs(T @ nz) > slack:
+                    out.append(f"{n}: centre of pressure outside the sole")
+            elif np.linalg.norm(T) > 1e-9:
+                out.append(f"{n}: contact torque at a point contact")
+            if (J[2] - J[1]) @ nz > tol_len:
+                out.append(f"{n}: limb behind its contact surface")
+        # joint torques: parent on child = -(moment of every distal external force about the joint)
+        segs = L["segments"]
+        distal = [[(segs[1]["mass"] * g, segs[1]["com"])], [(segs[0]["mass"] * g, segs[0]["com"]),
+                                                           (segs[1]["mass"] * g, segs[1]["com"])]]
+        for k, joint in ((1, J[1]), (0, J[0])):
+            moment = np.cross(J[2] - joint, F) + T
+            for f, c in distal[1 - k]:
+                moment = moment + np.cross(np.asarray(c) - joint, f)
+            tau = np.asarray(L["joint_torques"][k])
+            if np.linalg.norm(tau + moment) > tol_force * W:
+                out.append(f"{n}: joint torque {k} does not balance the distal loads")
+    if np.linalg.norm(net_f) > tol_force * W:
+        out.append(f"net force {np.round(net_f, 4).tolist()} N is not zero")
+    if np.linalg.norm(net_m) > tol_force * W:
+        out.append(f"net moment {np.round(net_m, 4).tolist()} N·m is not zero")
+    return out
