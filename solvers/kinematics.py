@@ -11,7 +11,7 @@ import numpy as np
 
 from solvers.robot import Limb
 
-STRAIGHT_TOL = 1e-3  # |x1 × x2| below this: the middle joint is straight and its axis is not defined by x1, x2
+BENT_TOL = 0.05  # |x1 × x2| (≈ 3°) above which x1, x2 define the middle-joint axis up to sign
 
 
 def root_and_middle_angles(torso_frame: np.ndarray, x1: np.ndarray, y1: np.ndarray, x2: np.ndarray
@@ -27,27 +27,29 @@ def root_and_middle_angles(torso_frame: np.ndarray, x1: np.ndarray, y1: np.ndarr
 
 
 def middle_axis(torso_frame: np.ndarray, x1: np.ndarray, x2: np.ndarray, limb: Limb) -> np.ndarray:
-    """Reconstruct the middle-joint axis y1 for a solution that has none (variant II).
+    """Reconstruct the middle-joint axis y1 (⟂ x1) for a solution that has none (variant II).
 
-    A bent limb fixes the axis up to sign (±x1 × x2 normalised); the sign is the one that bends the joint the
-    way the robot's range allows (knees theta > 0, elbows theta < 0). A straight limb leaves the axis free: we
-    take the torso's lateral axis e2 projected orthogonally to x1 (zero root yaw).
+    Candidates: ±(x1 × x2) normalised when the limb is bent by more than BENT_TOL (these make the middle joint
+    exactly 1-DOF), and the torso's lateral axis e2 projected orthogonally to x1 (zero root yaw; exact for a
+    straight limb, where x1 × x2 is numerically arbitrary). The candidate whose joint angles leave the robot's
+    ranges least wins; ties go to the first (bent candidates first).
     """
+    e1, e2 = torso_frame[0], torso_frame[1]
+    candidates = []
     n = np.cross(x1, x2)
-    norm = float(np.linalg.norm(n))
-    if norm > STRAIGHT_TOL:
-        y1 = n / norm
-        # theta sign: sin(theta) = -x2·(x1 × y1)
-        sin_theta = -float(x2 @ np.cross(x1, y1))
-        wants_positive = limb.middle.upper > 0 >= limb.middle.lower or limb.middle.lower >= 0
-        if (sin_theta > 0) != wants_positive:
-            y1 = -y1
-        return y1
-    e2 = torso_frame[1]
-    y1 = e2 - x1 * float(e2 @ x1)
-    if np.linalg.norm(y1) < 1e-6:  # limb along e2: any axis ⟂ x1
-        y1 = torso_frame[0] - x1 * float(torso_frame[0] @ x1)
-    return y1 / np.linalg.norm(y1)
+    if float(np.linalg.norm(n)) > BENT_TOL:
+        n = n / np.linalg.norm(n)
+        candidates += [n, -n]
+    lateral = e2 - x1 * float(e2 @ x1)
+    if np.linalg.norm(lateral) < 1e-6:  # limb along e2: fall back on e1
+        lateral = e1 - x1 * float(e1 @ x1)
+    candidates.append(lateral / np.linalg.norm(lateral))
+
+    def cost(y1: np.ndarray) -> float:
+        angles = root_and_middle_angles(torso_frame, x1, y1, x2)
+        return sum(range_violations(angles, limb, tol=0.0).values()) + float(abs(x2 @ y1))
+
+    return min(candidates, key=cost)
 
 
 def range_violations(angles: dict[str, float], limb: Limb, tol: float = 1e-4) -> dict[str, float]:

@@ -39,6 +39,9 @@ class ObjectiveWeights:
     The β sum runs over contact limbs (Nx is the contact surface's sagittal axis; free and reach limbs have
     none). σ = +1 for limbs whose middle joint points backward (elbows), -1 for forward (knees): the paper's
     formula with each leg's Nx flipped, so that a task's Nx can always be the natural "toe" direction.
+
+    Free limbs have no β term and zero joint torque in every vertical arrangement (hanging, pointing up, or
+    folded), so eq. 8 ties several postures of a free limb (see README, "Findings").
     """
 
     torque: float = 1.0
