@@ -205,7 +205,8 @@ def build_posture_nlp(robot: RobotModel, task: Task, *, joint_limits: bool,
                 half = limb.patch_half_width / math.sqrt(2.0) / H  # CoP square inscribed in the sole at any yaw
                 G.geq(f"{n}.cop", ca.vertcat(half * fn - Tl[0], half * fn + Tl[0],
                                              half * fn - Tl[1], half * fn + Tl[1]))
-            G.geq(f"{n}.in_front", -ca.dot(x2, nz))  # eq. 15
+            # eq. 15 with a margin: the lower segment leaves the surface at >= min_surface_angle
+            G.geq(f"{n}.in_front", -ca.dot(x2, nz), math.sin(limb.min_surface_angle))
             force_sum += F
             moment_sum += ca.cross(target, F) + T
             sigma = 1.0 if limb.middle_joint_points == "backward" else -1.0

@@ -28,6 +28,7 @@ from solvers.errors import InvalidRobotError
 LIMB_NAMES: tuple[str, ...] = ("rleg", "lleg", "rarm", "larm")
 ROBOT_SCHEMA = "mol_env.robot/1"
 GRAVITY = 9.81  # [m/s²]
+MIN_SURFACE_ANGLE = math.radians(20.0)  # coman(): lower segment vs contact surface [rad]
 
 
 @dataclass(frozen=True)
@@ -73,6 +74,9 @@ class Limb:
         patch_half_width: half-width of the square sole [m] (0 for hands).
         middle_joint_points: where the knee/elbow protrudes, used by the β term of the objective:
             "forward" (knees) or "backward" (elbows).
+        segment_radius: radius of the segments' collision capsules [m] (the URDF uses it).
+        min_surface_angle: smallest angle between the lower segment and a contact surface [rad]; eq. 15 of the
+            paper is the case 0 (the segment may lie in the surface, which a segment of any thickness cannot).
     """
 
     name: str
@@ -87,6 +91,8 @@ class Limb:
     end_effector: Literal["foot", "hand"]
     patch_half_width: float
     middle_joint_points: Literal["forward", "backward"]
+    segment_radius: float = 0.0
+    min_surface_angle: float = 0.0
 
     @property
     def reach(self) -> float:
@@ -177,6 +183,8 @@ class RobotModel:
                     end_effector=d["end_effector"],
                     patch_half_width=float(d["patch_half_width"]),
                     middle_joint_points=d["middle_joint_points"],
+                    segment_radius=float(d.get("segment_radius", 0.0)),
+                    min_surface_angle=float(d.get("min_surface_angle", 0.0)),
                 )
             return cls(name=str(data["name"]), torso=torso, limbs=limbs, height=float(data["height"]),
                        gravity=float(data.get("gravity", GRAVITY)), notes=dict(data.get("notes", {})))
@@ -221,6 +229,8 @@ def validate_robot(robot: RobotModel) -> None:
             raise InvalidRobotError(f"{name}.end_effector must be 'foot' or 'hand'")
         if limb.end_effector == "foot" and limb.patch_half_width <= 0:
             raise InvalidRobotError(f"{name}: a foot needs patch_half_width > 0")
+        if limb.segment_radius < 0 or not 0 <= limb.min_surface_angle < math.pi / 2:
+            raise InvalidRobotError(f"{name}: segment_radius must be >= 0 and min_surface_angle in [0, pi/2)")
         if limb.middle_joint_points not in ("forward", "backward"):
             raise InvalidRobotError(f"{name}.middle_joint_points must be 'forward' or 'backward'")
 
@@ -244,7 +254,8 @@ def coman() -> RobotModel:
             root_pitch=JointRange(-2.0, 0.5),
             root_roll=JointRange(-0.6, 0.35) if side < 0 else JointRange(-0.35, 0.6),
             root_yaw=JointRange(-0.8, 0.8), middle=JointRange(0.0, 2.2), torque_limit=40.0,
-            end_effector="foot", patch_half_width=0.05, middle_joint_points="forward")
+            end_effector="foot", patch_half_width=0.05, middle_joint_points="forward",
+            segment_radius=0.03, min_surface_angle=MIN_SURFACE_ANGLE)
 
     def arm(name: str, side: float) -> Limb:
         return Limb(
@@ -252,7 +263,8 @@ def coman() -> RobotModel:
             root_pitch=JointRange(-2.8, 0.3),
             root_roll=JointRange(-1.4, 0.3) if side < 0 else JointRange(-0.3, 1.4),
             root_yaw=JointRange(-1.5, 1.5), middle=JointRange(-2.2, 0.0), torque_limit=40.0,
-            end_effector="hand", patch_half_width=0.0, middle_joint_points="backward")
+            end_effector="hand", patch_half_width=0.0, middle_joint_points="backward",
+            segment_radius=0.02, min_surface_angle=MIN_SURFACE_ANGLE)
 
     notes = {
         "source": "Faraji & Ijspeert 2017 give only total mass ~30 kg, height ~1 m and 40 N·m torque limits; "
@@ -265,6 +277,8 @@ def coman() -> RobotModel:
                 "the pelvis",
         "feet": "square sole of half-width 0.05 m (COMAN's sole is about 0.20 x 0.10 m)",
         "ranges": "approximate human-like ranges, each narrower than pi (see validate_robot)",
+        "clearance": "segment capsules of radius 0.03 m (legs) / 0.02 m (arms); lower segments keep >= 20 deg from "
+                     "a contact surface, so that a segment of that thickness clears it (eq. 15 with a margin)",
     }
     return RobotModel(
         name="coman",

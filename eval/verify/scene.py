@@ -1,0 +1,131 @@
+"""The PyBullet scene of a solution: the ground plane and one thin slab per contact that is not on the ground.
+
+Surfaces are derived from the contacts alone (no task-specific code): a contact whose target lies at z = 0
+with Nz = +z is on the ground plane; every other contact gets a slab `SLAB_THICKNESS` thick whose top face
+contains its target, with the contact's surface frame (rows Nx, Ny, Nz; Nz the outward normal) and in-plane
+half extents of `SLAB_MARGIN` beyond the contact patch (so, e.g., the `stairs_walls` left foot gets a step at
+z = 0.12 and the hands side walls at y = ±0.32). The ground plane is always there (it would only be left out
+if a target lay below z = 0), so that any limb or the torso touching the ground is seen.
+
+Friction: PyBullet multiplies the lateral friction coefficients of the two bodies in contact. Surfaces get 1.0
+and each contact's end-effector link gets μ·friction_scale, so each expected contact pair has exactly the
+solution's μ (times `friction_scale`, 1 unless a test asks otherwise). Other robot links keep 1.0 (their
+contacts are unexpected anyway). Restitution, rolling and spinning friction are zero; PyBullet's implicit
+cone friction is enabled (Coulomb's cone, not a pyramid), so no friction inflation takes place.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from solvers.robot import LIMB_NAMES, RobotModel
+from solvers.solution import Solution
+
+GROUND_TOL = 1e-6  # [m] |target z| below this, with Nz = +z, is "on the ground"
+SLAB_THICKNESS = 0.02  # [m]
+SLAB_MARGIN = 0.05  # [m] slab half extent beyond the patch half-width (hands: beyond 0)
+
+
+@dataclass(frozen=True)
+class Surface:
+    """One static surface. Attributes: name; point on the top face [m]; frame rows Nx, Ny, Nz (world);
+    half extents along Nx, Ny [m] (inf for the ground plane); limbs in contact with it."""
+
+    name: str
+    kind: str  # "ground" or "slab"
+    point: tuple[float, float, float]
+    frame: tuple[tuple[float, float, float], ...]
+    half_extents: tuple[float, float]
+    limbs: tuple[str, ...]
+
+    def to_dict(self) -> dict[str, object]:
+        return {
+            "name": self.name,
+            "kind": self.kind,
+            "point": list(self.point),
+            "frame": [list(r) for r in self.frame],
+            "half_extents": list(self.half_extents),
+            "limbs": list(self.limbs),
+        }
+
+
+def on_ground(target: np.ndarray, frame: np.ndarray) -> bool:
+    return abs(float(target[2])) <= GROUND_TOL and float(frame[2] @ np.array([0.0, 0.0, 1.0])) > 1 - 1e-9
+
+
+def scene_surfaces(sol: Solution, robot: RobotModel) -> list[Surface]:
+    """The ground and the contact slabs of `sol` (see the module docstring)."""
+    ground_limbs, slabs = [], []
+    for name in LIMB_NAMES:
+        ls = sol.limbs[name]
+        if ls.mode != "contact":
+            continue
+        target, frame = np.asarray(ls.target, dtype=float), np.asarray(ls.surface_frame, dtype=float)
+        if on_ground(target, frame):
+            ground_limbs.append(name)
+            continue
+        half = robot.limbs[name].patch_half_width + SLAB_MARGIN
+        slabs.append(
+            Surface(
+                f"{name}_surface",
+                "slab",
+                tuple(map(float, target)),
+                tuple(tuple(map(float, r)) for r in frame),
+                (half, half),
+                (name,),
+            )
+        )
+    out = []
+    lowest = min(
+        (float(sol.limbs[n].target[2]) for n in LIMB_NAMES if sol.limbs[n].mode == "contact"), default=0.0
+    )
+    if ground_limbs or lowest >= -GROUND_TOL:
+        eye = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+        out.append(
+            Surface(
+                "ground", "ground", (0.0, 0.0, 0.0), eye, (float("inf"), float("inf")), tuple(ground_limbs)
+            )
+        )
+    return out + slabs
+
+
+def create_scene(pb: object, client: int, surfaces: list[Surface]) -> dict[str, int]:
+    """Create the surfaces as static bodies in a PyBullet client; returns surface name → body id."""
+    from scipy.spatial.transform import Rotation
+
+    ids: dict[str, int] = {}
+    for s in surfaces:
+        frame = np.asarray(s.frame, dtype=float)
+        quat = Rotation.from_matrix(frame.T).as_quat().tolist()  # columns Nx, Ny, Nz
+        if s.kind == "ground":
+            col = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=client)
+            vis = pb.createVisualShape(
+                pb.GEOM_BOX,
+                halfExtents=[2.0, 2.0, 0.001],
+                rgbaColor=[0.85, 0.85, 0.8, 1.0],
+                physicsClientId=client,
+            )
+            body = pb.createMultiBody(
+                0.0, col, vis, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0], physicsClientId=client
+            )
+        else:
+            half = [s.half_extents[0], s.half_extents[1], SLAB_THICKNESS / 2]
+            centre = np.asarray(s.point) - frame[2] * SLAB_THICKNESS / 2
+            col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=client)
+            vis = pb.createVisualShape(
+                pb.GEOM_BOX, halfExtents=half, rgbaColor=[0.6, 0.75, 0.6, 1.0], physicsClientId=client
+            )
+            body = pb.createMultiBody(0.0, col, vis, centre.tolist(), quat, physicsClientId=client)
+        pb.changeDynamics(
+            body,
+            -1,
+            lateralFriction=1.0,
+            restitution=0.0,
+            rollingFriction=0.0,
+            spinningFriction=0.0,
+            physicsClientId=client,
+        )
+        ids[s.name] = body
+    return ids
