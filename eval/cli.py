@@ -133,6 +133,58 @@ def demo(out: Annotated[Path, typer.Option(help="output folder")] = Path("out"),
         _fail(f"solver failed on {failed}", code=1)
 
 
+@app.command()
+def verify(
+    task: Annotated[str | None, typer.Option(help="canonical task to solve and verify, or 'all'")] = None,
+    solution: Annotated[Path | None, typer.Option(help="solution JSON to verify")] = None,
+    variant: Annotated[str, typer.Option(help="variant used with --task")] = "III",
+    seed: Annotated[int, typer.Option(help="seed of the random start with --task")] = 0,
+    duration: Annotated[float, typer.Option(help="simulated time [s]")] = 2.0,
+    friction_scale: Annotated[float, typer.Option(help="scale the scene's friction (1 = the task's μ)")] = 1.0,
+    no_feedforward: Annotated[bool, typer.Option("--no-feedforward", help="PD only (a negative control)")] = False,
+    json_out: Annotated[Path | None, typer.Option("--json", help="write the report JSON here")] = None,
+    image: Annotated[Path | None, typer.Option(help="offscreen render (PNG) of the final state")] = None,
+    gui: Annotated[bool, typer.Option(help="open PyBullet's GUI (needs a display)")] = False,
+) -> None:
+    """Check in PyBullet that a posture holds statically; exit 0 only when every criterion passes."""
+    import os
+
+    from eval.verify import format_report_table, verify_solution
+
+    if (task is None) == (solution is None):
+        _fail("give exactly one of --task NAME|all or --solution FILE")
+    if gui and not os.environ.get("DISPLAY"):
+        _fail("--gui needs a display (DISPLAY is not set); use --image for an offscreen render")
+    if duration <= 0 or friction_scale <= 0:
+        _fail("--duration and --friction-scale must be positive")
+    if solution is not None:
+        sols = {"solution": Solution.from_json(solution)}
+    else:
+        names = canonical_task_names() if task == "all" else [str(task)]
+        sols = {}
+        for name in names:
+            sol = PostureProblem(coman(), canonical_task(name), variant=variant).solve(seed=seed)  # type: ignore[arg-type]
+            if not sol.success:
+                _fail(f"solver failed on {name}: {sol.status}", code=1)
+            sols[name] = sol
+    reports = {}
+    for name, sol in sols.items():
+        img = image
+        if image is not None and len(sols) > 1:
+            img = image.with_name(f"{image.stem}_{name}{image.suffix or '.png'}")
+        reports[sol.task if name == "solution" else name] = verify_solution(
+            sol, duration_s=duration, feedforward=not no_feedforward, friction_scale=friction_scale,
+            image=img, gui=gui)
+    typer.echo(format_report_table(reports))
+    if json_out is not None:
+        payload = ({k: r.to_dict() for k, r in reports.items()} if len(reports) > 1
+                   else next(iter(reports.values())).to_dict())
+        write_text_atomic(json_out, json.dumps(payload, indent=2))
+    failed = {k: r.failed for k, r in reports.items() if not r.passed}
+    if failed:
+        _fail("posture does not hold: " + "; ".join(f"{k}: {', '.join(v)}" for k, v in failed.items()), code=1)
+
+
 @bench_app.command("solve")
 def bench_solve(
     variant: Annotated[str, typer.Option(help="I, II or III")] = "II",

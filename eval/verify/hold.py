@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from eval.verify._pybullet import connect, load_pybullet
 from eval.verify.angles import Posture
 from eval.verify.scene import Surface, create_scene
 from eval.verify.urdf import end_link_name, joint_names, write_urdf
@@ -99,9 +100,9 @@ def simulate_hold(
     ignore_collisions: tuple[tuple[str, str], ...] = (),
 ) -> dict[str, Any]:
     """Run the hold test; returns the raw measurements (see `eval.verify.report` for the criteria)."""
-    import pybullet as pb
+    pb = load_pybullet()
 
-    client = pb.connect(pb.GUI if gui else pb.DIRECT)
+    client = connect(gui)
     if client < 0:
         raise RuntimeError("cannot connect to PyBullet")
     t_wall = time.perf_counter()
@@ -311,7 +312,7 @@ def _render(pb: Any, client: int, sol: Solution, path: Path, size: tuple[int, in
 
     target = sol.com.tolist()
     target[2] = max(target[2] * 0.8, 0.2)
-    view = pb.computeViewMatrixFromYawPitchRoll(target, 2.0, 140.0, -20.0, 0.0, 2, physicsClientId=client)
+    view = pb.computeViewMatrixFromYawPitchRoll(target, 1.5, 140.0, -20.0, 0.0, 2, physicsClientId=client)
     proj = pb.computeProjectionMatrixFOV(45.0, size[0] / size[1], 0.05, 10.0, physicsClientId=client)
     _, _, rgba, _, _ = pb.getCameraImage(
         size[0], size[1], view, proj, renderer=pb.ER_TINY_RENDERER, physicsClientId=client
@@ -332,9 +333,9 @@ def _render(pb: Any, client: int, sol: Solution, path: Path, size: tuple[int, in
 def pybullet_joint_positions(post: Posture, robot: RobotModel) -> dict[str, np.ndarray]:
     """Place the URDF at `post` in a fresh DIRECT client (no simulation step) and read back, per limb, the
     world positions [m] of the root, middle and end joints from PyBullet's forward kinematics."""
-    import pybullet as pb
+    pb = load_pybullet()
 
-    client = pb.connect(pb.DIRECT)
+    client = connect()
     try:
         urdf = write_urdf(robot, post.hand_offsets)
         quat = Rotation.from_matrix(post.base_rotation).as_quat().tolist()

@@ -75,3 +75,15 @@ def test_solver_failure_exits_1(tmp_path):
     out = run("solve", "--task-file", str(path), "--variant", "II")
     assert out.returncode == 1, out.stdout + out.stderr
     assert "solver failed" in out.stderr
+
+
+def test_verify_solution_file_exit_codes(tmp_path):
+    sol_path, report = tmp_path / "sol.json", tmp_path / "report.json"
+    assert run("solve", "--task", "quadruped_sym", "--variant", "III", "--json", str(sol_path)).returncode == 0
+    ok = run("verify", "--solution", str(sol_path), "--json", str(report), "--duration", "1.0")
+    assert ok.returncode == 0, ok.stdout + ok.stderr
+    assert ok.stdout.startswith("task"), "stdout must hold only the table (no PyBullet banner)"
+    assert json.loads(report.read_text())["passed"] is True
+    bad = run("verify", "--solution", str(sol_path), "--no-feedforward", "--duration", "1.0")
+    assert bad.returncode == 1 and "pd_share" in bad.stderr
+    assert run("verify").returncode == 2
