@@ -38,8 +38,6 @@ class TaskBench:
         ok = np.asarray(self.successes)
         objs = np.asarray(self.objectives)[ok]
         best = float(objs.min()) if objs.size else float("nan")
-        reach = float(np.mean(np.abs(np.asarray(self.objectives) - best) <= SAME_OBJECTIVE_TOL) * 1.0
-                      if objs.size else 0.0)
         reach = float(np.mean(ok & (np.abs(np.asarray(self.objectives) - best) <= SAME_OBJECTIVE_TOL)))
         return {"task": self.task, "variant": self.variant, "trials": self.trials,
                 "median_ms": float(np.median(t)), "p90_ms": float(np.percentile(t, 90)),

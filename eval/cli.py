@@ -15,6 +15,7 @@ import typer
 
 from solvers import (
     MolEnvError,
+    ObjectiveWeights,
     PostureProblem,
     Solution,
     Task,
@@ -22,8 +23,8 @@ from solvers import (
     canonical_task_names,
     coman,
 )
+from solvers.atomic import write_text_atomic
 from solvers.errors import InvalidTaskError
-from solvers.solution import write_text_atomic
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Molecule-inspired multi-contact posture planning for humanoids.")
@@ -34,6 +35,18 @@ app.add_typer(bench_app, name="bench")
 def _fail(message: str, code: int = 2) -> None:
     typer.echo(f"error: {message}", err=True)
     raise typer.Exit(code)
+
+
+QTau = Annotated[float, typer.Option("--q-tau", help="weight of the joint-torque term (eq. 8)")]
+QF = Annotated[float, typer.Option("--q-f", help="weight of the contact-force term")]
+QLin = Annotated[float, typer.Option("--q-lin", help="weight of the linear terms (base height, β)")]
+Beta = Annotated[float, typer.Option("--beta", help="β of the limb-orientation term")]
+
+
+def _weights(q_tau: float, q_f: float, q_lin: float, beta: float) -> ObjectiveWeights:
+    if min(q_tau, q_f, q_lin, beta) < 0:
+        _fail("objective weights must be >= 0")
+    return ObjectiveWeights(torque=q_tau, force=q_f, linear=q_lin, beta=beta)
 
 
 def _load_task(task: str | None, task_file: Path | None) -> Task:
@@ -84,10 +97,15 @@ def solve(
     friction: Annotated[str, typer.Option(help="inscribed (physical) or paper (eq. 14)")] = "inscribed",
     json_out: Annotated[Path | None, typer.Option("--json", help="write the solution JSON here")] = None,
     plot: Annotated[Path | None, typer.Option(help="write a PNG of the posture here")] = None,
+    q_tau: QTau = 1.0,
+    q_f: QF = 0.0,
+    q_lin: QLin = 1.0,
+    beta: Beta = 0.01,
 ) -> None:
     """Solve one task from a random start."""
     t = _load_task(task, task_file)
-    problem = PostureProblem(coman(), t, variant=variant, friction=friction)  # type: ignore[arg-type]
+    problem = PostureProblem(coman(), t, variant=variant, friction=friction,  # type: ignore[arg-type]
+                             weights=_weights(q_tau, q_f, q_lin, beta))
     sol = problem.solve(seed=seed)
     if json_out is not None:
         sol.to_json(json_out)
@@ -114,8 +132,12 @@ def plot(solution: Annotated[Path, typer.Argument(help="solution JSON")],
 @app.command()
 def demo(out: Annotated[Path, typer.Option(help="output folder")] = Path("out"),
          variant: Annotated[str, typer.Option(help="I, II or III")] = "III",
-         seed: Annotated[int, typer.Option()] = 0) -> None:
-    """Solve the six canonical tasks; write OUT/postures.png and OUT/solutions/<task>.json."""
+         seed: Annotated[int, typer.Option()] = 0,
+         verify: Annotated[bool, typer.Option(help="also run the PyBullet hold test")] = True) -> None:
+    """Solve the six canonical tasks and check them in PyBullet.
+
+    Writes OUT/postures.png, OUT/solutions/<task>.json and (with --verify) OUT/verify.json.
+    """
     from eval.plot import plot_postures
 
     sols = {}
@@ -131,6 +153,15 @@ def demo(out: Annotated[Path, typer.Option(help="output folder")] = Path("out"),
     failed = [n for n, s in sols.items() if not s.success]
     if failed:
         _fail(f"solver failed on {failed}", code=1)
+    if verify:
+        from eval.verify import format_report_table, verify_solution
+
+        reports = {n: verify_solution(s, r) for n, s in sols.items()}
+        typer.echo(format_report_table(reports))
+        write_text_atomic(out / "verify.json", json.dumps({n: rep.to_dict() for n, rep in reports.items()}, indent=2))
+        typer.echo(f"wrote {out / 'verify.json'}")
+        if not all(rep.passed for rep in reports.values()):
+            _fail("some postures do not hold: " + ", ".join(n for n, rep in reports.items() if not rep.passed), 1)
 
 
 @app.command()
@@ -192,19 +223,25 @@ def bench_solve(
     task: Annotated[list[str] | None, typer.Option(help="tasks (default: all six)")] = None,
     friction: Annotated[str, typer.Option(help="inscribed or paper")] = "inscribed",
     json_out: Annotated[Path | None, typer.Option("--json", help="write results JSON here")] = None,
+    q_tau: QTau = 1.0,
+    q_f: QF = 0.0,
+    q_lin: QLin = 1.0,
+    beta: Beta = 0.01,
 ) -> None:
     """Per task: median/p90 solve time, median iterations, success rate, share reaching the best optimum."""
     from eval.bench import bench_task, format_bench_table, machine_info
 
     names = task or canonical_task_names()
-    rows = [bench_task(coman(), canonical_task(n), variant, trials, friction=friction).summary()  # type: ignore[arg-type]
-            for n in names]
+    weights = _weights(q_tau, q_f, q_lin, beta)
+    rows = [bench_task(coman(), canonical_task(n), variant, trials, friction=friction,  # type: ignore[arg-type]
+                       weights=weights).summary() for n in names]
     allt = np.array([r["median_ms"] for r in rows])
     typer.echo(format_bench_table(rows))
     typer.echo(f"median over tasks of the per-task medians: {np.median(allt):.1f} ms")
     if json_out is not None:
         write_text_atomic(json_out, json.dumps({"schema": "mol_env.bench_solve/1", "variant": variant,
                                                 "trials": trials, "friction": friction,
+                                                "weights": weights.to_dict(),
                                                 "machine": machine_info(), "tasks": rows}, indent=2))
 
 

@@ -33,6 +33,7 @@ from eval.verify._pybullet import connect, load_pybullet
 from eval.verify.angles import Posture
 from eval.verify.scene import Surface, create_scene
 from eval.verify.urdf import end_link_name, joint_names, write_urdf
+from solvers.atomic import atomic_path
 from solvers.robot import LIMB_NAMES, RobotModel
 from solvers.solution import Solution
 
@@ -305,9 +306,6 @@ def simulate_hold(
 
 def _render(pb: Any, client: int, sol: Solution, path: Path, size: tuple[int, int] = (640, 480)) -> None:
     """Offscreen TinyRenderer picture of the current state, written as PNG (atomically)."""
-    import os
-    import tempfile
-
     from matplotlib import image as mpimg
 
     target = sol.com.tolist()
@@ -318,16 +316,8 @@ def _render(pb: Any, client: int, sol: Solution, path: Path, size: tuple[int, in
         size[0], size[1], view, proj, renderer=pb.ER_TINY_RENDERER, physicsClientId=client
     )
     rgb = np.asarray(rgba, dtype=np.uint8).reshape(size[1], size[0], 4)[:, :, :3]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".png")
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         mpimg.imsave(tmp, rgb, format="png")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def pybullet_joint_positions(post: Posture, robot: RobotModel) -> dict[str, np.ndarray]:

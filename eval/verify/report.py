@@ -9,7 +9,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from solvers.solution import write_text_atomic
+from solvers.atomic import write_text_atomic
 
 REPORT_SCHEMA = "mol_env.verify/1"
 

@@ -47,8 +47,8 @@ from pathlib import Path
 
 import numpy as np
 
+from solvers.atomic import write_text_atomic
 from solvers.robot import LIMB_NAMES, Limb, RobotModel
-from solvers.solution import write_text_atomic
 
 DUMMY_MASS = 0.01  # [kg] mass of each intermediate / end-effector link
 DUMMY_INERTIA = 1e-4  # [kg·m²] isotropic inertia of the root intermediate links and the hand links
