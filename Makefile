@@ -6,7 +6,7 @@ PIP    := $(PY) -m pip
 STAMP  := $(VENV)/.installed
 DEVSTAMP := $(VENV)/.installed-dev
 
-.PHONY: install dev demo test lint bench clean
+.PHONY: install dev rl demo test lint bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -21,6 +21,12 @@ $(DEVSTAMP): pyproject.toml $(STAMP)
 	touch $@
 
 install: $(STAMP)
+
+# The RL stack (gymnasium, torch, stable-baselines3). torch's CPU build 2.13.0 is installed first, by exact
+# version, so that the range in pyproject.toml is already satisfied and pip never pulls a CUDA build.
+rl: $(STAMP)
+	$(PIP) install --quiet torch==2.13.0
+	$(PIP) install --quiet -e '.[rl]'
 
 dev: $(DEVSTAMP)
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -65,18 +65,23 @@ class HoldSettings:
     settle_s: float = 0.01
 
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "dt": self.dt,
-            "kp": self.kp,
-            "kd": self.kd,
-            "ankle_kp": self.ankle_kp,
-            "ankle_kd": self.ankle_kd,
-            "window": self.window,
-            "sample_every": self.sample_every,
-            "solver_iterations": self.solver_iterations,
-            "joint_limits": self.joint_limits,
-            "settle_s": self.settle_s,
-        }
+        return asdict(self)
+
+
+def _load_robot(pb: Any, client: int, robot: RobotModel, post: Posture) -> tuple[Path, int, np.ndarray]:
+    """Load the robot's URDF with its base link frame at the posture's base pose.
+
+    Returns (URDF path, body id, the base link's CoM in its own frame [m]). PyBullet places a body by its base
+    *inertial* frame, so the pose is corrected by the base CoM offset after loading.
+    """
+    urdf = write_urdf(robot, post.hand_offsets)
+    quat = Rotation.from_matrix(post.base_rotation).as_quat().tolist()
+    body = pb.loadURDF(str(urdf), post.base_position.tolist(), quat, useFixedBase=False,
+                       flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client)
+    local_com = np.asarray(pb.getDynamicsInfo(body, -1, physicsClientId=client)[3])
+    com0 = post.base_position + post.base_rotation @ local_com
+    pb.resetBasePositionAndOrientation(body, com0.tolist(), quat, physicsClientId=client)
+    return urdf, body, local_com
 
 
 def _angle_between(Ra: np.ndarray, Rb: np.ndarray) -> float:
@@ -119,20 +124,7 @@ def simulate_hold(
             physicsClientId=client,
         )
         scene_ids = create_scene(pb, client, surfaces)
-        urdf = write_urdf(robot, post.hand_offsets)
-        quat = Rotation.from_matrix(post.base_rotation).as_quat().tolist()
-        body = pb.loadURDF(
-            str(urdf),
-            post.base_position.tolist(),
-            quat,
-            useFixedBase=False,
-            flags=pb.URDF_USE_INERTIA_FROM_FILE,
-            physicsClientId=client,
-        )
-        # PyBullet's base pose is that of the base's inertial frame: move it so the link frame sits at b
-        local_com = np.asarray(pb.getDynamicsInfo(body, -1, physicsClientId=client)[3])
-        com0 = post.base_position + post.base_rotation @ local_com
-        pb.resetBasePositionAndOrientation(body, com0.tolist(), quat, physicsClientId=client)
+        urdf, body, local_com = _load_robot(pb, client, robot, post)
         index = {
             pb.getJointInfo(body, j, physicsClientId=client)[1].decode(): j
             for j in range(pb.getNumJoints(body, physicsClientId=client))
@@ -327,20 +319,7 @@ def pybullet_joint_positions(post: Posture, robot: RobotModel) -> dict[str, np.n
 
     client = connect()
     try:
-        urdf = write_urdf(robot, post.hand_offsets)
-        quat = Rotation.from_matrix(post.base_rotation).as_quat().tolist()
-        body = pb.loadURDF(
-            str(urdf),
-            post.base_position.tolist(),
-            quat,
-            useFixedBase=False,
-            flags=pb.URDF_USE_INERTIA_FROM_FILE,
-            physicsClientId=client,
-        )
-        local_com = np.asarray(pb.getDynamicsInfo(body, -1, physicsClientId=client)[3])
-        pb.resetBasePositionAndOrientation(
-            body, (post.base_position + post.base_rotation @ local_com).tolist(), quat, physicsClientId=client
-        )
+        _, body, _ = _load_robot(pb, client, robot, post)
         n_joints = pb.getNumJoints(body, physicsClientId=client)
         info = [pb.getJointInfo(body, j, physicsClientId=client) for j in range(n_joints)]
         index = {i[1].decode(): i[0] for i in info}
