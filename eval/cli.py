@@ -120,12 +120,20 @@ def solve(
 
 
 @app.command()
-def plot(solution: Annotated[Path, typer.Argument(help="solution JSON")],
-         out: Annotated[Path, typer.Argument(help="PNG to write")]) -> None:
-    """Draw a solution file as a 3D stick figure."""
-    from eval.plot import plot_posture
+def plot(files: Annotated[list[Path], typer.Argument(help="solution JSON file(s), then the PNG to write")]) -> None:
+    """Draw solution files as 3D stick figures: one file gives one figure, several give a grid."""
+    from eval.plot import plot_posture, plot_postures
 
-    plot_posture(Solution.from_json(solution), out)
+    if len(files) < 2:
+        _fail("usage: mol-env plot SOLUTION.json [MORE.json ...] OUT.png")
+    *inputs, out = files
+    if out.suffix.lower() == ".json":
+        _fail(f"the last argument is the image to write, got {out}")
+    sols = [Solution.from_json(f) for f in inputs]
+    if len(sols) == 1:
+        plot_posture(sols[0], out)
+    else:
+        plot_postures({f"{f.stem}: {s.task}": s for f, s in zip(inputs, sols, strict=True)}, out)
     typer.echo(f"wrote {out}")
 
 

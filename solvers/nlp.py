@@ -222,8 +222,8 @@ def build_posture_nlp(robot: RobotModel, task: Task, *, joint_limits: bool,
                  + ca.cross(L1 * x1 + L2 * x2, F) + T)
             f_tau += ca.sumsqr(t1) + ca.sumsqr(t2)
             if torque_limits:
-                lim = (limb.torque_limit / (robot.weight * H)) ** 2
-                G.between(f"{n}.torque_limit", ca.vertcat(ca.sumsqr(t1), ca.sumsqr(t2)), -math.inf, lim)
+                lim2 = (limb.torque_limit / (robot.weight * H)) ** 2  # scaled to 1 so the tolerance is relative
+                G.between(f"{n}.torque_limit", ca.vertcat(ca.sumsqr(t1), ca.sumsqr(t2)) / lim2, -math.inf, 1.0)
 
         if joint_limits:
             y1, z1 = v(f"{n}.y1"), v(f"{n}.z1")

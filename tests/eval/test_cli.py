@@ -34,6 +34,9 @@ def test_task_json_is_a_valid_task_file_and_solves(tmp_path):
     assert png.stat().st_size > 10_000
     again = tmp_path / "again.png"
     assert run("plot", str(sol_path), str(again)).returncode == 0 and again.exists()
+    grid = tmp_path / "grid.png"
+    assert run("plot", str(sol_path), str(sol_path), str(grid)).returncode == 0 and grid.exists()
+    assert run("plot", str(sol_path)).returncode == 2
 
 
 def test_robot_json():
@@ -87,3 +90,17 @@ def test_verify_solution_file_exit_codes(tmp_path):
     bad = run("verify", "--solution", str(sol_path), "--no-feedforward", "--duration", "1.0")
     assert bad.returncode == 1 and "pd_share" in bad.stderr
     assert run("verify").returncode == 2
+
+
+def test_verify_inconsistent_solution_file_exits_2(tmp_path):
+    sol_path = tmp_path / "sol.json"
+    assert run("solve", "--task", "standing", "--variant", "II", "--json", str(sol_path)).returncode == 0
+    data = json.loads(sol_path.read_text())
+    data["limbs"]["rleg"]["joints"][1][2] += 0.05  # the thigh is now 5 cm too long for the robot
+    sol_path.write_text(json.dumps(data))
+    out = run("verify", "--solution", str(sol_path))
+    assert out.returncode == 2 and "segment" in out.stderr, out.stderr
+    wrong = tmp_path / "wrong.json"
+    wrong.write_text(json.dumps({"schema": "something/else"}))
+    out = run("verify", "--solution", str(wrong))
+    assert out.returncode == 2 and "schema" in out.stderr

@@ -96,3 +96,19 @@ def test_free_limbs_carry_no_force(solutions):
     sol = solutions[("standing", "III")]
     assert np.allclose(sol.limbs["rarm"].force, 0.0) and np.allclose(sol.limbs["larm"].force, 0.0)
     assert Task("x", {"lleg": contact((0, 0, 0))}).limbs["rleg"] == FREE
+
+
+def test_torque_limits_bind_when_set_low(robot):
+    """With 70 % of the unconstrained peak as limit, every joint keeps |t| <= limit and the bound is active."""
+    from dataclasses import replace
+
+    task = canonical_task("quadruped_sym")
+    free = PostureProblem(robot, task, variant="II").solve(seed=0)
+    peak = max(float(np.linalg.norm(t)) for limb in free.limbs.values() for t in limb.joint_torques)
+    limit = 0.7 * peak
+    weak = robot.with_changes(limbs={n: replace(lb, torque_limit=limit) for n, lb in robot.limbs.items()})
+    sol = PostureProblem(weak, task, variant="II", torque_limits=True).solve(seed=0)
+    assert sol.success, sol.status
+    worst = max(float(np.linalg.norm(t)) for limb in sol.limbs.values() for t in limb.joint_torques)
+    assert worst <= limit * (1 + 1e-5)
+    assert worst == pytest.approx(limit, rel=1e-3), "the limit should be active"
