@@ -73,7 +73,7 @@ def vector_from_solution(nlp: PostureNLP, robot: RobotModel, sol: Solution) -> n
         if f"{n}.F" in V:
             V.put(x, f"{n}.F", ls.force / W)
         if f"{n}.T" in V and ls.surface_frame is not None:
-            V.put(x, f"{n}.T", ls.surface_frame[:2] @ ls.contact_torque / (W * H))
+            V.put(x, f"{n}.T", ls.surface_frame @ ls.contact_torque / (W * H))
         if f"{n}.t1" in V:
             V.put(x, f"{n}.t1", ls.joint_torques[0] / (W * H))
             V.put(x, f"{n}.t2", ls.joint_torques[1] / (W * H))

@@ -7,7 +7,7 @@ forces by the body weight M g and torques by M g H. Decision variables (blocks o
     e1, e2, e3 (3 each)      torso frame (rows of R_world←torso transposed: e_i in world coordinates)
     <limb>.x1, <limb>.x2     unit segment vectors
     <limb>.F (3)             contact force of the environment on the robot, contact limbs only
-    <limb>.T (2)             contact torque along Nx, Ny (patch contacts only; no torsional friction used)
+    <limb>.T (3)             contact torque along Nx, Ny, Nz (patch contacts only)
     <limb>.t1, <limb>.t2     Cartesian joint torques, parent on child (only when the torque weight is > 0)
     <limb>.y1, <limb>.z1     middle-joint axis and third axis of the upper-segment frame (joint limits only)
 
@@ -24,7 +24,7 @@ import casadi as ca
 import numpy as np
 
 from solvers.layout import BlockLayout
-from solvers.robot import LIMB_NAMES, RobotModel
+from solvers.robot import LIMB_NAMES, Limb, RobotModel
 from solvers.tasks import Task
 
 Variant = Literal["I", "II", "III"]
@@ -136,7 +136,7 @@ def build_posture_nlp(robot: RobotModel, task: Task, *, joint_limits: bool,
         if modes[n] == "contact":
             V.add(f"{n}.F", 3)
             if ctype[n] == "patch":
-                V.add(f"{n}.T", 2)
+                V.add(f"{n}.T", 3)
         if has_torques:
             V.add(f"{n}.t1", 3)
             V.add(f"{n}.t2", 3)
@@ -201,10 +201,12 @@ def build_posture_nlp(robot: RobotModel, task: Task, *, joint_limits: bool,
                                               mu * fn - ca.dot(F, ny), mu * fn + ca.dot(F, ny)))  # eq. 14
             if ctype[n] == "patch":
                 Tl = v(f"{n}.T")
-                T = Tl[0] * nx + Tl[1] * ny
-                half = limb.patch_half_width / math.sqrt(2.0) / H  # CoP square inscribed in the sole at any yaw
+                T = Tl[0] * nx + Tl[1] * ny + Tl[2] * nz
+                half = cop_half_width(limb) / H  # CoP square inscribed in the sole at any yaw
+                twist = torsion_coefficient(limb, 1.0) / H * mu  # |T·Nz| <= this · fn
                 G.geq(f"{n}.cop", ca.vertcat(half * fn - Tl[0], half * fn + Tl[0],
                                              half * fn - Tl[1], half * fn + Tl[1]))
+                G.geq(f"{n}.torsion", ca.vertcat(twist * fn - Tl[2], twist * fn + Tl[2]))
             # eq. 15 with a margin: the lower segment leaves the surface at >= min_surface_angle
             G.geq(f"{n}.in_front", -ca.dot(x2, nz), math.sin(limb.min_surface_angle))
             force_sum += F
@@ -240,9 +242,10 @@ def build_posture_nlp(robot: RobotModel, task: Task, *, joint_limits: bool,
     com = com_sum  # masses are normalised: Σ m̂ = 1
     G.eq("static.force", force_sum - up)  # eq. 12: Σ F = M g (upward), normalised
     moment = moment_sum - ca.cross(com, up)
-    if len(task.contacts()) == 1:
-        # One contact and no torsional friction: the force rows fix F = M g, so the vertical moment row is
-        # implied by them; a redundant equality makes the Jacobian rank-deficient and IPOPT's restoration fail.
+    if len(task.contacts()) == 1 and ctype[task.contacts()[0]] == "point":
+        # One point contact: the force rows fix F = M g ẑ, so the vertical moment row reads 0 = 0; a redundant
+        # equality makes the Jacobian rank-deficient and IPOPT's restoration fail. (A patch has a torsional
+        # moment variable, so its row is a genuine constraint, also on a tilted surface.)
         moment = moment[:2]
     G.eq("static.moment", moment)
 
@@ -261,6 +264,25 @@ def build_posture_nlp(robot: RobotModel, task: Task, *, joint_limits: bool,
     return PostureNLP(w=w, p=p, f=f, g=g, lbg=np.array(G.lb), ubg=np.array(G.ub), lbx=lbx, ubx=ubx,
                       variables=V, parameters=P, constraints=G.layout, joint_limits=joint_limits,
                       has_torques=has_torques, extra={"com": com})
+
+
+def cop_half_width(limb: Limb) -> float:
+    """Half-width [m] of the CoP square used for a patch: the square inscribed in the sole at any yaw."""
+    return limb.patch_half_width / math.sqrt(2.0)
+
+
+TORSION_FRACTION = 0.2
+
+
+def torsion_coefficient(limb: Limb, friction: float) -> float:
+    """Bound [m] on |T·Nz| / fn for a patch with (effective) friction `friction`.
+
+    A flat square sole of half-width w under uniform pressure resists a twist of about 0.77·μ·w·fn; the
+    pressure may sit at the CoP bound and share the friction budget with the tangential force, so we allow only
+    `TORSION_FRACTION` of μ times the CoP half-width — a conservative bound, there so that one patch contact
+    can balance the vertical moment on a tilted surface.
+    """
+    return TORSION_FRACTION * friction * cop_half_width(limb)
 
 
 def _in_frame(offset: np.ndarray | tuple[float, float, float], e1: ca.SX, e2: ca.SX, e3: ca.SX) -> ca.SX:

@@ -27,7 +27,9 @@ from solvers.nlp import (
     PostureNLP,
     Variant,
     build_posture_nlp,
+    cop_half_width,
     parameter_vector,
+    torsion_coefficient,
 )
 from solvers.robot import LIMB_NAMES, RobotModel
 from solvers.solution import LimbSolution, Solution
@@ -185,6 +187,7 @@ class PostureProblem:
         base = V.get(x, "b") * H
         E = np.stack([V.get(x, f"e{i}") for i in (1, 2, 3)])  # rows e1, e2, e3
         gvec = -UP * robot.gravity
+        mu_scale = 1.0 / math.sqrt(2.0) if self.friction == "inscribed" else 1.0
         limbs: dict[str, LimbSolution] = {}
         for n in LIMB_NAMES:
             limb, lt = robot.limbs[n], task.limbs[n]
@@ -193,7 +196,7 @@ class PostureProblem:
             mid = root + limb.upper.length * x1
             end = mid + limb.lower.length * x2
             force = V.get(x, f"{n}.F") * W if f"{n}.F" in V else np.zeros(3)
-            torque = (lt.frame[:2].T @ V.get(x, f"{n}.T")) * W * H if f"{n}.T" in V else np.zeros(3)
+            torque = (lt.frame.T @ V.get(x, f"{n}.T")) * W * H if f"{n}.T" in V else np.zeros(3)
             c1 = root + limb.upper.com_ratio * limb.upper.length * x1
             c2 = mid + limb.lower.com_ratio * limb.lower.length * x2
             if f"{n}.t1" in V:
@@ -212,7 +215,9 @@ class PostureProblem:
                 surface_frame=lt.frame if lt.mode == "contact" else None, friction=lt.friction,
                 contact_type=lt.contact_type,
                 patch_half_width=limb.patch_half_width if lt.contact_type == "patch" else 0.0,
-                cop_half_width=limb.patch_half_width / math.sqrt(2.0) if lt.contact_type == "patch" else 0.0)
+                cop_half_width=cop_half_width(limb) if lt.contact_type == "patch" else 0.0,
+                torsion_limit=(torsion_coefficient(limb, lt.friction * mu_scale)
+                               if lt.contact_type == "patch" else 0.0))
             if f"{n}.y1" in V:
                 y1 = V.get(x, f"{n}.y1")
                 ls.middle_axis = y1

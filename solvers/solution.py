@@ -32,6 +32,8 @@ class LimbSolution:
         joint_torques: 2x3, Cartesian torque the parent body exerts on the child at the root / middle joint.
         middle_axis: y1, the knee/elbow axis (variant I/III), else None.
         joint_angles: {"root_pitch", "root_roll", "root_yaw", "middle"} [rad] when middle_axis exists.
+        cop_half_width: the CoP stays within ±this along Nx and Ny [m] (patches).
+        torsion_limit: |contact_torque·Nz| <= torsion_limit · fn [m] (patches).
     """
 
     mode: str
@@ -46,6 +48,7 @@ class LimbSolution:
     contact_type: str | None = None
     patch_half_width: float = 0.0
     cop_half_width: float = 0.0
+    torsion_limit: float = 0.0
     middle_axis: np.ndarray | None = None
     joint_angles: dict[str, float] | None = None
     range_violations: dict[str, float] = field(default_factory=dict)
@@ -68,6 +71,7 @@ class LimbSolution:
             "surface_frame": None if self.surface_frame is None else self.surface_frame.tolist(),
             "friction": self.friction, "contact_type": self.contact_type,
             "patch_half_width": self.patch_half_width, "cop_half_width": self.cop_half_width,
+            "torsion_limit": self.torsion_limit,
         }
         if self.middle_axis is not None:
             out["middle_axis"] = self.middle_axis.tolist()
@@ -93,7 +97,8 @@ class LimbSolution:
             joint_torques=arr("joint_torques", (2, 3)), target=arr("target", (3,)),
             surface_frame=arr("surface_frame", (3, 3)), friction=d.get("friction"),
             contact_type=d.get("contact_type"), patch_half_width=float(d.get("patch_half_width", 0.0)),
-            cop_half_width=float(d.get("cop_half_width", 0.0)), middle_axis=arr("middle_axis", (3,)),
+            cop_half_width=float(d.get("cop_half_width", 0.0)), torsion_limit=float(d.get("torsion_limit", 0.0)),
+            middle_axis=arr("middle_axis", (3,)),
             joint_angles=d.get("joint_angles"), range_violations=dict(d.get("range_violations") or {}))
 
 

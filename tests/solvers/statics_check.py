@@ -54,8 +54,13 @@ def statics_failures(d: dict[str, Any], tol_force: float = 1e-3, tol_len: float 
                 h = L["cop_half_width"]
                 if h > L["patch_half_width"] / math.sqrt(2.0) + 1e-12:
                     out.append(f"{n}: CoP bound larger than the sole allows at any yaw")
-                if abs(T @ nx) > h * fn + slack or abs(T @ ny) > h * fn + slack or abs(T @ nz) > slack:
+                if abs(T @ nx) > h * fn + slack or abs(T @ ny) > h * fn + slack:
                     out.append(f"{n}: centre of pressure outside the sole")
+                # a flat square sole under uniform pressure resists at most ~0.77·μ·w·fn of twist
+                if L["torsion_limit"] > 0.77 * mu * L["patch_half_width"]:
+                    out.append(f"{n}: torsion bound larger than a sole of this size can give")
+                if abs(T @ nz) > L["torsion_limit"] * fn + slack:
+                    out.append(f"{n}: twisting moment beyond the torsion bound")
             elif np.linalg.norm(T) > 1e-9:
                 out.append(f"{n}: contact torque at a point contact")
             if (J[2] - J[1]) @ nz > tol_len:

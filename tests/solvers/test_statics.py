@@ -67,3 +67,26 @@ def test_solution_file_round_trip(tmp_path, solutions):
     sol.to_json(path)
     assert Solution.from_json(path).to_dict() == json.loads(path.read_text())
     assert not list(tmp_path.glob(".*tmp")), "temporary file left behind"
+
+
+@pytest.mark.parametrize("tilt_deg", [10.0, 20.0])
+@pytest.mark.parametrize("variant", ["II", "III"])
+def test_single_patch_on_a_tilted_surface_balances_every_moment(robot, tilt_deg, variant):
+    """One foot on a ramp: the vertical moment is a real constraint there (it is 0 = 0 only on flat ground)."""
+    from solvers import PostureProblem, Task, contact
+
+    a = np.radians(tilt_deg)
+    task = Task("ramp", {"lleg": contact((0.0, 0.073, 0.0), normal=(np.sin(a), 0.0, np.cos(a)), friction=0.8,
+                                         contact_type="patch")})
+    sol = PostureProblem(robot, task, variant=variant).solve(seed=1)
+    assert sol.success, sol.status
+    assert statics_failures(json.loads(sol.to_json())) == []
+
+
+def test_statics_check_catches_twist_beyond_the_bound(solutions):
+    data = json.loads(solutions[("standing", "III")].to_json())
+    leg = data["limbs"]["rleg"]
+    nz = np.asarray(leg["surface_frame"][2])
+    fn = np.asarray(leg["force"]) @ nz
+    leg["contact_torque"] = (np.asarray(leg["contact_torque"]) + 2 * leg["torsion_limit"] * fn * nz).tolist()
+    assert any("twisting moment" in f for f in statics_failures(data))
