@@ -6,6 +6,7 @@ Exit codes: 0 success, 1 the solver (or verifier) reports failure, 2 bad input.
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -24,7 +25,6 @@ from solvers import (
     coman,
 )
 from solvers.atomic import write_text_atomic
-from solvers.errors import InvalidTaskError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Molecule-inspired multi-contact posture planning for humanoids.")
@@ -44,8 +44,8 @@ Beta = Annotated[float, typer.Option("--beta", help="β of the limb-orientation 
 
 
 def _weights(q_tau: float, q_f: float, q_lin: float, beta: float) -> ObjectiveWeights:
-    if min(q_tau, q_f, q_lin, beta) < 0:
-        _fail("objective weights must be >= 0")
+    if not all(math.isfinite(w) and w >= 0 for w in (q_tau, q_f, q_lin, beta)):
+        _fail("objective weights must be finite and >= 0")
     return ObjectiveWeights(torque=q_tau, force=q_f, linear=q_lin, beta=beta)
 
 
@@ -93,7 +93,7 @@ def solve(
     task: Annotated[str | None, typer.Option(help="canonical task name (see `mol-env tasks`)")] = None,
     task_file: Annotated[Path | None, typer.Option(help="task JSON file")] = None,
     variant: Annotated[str, typer.Option(help="I, II or III")] = "III",
-    seed: Annotated[int, typer.Option(help="seed of the random start")] = 0,
+    seed: Annotated[int, typer.Option(min=0, help="seed of the random start")] = 0,
     friction: Annotated[str, typer.Option(help="inscribed (physical) or paper (eq. 14)")] = "inscribed",
     json_out: Annotated[Path | None, typer.Option("--json", help="write the solution JSON here")] = None,
     plot: Annotated[Path | None, typer.Option(help="write a PNG of the posture here")] = None,
@@ -140,7 +140,7 @@ def plot(files: Annotated[list[Path], typer.Argument(help="solution JSON file(s)
 @app.command()
 def demo(out: Annotated[Path, typer.Option(help="output folder")] = Path("out"),
          variant: Annotated[str, typer.Option(help="I, II or III")] = "III",
-         seed: Annotated[int, typer.Option()] = 0,
+         seed: Annotated[int, typer.Option(min=0)] = 0,
          verify: Annotated[bool, typer.Option(help="also run the PyBullet hold test")] = True) -> None:
     """Solve the six canonical tasks and check them in PyBullet.
 
@@ -177,7 +177,7 @@ def verify(
     task: Annotated[str | None, typer.Option(help="canonical task to solve and verify, or 'all'")] = None,
     solution: Annotated[Path | None, typer.Option(help="solution JSON to verify")] = None,
     variant: Annotated[str, typer.Option(help="variant used with --task")] = "III",
-    seed: Annotated[int, typer.Option(help="seed of the random start with --task")] = 0,
+    seed: Annotated[int, typer.Option(min=0, help="seed of the random start with --task")] = 0,
     duration: Annotated[float, typer.Option(help="simulated time [s]")] = 2.0,
     friction_scale: Annotated[float, typer.Option(help="scale the scene's friction (1 = the task's μ)")] = 1.0,
     no_feedforward: Annotated[bool, typer.Option("--no-feedforward", help="PD only (a negative control)")] = False,
@@ -194,8 +194,8 @@ def verify(
         _fail("give exactly one of --task NAME|all or --solution FILE")
     if gui and not os.environ.get("DISPLAY"):
         _fail("--gui needs a display (DISPLAY is not set); use --image for an offscreen render")
-    if duration <= 0 or friction_scale <= 0:
-        _fail("--duration and --friction-scale must be positive")
+    if not all(math.isfinite(x) and x > 0 for x in (duration, friction_scale)):
+        _fail("--duration and --friction-scale must be finite and positive")
     if solution is not None:
         sols = {"solution": Solution.from_json(solution)}
     else:
@@ -256,8 +256,11 @@ def bench_solve(
 def main() -> None:
     try:
         app()
-    except (MolEnvError, InvalidTaskError) as exc:
+    except MolEnvError as exc:
         typer.echo(f"error: {exc}", err=True)
+        sys.exit(2)
+    except OSError as exc:  # an output path that cannot be written, a folder given as a file, …
+        typer.echo(f"error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), err=True)
         sys.exit(2)
 
 

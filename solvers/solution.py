@@ -81,21 +81,17 @@ class LimbSolution:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> LimbSolution:
-        def arr(key: str, shape: tuple[int, ...] | None = None) -> np.ndarray | None:
-            if d.get(key) is None:
-                return None
-            a = np.asarray(d[key], dtype=float)
-            if shape is not None and a.shape != shape:
-                raise InvalidSolutionError(f"{key!r} must have shape {shape}, got {a.shape}")
-            return a
+        def arr(key: str, shape: tuple[int, ...]) -> np.ndarray | None:
+            return None if d.get(key) is None else _array(d[key], shape, key)
 
         return cls(
             mode=d["mode"], joints=arr("joints", (3, 3)),
-            segments=[{"length": float(s["length"]), "mass": float(s["mass"]),
-                       "com": np.asarray(s["com"], dtype=float)} for s in d["segments"]],
+            segments=[{"length": _number(s["length"], "length"), "mass": _number(s["mass"], "mass"),
+                       "com": _array(s["com"], (3,), "segment com")} for s in _two(d["segments"])],
             force=arr("force", (3,)), contact_torque=arr("contact_torque", (3,)),
             joint_torques=arr("joint_torques", (2, 3)), target=arr("target", (3,)),
-            surface_frame=arr("surface_frame", (3, 3)), friction=d.get("friction"),
+            surface_frame=arr("surface_frame", (3, 3)),
+            friction=None if d.get("friction") is None else _number(d["friction"], "friction"),
             contact_type=d.get("contact_type"), patch_half_width=float(d.get("patch_half_width", 0.0)),
             cop_half_width=float(d.get("cop_half_width", 0.0)), torsion_limit=float(d.get("torsion_limit", 0.0)),
             middle_axis=arr("middle_axis", (3,)),
@@ -150,6 +146,16 @@ class Solution:
                 acc = acc + s["mass"] * np.asarray(s["com"])
         return acc / self.total_mass
 
+    def net_wrench(self) -> tuple[np.ndarray, np.ndarray]:
+        """Net external force [N] and moment about the world origin [N·m] on the robot: gravity plus every
+        contact force and torque. Both are zero for a static equilibrium."""
+        weight = self.total_mass * self.gravity
+        force = weight + sum((limb.force for limb in self.limbs.values()), np.zeros(3))
+        moment = np.cross(self.com, weight)
+        for limb in self.limbs.values():
+            moment = moment + np.cross(limb.joints[2], limb.force) + limb.contact_torque
+        return force, moment
+
     def raise_if_failed(self) -> Solution:
         if not self.success:
             raise NoSolutionFound(f"posture solve failed: {self.status} (max residual {self.max_residual:.2e})",
@@ -190,11 +196,14 @@ class Solution:
                 iterations=int(data["iterations"]), solve_time_s=float(data["solve_time_s"]),
                 variant=str(data["variant"]), friction_model=str(data["friction_model"]),
                 weights=dict(data["weights"]), robot=str(data["robot"]), task=str(data["task"]),
-                gravity=np.asarray(data["gravity"], dtype=float), base=np.asarray(data["base"], dtype=float),
-                torso_frame=np.asarray(data["torso_frame"], dtype=float),
-                torso_mass=float(data["torso"]["mass"]), torso_com=np.asarray(data["torso"]["com"], dtype=float),
+                gravity=_array(data["gravity"], (3,), "gravity"), base=_array(data["base"], (3,), "base"),
+                torso_frame=_array(data["torso_frame"], (3, 3), "torso_frame"),
+                torso_mass=_number(data["torso"]["mass"], "torso mass"),
+                torso_com=_array(data["torso"]["com"], (3,), "torso com"),
                 limbs=limbs, max_residual=float(data.get("max_residual", 0.0)),
                 residuals=dict(data.get("residuals", {})), stages=list(data.get("stages", [])))
+        except InvalidSolutionError:
+            raise
         except (KeyError, TypeError, ValueError) as exc:
             raise InvalidSolutionError(f"solution JSON is missing or mistypes a field: {exc!r}") from exc
 
@@ -211,6 +220,32 @@ class Solution:
             return cls.from_dict(json.loads(text))
         except json.JSONDecodeError as exc:
             raise InvalidSolutionError(f"solution is not valid JSON: {exc}") from exc
+
+
+def _array(value: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidSolutionError(f"{what!r} must be numbers of shape {shape}, got {value!r}") from None
+    if a.shape != shape or not np.all(np.isfinite(a)):
+        raise InvalidSolutionError(f"{what!r} must be finite numbers of shape {shape}, got shape {a.shape}")
+    return a
+
+
+def _number(value: Any, what: str) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise InvalidSolutionError(f"{what!r} must be a number, got {value!r}") from None
+    if not np.isfinite(x):
+        raise InvalidSolutionError(f"{what!r} must be finite, got {value!r}")
+    return x
+
+
+def _two(segments: Any) -> list[dict[str, Any]]:
+    if not isinstance(segments, list) or len(segments) != 2 or not all(isinstance(s, dict) for s in segments):
+        raise InvalidSolutionError("'segments' must be a list of two objects (upper, lower)")
+    return segments
 
 
 def _json_default(o: Any) -> Any:

@@ -9,7 +9,8 @@ JSON vocabulary (the same as in the solution file)::
 
 The surface frame rows are unit vectors in the world frame: Nz is the surface normal pointing out of the
 surface (toward the robot), Nx the sagittal ("toe") direction and Ny = Nz × Nx. Targets are in [m].
-Limbs left out of "limbs" are free. Extra keys are ignored.
+Limbs left out of "limbs" are free. Extra keys are ignored. A contact without "contact_type" is a "patch" for
+the legs and a "point" for the arms.
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ TASK_SCHEMA = "mol_env.task/1"
 Mode = Literal["free", "reach", "contact"]
 ContactType = Literal["point", "patch"]
 FRAME_TOL = 1e-6
+# contact_type when a task file leaves it out: legs end in soles, arms in hands
+DEFAULT_CONTACT_TYPE = {"rleg": "patch", "lleg": "patch", "rarm": "point", "larm": "point"}
 
 
 @dataclass(frozen=True)
@@ -157,7 +160,8 @@ class Task:
                 mode=mode, target=None if target is None else _vec3(target, f"{name}.target"),
                 surface_frame=frame if mode == "contact" else None,
                 friction=None if d.get("friction") is None or mode != "contact" else _float(d["friction"], name),
-                contact_type=d.get("contact_type", "point") if mode == "contact" else None)
+                contact_type=d.get("contact_type", DEFAULT_CONTACT_TYPE.get(name, "point")) if mode == "contact"
+                else None)
         known = {"schema", "name", "description", "limbs"}
         return cls(name=str(data.get("name", "custom")), limbs=limbs,
                    description=str(data.get("description", "")),
@@ -197,7 +201,10 @@ def _check_limb_task(name: str, lt: LimbTask) -> None:
         return
     if lt.surface_frame is None:
         raise bad('a contact needs "surface_frame": [Nx, Ny, Nz] (rows, unit vectors, Nz the outward normal)')
-    frame = np.asarray(lt.surface_frame, dtype=float)
+    try:
+        frame = np.asarray(lt.surface_frame, dtype=float)
+    except (TypeError, ValueError):
+        raise bad("surface_frame must be 3 rows of 3 numbers") from None
     if frame.shape != (3, 3):
         raise bad(f"surface_frame must be 3 rows of 3 numbers, got shape {frame.shape}")
     if not np.all(np.isfinite(frame)):

@@ -97,7 +97,12 @@ def verify_solution(
     def per_limb(d: dict[str, float], scale: float = 1.0, fmt: str = ".2f") -> str:
         return ", ".join(f"{k} {v * scale:{fmt}}" for k, v in d.items())
 
+    net_f, net_m = solution.net_wrench()
+    residual = max(float(np.linalg.norm(net_f)), float(np.linalg.norm(net_m))) / W
     criteria = [
+        crit("solver_success", float(solution.success), 1.0, "bool", solution.status, minimum=True),
+        crit("solution_statics", residual, th.statics_residual, "fraction of weight",
+             f"net force {np.round(net_f, 3).tolist()} N, net moment {np.round(net_m, 3).tolist()} N·m"),
         crit(
             "joint_ranges",
             worst_range,

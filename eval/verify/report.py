@@ -31,6 +31,8 @@ class Thresholds:
         contact_force_error: |F_pybullet − F_solution| / (M g) for each contact, final window (5 %).
         unexpected_force_n: a contact of any other link / surface pair counts from this normal force [N] (0.1).
         range_tol_rad: joint angles may exceed the model's range by this much [rad] (1e-3).
+        statics_residual: the solution's own net force [N] and moment [N·m] / (M g) (1e-3): a posture that is
+            not an equilibrium on paper is rejected before the simulator is asked.
     """
 
     base_drift_m: float = 0.01
@@ -43,6 +45,7 @@ class Thresholds:
     contact_force_error: float = 0.05
     unexpected_force_n: float = 0.1
     range_tol_rad: float = 1e-3
+    statics_residual: float = 1e-3
 
     def to_dict(self) -> dict[str, float]:
         return asdict(self)

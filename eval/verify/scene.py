@@ -1,11 +1,15 @@
 """The PyBullet scene of a solution: the ground plane and one thin slab per contact that is not on the ground.
 
-Surfaces are derived from the contacts alone (no task-specific code): a contact whose target lies at z = 0
-with Nz = +z is on the ground plane; every other contact gets a slab `SLAB_THICKNESS` thick whose top face
+Surfaces are derived from the contacts alone (no task-specific code). A contact whose target lies at z = 0
+with Nz = +z is on the ground plane. Every other contact gets a slab `SLAB_THICKNESS` thick whose top face
 contains its target, with the contact's surface frame (rows Nx, Ny, Nz; Nz the outward normal) and in-plane
-half extents of `SLAB_MARGIN` beyond the contact patch (so, e.g., the `stairs_walls` left foot gets a step at
-z = 0.12 and the hands side walls at y = ±0.32). The ground plane is always there (it would only be left out
-if a target lay below z = 0), so that any limb or the torso touching the ground is seen.
+half extents `SLAB_MARGIN` beyond the contact patches; contacts on one plane share a slab. So the
+`stairs_walls` left foot gets a step at z = 0.12 and the hands side walls at y = ±0.32.
+
+The ground plane is always there (it would only be left out if a target lay below z = 0), so that any limb or
+the torso touching the ground is seen. When no contact is on the ground and a tilted slab reaches below z = 0
+(a ramp through the origin), the ground is lowered to just below the slab's lowest corner, so that the ramp
+does not cut through it.
 
 Friction: PyBullet multiplies the lateral friction coefficients of the two bodies in contact. Surfaces get 1.0
 and each contact's end-effector link gets μ·friction_scale, so each expected contact pair has exactly the
@@ -26,6 +30,8 @@ from solvers.solution import Solution
 GROUND_TOL = 1e-6  # [m] |target z| below this, with Nz = +z, is "on the ground"
 SLAB_THICKNESS = 0.02  # [m]
 SLAB_MARGIN = 0.05  # [m] slab half extent beyond the patch half-width (hands: beyond 0)
+PLANE_TOL = 1e-6  # [m] contacts whose targets lie on one plane (same Nz) share one slab
+GROUND_CLEARANCE = 0.001  # [m] gap between a ramp's lowest corner and the lowered ground
 
 
 @dataclass(frozen=True)
@@ -55,9 +61,17 @@ def on_ground(target: np.ndarray, frame: np.ndarray) -> bool:
     return abs(float(target[2])) <= GROUND_TOL and float(frame[2] @ np.array([0.0, 0.0, 1.0])) > 1 - 1e-9
 
 
+def _lowest_corner(slab: Surface) -> float:
+    """Lowest z [m] of a slab's top face."""
+    nx, ny, _ = np.asarray(slab.frame, dtype=float)
+    hx, hy = slab.half_extents
+    return float(slab.point[2] - hx * abs(nx[2]) - hy * abs(ny[2]))
+
+
 def scene_surfaces(sol: Solution, robot: RobotModel) -> list[Surface]:
     """The ground and the contact slabs of `sol` (see the module docstring)."""
-    ground_limbs, slabs = [], []
+    ground_limbs: list[str] = []
+    planes: list[tuple[np.ndarray, list[str]]] = []  # (frame, limbs) of contacts sharing one plane
     for name in LIMB_NAMES:
         ls = sol.limbs[name]
         if ls.mode != "contact":
@@ -66,15 +80,27 @@ def scene_surfaces(sol: Solution, robot: RobotModel) -> list[Surface]:
         if on_ground(target, frame):
             ground_limbs.append(name)
             continue
-        half = robot.limbs[name].patch_half_width + SLAB_MARGIN
+        for f, members in planes:
+            first = np.asarray(sol.limbs[members[0]].target, dtype=float)
+            if f[2] @ frame[2] > 1 - 1e-9 and abs(f[2] @ (target - first)) < PLANE_TOL:
+                members.append(name)
+                break
+        else:
+            planes.append((frame, [name]))
+    slabs = []
+    for frame, members in planes:
+        targets = np.array([sol.limbs[n].target for n in members], dtype=float)
+        centre = targets.mean(axis=0)
+        reach = [max(abs(float((t - centre) @ frame[k])) for t in targets) for k in (0, 1)]
+        pad = max(robot.limbs[n].patch_half_width for n in members) + SLAB_MARGIN
         slabs.append(
             Surface(
-                f"{name}_surface",
+                f"{members[0]}_surface" if len(members) == 1 else "_".join(members) + "_surface",
                 "slab",
-                tuple(map(float, target)),
+                tuple(map(float, centre)),
                 tuple(tuple(map(float, r)) for r in frame),
-                (half, half),
-                (name,),
+                (reach[0] + pad, reach[1] + pad),
+                tuple(members),
             )
         )
     out = []
@@ -83,9 +109,13 @@ def scene_surfaces(sol: Solution, robot: RobotModel) -> list[Surface]:
     )
     if ground_limbs or lowest >= -GROUND_TOL:
         eye = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+        ground_z = 0.0
+        dip = min((_lowest_corner(sl) for sl in slabs), default=0.0)
+        if not ground_limbs and dip < 0.0:
+            ground_z = dip - GROUND_CLEARANCE  # a ramp through z = 0: the ground lies just below the ramp
         out.append(
             Surface(
-                "ground", "ground", (0.0, 0.0, 0.0), eye, (float("inf"), float("inf")), tuple(ground_limbs)
+                "ground", "ground", (0.0, 0.0, ground_z), eye, (float("inf"), float("inf")), tuple(ground_limbs)
             )
         )
     return out + slabs
@@ -108,7 +138,7 @@ def create_scene(pb: object, client: int, surfaces: list[Surface]) -> dict[str, 
                 physicsClientId=client,
             )
             body = pb.createMultiBody(
-                0.0, col, vis, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0], physicsClientId=client
+                0.0, col, vis, list(s.point), [0.0, 0.0, 0.0, 1.0], physicsClientId=client
             )
         else:
             half = [s.half_extents[0], s.half_extents[1], SLAB_THICKNESS / 2]

@@ -51,6 +51,10 @@ def test_robot_json():
         (("solve",), "exactly one of"),
         (("plot", "/nonexistent.json", "/tmp/x.png"), "cannot read solution file"),
         (("tasks", "--json", "nope"), "unknown canonical task"),
+        (("solve", "--task", "standing", "--variant", "IV"), "variant must be"),
+        (("solve", "--task", "standing", "--q-tau", "nan"), "finite"),
+        (("solve", "--task", "standing", "--json", "/"), "is a folder"),
+        (("verify", "--task", "standing", "--duration", "nan"), "finite and positive"),
     ],
 )
 def test_bad_input_exits_non_zero_with_one_line(args, message):
@@ -104,3 +108,38 @@ def test_verify_inconsistent_solution_file_exits_2(tmp_path):
     wrong.write_text(json.dumps({"schema": "something/else"}))
     out = run("verify", "--solution", str(wrong))
     assert out.returncode == 2 and "schema" in out.stderr
+
+
+@pytest.mark.parametrize(
+    ("limbs", "message"),
+    [
+        ({"rleg": {"mode": "contact", "target": [0, 0, 0], "surface_frame": [[1, 0], [0, 1, 0], [0, 0, 1]],
+                   "friction": 0.5}}, "3 rows of 3 numbers"),
+        ({"rleg": [1, 2]}, "expected an object"),
+    ],
+)
+def test_malformed_task_files_exit_2(tmp_path, limbs, message):
+    path = tmp_path / "t.json"
+    path.write_text(json.dumps({"limbs": limbs}))
+    out = run("solve", "--task-file", str(path))
+    assert out.returncode == 2 and message in out.stderr, out.stderr
+    path.write_text("[1, 2")
+    assert "not valid JSON" in run("solve", "--task-file", str(path)).stderr
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda d: d.__setitem__("gravity", [0.0, -9.81]), "'gravity' must be"),
+        (lambda d: d["limbs"]["rleg"].__setitem__("friction", "foo"), "'friction' must be a number"),
+        (lambda d: d["limbs"]["rleg"].__setitem__("segments", []), "list of two objects"),
+    ],
+)
+def test_malformed_solution_files_exit_2(tmp_path, change, message):
+    path = tmp_path / "sol.json"
+    assert run("solve", "--task", "standing", "--variant", "II", "--json", str(path)).returncode == 0
+    data = json.loads(path.read_text())
+    change(data)
+    path.write_text(json.dumps(data))
+    out = run("verify", "--solution", str(path))
+    assert out.returncode == 2 and message in out.stderr, out.stderr

@@ -19,7 +19,7 @@ from eval.verify import (
     verify_solution,
     write_urdf,
 )
-from solvers import PostureProblem, Solution, canonical_task, canonical_task_names, coman
+from solvers import PostureProblem, Solution, Task, canonical_task, canonical_task_names, coman, contact
 from solvers.errors import InvalidSolutionError, MolEnvError
 
 ROBOT = coman()
@@ -177,3 +177,28 @@ def test_report_json_and_table(reports: dict[str, VerifyReport], tmp_path) -> No
     for name in canonical_task_names():
         assert name in table
     assert "PASS" in table
+
+
+def test_fails_a_solution_that_is_not_an_equilibrium_on_paper(solutions: dict[str, Solution]) -> None:
+    bad = copy.deepcopy(solutions["standing"])
+    bad.limbs["rleg"].force = bad.limbs["rleg"].force * 1.1  # 10 % more push than gravity needs
+    rep = verify_solution(bad, duration_s=0.2)
+    assert "solution_statics" in rep.failed
+
+
+def test_fails_a_solution_the_solver_reported_as_failed(solutions: dict[str, Solution]) -> None:
+    bad = copy.deepcopy(solutions["quadruped_sym"])
+    bad.success, bad.status = False, "Maximum_Iterations_Exceeded"
+    rep = verify_solution(bad, duration_s=0.2)
+    assert rep.failed == ["solver_success"]
+
+
+def test_both_feet_on_a_ramp_through_the_ground_hold() -> None:
+    a = np.radians(10.0)
+    normal = (np.sin(a), 0.0, np.cos(a))
+    task = Task("ramp", {"rleg": contact((0.0, -0.073, 0.0), normal=normal, contact_type="patch"),
+                         "lleg": contact((0.0, 0.073, 0.0), normal=normal, contact_type="patch")})
+    sol = PostureProblem(ROBOT, task, variant="III").solve(seed=0)
+    assert sol.success, sol.status
+    rep = verify_solution(sol)
+    assert rep.passed, rep.summary() + str([(c.name, c.detail) for c in rep.criteria if not c.passed])

@@ -85,6 +85,13 @@ def test_task_json_round_trip(name):
     assert again.structure == task.structure
 
 
+def test_missing_limbs_are_free_and_contact_type_defaults_by_limb():
+    task = Task.from_dict({"limbs": {"lleg": {"mode": "contact", "target": [0, 0, 0],
+                                              "surface_frame": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "friction": 0.5}}})
+    assert task.limbs["rleg"].mode == "free" and task.limbs["larm"].mode == "free"
+    assert task.limbs["lleg"].contact_type == "patch"
+
+
 def test_task_json_ignores_extra_keys():
     d = canonical_task("standing").to_dict()
     d["comment"] = "from a user"
