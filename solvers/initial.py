@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from solvers.kinematics import middle_axis
+from solvers.kinematics import solution_middle_axis
 from solvers.nlp import PostureNLP
 from solvers.robot import LIMB_NAMES, RobotModel
 from solvers.solution import Solution
@@ -78,10 +78,7 @@ def vector_from_solution(nlp: PostureNLP, robot: RobotModel, sol: Solution) -> n
             V.put(x, f"{n}.t1", ls.joint_torques[0] / (W * H))
             V.put(x, f"{n}.t2", ls.joint_torques[1] / (W * H))
         if f"{n}.y1" in V:
-            y1 = ls.middle_axis if ls.middle_axis is not None else middle_axis(
-                sol.torso_frame, x1, x2, robot.limbs[n])
-            y1 = y1 - x1 * (y1 @ x1)
-            y1 /= np.linalg.norm(y1)
+            y1 = solution_middle_axis(sol.torso_frame, x1, x2, robot.limbs[n], ls.middle_axis)
             V.put(x, f"{n}.y1", y1)
             V.put(x, f"{n}.z1", np.cross(x1, y1))
     return x

@@ -52,6 +52,15 @@ def middle_axis(torso_frame: np.ndarray, x1: np.ndarray, x2: np.ndarray, limb: L
     return min(candidates, key=cost)
 
 
+def solution_middle_axis(torso_frame: np.ndarray, x1: np.ndarray, x2: np.ndarray, limb: Limb,
+                         given: np.ndarray | None) -> np.ndarray:
+    """The middle-joint axis of a solved limb: `given` (variants I/III) or `middle_axis` (variant II), made
+    exactly orthogonal to x1 and unit."""
+    y1 = np.asarray(given if given is not None else middle_axis(torso_frame, x1, x2, limb), dtype=float)
+    y1 = y1 - x1 * float(y1 @ x1)
+    return y1 / np.linalg.norm(y1)
+
+
 def range_violations(angles: dict[str, float], limb: Limb, tol: float = 1e-4) -> dict[str, float]:
     """Joint name → how far [rad] its angle lies outside the robot's range (only the violated ones)."""
     out = {}

@@ -174,7 +174,7 @@ def build_posture_nlp(robot: RobotModel, task: Task, *, joint_limits: bool,
     f_tau = ca.SX(0)
     f_force = ca.SX(0)
     f_beta = ca.SX(0)
-    mu_scale = 1.0 / math.sqrt(2.0) if friction == "inscribed" else 1.0
+    mu_scale = friction_factor(friction)
 
     for limb in limbs:
         n = limb.name
@@ -264,6 +264,12 @@ def build_posture_nlp(robot: RobotModel, task: Task, *, joint_limits: bool,
     return PostureNLP(w=w, p=p, f=f, g=g, lbg=np.array(G.lb), ubg=np.array(G.ub), lbx=lbx, ubx=ubx,
                       variables=V, parameters=P, constraints=G.layout, joint_limits=joint_limits,
                       has_torques=has_torques, extra={"com": com})
+
+
+def friction_factor(friction: FrictionModel) -> float:
+    """Each tangential axis is bounded by this × μ × fn: 1/√2 ("inscribed", inside Coulomb's cone) or 1
+    ("paper", eq. 14 as written)."""
+    return 1.0 / math.sqrt(2.0) if friction == "inscribed" else 1.0
 
 
 def cop_half_width(limb: Limb) -> float:

@@ -28,6 +28,7 @@ from solvers.nlp import (
     Variant,
     build_posture_nlp,
     cop_half_width,
+    friction_factor,
     parameter_vector,
     torsion_coefficient,
 )
@@ -187,7 +188,7 @@ class PostureProblem:
         base = V.get(x, "b") * H
         E = np.stack([V.get(x, f"e{i}") for i in (1, 2, 3)])  # rows e1, e2, e3
         gvec = -UP * robot.gravity
-        mu_scale = 1.0 / math.sqrt(2.0) if self.friction == "inscribed" else 1.0
+        mu_scale = friction_factor(self.friction)
         limbs: dict[str, LimbSolution] = {}
         for n in LIMB_NAMES:
             limb, lt = robot.limbs[n], task.limbs[n]

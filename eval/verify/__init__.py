@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from eval.verify.angles import Posture, check_solution, forward_kinematics, posture_from_solution
+from eval.verify.angles import Posture, check_solution, posture_from_solution
 from eval.verify.hold import HoldSettings, pybullet_joint_positions, simulate_hold
 from eval.verify.report import Criterion, Thresholds, VerifyReport, format_report_table
 from eval.verify.scene import Surface, scene_surfaces
@@ -219,7 +219,6 @@ __all__ = [
     "build_urdf",
     "check_solution",
     "format_report_table",
-    "forward_kinematics",
     "posture_from_solution",
     "pybullet_joint_positions",
     "scene_surfaces",

@@ -22,7 +22,7 @@ import numpy as np
 
 from eval.verify.urdf import ANKLE_RANGE, HAND_RADIUS, default_hand_offset
 from solvers.errors import InvalidSolutionError
-from solvers.kinematics import middle_axis, range_violations, root_and_middle_angles
+from solvers.kinematics import range_violations, root_and_middle_angles, solution_middle_axis
 from solvers.robot import LIMB_NAMES, RobotModel
 from solvers.solution import Solution
 
@@ -39,11 +39,6 @@ def rot_x(a: float) -> np.ndarray:
 def rot_y(a: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def rot_z(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 @dataclass
@@ -148,10 +143,7 @@ def posture_from_solution(sol: Solution, robot: RobotModel) -> Posture:
     for name in LIMB_NAMES:
         limb, ls = robot.limbs[name], sol.limbs[name]
         x1, x2 = ls.directions
-        y1 = ls.middle_axis if ls.middle_axis is not None else middle_axis(E, x1, x2, limb)
-        y1 = np.asarray(y1, dtype=float)
-        y1 = y1 - x1 * float(y1 @ x1)
-        y1 /= np.linalg.norm(y1)
+        y1 = solution_middle_axis(E, x1, x2, limb, ls.middle_axis)
         ang = root_and_middle_angles(E, x1, y1, x2)
         for jname, excess in range_violations(ang, limb).items():
             post.range_violations[f"{name}_{jname}"] = excess
@@ -205,19 +197,3 @@ def posture_from_solution(sol: Solution, robot: RobotModel) -> Posture:
             else:
                 post.hand_offsets[name] = default_hand_offset(limb)
     return post
-
-
-def forward_kinematics(post: Posture, robot: RobotModel) -> dict[str, np.ndarray]:
-    """Joint positions (rows root, middle, end) [m] per limb from `post.angles` alone, by the URDF's chain."""
-    out = {}
-    R_t = post.base_rotation
-    for name in LIMB_NAMES:
-        limb = robot.limbs[name]
-        a = {j: post.angles[f"{name}_{j}"] for j in ("root_pitch", "root_roll", "root_yaw", "middle")}
-        root = post.base_position + R_t @ np.asarray(limb.root_offset)
-        R_up = R_t @ rot_y(a["root_pitch"]) @ rot_x(a["root_roll"]) @ rot_z(a["root_yaw"])
-        mid = root + R_up @ np.array([0.0, 0.0, -limb.upper.length])
-        R_lo = R_up @ rot_y(a["middle"])
-        end = mid + R_lo @ np.array([0.0, 0.0, -limb.lower.length])
-        out[name] = np.stack([root, mid, end])
-    return out
