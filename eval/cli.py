@@ -253,6 +253,41 @@ def bench_solve(
                                                 "machine": machine_info(), "tasks": rows}, indent=2))
 
 
+@bench_app.command("verify")
+def bench_verify(
+    task: Annotated[list[str] | None, typer.Option(help="tasks (default: all six)")] = None,
+    variant: Annotated[str, typer.Option(help="I, II or III")] = "III",
+    seed: Annotated[int, typer.Option(min=0, help="seed of the random start")] = 0,
+    json_out: Annotated[Path | None, typer.Option("--json", help="write results JSON here")] = None,
+) -> None:
+    """The hold test's detection threshold: the smallest |scale − 1| of the joint torques that fails."""
+    from eval.verify.sensitivity import detection_threshold
+
+    names = task or canonical_task_names()
+    rows = []
+    typer.echo(f"{'task':16s} {'×(1-δ) fails at':>16s} {'×(1+δ) fails at':>16s}  first failed criteria")
+    for name in names:
+        sol = PostureProblem(coman(), canonical_task(name), variant=variant).solve(seed=seed)  # type: ignore[arg-type]
+        if not sol.success:
+            _fail(f"solver failed on {name}: {sol.status}", code=1)
+        res = detection_threshold(sol)
+        rows.append(res.to_dict())
+
+        def first(scale: float | None, trials: list = res.trials) -> str:
+            return ",".join(next((t["failed"] for t in trials if t["scale"] == scale), [])) or "-"
+
+        lo = None if res.under is None else 1 - res.under
+        hi = None if res.over is None else 1 + res.over
+        typer.echo(f"{name:16s} {_pct(res.under):>16s} {_pct(res.over):>16s}  {first(lo)} / {first(hi)}")
+    if json_out is not None:
+        write_text_atomic(json_out, json.dumps({"schema": "mol_env.bench_verify/1", "variant": variant,
+                                                "seed": seed, "tasks": rows}, indent=2))
+
+
+def _pct(delta: float | None) -> str:
+    return "not caught" if delta is None else f"{delta:.0%}"
+
+
 def main() -> None:
     try:
         app()

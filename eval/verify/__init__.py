@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from eval.verify.angles import Posture, check_solution, posture_from_solution
-from eval.verify.hold import HoldSettings, pybullet_joint_positions, simulate_hold
+from eval.verify.hold import HoldSettings, pybullet_joint_positions, simulate_hold, simulate_open_loop
 from eval.verify.report import Criterion, Thresholds, VerifyReport, format_report_table
 from eval.verify.scene import Surface, scene_surfaces
 from eval.verify.urdf import build_urdf, write_urdf
@@ -59,6 +59,16 @@ def verify_solution(
     st = settings or HoldSettings()
     post = posture_from_solution(solution, robot)
     surfaces = scene_surfaces(solution, robot)
+    ol = simulate_open_loop(
+        solution,
+        robot,
+        post,
+        surfaces,
+        feedforward=feedforward,
+        friction_scale=friction_scale,
+        settings=st,
+        ignore_collisions=tuple(ignore_collisions),
+    )
     m = simulate_hold(
         solution,
         robot,
@@ -137,7 +147,16 @@ def verify_solution(
             )
             or "none",
         ),
-        crit("pd_share", m["pd_share"], th.pd_share, "fraction"),
+        crit(
+            "open_loop",
+            ol["unbalanced_share"],
+            th.open_loop_share,
+            "fraction of feed-forward",
+            f"unbalanced {sum(abs(v) for v in ol['unbalanced_torques_nm'].values()):.3f} N·m of "
+            f"{ol['feedforward_abs_sum_nm']:.3f} N·m feed-forward; largest: "
+            + per_limb(dict(sorted(ol["unbalanced_torques_nm"].items(), key=lambda kv: -abs(kv[1]))[:3]), fmt=".3f"),
+        ),
+        crit("pd_share", m["pd_share"], th.pd_share, "fraction of applied torque"),
         crit(
             "total_force",
             total_err,
@@ -163,6 +182,10 @@ def verify_solution(
         "contact_lost_at_s": m["contact_lost_at_s"],
         "unexpected_contacts": m["unexpected_contacts"],
         "pd_share": m["pd_share"],
+        "open_loop_share": ol["unbalanced_share"],
+        "open_loop_unbalanced_torques_nm": ol["unbalanced_torques_nm"],
+        "open_loop_max_joint_excursion_rad": ol["max_joint_excursion_rad"],
+        "open_loop_max_base_drift_m": ol["max_base_drift_m"],
         "total_force_n": m["total_force"],
         "normal_force_sum_n": m["normal_force_sum"],
         "weight_n": W,
@@ -222,6 +245,8 @@ __all__ = [
     "posture_from_solution",
     "pybullet_joint_positions",
     "scene_surfaces",
+    "simulate_hold",
+    "simulate_open_loop",
     "verify_solution",
     "write_urdf",
 ]

@@ -1,7 +1,8 @@
-"""PyBullet without its C-level banner ("pybullet build time: …") on standard output.
+"""PyBullet without its C-level banner ("pybullet build time: …") on the terminal.
 
-The banner is printed by `connect()` through C stdio, which buffers it and flushes at exit, so a redirect of
-file descriptor 1 has to flush libc's buffer before it is undone.
+The module's import prints the banner on standard error and `connect()` prints more on standard output, both
+through C stdio, which buffers them and may flush only at exit. So the file descriptors are redirected around
+the import and the connect, and libc's buffers are flushed before a redirect is undone.
 """
 
 from __future__ import annotations
@@ -15,30 +16,36 @@ from types import ModuleType
 
 
 @contextlib.contextmanager
-def _stdout_to_devnull() -> Iterator[None]:
+def _fds_to_devnull(*fds: int) -> Iterator[None]:
     libc = ctypes.CDLL(None)
     sys.stdout.flush()
+    sys.stderr.flush()
     libc.fflush(None)
-    saved = os.dup(1)
+    saved = [os.dup(fd) for fd in fds]
     devnull = os.open(os.devnull, os.O_WRONLY)
     try:
-        os.dup2(devnull, 1)
+        for fd in fds:
+            os.dup2(devnull, fd)
         yield
     finally:
         libc.fflush(None)
-        os.dup2(saved, 1)
-        os.close(saved)
+        for fd, keep in zip(fds, saved, strict=True):
+            os.dup2(keep, fd)
+            os.close(keep)
         os.close(devnull)
 
 
 def load_pybullet() -> ModuleType:
-    import pybullet
-
+    """The pybullet module; its first import's banner (standard error) is kept off the terminal."""
+    if "pybullet" in sys.modules:
+        return sys.modules["pybullet"]
+    with _fds_to_devnull(2):
+        import pybullet
     return pybullet
 
 
 def connect(gui: bool = False) -> int:
     """A PyBullet client id (DIRECT, or GUI when asked), its banner kept off standard output."""
     pb = load_pybullet()
-    with _stdout_to_devnull():
+    with _fds_to_devnull(1):
         return pb.connect(pb.GUI if gui else pb.DIRECT)

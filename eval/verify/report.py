@@ -26,7 +26,10 @@ class Thresholds:
         loaded_contact: a contact counts as loaded when the solution's normal force exceeds this fraction of the
             body weight (2 %); an unloaded contact may lift off, as the solution allows (its force is still
             compared by contact_force_error).
-        pd_share: Σ|τ_pd| / Σ(|τ_pd| + |τ_ff|) over the final window (15 %).
+        pd_share: Σ|τ_pd| / Σ|τ_ff + τ_pd|, the PD's share of the applied joint torque over the final window
+            (15 %); symmetric in over- and under-estimates of the feed-forward.
+        open_loop_share: Σ|ê| / Σ|τ_ff| of the open-loop phase, ê the unbalanced joint torques [N·m] under the
+            feed-forward alone (1 %; true optima read ≤ 0.5 %, a feed-forward off by 10 % ≥ 1.3 %).
         total_force_error: |Σ PyBullet contact forces − M g ẑ| / (M g) over the final window (5 %).
         contact_force_error: |F_pybullet − F_solution| / (M g) for each contact, final window (5 %).
         unexpected_force_n: a contact of any other link / surface pair counts from this normal force [N] (0.1).
@@ -41,6 +44,7 @@ class Thresholds:
     contact_fraction: float = 0.95
     loaded_contact: float = 0.02
     pd_share: float = 0.15
+    open_loop_share: float = 0.01
     total_force_error: float = 0.05
     contact_force_error: float = 0.05
     unexpected_force_n: float = 0.1
@@ -191,6 +195,7 @@ TABLE_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("drift [mm]", "base_drift", "mm"),
     ("rot [deg]", "base_rotation", "f2"),
     ("slip [mm]", "slip", "mm"),
+    ("open loop", "open_loop", "pct2"),
     ("PD share", "pd_share", "pct"),
     ("ΣF err", "total_force", "pct"),
     ("F err", "contact_forces", "pct"),
@@ -205,6 +210,8 @@ def _fmt(value: float, kind: str) -> str:
         return f"{value * 1000:.2f}"
     if kind == "pct":
         return f"{value * 100:.1f}%"
+    if kind == "pct2":
+        return f"{value * 100:.2f}%"
     if kind == "int":
         return f"{int(value)}"
     return f"{value:.2f}"

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import copy
 import json
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
 from dataclasses import replace
 
@@ -19,10 +21,13 @@ from eval.verify import (
     verify_solution,
     write_urdf,
 )
+from eval.verify.sensitivity import detection_threshold, scaled_feedforward
 from solvers import PostureProblem, Solution, Task, canonical_task, canonical_task_names, coman, contact
 from solvers.errors import InvalidSolutionError, MolEnvError
 
 ROBOT = coman()
+
+
 @pytest.fixture(scope="module")
 def solutions() -> dict[str, Solution]:
     out = {}
@@ -70,9 +75,54 @@ def test_fails_without_feedforward(solutions: dict[str, Solution]) -> None:
     for name in ("standing", "single_support"):
         rep = verify_solution(solutions[name], feedforward=False)
         assert not rep.passed
-        assert "pd_share" in rep.failed
+        assert {"pd_share", "open_loop"} <= set(rep.failed)
+        assert rep.figures["pd_share"] == pytest.approx(1.0)
     # on one foot the PD alone cannot even keep the posture
     assert "base_rotation" in rep.failed
+
+
+@pytest.mark.parametrize("scale", [0.9, 1.1])
+@pytest.mark.parametrize("name", canonical_task_names())
+def test_fails_with_a_feedforward_off_by_ten_percent(solutions: dict[str, Solution], name: str, scale: float) -> None:
+    """The stiff PD holds such a posture for 2 s (README); the open-loop phase catches it."""
+    sol = scaled_feedforward(solutions[name], scale)
+    rep = verify_solution(sol, duration_s=0.1)
+    assert "open_loop" in rep.failed, rep.criterion("open_loop")
+    assert rep.criterion("solution_statics").passed  # the contact forces still balance gravity on paper
+
+
+def test_open_loop_reads_the_torque_error(solutions: dict[str, Solution]) -> None:
+    """Standing has free arms, whose torque error no contact absorbs: the share grows with the error."""
+    shares = [verify_solution(scaled_feedforward(solutions["standing"], s), duration_s=0.05).figures[
+        "open_loop_share"] for s in (1.0, 1.05, 1.1)]
+    assert shares[0] < 0.01 < shares[1] < shares[2]
+
+
+def test_pd_share_is_symmetric_in_the_feedforward_error(solutions: dict[str, Solution]) -> None:
+    """×0.8 and ×1.2 leave the PD a like share of the applied torque (measured 14.5 % and 13.2 %; the ankles'
+    feed-forward is not scaled); the former Σ|pd| / Σ(|pd| + |ff|) read 14.1 % and 10.7 %."""
+    under, over = (verify_solution(scaled_feedforward(solutions["standing"], s)).figures["pd_share"]
+                   for s in (0.8, 1.2))
+    assert abs(under - over) < 0.15 * max(under, over), (under, over)
+    assert 0.1 < under < 0.2 and 0.1 < over < 0.2
+
+
+def test_detection_threshold_scans_both_directions(solutions: dict[str, Solution]) -> None:
+    res = detection_threshold(solutions["quadruped_sym"], deltas=(0.1,), duration_s=0.05)
+    assert (res.under, res.over, res.both) == (0.1, 0.1, 0.1)
+    assert [t["scale"] for t in res.trials] == [1.0, 0.9, 1.1]
+    assert res.to_dict()["trials"][0]["passed"] is True
+    with pytest.raises(MolEnvError, match="unscaled solution fails"):
+        detection_threshold(scaled_feedforward(solutions["quadruped_sym"], 0.5), deltas=(0.1,), duration_s=0.05)
+    with pytest.raises(MolEnvError, match="deltas"):
+        detection_threshold(solutions["quadruped_sym"], deltas=(1.5,))
+
+
+def test_pybullet_banner_stays_off_the_terminal() -> None:
+    code = "from eval.verify._pybullet import connect, load_pybullet; load_pybullet().disconnect(connect())"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert "pybullet" not in out.stdout + out.stderr, (out.stdout, out.stderr)
 
 
 def _tilted(sol: Solution, angle: float) -> Solution:
