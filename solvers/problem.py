@@ -179,6 +179,17 @@ class PostureProblem:
                 "iterations": int(stats.get("iter_count", 0)), "solve_time_s": dt,
                 "objective": float(r["f"]), "max_residual": max_res, "residuals": residuals}
 
+    def posture_solution(self, x: np.ndarray, task: Task | None = None) -> Solution:
+        """The posture, forces and torques of a first-stage vector `x` as an unsolved `Solution`
+        (status "not_solved", success False): for drawing an iterate."""
+        if task is not None and task.structure != self.task.structure:
+            raise TaskStructureError(f"task {task.name!r} has another structure than the problem")
+        saved, self.task = self.task, task or self.task
+        try:
+            return self._solution(self.stages[0].nlp, np.asarray(x, dtype=float), {}, [])
+        finally:
+            self.task = saved
+
     # -- results ------------------------------------------------------------------------------------
     def _solution(self, nlp: PostureNLP, x: np.ndarray, result: dict[str, Any],
                   stages: list[dict[str, Any]]) -> Solution:

@@ -1,0 +1,101 @@
+"""Normalised initial guesses: an action in [-1, 1]^n ↔ the solver's first-stage decision vector.
+
+Action layout (`guess_layout`), each entry in [-1, 1]; H is the robot's height [m], r the task's reference
+point (`mol_env.encoding.reference_point`), d a block's default direction:
+
+| block | size | decoding |
+|---|---|---|
+| `base` | 3 | b = r + H·(a_x/2, a_y/2, (a_z + 1)/2): up to H/2 around r, from r's height up to H above it |
+| `torso.e1` | 3 | e1 ∝ (1, 0, 0) + 2a, normalised |
+| `torso.e2` | 3 | e2 ∝ (0, 1, 0) + 2a, made orthogonal to e1 and normalised (Gram–Schmidt); e3 = e1 × e2 |
+| `<limb>.x1`, `<limb>.x2` | 3 each | x ∝ (0, 0, −1) + 2a, normalised (rleg, lleg, rarm, larm) |
+| `<limb>.F` | 3 per contact | F = a·M g, the contact force in body weights (with `forces=True` only) |
+
+The zero action is the upright torso at H/2 above r with every segment hanging. Every other variable (contact
+torques, joint torques, forces when `forces=False`) starts at 0, as the random starts do. A degenerate vector
+(norm < 1e-6) falls back to its default direction. `guess_to_action` is the inverse on the posture blocks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from solvers.errors import MolEnvError
+from solvers.layout import BlockLayout
+from solvers.nlp import PostureNLP
+from solvers.robot import LIMB_NAMES, RobotModel
+
+DEFAULT_E1 = np.array([1.0, 0.0, 0.0])
+DEFAULT_E2 = np.array([0.0, 1.0, 0.0])
+HANGING = np.array([0.0, 0.0, -1.0])
+DEGENERATE = 1e-6
+
+
+def guess_layout(nlp: PostureNLP, forces: bool = False) -> BlockLayout:
+    """The action blocks for `nlp`'s task structure (see the module docstring)."""
+    layout = BlockLayout()
+    layout.add("base", 3)
+    layout.add("torso.e1", 3)
+    layout.add("torso.e2", 3)
+    for n in LIMB_NAMES:
+        layout.add(f"{n}.x1", 3)
+        layout.add(f"{n}.x2", 3)
+    if forces:
+        for n in LIMB_NAMES:
+            if f"{n}.F" in nlp.variables:
+                layout.add(f"{n}.F", 3)
+    return layout
+
+
+def _unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+    norm = float(np.linalg.norm(v))
+    return v / norm if norm > DEGENERATE else fallback.copy()
+
+
+def orthonormal_torso(e1_raw: np.ndarray, e2_raw: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A right-handed orthonormal frame from two raw vectors (Gram–Schmidt, defaults where degenerate)."""
+    e1 = _unit(e1_raw, DEFAULT_E1)
+    e2 = e2_raw - e1 * float(e1 @ e2_raw)
+    if np.linalg.norm(e2) <= DEGENERATE:  # e2 parallel to e1: any axis orthogonal to e1
+        e2 = np.cross(e1, DEFAULT_E1 if abs(e1[0]) < 0.9 else DEFAULT_E2)
+    e2 = _unit(e2, DEFAULT_E2)
+    return e1, e2, np.cross(e1, e2)
+
+
+def action_to_guess(action: np.ndarray, nlp: PostureNLP, robot: RobotModel, reference: np.ndarray,
+                    layout: BlockLayout) -> np.ndarray:
+    """The normalised first-stage vector of `nlp` that `action` decodes to (module docstring)."""
+    a = np.asarray(action, dtype=float).reshape(-1)
+    if a.shape != (layout.size,):
+        raise MolEnvError(f"an action has {layout.size} numbers, got shape {np.shape(action)}")
+    a = np.clip(a, -1.0, 1.0)
+    H, V = robot.height, nlp.variables
+    x = np.zeros(V.size)
+    ab = layout.get(a, "base")
+    V.put(x, "b", np.asarray(reference) / H + np.array([ab[0] / 2, ab[1] / 2, (ab[2] + 1) / 2]))
+    frame = orthonormal_torso(DEFAULT_E1 + 2 * layout.get(a, "torso.e1"), DEFAULT_E2 + 2 * layout.get(a, "torso.e2"))
+    for i, e in enumerate(frame):
+        V.put(x, f"e{i + 1}", e)
+    for n in LIMB_NAMES:
+        for seg in ("x1", "x2"):
+            V.put(x, f"{n}.{seg}", _unit(HANGING + 2 * layout.get(a, f"{n}.{seg}"), HANGING))
+        if f"{n}.F" in layout:
+            V.put(x, f"{n}.F", layout.get(a, f"{n}.F"))
+    return x
+
+
+def guess_to_action(x: np.ndarray, nlp: PostureNLP, robot: RobotModel, reference: np.ndarray,
+                    layout: BlockLayout) -> np.ndarray:
+    """The action whose decoding has the posture (and forces) of the first-stage vector `x`, clipped to [-1, 1]."""
+    H, V = robot.height, nlp.variables
+    a = np.zeros(layout.size)
+    rb = V.get(x, "b") - np.asarray(reference) / H
+    layout.put(a, "base", np.array([2 * rb[0], 2 * rb[1], 2 * rb[2] - 1]))
+    layout.put(a, "torso.e1", (V.get(x, "e1") - DEFAULT_E1) / 2)
+    layout.put(a, "torso.e2", (V.get(x, "e2") - DEFAULT_E2) / 2)
+    for n in LIMB_NAMES:
+        for seg in ("x1", "x2"):
+            layout.put(a, f"{n}.{seg}", (V.get(x, f"{n}.{seg}") - HANGING) / 2)
+        if f"{n}.F" in layout:
+            layout.put(a, f"{n}.F", V.get(x, f"{n}.F"))
+    return np.clip(a, -1.0, 1.0)

@@ -1,0 +1,195 @@
+"""`mol_env/Posture-v0`: walk the vector-based posture NLP's merit landscape, one bounded increment per step."""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import casadi as ca
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from mol_env.encoding import OBS_SIZE, encode_task
+from mol_env.guess import orthonormal_torso
+from solvers.errors import MolEnvError, TaskStructureError
+from solvers.initial import random_initial_guess
+from solvers.nlp import PostureNLP, parameter_vector
+from solvers.problem import PostureProblem
+from solvers.robot import LIMB_NAMES, RobotModel, coman
+from solvers.sampling import RangeSetting, TaskSampler
+from solvers.solution import Solution
+from solvers.tasks import Task
+
+OBS_BOUND = 10.0
+POSTURE_BLOCKS = ("b", "e1", "e2", "e3")
+
+
+class PostureEnv(gym.Env):
+    """The posture optimisation itself as an environment: the state is the solver's iterate.
+
+    ## Description
+    Each episode draws a task from a task family (`solvers.sampling.TaskSampler`) and a random start of the
+    vector-based NLP (variant II, `solvers.initial.random_initial_guess`). Each step adds a bounded increment to
+    every decision variable, projects the segment vectors back onto the unit sphere and the torso frame onto
+    the orthonormal frames, and pays the decrease of the merit function objective + penalty × constraint
+    violation, evaluated with the CasADi expressions the solver itself uses. No IPOPT call is made per step.
+
+    ## Action Space
+    `Box(-1, 1, (n,), float32)`, n the number of decision variables of the family's NLP (e.g. 72 for the
+    quadrupeds, `env.unwrapped.nlp.variables` names the blocks). The increment is `step_size · a` in the
+    normalised units of the NLP (lengths by H, forces by M g, torques by M g H). NaN or inf raise `ValueError`.
+
+    ## Observation Space
+    `Box(-10, 10, (n + 59,), float32)`: the current decision vector (clipped to ±10), then the task encoding
+    `mol_env.encoding.encode_task`, per limb in the order rleg, lleg, rarm, larm, then the reference point:
+
+    | block | size | content |
+    |---|---|---|
+    | `<limb>.mode` | 3 | one-hot: free, reach, contact |
+    | `<limb>.target` | 3 | (P − reference) / H |
+    | `<limb>.normal` | 3 | Nz, the outward surface normal (world) |
+    | `<limb>.tangent` | 3 | Nx, the sagittal ("toe") direction on the surface (world) |
+    | `<limb>.friction` | 1 | μ |
+    | `<limb>.patch` | 1 | 1 for a patch contact (a sole), else 0 |
+    | `reference` | 3 | reference point / H (world) |
+
+    ## Rewards
+    `reward = merit(before) − merit(after)`, merit = f + penalty · (Σ constraint violations + Σ bound
+    violations), f the normalised objective of eq. 8. `info` carries `merit`, `objective`, `violation` (the
+    sum), `max_violation`, `penalty_term`, `optimum_objective` and `distance_to_optimum` (the largest absolute
+    difference of the base and torso axes to the optimum's, normalised).
+
+    ## Starting State
+    A task and a random start drawn with `self.np_random`, or `options={"task": task}`. The optimum that
+    `terminated` and `distance_to_optimum` refer to is solved once per reset by IPOPT (≈ 20–60 ms).
+
+    ## Episode End
+    `terminated` when the iterate is feasible (max violation ≤ `feasibility_tol`) and its objective within
+    `optimality_tol` of the optimum's; `truncated` by `max_episode_steps` (200 as registered).
+
+    ## Arguments
+    `family`, `ranges` ("default", "wide", "held_out"), `robot` (default `coman()`), `step_size=0.05`,
+    `penalty=10.0`, `feasibility_tol=1e-3`, `optimality_tol=1e-3`, `render_mode` (None or "rgb_array").
+
+    ## Version History
+    * v0: initial version.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 4}
+
+    def __init__(self, family: str = "standing", ranges: RangeSetting = "default", robot: RobotModel | None = None,
+                 *, step_size: float = 0.05, penalty: float = 10.0, feasibility_tol: float = 1e-3,
+                 optimality_tol: float = 1e-3, render_mode: str | None = None) -> None:
+        for key, value in {"step_size": step_size, "penalty": penalty, "feasibility_tol": feasibility_tol,
+                           "optimality_tol": optimality_tol}.items():
+            if not np.isfinite(value) or value <= 0:
+                raise MolEnvError(f"{key} must be a finite number > 0, got {value!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise MolEnvError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.family, self.ranges = family, ranges
+        self.robot = robot or coman()
+        self.sampler = TaskSampler(family, ranges, self.robot)
+        self.step_size, self.penalty = step_size, penalty
+        self.feasibility_tol, self.optimality_tol = feasibility_tol, optimality_tol
+        self.render_mode = render_mode
+        self._problem: PostureProblem | None = None
+        self._merit: ca.Function | None = None
+        self.task: Task | None = None
+        self.x = np.zeros(0)
+        self.optimum: Solution | None = None
+        n = self.nlp.n_variables
+        self.action_space = spaces.Box(-1.0, 1.0, (n,), np.float32)
+        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (n + OBS_SIZE,), np.float32)
+
+    def __getstate__(self) -> dict[str, Any]:  # CasADi objects are rebuilt in each process
+        return {**self.__dict__, "_problem": None, "_merit": None}
+
+    @property
+    def problem(self) -> PostureProblem:
+        if self._problem is None:
+            self._problem = PostureProblem(self.robot, self.sampler.nominal, variant="II")
+        return self._problem
+
+    @property
+    def nlp(self) -> PostureNLP:
+        return self.problem.stages[0].nlp
+
+    def _evaluate(self, x: np.ndarray) -> dict[str, float]:
+        if self._merit is None:
+            nlp = self.nlp
+            self._merit = ca.Function("merit", [nlp.w, nlp.p], [nlp.f, nlp.g])
+        nlp = self.nlp
+        f, g = self._merit(x, self._p)
+        f, g = float(f), np.asarray(g).reshape(-1)
+        viol = np.concatenate([np.maximum(np.maximum(nlp.lbg - g, g - nlp.ubg), 0.0),
+                               np.maximum(np.maximum(nlp.lbx - x, x - nlp.ubx), 0.0)])
+        total = float(viol.sum())
+        return {"objective": f, "violation": total, "max_violation": float(viol.max(initial=0.0)),
+                "penalty_term": self.penalty * total, "merit": f + self.penalty * total}
+
+    def _project(self, x: np.ndarray) -> np.ndarray:
+        V, out = self.nlp.variables, x.copy()
+        e1, e2, e3 = orthonormal_torso(V.get(out, "e1"), V.get(out, "e2"))
+        for name, e in (("e1", e1), ("e2", e2), ("e3", e3)):
+            V.put(out, name, e)
+        for n in LIMB_NAMES:
+            for seg in ("x1", "x2"):
+                v = V.get(out, f"{n}.{seg}")
+                norm = float(np.linalg.norm(v))
+                V.put(out, f"{n}.{seg}", v / norm if norm > 1e-9 else np.array([0.0, 0.0, -1.0]))
+        return out
+
+    def _observation(self) -> np.ndarray:
+        assert self.task is not None
+        obs = np.concatenate([self.x, encode_task(self.task, self.robot.height)])
+        return np.clip(obs, -OBS_BOUND, OBS_BOUND).astype(np.float32)
+
+    def _info(self, ev: dict[str, float]) -> dict[str, Any]:
+        assert self.optimum is not None and self.optimum.x is not None
+        V = self.nlp.variables
+        dist = max(float(np.abs(V.get(self.x, k) - V.get(self.optimum.x, k)).max()) for k in POSTURE_BLOCKS)
+        return {**ev, "optimum_objective": float(self.optimum.objective), "distance_to_optimum": dist,
+                "optimum_success": bool(self.optimum.success)}
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        task = (options or {}).get("task")
+        if task is None:
+            task = self.sampler.sample(self.np_random)
+        elif not isinstance(task, Task) or task.structure != self.sampler.structure:
+            raise TaskStructureError(f"options['task'] must be a Task of the {self.family!r} family's structure "
+                                     f"{self.sampler.structure}")
+        self.task = task
+        self._p = parameter_vector(self.nlp, task)
+        self.optimum = self.problem.solve(task=task, seed=int(self.np_random.integers(2**31)))
+        self.x = self._project(random_initial_guess(self.nlp, self.robot, task, self.np_random))
+        ev = self._evaluate(self.x)
+        self._last_merit = ev["merit"]
+        return self._observation(), self._info(ev)
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if not np.all(np.isfinite(a)):
+            raise ValueError("the action has NaN or inf; actions are finite numbers in [-1, 1]")
+        if self.task is None:
+            raise MolEnvError("call reset() before step()")
+        if a.shape != self.action_space.shape:
+            raise MolEnvError(f"an action has {self.action_space.shape[0]} numbers, got shape {np.shape(action)}")
+        self.x = self._project(self.x + self.step_size * np.clip(a, -1.0, 1.0))
+        ev = self._evaluate(self.x)
+        reward = float(self._last_merit - ev["merit"])
+        self._last_merit = ev["merit"]
+        info = self._info(ev)
+        done = bool(ev["max_violation"] <= self.feasibility_tol and
+                    abs(ev["objective"] - info["optimum_objective"]) <= self.optimality_tol)
+        return self._observation(), reward, done, False, info
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        if self.task is None:
+            raise MolEnvError("call reset() before render()")
+        from mol_env.render import posture_rgb_array
+
+        return posture_rgb_array(self.problem.posture_solution(self.x, task=self.task), title="Posture-v0")
