@@ -6,13 +6,16 @@ PIP    := $(PY) -m pip
 STAMP  := $(VENV)/.installed
 DEVSTAMP := $(VENV)/.installed-dev
 
-.PHONY: install dev rl demo test lint bench clean
+.PHONY: install dev demo test lint bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install --quiet --upgrade pip
 
+# torch's CPU build 2.13.0 is installed first, by exact version, so that the range in pyproject.toml is already
+# satisfied and pip never pulls a multi-GB CUDA build.
 $(STAMP): pyproject.toml | $(PY)
+	$(PIP) install --quiet torch==2.13.0
 	$(PIP) install --quiet -e .
 	touch $@
 
@@ -21,12 +24,6 @@ $(DEVSTAMP): pyproject.toml $(STAMP)
 	touch $@
 
 install: $(STAMP)
-
-# The RL stack (gymnasium, torch, stable-baselines3). torch's CPU build 2.13.0 is installed first, by exact
-# version, so that the range in pyproject.toml is already satisfied and pip never pulls a CUDA build.
-rl: $(STAMP)
-	$(PIP) install --quiet torch==2.13.0
-	$(PIP) install --quiet -e '.[rl]'
 
 dev: $(DEVSTAMP)
 

@@ -284,6 +284,50 @@ def bench_verify(
                                                 "seed": seed, "tasks": rows}, indent=2))
 
 
+@bench_app.command("env")
+def bench_env(
+    steps: Annotated[int, typer.Option(min=1, help="steps per measurement (WarmStart-v0: a tenth)")] = 2000,
+    family: Annotated[str, typer.Option(help="task family")] = "quadruped_sym",
+    json_out: Annotated[Path | None, typer.Option("--json", help="write results JSON here")] = None,
+) -> None:
+    """Steps per second of both envs, one env and an async vector env of 2 spawned workers."""
+    from eval.bench_env import env_steps_per_second
+    from mol_env import POSTURE_ID, WARM_START_ID
+
+    rows = []
+    for env_id, n in ((POSTURE_ID, steps), (WARM_START_ID, max(2, steps // 10))):
+        for workers in (1, 2):
+            r = env_steps_per_second(env_id, steps=n, workers=workers, family=family)
+            rows.append(r)
+            typer.echo(f"{env_id:22s} workers {workers}: {r['steps_per_second']:9.1f} steps/s ({r['steps']} steps)")
+    if json_out is not None:
+        write_text_atomic(json_out, json.dumps({"schema": "mol_env.bench_env/1", "rows": rows}, indent=2))
+
+
+@bench_app.command("families")
+def bench_families(
+    n_tasks: Annotated[int, typer.Option(min=1, help="sampled tasks per family and range setting")] = 100,
+    variant: Annotated[str, typer.Option(help="I, II or III")] = "II",
+    seed: Annotated[int, typer.Option(min=0)] = 0,
+    json_out: Annotated[Path | None, typer.Option("--json", help="write results JSON here")] = None,
+) -> None:
+    """The share of sampled family tasks the solver solves from one random start each."""
+    from eval.bench_env import family_solve_rates
+
+    rows = []
+    for ranges in ("default", "wide", "held_out"):
+        rows += family_solve_rates(n_tasks=n_tasks, ranges=ranges, variant=variant, seed=seed)
+    typer.echo(f"{'family':16s} {'ranges':9s} {'solved':>9s} {'iters':>6s}  failures")
+    for r in rows:
+        typer.echo(f"{r['family']:16s} {r['ranges']:9s} {r['solved']:4d}/{r['tasks']:<4d} "
+                   f"{r['median_iterations']:6.0f}  {r['failures'] or ''}")
+    total = sum(r["solved"] for r in rows) / sum(r["tasks"] for r in rows)
+    typer.echo(f"solved overall: {total:.1%}")
+    if json_out is not None:
+        write_text_atomic(json_out, json.dumps({"schema": "mol_env.bench_families/1", "variant": variant,
+                                                "seed": seed, "rows": rows}, indent=2))
+
+
 def _pct(delta: float | None) -> str:
     return "not caught" if delta is None else f"{delta:.0%}"
 

@@ -52,14 +52,18 @@ def _unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     return v / norm if norm > DEGENERATE else fallback.copy()
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def orthonormal_torso(e1_raw: np.ndarray, e2_raw: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A right-handed orthonormal frame from two raw vectors (Gram–Schmidt, defaults where degenerate)."""
     e1 = _unit(e1_raw, DEFAULT_E1)
     e2 = e2_raw - e1 * float(e1 @ e2_raw)
     if np.linalg.norm(e2) <= DEGENERATE:  # e2 parallel to e1: any axis orthogonal to e1
-        e2 = np.cross(e1, DEFAULT_E1 if abs(e1[0]) < 0.9 else DEFAULT_E2)
+        e2 = _cross(e1, DEFAULT_E1 if abs(e1[0]) < 0.9 else DEFAULT_E2)
     e2 = _unit(e2, DEFAULT_E2)
-    return e1, e2, np.cross(e1, e2)
+    return e1, e2, _cross(e1, e2)
 
 
 def action_to_guess(action: np.ndarray, nlp: PostureNLP, robot: RobotModel, reference: np.ndarray,

@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from mol_env.encoding import OBS_SIZE, encode_task
-from mol_env.guess import orthonormal_torso
+from mol_env.guess import HANGING, orthonormal_torso
 from solvers.errors import MolEnvError, TaskStructureError
 from solvers.initial import random_initial_guess
 from solvers.nlp import PostureNLP, parameter_vector
@@ -94,6 +94,7 @@ class PostureEnv(gym.Env):
         self.render_mode = render_mode
         self._problem: PostureProblem | None = None
         self._merit: ca.Function | None = None
+        self._segments: np.ndarray | None = None
         self.task: Task | None = None
         self.x = np.zeros(0)
         self.optimum: Solution | None = None
@@ -102,7 +103,7 @@ class PostureEnv(gym.Env):
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (n + OBS_SIZE,), np.float32)
 
     def __getstate__(self) -> dict[str, Any]:  # CasADi objects are rebuilt in each process
-        return {**self.__dict__, "_problem": None, "_merit": None}
+        return {**self.__dict__, "_problem": None, "_merit": None, "_segments": None}
 
     @property
     def problem(self) -> PostureProblem:
@@ -128,20 +129,20 @@ class PostureEnv(gym.Env):
                 "penalty_term": self.penalty * total, "merit": f + self.penalty * total}
 
     def _project(self, x: np.ndarray) -> np.ndarray:
+        """Segment vectors back onto the unit sphere (hanging where degenerate), the torso frame orthonormal."""
         V, out = self.nlp.variables, x.copy()
+        if self._segments is None:
+            self._segments = np.array([np.arange(V[f"{n}.{s}"].start, V[f"{n}.{s}"].stop)
+                                       for n in LIMB_NAMES for s in ("x1", "x2")])
+        seg = out[self._segments]
+        norms = np.linalg.norm(seg, axis=1, keepdims=True)
+        out[self._segments] = np.where(norms > 1e-9, seg / np.maximum(norms, 1e-300), HANGING)
         e1, e2, e3 = orthonormal_torso(V.get(out, "e1"), V.get(out, "e2"))
-        for name, e in (("e1", e1), ("e2", e2), ("e3", e3)):
-            V.put(out, name, e)
-        for n in LIMB_NAMES:
-            for seg in ("x1", "x2"):
-                v = V.get(out, f"{n}.{seg}")
-                norm = float(np.linalg.norm(v))
-                V.put(out, f"{n}.{seg}", v / norm if norm > 1e-9 else np.array([0.0, 0.0, -1.0]))
+        out[V["e1"]], out[V["e2"]], out[V["e3"]] = e1, e2, e3
         return out
 
     def _observation(self) -> np.ndarray:
-        assert self.task is not None
-        obs = np.concatenate([self.x, encode_task(self.task, self.robot.height)])
+        obs = np.concatenate([self.x, self._task_code])
         return np.clip(obs, -OBS_BOUND, OBS_BOUND).astype(np.float32)
 
     def _info(self, ev: dict[str, float]) -> dict[str, Any]:
@@ -161,6 +162,7 @@ class PostureEnv(gym.Env):
             raise TaskStructureError(f"options['task'] must be a Task of the {self.family!r} family's structure "
                                      f"{self.sampler.structure}")
         self.task = task
+        self._task_code = encode_task(task, self.robot.height)
         self._p = parameter_vector(self.nlp, task)
         self.optimum = self.problem.solve(task=task, seed=int(self.np_random.integers(2**31)))
         self.x = self._project(random_initial_guess(self.nlp, self.robot, task, self.np_random))
