@@ -2,11 +2,19 @@
 
 A reader can check static equilibrium from the JSON alone: gravity, every mass and CoM, every contact
 point, force and contact torque, and every joint torque (parent on child) are in it.
+
+`Solution.from_dict` / `from_json` is the one structural check of a solution file, shared by
+`mol-env plot` and `mol-env verify` (which then checks the posture against the robot,
+`eval.verify.angles.check_solution`). It refuses, with an `InvalidSolutionError` naming the field: a missing
+limb or field, a string or boolean where a number belongs, an array of the wrong shape, a number that is not
+finite or exceeds `MAX_ABS` in magnitude, a mass <= 0, zero gravity, an unknown mode, and a contact or reach
+limb without its target (and a contact without surface_frame and friction).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,11 +22,13 @@ from typing import Any
 
 import numpy as np
 
+from solvers import jsonio
 from solvers.atomic import write_text_atomic
 from solvers.errors import InvalidSolutionError, NoSolutionFound
 from solvers.robot import LIMB_NAMES
 
 SOLUTION_SCHEMA = "mol_env.solution/1"
+MAX_ABS = 1e6  # largest magnitude of any number in a solution file ([m], [N], [N·m], [kg], [s], …)
 
 
 @dataclass
@@ -80,22 +90,52 @@ class LimbSolution:
         return out
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> LimbSolution:
-        def arr(key: str, shape: tuple[int, ...]) -> np.ndarray | None:
-            return None if d.get(key) is None else _array(d[key], shape, key)
+    def from_dict(cls, d: Any, name: str = "limb") -> LimbSolution:
+        """One limb of a solution file (`name` is used in messages); see the module docstring."""
+        where = f"limbs.{name}"
+        if not isinstance(d, dict):
+            raise InvalidSolutionError(f"{where} must be an object, got {jsonio.short(d)}")
 
-        return cls(
-            mode=d["mode"], joints=arr("joints", (3, 3)),
-            segments=[{"length": _number(s["length"], "length"), "mass": _number(s["mass"], "mass"),
-                       "com": _array(s["com"], (3,), "segment com")} for s in _two(d["segments"])],
+        def need(key: str) -> Any:
+            if d.get(key) is None:
+                raise InvalidSolutionError(f"{where}.{key} is missing; a solution file has it for every limb")
+            return d[key]
+
+        def arr(key: str, shape: tuple[int, ...], required: bool = True) -> np.ndarray | None:
+            if not required and d.get(key) is None:
+                return None
+            return _array(need(key), shape, f"{where}.{key}")
+
+        def num(key: str, default: float | None = None) -> float | None:
+            if d.get(key) is None:
+                return default
+            return _number(d[key], f"{where}.{key}")
+
+        mode = need("mode")
+        if mode not in ("free", "reach", "contact"):
+            raise InvalidSolutionError(f"{where}.mode {jsonio.short(mode)} is not one of 'free', 'reach', 'contact'")
+        contact_type = d.get("contact_type")
+        if contact_type not in (None, "point", "patch"):
+            raise InvalidSolutionError(f"{where}.contact_type {jsonio.short(contact_type)} is not 'point' or 'patch'")
+        segments = _two(need("segments"), f"{where}.segments")
+        out = cls(
+            mode=mode, joints=arr("joints", (3, 3)),
+            segments=[{"length": _number(s.get("length"), f"{where}.segments[{k}].length"),
+                       "mass": _positive(s.get("mass"), f"{where}.segments[{k}].mass"),
+                       "com": _array(s.get("com"), (3,), f"{where}.segments[{k}].com")}
+                      for k, s in enumerate(segments)],
             force=arr("force", (3,)), contact_torque=arr("contact_torque", (3,)),
-            joint_torques=arr("joint_torques", (2, 3)), target=arr("target", (3,)),
-            surface_frame=arr("surface_frame", (3, 3)),
-            friction=None if d.get("friction") is None else _number(d["friction"], "friction"),
-            contact_type=d.get("contact_type"), patch_half_width=float(d.get("patch_half_width", 0.0)),
-            cop_half_width=float(d.get("cop_half_width", 0.0)), torsion_limit=float(d.get("torsion_limit", 0.0)),
-            middle_axis=arr("middle_axis", (3,)),
-            joint_angles=d.get("joint_angles"), range_violations=dict(d.get("range_violations") or {}))
+            joint_torques=arr("joint_torques", (2, 3)), target=arr("target", (3,), required=mode != "free"),
+            surface_frame=arr("surface_frame", (3, 3), required=mode == "contact"),
+            friction=num("friction"), contact_type=contact_type,
+            patch_half_width=num("patch_half_width", 0.0), cop_half_width=num("cop_half_width", 0.0),
+            torsion_limit=num("torsion_limit", 0.0), middle_axis=arr("middle_axis", (3,), required=False),
+            joint_angles=_numbers(d.get("joint_angles"), f"{where}.joint_angles", optional=True),
+            range_violations=_numbers(d.get("range_violations"), f"{where}.range_violations", optional=True) or {})
+        if mode == "contact" and (out.friction is None or out.friction <= 0):
+            raise InvalidSolutionError(f"{where}.friction must be a number > 0 for a contact limb, got "
+                                       f"{jsonio.short(d.get('friction'))}")
+        return out
 
 
 @dataclass
@@ -185,66 +225,110 @@ class Solution:
 
     @classmethod
     def from_dict(cls, data: Any) -> Solution:
+        """A solution from its JSON object (a solution file); strict, see the module docstring."""
         if not isinstance(data, dict):
-            raise InvalidSolutionError("a solution is a JSON object")
+            raise InvalidSolutionError(f"a solution is a JSON object, got {jsonio.short(data)}")
         if data.get("schema") != SOLUTION_SCHEMA:
-            raise InvalidSolutionError(f"schema {data.get('schema')!r} is not {SOLUTION_SCHEMA!r}")
-        try:
-            limbs = {n: LimbSolution.from_dict(data["limbs"][n]) for n in LIMB_NAMES}
-            return cls(
-                status=str(data["status"]), success=bool(data["success"]), objective=float(data["objective"]),
-                iterations=int(data["iterations"]), solve_time_s=float(data["solve_time_s"]),
-                variant=str(data["variant"]), friction_model=str(data["friction_model"]),
-                weights=dict(data["weights"]), robot=str(data["robot"]), task=str(data["task"]),
-                gravity=_array(data["gravity"], (3,), "gravity"), base=_array(data["base"], (3,), "base"),
-                torso_frame=_array(data["torso_frame"], (3, 3), "torso_frame"),
-                torso_mass=_number(data["torso"]["mass"], "torso mass"),
-                torso_com=_array(data["torso"]["com"], (3,), "torso com"),
-                limbs=limbs, max_residual=float(data.get("max_residual", 0.0)),
-                residuals=dict(data.get("residuals", {})), stages=list(data.get("stages", [])))
-        except InvalidSolutionError:
-            raise
-        except (KeyError, TypeError, ValueError) as exc:
-            raise InvalidSolutionError(f"solution JSON is missing or mistypes a field: {exc!r}") from exc
+            raise InvalidSolutionError(f"schema {jsonio.short(data.get('schema'))} is not {SOLUTION_SCHEMA!r}: "
+                                       "give a solution file written by `mol-env solve --json`")
+
+        def need(key: str) -> Any:
+            if key not in data:
+                raise InvalidSolutionError(f"field {key!r} is missing; a solution file has it at the top level")
+            return data[key]
+
+        def text(key: str) -> str:
+            return jsonio.string(need(key), key, InvalidSolutionError)
+
+        limbs_data = need("limbs")
+        if not isinstance(limbs_data, dict):
+            raise InvalidSolutionError(f"'limbs' must be an object with {list(LIMB_NAMES)}, got "
+                                       f"{jsonio.short(limbs_data)}")
+        for n in LIMB_NAMES:
+            if n not in limbs_data:
+                raise InvalidSolutionError(f"limb {n!r} is missing from 'limbs': a solution has all four limbs "
+                                           f"({', '.join(LIMB_NAMES)})")
+        unknown = sorted(str(n) for n in set(limbs_data) - set(LIMB_NAMES))
+        if unknown:
+            raise InvalidSolutionError(f"unknown limb(s) {unknown} in 'limbs'; limbs are {list(LIMB_NAMES)}")
+        limbs = {n: LimbSolution.from_dict(limbs_data[n], n) for n in LIMB_NAMES}
+        success = need("success")
+        if not isinstance(success, bool):
+            raise InvalidSolutionError(f"'success' must be true or false, got {jsonio.short(success)}")
+        torso = need("torso")
+        if not isinstance(torso, dict):
+            raise InvalidSolutionError(f"'torso' must be an object {{\"mass\", \"com\"}}, got {jsonio.short(torso)}")
+        gravity = _array(need("gravity"), (3,), "gravity")
+        if not np.any(gravity):
+            raise InvalidSolutionError("'gravity' is zero; a solution file has gravity [0, 0, -9.81] [m/s²]")
+        iterations = jsonio.integer(need("iterations"), "iterations", InvalidSolutionError)
+        if iterations < 0:
+            raise InvalidSolutionError(f"'iterations' must be >= 0, got {iterations}")
+        return cls(
+            status=text("status"), success=success, objective=_number(need("objective"), "objective", math.inf),
+            iterations=iterations, solve_time_s=_number(need("solve_time_s"), "solve_time_s", math.inf),
+            variant=text("variant"), friction_model=text("friction_model"),
+            weights=_object(need("weights"), "weights"), robot=text("robot"), task=text("task"),
+            gravity=gravity, base=_array(need("base"), (3,), "base"),
+            torso_frame=_array(need("torso_frame"), (3, 3), "torso_frame"),
+            torso_mass=_positive(torso.get("mass"), "torso.mass"),
+            torso_com=_array(torso.get("com"), (3,), "torso.com"),
+            limbs=limbs, max_residual=_number(data.get("max_residual", 0.0), "max_residual", math.inf),
+            residuals=_numbers(data.get("residuals", {}), "residuals", max_abs=math.inf),
+            stages=_objects(data.get("stages", []), "stages"))
 
     @classmethod
     def from_json(cls, text_or_path: str | os.PathLike[str]) -> Solution:
         """Parse JSON text, or read a file when given a path."""
         text = str(text_or_path)
         if isinstance(text_or_path, os.PathLike) or not text.lstrip().startswith("{"):
-            try:
-                text = Path(text_or_path).read_text()
-            except OSError as exc:
-                raise InvalidSolutionError(f"cannot read solution file {text_or_path}: {exc}") from exc
-        try:
-            return cls.from_dict(json.loads(text))
-        except json.JSONDecodeError as exc:
-            raise InvalidSolutionError(f"solution is not valid JSON: {exc}") from exc
+            return cls.from_dict(jsonio.read_json(text_or_path, "solution file", InvalidSolutionError))
+        return cls.from_dict(jsonio.parse_json(text, "solution", InvalidSolutionError))
 
 
 def _array(value: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidSolutionError(f"{what!r} must be numbers of shape {shape}, got {value!r}") from None
-    if a.shape != shape or not np.all(np.isfinite(a)):
-        raise InvalidSolutionError(f"{what!r} must be finite numbers of shape {shape}, got shape {a.shape}")
-    return a
+    if value is None:
+        raise InvalidSolutionError(f"{what} is missing; give {jsonio.shape_text(shape)}")
+    return np.asarray(jsonio.nested(value, shape, what, InvalidSolutionError, max_abs=MAX_ABS), dtype=float)
 
 
-def _number(value: Any, what: str) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise InvalidSolutionError(f"{what!r} must be a number, got {value!r}") from None
-    if not np.isfinite(x):
-        raise InvalidSolutionError(f"{what!r} must be finite, got {value!r}")
+def _number(value: Any, what: str, max_abs: float = MAX_ABS) -> float:
+    if value is None:
+        raise InvalidSolutionError(f"{what} is missing; give a number")
+    return jsonio.number(value, what, InvalidSolutionError, max_abs=max_abs)
+
+
+def _positive(value: Any, what: str) -> float:
+    x = _number(value, what)
+    if x <= 0:
+        raise InvalidSolutionError(f"{what} must be > 0, got {x:g}")
     return x
 
 
-def _two(segments: Any) -> list[dict[str, Any]]:
+def _numbers(value: Any, what: str, optional: bool = False, max_abs: float = MAX_ABS) -> dict[str, float] | None:
+    """An object of numbers (residuals, joint angles); None allowed when `optional`."""
+    if value is None and optional:
+        return None
+    if not isinstance(value, dict):
+        raise InvalidSolutionError(f"{what} must be an object of numbers, got {jsonio.short(value)}")
+    return {str(k): _number(v, f"{what}.{k}", max_abs) for k, v in value.items()}
+
+
+def _object(value: Any, what: str) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise InvalidSolutionError(f"{what} must be an object, got {jsonio.short(value)}")
+    return value
+
+
+def _objects(value: Any, what: str) -> list[dict[str, Any]]:
+    if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+        raise InvalidSolutionError(f"{what} must be a list of objects, got {jsonio.short(value)}")
+    return value
+
+
+def _two(segments: Any, what: str = "segments") -> list[dict[str, Any]]:
     if not isinstance(segments, list) or len(segments) != 2 or not all(isinstance(s, dict) for s in segments):
-        raise InvalidSolutionError("'segments' must be a list of two objects (upper, lower)")
+        raise InvalidSolutionError(f"{what!r} must be a list of two objects (upper, lower)")
     return segments
 
 

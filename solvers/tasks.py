@@ -5,23 +5,36 @@ JSON vocabulary (the same as in the solution file)::
     {"schema": "mol_env.task/1", "name": "standing",
      "limbs": {"rleg": {"mode": "contact", "target": [x, y, z],
                         "surface_frame": [Nx, Ny, Nz], "friction": 0.8, "contact_type": "patch"},
-               "rarm": {"mode": "free"}, ...}}
+               "lleg": {...}, "rarm": {"mode": "free"}, "larm": {"mode": "free"}}}
 
 The surface frame rows are unit vectors in the world frame: Nz is the surface normal pointing out of the
 surface (toward the robot), Nx the sagittal ("toe") direction and Ny = Nz × Nx. Targets are in [m].
-Limbs left out of "limbs" are free. Extra keys are ignored. A contact without "contact_type" is a "patch" for
-the legs and a "point" for the arms.
+
+Task files (`Task.from_dict`) are strict, because a typo there must not become another task:
+
+* all four limbs (rleg, lleg, rarm, larm) must be given, each with an explicit "mode". The one shorthand is
+  explicit too: a top-level "default_mode": "free" makes the limbs left out free;
+* numbers must be JSON numbers: "0.8" (a string) or true (a boolean) is refused, never converted;
+* "target" is 3 numbers, "surface_frame" 3 rows of 3 numbers, "friction" a number in (0, 10];
+* "schema", when given, must be "mol_env.task/1"; "name" and "description", when given, are strings.
+
+A contact without "contact_type" is a "patch" for the legs and a "point" for the arms. Other keys are
+ignored. Built in Python, `Task(name, {"rleg": ..., "lleg": ...})` is an explicit API and still makes the
+limbs it leaves out free (the canonical tasks and the tests use it); `Task.to_dict()` writes all four limbs,
+so its output is always a valid task file.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
 
+from solvers import jsonio
 from solvers.errors import InvalidTaskError
 from solvers.robot import LIMB_NAMES, RobotModel
 
@@ -29,6 +42,8 @@ TASK_SCHEMA = "mol_env.task/1"
 Mode = Literal["free", "reach", "contact"]
 ContactType = Literal["point", "patch"]
 FRAME_TOL = 1e-6
+MAX_FRICTION = 10.0  # [-] an upper bound on μ: no physical pair of surfaces has more
+MAX_COORDINATE = 1000.0  # [m] every target coordinate lies within ± this of the origin
 # contact_type when a task file leaves it out: legs end in soles, arms in hands
 DEFAULT_CONTACT_TYPE = {"rleg": "patch", "lleg": "patch", "rarm": "point", "larm": "point"}
 
@@ -141,38 +156,65 @@ class Task:
 
     @classmethod
     def from_dict(cls, data: Any) -> Task:
+        """A task from its JSON object (a task file); strict, see the module docstring."""
         if not isinstance(data, dict) or not isinstance(data.get("limbs"), dict):
             raise InvalidTaskError('a task is a JSON object with a "limbs" object: {"limbs": {"rleg": {...}}}')
+        if data.get("schema", TASK_SCHEMA) != TASK_SCHEMA:
+            raise InvalidTaskError(f'"schema" is {jsonio.short(data["schema"])}, not "{TASK_SCHEMA}": '
+                                   'give a task file (e.g. `mol-env tasks --json standing`)')
+        default_mode = data.get("default_mode")
+        if default_mode not in (None, "free"):
+            raise InvalidTaskError(f'"default_mode" may only be "free", got {jsonio.short(default_mode)}; '
+                                   'give the other limbs their own "mode"')
+        given = data["limbs"]
+        unknown = sorted(str(n) for n in set(given) - set(LIMB_NAMES))
+        if unknown:
+            raise InvalidTaskError(f"unknown limb(s) {unknown}; limbs are {list(LIMB_NAMES)}", limb=unknown[0])
         limbs = {}
-        for name, d in data["limbs"].items():
-            if not isinstance(d, dict):
-                raise InvalidTaskError(f"limb {name!r}: expected an object, got {d!r}", limb=name)
-            mode = d.get("mode", "free")
-            frame = d.get("surface_frame")
-            if frame is not None:
-                try:
-                    frame = tuple(tuple(float(v) for v in row) for row in frame)
-                except (TypeError, ValueError) as exc:
-                    raise InvalidTaskError(f"limb {name!r}: surface_frame must be 3 rows of 3 numbers",
-                                           limb=name) from exc
-            target = d.get("target")
-            limbs[name] = LimbTask(
-                mode=mode, target=None if target is None else _vec3(target, f"{name}.target"),
-                surface_frame=frame if mode == "contact" else None,
-                friction=None if d.get("friction") is None or mode != "contact" else _float(d["friction"], name),
-                contact_type=d.get("contact_type", DEFAULT_CONTACT_TYPE.get(name, "point")) if mode == "contact"
-                else None)
-        known = {"schema", "name", "description", "limbs"}
-        return cls(name=str(data.get("name", "custom")), limbs=limbs,
-                   description=str(data.get("description", "")),
+        for name in LIMB_NAMES:
+            if name in given:
+                limbs[name] = _limb_from_dict(name, given[name])
+            elif default_mode is None:
+                raise InvalidTaskError(
+                    f'limb {name!r} is missing from "limbs": give all four limbs ({", ".join(LIMB_NAMES)}) '
+                    'each with a "mode", or set "default_mode": "free"', limb=name)
+        texts = {k: jsonio.string(data.get(k, default), f'"{k}"', InvalidTaskError)
+                 for k, default in (("name", "custom"), ("description", ""))}
+        known = {"schema", "name", "description", "limbs", "default_mode"}
+        return cls(name=texts["name"], limbs=limbs, description=texts["description"],
                    extra={k: v for k, v in data.items() if k not in known})
 
 
-def _float(v: Any, limb: str) -> float:
-    try:
-        return float(v)
-    except (TypeError, ValueError) as exc:
-        raise InvalidTaskError(f"limb {limb!r}: friction must be a number, got {v!r}", limb=limb) from exc
+def _limb_from_dict(name: str, d: Any) -> LimbTask:
+    """One limb of a task file; types and shapes here, values (finite, unit frames, μ range) in
+    `_check_limb_task`."""
+    def bad(msg: str) -> InvalidTaskError:
+        return InvalidTaskError(f"limb {name!r}: {msg}", limb=name)
+
+    if not isinstance(d, dict):
+        raise bad(f'expected an object such as {{"mode": "free"}}, got {jsonio.short(d)}')
+    if "mode" not in d:
+        raise InvalidTaskError(f'limb {name!r} has no "mode": give "mode": "free", "reach" or "contact"', limb=name)
+    mode = d["mode"]
+    if not isinstance(mode, str) or mode not in ("free", "reach", "contact"):
+        raise bad(f"mode {jsonio.short(mode)} is not one of 'free', 'reach', 'contact'")
+    if mode == "free":
+        return FREE
+    if d.get("target") is None:
+        raise bad(f'mode {mode!r} needs a target: "target": [x, y, z] in metres')
+    x, y, z = jsonio.nested(d["target"], (3,), f"limb {name!r}: target", InvalidTaskError, finite=False)
+    target = (x, y, z)
+    if mode == "reach":
+        return LimbTask("reach", target)
+    if d.get("surface_frame") is None:
+        raise bad('a contact needs "surface_frame": [Nx, Ny, Nz] (rows, unit vectors, Nz the outward normal)')
+    frame = jsonio.nested(d["surface_frame"], (3, 3), f"limb {name!r}: surface_frame", InvalidTaskError,
+                          finite=False)
+    if d.get("friction") is None:
+        raise bad(f'a contact needs "friction": μ, a number in (0, {MAX_FRICTION:g}]')
+    friction = jsonio.number(d["friction"], f"limb {name!r}: friction", InvalidTaskError, finite=False)
+    contact_type = d.get("contact_type", DEFAULT_CONTACT_TYPE[name])
+    return LimbTask("contact", target, tuple(tuple(row) for row in frame), friction, contact_type)
 
 
 def _vec3(v: Any, what: str) -> tuple[float, float, float]:
@@ -197,6 +239,9 @@ def _check_limb_task(name: str, lt: LimbTask) -> None:
         raise bad(f"mode {lt.mode!r} needs a target [x, y, z] in metres")
     if not np.all(np.isfinite(lt.point)):
         raise bad(f"target {list(lt.target)} has NaN or inf")
+    if np.max(np.abs(lt.point)) > MAX_COORDINATE:
+        raise bad(f"target {[float(f'{x:.6g}') for x in lt.target]} is out of range: every coordinate must "
+                  f"lie within ±{MAX_COORDINATE:g} m of the origin")
     if lt.mode == "reach":
         return
     if lt.surface_frame is None:
@@ -209,6 +254,8 @@ def _check_limb_task(name: str, lt: LimbTask) -> None:
         raise bad(f"surface_frame must be 3 rows of 3 numbers, got shape {frame.shape}")
     if not np.all(np.isfinite(frame)):
         raise bad("surface_frame has NaN or inf")
+    if np.max(np.abs(frame)) > 1.0 + FRAME_TOL:  # before any norm: 1e308 would overflow
+        raise bad(f"surface_frame rows must be unit vectors, an entry is {np.max(np.abs(frame)):.6g}")
     norms = np.linalg.norm(frame, axis=1)
     if np.max(np.abs(norms - 1.0)) > FRAME_TOL:
         raise bad(f"surface_frame rows must be unit vectors, their norms are {np.round(norms, 6).tolist()}")
@@ -217,10 +264,11 @@ def _check_limb_task(name: str, lt: LimbTask) -> None:
         raise bad("surface_frame rows must be mutually orthogonal (Nx·Ny = Nx·Nz = Ny·Nz = 0)")
     if np.linalg.det(frame) < 0:
         raise bad("surface_frame must be right-handed: Nz = Nx × Ny")
-    if lt.friction is None or not math.isfinite(lt.friction) or lt.friction <= 0:
-        raise bad(f"friction must be a finite number > 0, got {lt.friction!r}")
+    mu = lt.friction
+    if isinstance(mu, bool) or not isinstance(mu, numbers.Real) or not (math.isfinite(mu) and 0 < mu <= MAX_FRICTION):
+        raise bad(f"friction must be a number in (0, {MAX_FRICTION:g}] (Coulomb's μ), got {jsonio.short(mu)}")
     if lt.contact_type not in ("point", "patch"):
-        raise bad(f"contact_type must be 'point' or 'patch', got {lt.contact_type!r}")
+        raise bad(f"contact_type must be 'point' or 'patch', got {jsonio.short(lt.contact_type)}")
 
 
 def validate_task(task: Task, robot: RobotModel) -> None:
