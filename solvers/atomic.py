@@ -9,11 +9,36 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+from solvers.errors import OutputPathError
+
 
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+def check_output_path(path: str | os.PathLike[str], what: str = "output", example: str = "out.json") -> Path:
+    """Raise `OutputPathError` unless `path` can be written by `atomic_path` (checked before any work).
+
+    `path` must not be a folder or a device, and its nearest existing ancestor must be a folder we may create
+    files in (the missing folders in between are created when the file is written). `what` names the path in
+    the message, e.g. "--json"; `example` is the file name suggested when `path` is a folder.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise OutputPathError(f"{what} {path} is a folder; give a file name (e.g. {path / example})")
+    if path.exists() and not path.is_file():
+        raise OutputPathError(f"{what} {path} exists and is not a regular file; give a file name")
+    ancestor = path.parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise OutputPathError(f"{what} {path}: {ancestor} is a file, not a folder; choose another folder")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise OutputPathError(f"{what} {path}: cannot create files in {ancestor} (not writable); choose another "
+                              "folder")
+    return path
 
 
 @contextlib.contextmanager

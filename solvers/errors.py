@@ -34,6 +34,11 @@ class InvalidSolutionError(MolEnvError, ValueError):
     """A solution file or object is malformed or inconsistent with its robot or task."""
 
 
+class OutputPathError(MolEnvError, OSError):
+    """An output path cannot be written: a folder where a file is expected, a parent that is a file or is not
+    writable, a device. Raised by `solvers.atomic.check_output_path` before any work."""
+
+
 class NoSolutionFound(MolEnvError):
     """Raised only by callers that ask for it (`Solution.raise_if_failed()`); solves return a status.
 
