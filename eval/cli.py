@@ -1,6 +1,11 @@
 """`mol-env`: one command line for the whole project.
 
-Exit codes: 0 success, 1 the solver (or verifier) reports failure, 2 bad input.
+Exit codes: 0 success, 1 the solver (or verifier) reports failure, 2 bad input (one line on stderr,
+`error: ...`). Every input is checked before the work starts: task and solution files (strict, see
+`solvers.tasks` and `solvers.solution`) and every output path (`solvers.atomic.check_output_path`).
+
+The heavy modules (casadi, scipy, matplotlib, pybullet) are imported inside the commands that need them, so
+that `mol-env --help` stays fast.
 """
 
 from __future__ import annotations
@@ -8,23 +13,19 @@ from __future__ import annotations
 import json
 import math
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
-import numpy as np
 import typer
 
-from solvers import (
-    MolEnvError,
-    ObjectiveWeights,
-    PostureProblem,
-    Solution,
-    Task,
-    canonical_task,
-    canonical_task_names,
-    coman,
-)
-from solvers.atomic import write_text_atomic
+from solvers.atomic import check_output_path, write_text_atomic
+from solvers.errors import MolEnvError
+
+if TYPE_CHECKING:
+    from solvers import ObjectiveWeights, Task
+
+PLOT_FORMATS = (".png", ".pdf", ".svg")  # `plot OUT` and `solve --plot`: the extension picks the format
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Molecule-inspired multi-contact posture planning for humanoids.")
@@ -44,27 +45,40 @@ Beta = Annotated[float, typer.Option("--beta", help="β of the limb-orientation 
 
 
 def _weights(q_tau: float, q_f: float, q_lin: float, beta: float) -> ObjectiveWeights:
+    from solvers import ObjectiveWeights
+
     if not all(math.isfinite(w) and w >= 0 for w in (q_tau, q_f, q_lin, beta)):
         _fail("objective weights must be finite and >= 0")
     return ObjectiveWeights(torque=q_tau, force=q_f, linear=q_lin, beta=beta)
 
 
 def _load_task(task: str | None, task_file: Path | None) -> Task:
+    from solvers import InvalidTaskError, Task, canonical_task
+    from solvers.jsonio import read_json
+
     if (task is None) == (task_file is None):
         _fail("give exactly one of --task NAME or --task-file FILE")
     if task_file is not None:
-        try:
-            return Task.from_dict(json.loads(task_file.read_text()))
-        except OSError as exc:
-            _fail(f"cannot read {task_file}: {exc}")
-        except json.JSONDecodeError as exc:
-            _fail(f"{task_file} is not valid JSON: {exc}")
+        return Task.from_dict(read_json(task_file, "task file", InvalidTaskError))
     return canonical_task(str(task))
+
+
+def _output(path: Path | None, what: str, formats: Sequence[str] | None = None) -> None:
+    """Refuse, before any work, an output path that cannot be written or (for images) has another extension."""
+    if path is None:
+        return
+    if formats is not None and path.suffix.lower() not in formats:
+        alternatives = formats[0] if len(formats) == 1 else f"{', '.join(formats[:-1])} or {formats[-1]}"
+        _fail(f"{what} {path}: the file name must end in {alternatives}"
+              + (" (the extension picks the format)" if len(formats) > 1 else ""))
+    check_output_path(path, what, example="out" + (formats[0] if formats else ".json"))
 
 
 @app.command()
 def tasks(json_name: Annotated[str | None, typer.Option("--json", help="print this task's JSON")] = None) -> None:
     """List the canonical tasks, or print one as JSON (a valid --task-file)."""
+    from solvers import canonical_task, canonical_task_names
+
     if json_name is not None:
         typer.echo(json.dumps(canonical_task(json_name).to_dict(), indent=2))
         return
@@ -78,6 +92,8 @@ def tasks(json_name: Annotated[str | None, typer.Option("--json", help="print th
 @app.command()
 def robot(as_json: Annotated[bool, typer.Option("--json", help="print the robot model as JSON")] = False) -> None:
     """Show the default robot model (COMAN-like)."""
+    from solvers import coman
+
     r = coman()
     if as_json:
         typer.echo(json.dumps(r.to_dict(), indent=2))
@@ -96,13 +112,17 @@ def solve(
     seed: Annotated[int, typer.Option(min=0, help="seed of the random start")] = 0,
     friction: Annotated[str, typer.Option(help="inscribed (physical) or paper (eq. 14)")] = "inscribed",
     json_out: Annotated[Path | None, typer.Option("--json", help="write the solution JSON here")] = None,
-    plot: Annotated[Path | None, typer.Option(help="write a PNG of the posture here")] = None,
+    plot: Annotated[Path | None, typer.Option(help="write a figure of the posture here (.png, .pdf or .svg)")] = None,
     q_tau: QTau = 1.0,
     q_f: QF = 0.0,
     q_lin: QLin = 1.0,
     beta: Beta = 0.01,
 ) -> None:
     """Solve one task from a random start."""
+    from solvers import PostureProblem, coman
+
+    _output(json_out, "--json")
+    _output(plot, "--plot", PLOT_FORMATS)
     t = _load_task(task, task_file)
     problem = PostureProblem(coman(), t, variant=variant, friction=friction,  # type: ignore[arg-type]
                              weights=_weights(q_tau, q_f, q_lin, beta))
@@ -120,16 +140,20 @@ def solve(
 
 
 @app.command()
-def plot(files: Annotated[list[Path], typer.Argument(help="solution JSON file(s), then the PNG to write")]) -> None:
+def plot(files: Annotated[list[Path], typer.Argument(
+        help="solution JSON file(s), then the figure to write (.png, .pdf or .svg)")]) -> None:
     """Draw solution files as 3D stick figures: one file gives one figure, several give a grid."""
-    from eval.plot import plot_posture, plot_postures
+    from solvers import Solution
 
     if len(files) < 2:
         _fail("usage: mol-env plot SOLUTION.json [MORE.json ...] OUT.png")
     *inputs, out = files
     if out.suffix.lower() == ".json":
         _fail(f"the last argument is the image to write, got {out}")
+    _output(out, "the figure", PLOT_FORMATS)
     sols = [Solution.from_json(f) for f in inputs]
+    from eval.plot import plot_posture, plot_postures
+
     if len(sols) == 1:
         plot_posture(sols[0], out)
     else:
@@ -146,6 +170,15 @@ def demo(out: Annotated[Path, typer.Option(help="output folder")] = Path("out"),
 
     Writes OUT/postures.png, OUT/solutions/<task>.json and (with --verify) OUT/verify.json.
     """
+    from solvers import PostureProblem, canonical_task, canonical_task_names, coman
+
+    if out.exists() and not out.is_dir():
+        _fail(f"--out {out} is a file; give a folder (it is created when missing)")
+    for name in canonical_task_names():
+        _output(out / "solutions" / f"{name}.json", "--out")
+    _output(out / "postures.png", "--out")
+    if verify:
+        _output(out / "verify.json", "--out")
     from eval.plot import plot_postures
 
     sols = {}
@@ -182,13 +215,13 @@ def verify(
     friction_scale: Annotated[float, typer.Option(help="scale the scene's friction (1 = the task's μ)")] = 1.0,
     no_feedforward: Annotated[bool, typer.Option("--no-feedforward", help="PD only (a negative control)")] = False,
     json_out: Annotated[Path | None, typer.Option("--json", help="write the report JSON here")] = None,
-    image: Annotated[Path | None, typer.Option(help="offscreen render (PNG) of the final state")] = None,
+    image: Annotated[Path | None, typer.Option(help="offscreen render (.png) of the final state")] = None,
     gui: Annotated[bool, typer.Option(help="open PyBullet's GUI (needs a display)")] = False,
 ) -> None:
     """Check in PyBullet that a posture holds statically; exit 0 only when every criterion passes."""
     import os
 
-    from eval.verify import format_report_table, verify_solution
+    from solvers import PostureProblem, Solution, canonical_task, canonical_task_names, coman
 
     if (task is None) == (solution is None):
         _fail("give exactly one of --task NAME|all or --solution FILE")
@@ -196,21 +229,28 @@ def verify(
         _fail("--gui needs a display (DISPLAY is not set); use --image for an offscreen render")
     if not all(math.isfinite(x) and x > 0 for x in (duration, friction_scale)):
         _fail("--duration and --friction-scale must be finite and positive")
+    names = [] if task is None else canonical_task_names() if task == "all" else [canonical_task(task).name]
+    _output(json_out, "--json")
+    _output(image, "--image", (".png",))
+    if image is not None and len(names) > 1:
+        for name in names:
+            _output(image.with_name(f"{image.stem}_{name}{image.suffix}"), "--image")
     if solution is not None:
         sols = {"solution": Solution.from_json(solution)}
     else:
-        names = canonical_task_names() if task == "all" else [str(task)]
         sols = {}
         for name in names:
             sol = PostureProblem(coman(), canonical_task(name), variant=variant).solve(seed=seed)  # type: ignore[arg-type]
             if not sol.success:
                 _fail(f"solver failed on {name}: {sol.status}", code=1)
             sols[name] = sol
+    from eval.verify import format_report_table, verify_solution
+
     reports = {}
     for name, sol in sols.items():
         img = image
         if image is not None and len(sols) > 1:
-            img = image.with_name(f"{image.stem}_{name}{image.suffix or '.png'}")
+            img = image.with_name(f"{image.stem}_{name}{image.suffix}")
         reports[sol.task if name == "solution" else name] = verify_solution(
             sol, duration_s=duration, feedforward=not no_feedforward, friction_scale=friction_scale,
             image=img, gui=gui)
@@ -237,10 +277,17 @@ def bench_solve(
     beta: Beta = 0.01,
 ) -> None:
     """Per task: median/p90 solve time, median iterations, success rate, share reaching the best optimum."""
+    import numpy as np
+
+    from solvers import canonical_task, canonical_task_names, coman
+
+    _output(json_out, "--json")
+    names = task or canonical_task_names()
+    for n in names:
+        canonical_task(n)  # an unknown name fails here, not after the first tasks' trials
+    weights = _weights(q_tau, q_f, q_lin, beta)
     from eval.bench import bench_task, format_bench_table, machine_info
 
-    names = task or canonical_task_names()
-    weights = _weights(q_tau, q_f, q_lin, beta)
     rows = [bench_task(coman(), canonical_task(n), variant, trials, friction=friction,  # type: ignore[arg-type]
                        weights=weights).summary() for n in names]
     allt = np.array([r["median_ms"] for r in rows])
@@ -253,14 +300,19 @@ def bench_solve(
                                                 "machine": machine_info(), "tasks": rows}, indent=2))
 
 
-def main() -> None:
+def _one_line(text: str) -> str:
+    return " ".join(text.splitlines()).strip()
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """The `mol-env` entry point; `argv` (without the program name) defaults to sys.argv[1:]."""
     try:
-        app()
+        app(args=None if argv is None else list(argv), prog_name="mol-env")
     except MolEnvError as exc:
-        typer.echo(f"error: {exc}", err=True)
+        typer.echo(f"error: {_one_line(str(exc))}", err=True)
         sys.exit(2)
     except OSError as exc:  # an output path that cannot be written, a folder given as a file, …
-        typer.echo(f"error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), err=True)
+        typer.echo(_one_line(f"error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": ")), err=True)
         sys.exit(2)
 
 
