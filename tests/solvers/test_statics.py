@@ -66,7 +66,7 @@ def test_solution_file_round_trip(tmp_path, solutions):
     path = tmp_path / "sol.json"
     sol.to_json(path)
     assert Solution.from_json(path).to_dict() == json.loads(path.read_text())
-    assert not list(tmp_path.glob(".*tmp")), "temporary file left behind"
+    assert [p.name for p in tmp_path.iterdir()] == ["sol.json"], "temporary file left behind"
 
 
 @pytest.mark.parametrize("tilt_deg", [10.0, 20.0])
