@@ -73,7 +73,7 @@ def number(value: Any, what: str, error: type[MolEnvError], finite: bool = True,
     if finite and not math.isfinite(x):
         raise error(f"{what} is not finite (got {x}); give a finite number")
     if abs(x) > max_abs:
-        raise error(f"{what} = {x:g} is out of range: |{what}| must be <= {max_abs:g}")
+        raise error(f"{what} = {x:g} is out of range: its magnitude must be <= {max_abs:g}")
     return x
 
 

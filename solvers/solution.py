@@ -328,7 +328,7 @@ def _objects(value: Any, what: str) -> list[dict[str, Any]]:
 
 def _two(segments: Any, what: str = "segments") -> list[dict[str, Any]]:
     if not isinstance(segments, list) or len(segments) != 2 or not all(isinstance(s, dict) for s in segments):
-        raise InvalidSolutionError(f"{what!r} must be a list of two objects (upper, lower)")
+        raise InvalidSolutionError(f"{what} must be a list of two objects (upper, lower), got {jsonio.short(segments)}")
     return segments
 
 

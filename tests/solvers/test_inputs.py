@@ -243,7 +243,7 @@ def _drop(*path):
         (_set("limbs", "rleg", "friction", "0.8"), "limbs.rleg.friction must be a JSON number, got '0.8'"),
         (_set("limbs", "rleg", "patch_half_width", False), "limbs.rleg.patch_half_width must be a JSON number"),
         (_set("limbs", "rleg", "segments", [{}, {}]), r"limbs.rleg.segments\[0\].length is missing"),
-        (_set("limbs", "rleg", "segments", "two"), "'limbs.rleg.segments' must be a list of two objects"),
+        (_set("limbs", "rleg", "segments", "two"), "limbs.rleg.segments must be a list of two objects"),
         (lambda d: d["limbs"]["rleg"]["segments"][1].__setitem__("mass", 0.0), r"segments\[1\].mass must be > 0"),
         (_set("limbs", "lleg", "joint_angles", {"middle": "0.1"}), "limbs.lleg.joint_angles.middle must be a JSON"),
         (_set("limbs", "rleg", []), "limbs.rleg must be an object"),
