@@ -26,6 +26,7 @@ if TYPE_CHECKING:
     from solvers import ObjectiveWeights, Task
 
 PLOT_FORMATS = (".png", ".pdf", ".svg")  # `plot OUT` and `solve --plot`: the extension picks the format
+MAX_DURATION_S = 60.0  # verify --duration: a longer hold test is a typo (1e6 s would run for hours)
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Molecule-inspired multi-contact posture planning for humanoids.")
@@ -211,7 +212,7 @@ def verify(
     solution: Annotated[Path | None, typer.Option(help="solution JSON to verify")] = None,
     variant: Annotated[str, typer.Option(help="variant used with --task")] = "III",
     seed: Annotated[int, typer.Option(min=0, help="seed of the random start with --task")] = 0,
-    duration: Annotated[float, typer.Option(help="simulated time [s]")] = 2.0,
+    duration: Annotated[float, typer.Option(help="simulated time [s], at most 60")] = 2.0,
     friction_scale: Annotated[float, typer.Option(help="scale the scene's friction (1 = the task's μ)")] = 1.0,
     no_feedforward: Annotated[bool, typer.Option("--no-feedforward", help="PD only (a negative control)")] = False,
     json_out: Annotated[Path | None, typer.Option("--json", help="write the report JSON here")] = None,
@@ -229,6 +230,9 @@ def verify(
         _fail("--gui needs a display (DISPLAY is not set); use --image for an offscreen render")
     if not all(math.isfinite(x) and x > 0 for x in (duration, friction_scale)):
         _fail("--duration and --friction-scale must be finite and positive")
+    if duration > MAX_DURATION_S:
+        _fail(f"--duration {duration:g} s is longer than the {MAX_DURATION_S:g} s this hold test allows; "
+              "give a shorter one (the default is 2 s)")
     names = [] if task is None else canonical_task_names() if task == "all" else [canonical_task(task).name]
     _output(json_out, "--json")
     _output(image, "--image", (".png",))

@@ -7,6 +7,7 @@ import inside a function counts too.
 from __future__ import annotations
 
 import ast
+import importlib
 from pathlib import Path
 
 import pytest
@@ -45,3 +46,15 @@ def test_the_check_sees_a_backward_import(tmp_path):
     bad = tmp_path / "bad.py"
     bad.write_text("def f():\n    from eval.plot import plot_posture\n    import torch.nn\n")
     assert {"eval", "torch"} <= imported_top_levels(bad)
+
+
+def test_public_names_of_solvers_resolve_lazily():
+    """`solvers/__init__.py` resolves its names on first use (so `mol-env --help` loads no casadi)."""
+    import solvers
+
+    assert sorted(solvers.__all__) == sorted(solvers._MODULE_OF)
+    for name in solvers.__all__:
+        module = importlib.import_module(f"solvers.{solvers._MODULE_OF[name]}")
+        assert getattr(solvers, name) is getattr(module, name)
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        solvers.nope  # noqa: B018

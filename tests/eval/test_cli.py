@@ -231,6 +231,7 @@ def test_binary_file_exits_2(inputs, args):
         (("verify", "--solution", "{d}/sol.json", "--json", "{d}"), "--json {d} is a folder; give a file name"),
         (("verify", "--solution", "{d}/sol.json", "--image", "{d}/folder.png"), "is a folder"),
         (("verify", "--task", "all", "--image", "{d}/folder.png"), "is a folder"),
+        (("verify", "--task", "all", "--image", "{d}/render.png"), "--image {d}/render_standing.png is a folder"),
         (("verify", "--task", "standing", "--json", "{d}/afile/report.json"), "{d}/afile is a file, not a folder"),
         (("solve", "--task", "standing", "--json", "{d}"), "--json {d} is a folder"),
         (("solve", "--task", "standing", "--plot", "{d}/folder.png"), "--plot {d}/folder.png is a folder"),
@@ -246,6 +247,7 @@ def test_binary_file_exits_2(inputs, args):
 def test_output_paths_are_checked_before_the_work(inputs, args, message):
     d = inputs[0]
     (d / "demo" / "postures.png").mkdir(parents=True, exist_ok=True)
+    (d / "render_standing.png").mkdir(exist_ok=True)
     t0 = time.perf_counter()
     res = run_cli(*(a.format(d=d) for a in args))
     assert message.format(d=d) in assert_one_line_error(res)
@@ -276,3 +278,25 @@ def test_help_imports_no_heavy_module():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1] == "[]"
+
+
+@pytest.mark.parametrize("duration", ["61", "1e308"])
+def test_verify_duration_is_bounded(inputs, duration):
+    res = run_cli("verify", "--solution", str(inputs[0] / "sol.json"), "--duration", duration)
+    assert "is longer than the 60 s this hold test allows" in assert_one_line_error(res)
+
+
+def test_bench_checks_every_task_name_before_the_first_trial(monkeypatch):
+    import eval.bench
+
+    def no_trials(*args, **kwargs):
+        raise AssertionError("a trial ran before the task names were checked")
+
+    monkeypatch.setattr(eval.bench, "bench_task", no_trials)
+    res = run_cli("bench", "solve", "--task", "standing", "--task", "moonwalk", "--trials", "1")
+    assert "unknown canonical task 'moonwalk'" in assert_one_line_error(res)
+
+
+def test_a_message_with_a_newline_stays_on_one_line(tmp_path):
+    res = run_cli("solve", "--task-file", str(tmp_path / "two\nlines.json"))
+    assert "cannot read task file" in assert_one_line_error(res)

@@ -93,6 +93,8 @@ def _without_mode(limb):
         # other fields
         (_task_dict(contact_type=["patch"]), "contact_type must be 'point' or 'patch'"),
         ({**canonical_task("standing").to_dict(), "name": 7}, '"name" must be a JSON string'),
+        ({**canonical_task("standing").to_dict(), "description": None}, '"description" must be a JSON string'),
+        (_task_dict(friction=None), 'limb \'rleg\': a contact needs "friction"'),
         ({**canonical_task("standing").to_dict(), "schema": "mol_env.solution/1"}, "not \"mol_env.task/1\""),
         ({"limbs": {**canonical_task("standing").to_dict()["limbs"], "rleg": "free"}}, "expected an object"),
     ],
