@@ -175,11 +175,11 @@ def demo(out: Annotated[Path, typer.Option(help="output folder")] = Path("out"),
 
     if out.exists() and not out.is_dir():
         _fail(f"--out {out} is a file; give a folder (it is created when missing)")
-    for name in canonical_task_names():
-        _output(out / "solutions" / f"{name}.json", "--out")
-    _output(out / "postures.png", "--out")
-    if verify:
-        _output(out / "verify.json", "--out")
+    targets = [out / "solutions" / f"{n}.json" for n in canonical_task_names()] + [out / "postures.png"]
+    for path in targets + ([out / "verify.json"] if verify else []):
+        if path.is_dir():
+            _fail(f"--out {out}: demo writes the file {path}, which is a folder; remove it or choose another --out")
+        _output(path, "--out")
     from eval.plot import plot_postures
 
     sols = {}
