@@ -243,6 +243,8 @@ def test_binary_file_exits_2(inputs, args):
         (("demo", "--out", "{d}/afile/demo"), "--out {d}/afile/demo/solutions/quadruped_sym.json: {d}/afile is a file"),
         (("bench", "solve", "--trials", "1", "--json", "{d}"), "--json {d} is a folder"),
         (("bench", "solve", "--trials", "1", "--json", "/dev/null"), "is not a regular file"),
+        (("bench", "verify", "--task", "standing", "--json", "{d}"), "--json {d} is a folder"),
+        (("bench", "verify", "--task", "moonwalk"), "unknown canonical task 'moonwalk'"),
     ],
 )
 def test_output_paths_are_checked_before_the_work(inputs, args, message):
