@@ -22,8 +22,10 @@ uniformly in area or volume), so "held_out" draws every parameter outside the de
 disjoint, and "wide" covers both. The six family names are the canonical task names (`family_names()`).
 
 Feasibility: a sampled task must pass `validate_task` (a necessary reachability condition: pairs of targets
-closer than the two limbs' reach plus the distance between their roots), else it is drawn again (at most
-`max_tries` times; `sample` records the number of tries). The share that variant II then solves from a random
+closer than the two limbs' reach plus the distance between their roots) and keep its end effectors apart (two
+contact targets at least the two soles' half-widths plus `MIN_CONTACT_GAP` apart: the NLP has no collision
+model between limbs, and two soles cannot overlap), else it is drawn again (at most `max_tries` times;
+`sample` records the number of tries). The share that variant II then solves from a random
 start is measured by `mol-env bench families`, and reported in the README.
 """
 
@@ -45,6 +47,7 @@ RANGE_SETTINGS: tuple[str, ...] = ("default", "wide", "held_out")
 NOMINAL_FRICTION = 0.8
 NOMINAL_STEP = 0.12  # [m] stairs_walls: height of the upper step
 NOMINAL_WALL = 0.32  # [m] stairs_walls: distance of each wall from the sagittal plane
+MIN_CONTACT_GAP = 0.03  # [m] between the soles (or hands) of two contacts
 
 
 @dataclass(frozen=True)
@@ -138,10 +141,22 @@ class TaskSampler:
                 validate_task(task, self.robot)
             except InvalidTaskError:
                 continue
+            if not self._apart(task):
+                continue
             extra = {"family": self.family, "ranges": self.ranges, "params": params, "tries": tries}
             return Task(task.name, task.limbs, task.description, extra)
         raise MolEnvError(f"{self.family}: no feasible task in {self.max_tries} draws with ranges "
                           f"{self.ranges!r}; the robot cannot reach these targets")
+
+    def _apart(self, task: Task) -> bool:
+        """Whether every two contacts are at least their half-widths plus `MIN_CONTACT_GAP` apart."""
+        names = task.contacts()
+        for i, a in enumerate(names):
+            for b in names[i + 1:]:
+                need = self.robot.limbs[a].patch_half_width + self.robot.limbs[b].patch_half_width + MIN_CONTACT_GAP
+                if float(np.linalg.norm(task.limbs[a].point - task.limbs[b].point)) < need:
+                    return False
+        return True
 
     def _draw(self, rng: np.random.Generator) -> tuple[Task, dict[str, Any]]:
         b = self.bands

@@ -58,7 +58,9 @@ def verify_solution(
     th = thresholds or Thresholds()
     st = settings or HoldSettings()
     post = posture_from_solution(solution, robot)
-    surfaces = scene_surfaces(solution, robot)
+    surfaces = scene_surfaces(
+        solution, robot, {k: v for k, v in post.link_frames.items() if k.endswith("_foot")}
+    )
     ol = simulate_open_loop(
         solution,
         robot,

@@ -3,7 +3,9 @@
 Surfaces are derived from the contacts alone (no task-specific code). A contact whose target lies at z = 0
 with Nz = +z is on the ground plane. Every other contact gets a slab `SLAB_THICKNESS` thick whose top face
 contains its target, with the contact's surface frame (rows Nx, Ny, Nz; Nz the outward normal) and in-plane
-half extents `SLAB_MARGIN` beyond the contact patches; contacts on one plane share a slab. So the
+half extents `SLAB_MARGIN` beyond the contact patches; contacts on one plane share a slab. A slab stops
+`NEIGHBOUR_CLEARANCE` short of the footprint of any contact on another surface (two feet on separately tilted
+stones, a hand beside a tilted foot), but always covers its own contacts' footprints at any yaw. So the
 `stairs_walls` left foot gets a step at z = 0.12 and the hands side walls at y = ±0.32.
 
 The ground plane is always there (it would only be left out if a target lay below z = 0), so that any limb or
@@ -20,6 +22,7 @@ cone friction is enabled (Coulomb's cone, not a pyramid), so no friction inflati
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,6 +35,8 @@ SLAB_THICKNESS = 0.02  # [m]
 SLAB_MARGIN = 0.05  # [m] slab half extent beyond the patch half-width (hands: beyond 0)
 PLANE_TOL = 1e-6  # [m] contacts whose targets lie on one plane (same Nz) share one slab
 GROUND_CLEARANCE = 0.001  # [m] gap between a ramp's lowest corner and the lowered ground
+NEIGHBOUR_CLEARANCE = 0.01  # [m] a slab stops this far from the footprint of a contact on another surface
+HAND_FOOTPRINT = 0.02  # [m] radius of a hand's footprint (its sphere and some roll)
 
 
 @dataclass(frozen=True)
@@ -57,6 +62,21 @@ class Surface:
         }
 
 
+def _footprint(robot: RobotModel, sol: Solution, limb: str, foot_axes: dict[str, np.ndarray]) -> np.ndarray:
+    """Corners [m] of the region a contact's end effector covers on its surface: the sole's square at its
+    posture's yaw when known (`foot_axes`: limb → world x, y axes of the sole), else a square of the sole's
+    half-diagonal (any yaw); a hand's small square of half-size `HAND_FOOTPRINT`."""
+    ls = sol.limbs[limb]
+    target, frame = np.asarray(ls.target, dtype=float), np.asarray(ls.surface_frame, dtype=float)
+    hw = robot.limbs[limb].patch_half_width
+    if hw > 0 and limb in foot_axes:
+        ax, ay = foot_axes[limb][0] * hw, foot_axes[limb][1] * hw
+    else:
+        h = max(hw * math.sqrt(2.0), HAND_FOOTPRINT)
+        ax, ay = frame[0] * h, frame[1] * h
+    return np.array([target + sx * ax + sy * ay for sx in (-1, 1) for sy in (-1, 1)])
+
+
 def on_ground(target: np.ndarray, frame: np.ndarray) -> bool:
     return abs(float(target[2])) <= GROUND_TOL and float(frame[2] @ np.array([0.0, 0.0, 1.0])) > 1 - 1e-9
 
@@ -68,8 +88,15 @@ def _lowest_corner(slab: Surface) -> float:
     return float(slab.point[2] - hx * abs(nx[2]) - hy * abs(ny[2]))
 
 
-def scene_surfaces(sol: Solution, robot: RobotModel) -> list[Surface]:
-    """The ground and the contact slabs of `sol` (see the module docstring)."""
+def scene_surfaces(sol: Solution, robot: RobotModel,
+                   foot_frames: dict[str, np.ndarray] | None = None) -> list[Surface]:
+    """The ground and the contact slabs of `sol` (see the module docstring).
+
+    `foot_frames`: limb → world rotation of the sole (columns x, y, z = Nz), e.g. `Posture.link_frames
+    ["<limb>_foot"]`. A slab of one foot is then aligned with its sole, and the neighbours' soles are squares at
+    their yaw; without it every sole counts at any yaw, which can leave close feet on overlapping slabs.
+    """
+    foot_axes = {k.removesuffix("_foot"): np.asarray(R, dtype=float).T[:2] for k, R in (foot_frames or {}).items()}
     ground_limbs: list[str] = []
     planes: list[tuple[np.ndarray, list[str]]] = []  # (frame, limbs) of contacts sharing one plane
     for name in LIMB_NAMES:
@@ -87,12 +114,27 @@ def scene_surfaces(sol: Solution, robot: RobotModel) -> list[Surface]:
                 break
         else:
             planes.append((frame, [name]))
+    contacts = [n for n in LIMB_NAMES if sol.limbs[n].mode == "contact"]
     slabs = []
     for frame, members in planes:
         targets = np.array([sol.limbs[n].target for n in members], dtype=float)
         centre = targets.mean(axis=0)
         reach = [max(abs(float((t - centre) @ frame[k])) for t in targets) for k in (0, 1)]
+        if len(members) == 1 and members[0] in foot_axes:  # one sole: the slab turns with it
+            nx = foot_axes[members[0]][0] - frame[2] * float(foot_axes[members[0]][0] @ frame[2])
+            nx /= np.linalg.norm(nx)
+            frame = np.stack([nx, np.cross(frame[2], nx), frame[2]])
+        own = np.vstack([(_footprint(robot, sol, n, foot_axes) - centre) @ frame[:2].T for n in members])
+        needed = max(float(np.abs(own[:, k]).max()) - reach[k] for k in (0, 1))  # its soles, at their yaw
         pad = max(robot.limbs[n].patch_half_width for n in members) + SLAB_MARGIN
+        for other in contacts:  # stop short of the contacts on other surfaces (stepping stones, uneven ground)
+            if other in members:
+                continue
+            uv = (_footprint(robot, sol, other, foot_axes) - centre) @ frame[:2].T
+            # separated along slab axis k when the neighbour's extent lies wholly beyond reach_k + pad
+            gap = max(max(float(uv[:, k].min()), float(-uv[:, k].max())) - reach[k] for k in (0, 1))
+            pad = min(pad, gap - NEIGHBOUR_CLEARANCE)
+        pad = max(pad, needed)
         slabs.append(
             Surface(
                 f"{members[0]}_surface" if len(members) == 1 else "_".join(members) + "_surface",

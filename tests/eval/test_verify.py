@@ -252,3 +252,20 @@ def test_both_feet_on_a_ramp_through_the_ground_hold() -> None:
     assert sol.success, sol.status
     rep = verify_solution(sol)
     assert rep.passed, rep.summary() + str([(c.name, c.detail) for c in rep.criteria if not c.passed])
+
+
+def test_feet_on_two_close_tilted_stones_get_disjoint_slabs() -> None:
+    """12.8 cm apart on stones tilted 6-9° in different directions: a slab per sole, turned with it, stops short
+    of the other sole (slabs sized for any yaw overlapped and the feet stood on each other's stone)."""
+    task = Task("stones", {
+        "rleg": contact((-0.039, -0.072, 0.0), normal=(0.13, -0.101, 0.986), contact_type="patch"),
+        "lleg": contact((-0.027, 0.056, 0.0), normal=(0.121, 0.004, 0.993), contact_type="patch")})
+    sol = PostureProblem(ROBOT, task, variant="III").solve(seed=0)
+    assert sol.success, sol.status
+    rep = verify_solution(sol)
+    assert rep.passed, rep.summary() + str([(c.name, c.detail) for c in rep.criteria if not c.passed])
+    slabs = {s["limbs"][0]: s for s in rep.scene if s["kind"] == "slab"}
+    for a, b in (("rleg", "lleg"), ("lleg", "rleg")):
+        frame, centre = np.asarray(slabs[a]["frame"]), np.asarray(slabs[a]["point"])
+        uv = np.abs(frame[:2] @ (sol.limbs[b].target - centre))
+        assert np.any(uv > np.asarray(slabs[a]["half_extents"]) + 0.05), (a, uv, slabs[a]["half_extents"])

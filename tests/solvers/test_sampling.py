@@ -10,7 +10,15 @@ import pytest
 
 from solvers import MolEnvError, PostureProblem, Task, coman
 from solvers.errors import InvalidTaskError
-from solvers.sampling import NOMINAL_FRICTION, NOMINAL_STEP, NOMINAL_WALL, RANGES, TaskSampler, family_names
+from solvers.sampling import (
+    MIN_CONTACT_GAP,
+    NOMINAL_FRICTION,
+    NOMINAL_STEP,
+    NOMINAL_WALL,
+    RANGES,
+    TaskSampler,
+    family_names,
+)
 
 ROBOT = coman()
 
@@ -96,3 +104,11 @@ def test_bad_arguments_and_unreachable_families() -> None:
                                       for n, lb in ROBOT.limbs.items()})
     with pytest.raises(MolEnvError, match="no feasible task in 5 draws"):
         TaskSampler("quadruped_sym", robot=short, max_tries=5).sample(np.random.default_rng(0))
+
+
+def test_sampled_contacts_keep_their_soles_apart() -> None:
+    rng = np.random.default_rng(2)
+    sampler = TaskSampler("standing", "held_out")  # feet 14.6 cm apart, jittered by up to 5 cm each
+    gaps = [float(np.linalg.norm(t.limbs["rleg"].point - t.limbs["lleg"].point))
+            for t in (sampler.sample(rng) for _ in range(200))]
+    assert min(gaps) >= 0.05 + 0.05 + MIN_CONTACT_GAP
