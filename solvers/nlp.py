@@ -30,6 +30,7 @@ from solvers.tasks import Task
 Variant = Literal["I", "II", "III"]
 FrictionModel = Literal["inscribed", "paper"]
 UP = np.array([0.0, 0.0, 1.0])
+UNIT_BLOCKS = ("e1", "e2", "e3", "x1", "x2", "y1", "z1")  # unit-vector blocks, no variable bounds
 
 
 @dataclass(frozen=True)
@@ -252,12 +253,16 @@ def build_posture_nlp(robot: RobotModel, task: Task, *, joint_limits: bool,
     f = (weights.torque * f_tau + weights.force * f_force
          + weights.linear * (-ca.dot(ca.DM(weights.alpha), b) + weights.beta * f_beta))
 
+    # Unit vectors (e1..e3, x1, x2, y1, z1) have no bounds: |v| = 1 already implies |v_i| <= 1, and a
+    # redundant bound that becomes active where a vector is axis-aligned (torso e2 = ±y, a hanging arm
+    # x = -z) has a gradient parallel to the unit-norm equality's, so LICQ fails and IPOPT crawls
+    # (README, "Benchmark"). Forces and torques keep a loose box that is never active.
     lbx = np.full(V.size, -10.0)
     ubx = np.full(V.size, 10.0)
     for name, sl in V.blocks.items():
         short = name.split(".")[-1]
-        if short in ("e1", "e2", "e3", "x1", "x2", "y1", "z1"):
-            lbx[sl], ubx[sl] = -1.0, 1.0
+        if short in UNIT_BLOCKS:
+            lbx[sl], ubx[sl] = -math.inf, math.inf
         elif short == "b":
             lbx[sl], ubx[sl] = -50.0, 50.0
     g = ca.vertcat(*G.exprs)
