@@ -110,7 +110,13 @@ class Solution:
         max_residual: largest constraint violation, normalised units.
         residuals: largest violation per constraint group (e.g. "static.moment").
         stages: per-stage status, iterations and time (two entries for variant III).
-        x: the normalised decision vector (for warm starts), None when loaded from JSON.
+        x: the normalised decision vector (for warm starts), None when loaded from JSON without "warm_start".
+        start: how the solve started: "random", "cold" (a given point), "warm" (with multipliers) or
+            "warm_fallback" (the warm solve failed, the cold one ran); see `solvers.problem`.
+        lam_g, lam_x: IPOPT's multipliers of the constraints and of the variable bounds (normalised), for a
+            warm start; None when loaded from JSON without "warm_start".
+        nlp_layout: {"variables": ..., "constraints": ...} block names → [start, stop] of the final stage's NLP;
+            `x` and the multipliers are used for a warm start only by a stage with the same layout.
     """
 
     status: str
@@ -133,6 +139,10 @@ class Solution:
     residuals: dict[str, float] = field(default_factory=dict)
     stages: list[dict[str, Any]] = field(default_factory=list)
     x: np.ndarray | None = None
+    start: str = "random"
+    lam_g: np.ndarray | None = None
+    lam_x: np.ndarray | None = None
+    nlp_layout: dict[str, dict[str, list[int]]] | None = None
 
     @property
     def total_mass(self) -> float:
@@ -163,8 +173,9 @@ class Solution:
         return self
 
     # -- JSON ---------------------------------------------------------------------------------------
-    def to_dict(self) -> dict[str, Any]:
-        return {
+    def to_dict(self, warm_start: bool = False) -> dict[str, Any]:
+        """The JSON object; with `warm_start`, also "warm_start": x, lam_g, lam_x and the NLP layout."""
+        out = {
             "schema": SOLUTION_SCHEMA, "status": self.status, "success": bool(self.success),
             "objective": float(self.objective), "iterations": int(self.iterations),
             "solve_time_s": float(self.solve_time_s), "variant": self.variant,
@@ -174,11 +185,17 @@ class Solution:
             "torso": {"mass": float(self.torso_mass), "com": self.torso_com.tolist()},
             "limbs": {n: limb.to_dict() for n, limb in self.limbs.items()},
             "max_residual": float(self.max_residual), "residuals": self.residuals, "stages": self.stages,
+            "start": self.start,
         }
+        if warm_start and self.x is not None and self.lam_g is not None and self.lam_x is not None:
+            out["warm_start"] = {"x": self.x.tolist(), "lam_g": self.lam_g.tolist(), "lam_x": self.lam_x.tolist(),
+                                 "layout": self.nlp_layout}
+        return out
 
-    def to_json(self, path: str | os.PathLike[str] | None = None, indent: int = 2) -> str:
-        """The JSON text; also written atomically to `path` when given."""
-        text = json.dumps(self.to_dict(), indent=indent, default=_json_default)
+    def to_json(self, path: str | os.PathLike[str] | None = None, indent: int = 2, warm_start: bool = False) -> str:
+        """The JSON text; also written atomically to `path` when given. `warm_start` adds the decision vector
+        and IPOPT's multipliers, so that the file can warm-start a later solve."""
+        text = json.dumps(self.to_dict(warm_start=warm_start), indent=indent, default=_json_default)
         if path is not None:
             write_text_atomic(Path(path), text)
         return text
@@ -201,7 +218,8 @@ class Solution:
                 torso_mass=_number(data["torso"]["mass"], "torso mass"),
                 torso_com=_array(data["torso"]["com"], (3,), "torso com"),
                 limbs=limbs, max_residual=float(data.get("max_residual", 0.0)),
-                residuals=dict(data.get("residuals", {})), stages=list(data.get("stages", [])))
+                residuals=dict(data.get("residuals", {})), stages=list(data.get("stages", [])),
+                start=str(data.get("start", "unknown")), **_warm_start_from_dict(data.get("warm_start")))
         except InvalidSolutionError:
             raise
         except (KeyError, TypeError, ValueError) as exc:
@@ -246,6 +264,23 @@ def _two(segments: Any) -> list[dict[str, Any]]:
     if not isinstance(segments, list) or len(segments) != 2 or not all(isinstance(s, dict) for s in segments):
         raise InvalidSolutionError("'segments' must be a list of two objects (upper, lower)")
     return segments
+
+
+def _warm_start_from_dict(block: Any) -> dict[str, Any]:
+    """x, lam_g, lam_x and nlp_layout from a solution file's optional "warm_start" object."""
+    if block is None:
+        return {}
+    if not isinstance(block, dict):
+        raise InvalidSolutionError("'warm_start' must be an object with x, lam_g, lam_x and layout")
+    layout = block.get("layout")
+    try:
+        sizes = {k: max((int(v[1]) for v in layout[k].values()), default=0) for k in ("variables", "constraints")}
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError):
+        raise InvalidSolutionError("'warm_start.layout' must map 'variables' and 'constraints' to blocks") from None
+    out: dict[str, Any] = {"nlp_layout": layout}
+    for key, n in (("x", sizes["variables"]), ("lam_x", sizes["variables"]), ("lam_g", sizes["constraints"])):
+        out[key] = _array(block.get(key), (n,), f"warm_start.{key}")
+    return out
 
 
 def _json_default(o: Any) -> Any:
