@@ -107,9 +107,11 @@ def test_fails_with_com_outside_support(solutions: dict[str, Solution]) -> None:
 def test_fails_with_too_little_friction(solutions: dict[str, Solution]) -> None:
     rep = verify_solution(solutions["stairs_walls"], friction_scale=0.1)
     assert not rep.passed
-    # the hands, whose forces need μ up to 0.8, slide off the walls; the stiff PD keeps the robot on its feet
-    assert {"slip", "contacts_kept"} & set(rep.failed)
-    assert "contact_forces" in rep.failed
+    # the hands, whose forces need μ up to 0.8, cannot hold on the walls; the stiff PD keeps the robot on its feet
+    # and takes about half of the joint effort, and the contact forces leave the solution's. Whether a hand also
+    # slips by more than 5 mm depends on which stairs_walls optimum the solve reached (5.8 mm on one, 3.9 mm on
+    # another), so the test does not ask for it.
+    assert {"pd_share", "contact_forces"} <= set(rep.failed)
     assert rep.settings["friction_used"]["larm"] == pytest.approx(0.08)
 
 
