@@ -253,6 +253,32 @@ def bench_solve(
                                                 "machine": machine_info(), "tasks": rows}, indent=2))
 
 
+@bench_app.command("warm")
+def bench_warm_cmd(
+    variant: Annotated[str, typer.Option(help="I, II or III")] = "II",
+    trials: Annotated[int, typer.Option(min=1, help="random-start optima per task, each re-solved")] = 50,
+    task: Annotated[list[str] | None, typer.Option(help="tasks (default: all six)")] = None,
+    friction: Annotated[str, typer.Option(help="inscribed or paper")] = "inscribed",
+    json_out: Annotated[Path | None, typer.Option("--json", help="write results JSON here")] = None,
+) -> None:
+    """Warm starts: re-solve the same task, and neighbours with one target moved 2 cm and 5 cm, from
+    random-start optima, with IPOPT's multipliers and from the primal point only."""
+    from eval.bench import WARM_SCENARIOS, bench_warm, format_warm_table, machine_info
+
+    names = task or canonical_task_names()
+    rows = [row for n in names for row in bench_warm(coman(), canonical_task(n), variant, trials,  # type: ignore[arg-type]
+                                                      friction=friction).summary()]
+    typer.echo(format_warm_table(rows))
+    for scenario in WARM_SCENARIOS:
+        for init in ("multipliers", "primal"):
+            med = np.median([r["median_iterations"] for r in rows if r["scenario"] == scenario and r["init"] == init])
+            typer.echo(f"{scenario:>6s} {init:>11s}: median over tasks of the median iterations {med:.1f}")
+    if json_out is not None:
+        write_text_atomic(json_out, json.dumps({"schema": "mol_env.bench_warm/1", "variant": variant,
+                                                "trials": trials, "friction": friction, "scenarios": WARM_SCENARIOS,
+                                                "machine": machine_info(), "rows": rows}, indent=2))
+
+
 def main() -> None:
     try:
         app()
