@@ -126,7 +126,7 @@ class PostureProblem:
 
     @staticmethod
     def _nlpsol(nlp: PostureNLP, ipopt: dict[str, Any]) -> ca.Function:
-        opts = {"expand": True, "print_time": False, "error_on_fail": False, "ipopt": ipopt}
+        opts = {"expand": True, "print_time": False, "record_time": True, "error_on_fail": False, "ipopt": ipopt}
         return ca.nlpsol("posture", "ipopt", {"x": nlp.w, "p": nlp.p, "f": nlp.f, "g": nlp.g}, opts)
 
     def _warm_solver(self, stage: _Stage) -> ca.Function:
