@@ -60,8 +60,9 @@ DEFAULT_IPOPT: dict[str, Any] = {
     "sb": "yes",
 }
 # Added to the options of the warm-start instance, used when an init carries IPOPT's multipliers: start at the
-# given primal-dual point with a barrier parameter near the end of a converged solve, and do not push the point
-# away from its active bounds (IPOPT's defaults would move it by up to 1e-2 relative).
+# given primal-dual point and do not push it away from its active bounds (IPOPT's defaults would move it by up
+# to 1e-2 relative). mu_init only acts with the monotone strategy (IPOPT's documentation), so under the adaptive
+# strategy it is inert; the monotone strategy on the warm instance took 1-12 more iterations per neighbour.
 WARM_IPOPT: dict[str, Any] = {
     "warm_start_init_point": "yes",
     "mu_init": 1e-6,
