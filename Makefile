@@ -45,6 +45,8 @@ lint: $(DEVSTAMP)
 bench: $(STAMP)
 	$(VENV)/bin/mol-env bench solve --variant II --trials 50 --json out/bench_II.json
 	$(VENV)/bin/mol-env bench solve --variant III --trials 50 --json out/bench_III.json
+	$(VENV)/bin/mol-env bench warm --variant II --trials 50 --json out/bench_warm_II.json
+	$(VENV)/bin/mol-env bench warm --variant III --trials 50 --json out/bench_warm_III.json
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache

@@ -25,6 +25,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 POSTURE = ("b", "e1", "e2", "e3")
+NO_TORQUES = False  # --no-torques: Q_tau = 0, Q_F = 1 (the paper's "w/o torques")
 
 
 def load_before(path: Path) -> Any:
@@ -75,7 +76,8 @@ class Side:
     def __init__(self, pkg: Any, task_dict: dict[str, Any], variant: str, after: bool) -> None:
         self.pkg, self.after = pkg, after
         self.task = pkg.Task.from_dict(task_dict)
-        self.problem = pkg.PostureProblem(pkg.coman(), self.task, variant)
+        weights = pkg.ObjectiveWeights(torque=0.0, force=1.0) if NO_TORQUES else None
+        self.problem = pkg.PostureProblem(pkg.coman(), self.task, variant, weights=weights)
         self.problem.ipopt_times = []
         self.idx = posture_index(self.problem.nlp)
         self.rec: dict[str, list[Any]] = {"it": [], "ms": [], "ipopt_ms": [], "ok": [], "obj": [], "post": []}
@@ -153,8 +155,11 @@ def main() -> None:
     ap.add_argument("--variant", action="append", help="II and/or III (default both)")
     ap.add_argument("--task", action="append", help="tasks (default all six)")
     ap.add_argument("--warm", action="store_true", help="also neighbours at 2 cm and 5 cm")
+    ap.add_argument("--no-torques", action="store_true", help="Q_tau = 0, Q_F = 1 (paper's w/o torques)")
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
+    global NO_TORQUES
+    NO_TORQUES = args.no_torques
     record_time_everywhere()
     before = load_before(args.before)
     instrument_before(before)
