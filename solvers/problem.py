@@ -55,7 +55,7 @@ DEFAULT_IPOPT: dict[str, Any] = {
     "acceptable_tol": 1e-5,
     "acceptable_iter": 5,
     "mu_strategy": "adaptive",
-    "min_refinement_steps": 0,   # measured: same iterations and optima, about 8 % less time
+    "min_refinement_steps": 0,   # measured: same iterations and optima, IPOPT time 0.93x (README, "Benchmark")
     "print_level": 0,
     "sb": "yes",
 }
