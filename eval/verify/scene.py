@@ -37,6 +37,7 @@ PLANE_TOL = 1e-6  # [m] contacts whose targets lie on one plane (same Nz) share 
 GROUND_CLEARANCE = 0.001  # [m] gap between a ramp's lowest corner and the lowered ground
 NEIGHBOUR_CLEARANCE = 0.01  # [m] a slab stops this far from the footprint of a contact on another surface
 HAND_FOOTPRINT = 0.02  # [m] radius of a hand's footprint (its sphere and some roll)
+NEIGHBOUR_PLANE_DISTANCE = 0.05  # [m] contacts farther than this from a slab's plane do not limit its size
 
 
 @dataclass(frozen=True)
@@ -130,7 +131,10 @@ def scene_surfaces(sol: Solution, robot: RobotModel,
         for other in contacts:  # stop short of the contacts on other surfaces (stepping stones, uneven ground)
             if other in members:
                 continue
-            uv = (_footprint(robot, sol, other, foot_axes) - centre) @ frame[:2].T
+            corners = _footprint(robot, sol, other, foot_axes) - centre
+            if float(np.abs(corners @ frame[2]).min()) > NEIGHBOUR_PLANE_DISTANCE:
+                continue  # far from this slab's plane (a foot below a wall): no conflict
+            uv = corners @ frame[:2].T
             # separated along slab axis k when the neighbour's extent lies wholly beyond reach_k + pad
             gap = max(max(float(uv[:, k].min()), float(-uv[:, k].max())) - reach[k] for k in (0, 1))
             pad = min(pad, gap - NEIGHBOUR_CLEARANCE)
