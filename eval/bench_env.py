@@ -18,7 +18,8 @@ from solvers.sampling import TaskSampler, family_names
 def env_steps_per_second(env_id: str, *, steps: int, workers: int = 1, family: str = "quadruped_sym",
                          seed: int = 0) -> dict[str, Any]:
     """Environment steps per second [1/s] with random actions, one env (workers=1) or an async vector env of
-    `workers` spawned processes (steps counted per env). Resets are included; worker start-up is not."""
+    `workers` spawned processes (steps counted per env). Resets are included; start-up and the first step (which
+    builds the solvers and, for WarmStart-v0, the family's reference optimum) are not."""
     import gymnasium as gym
 
     import mol_env  # noqa: F401  (registers the ids)
@@ -27,6 +28,8 @@ def env_steps_per_second(env_id: str, *, steps: int, workers: int = 1, family: s
         env = gym.make(env_id, family=family)
         env.reset(seed=seed)
         env.action_space.seed(seed)
+        env.step(env.action_space.sample())  # first use builds what the env builds lazily, as in the workers
+        env.reset()
         t0 = time.perf_counter()
         for _ in range(steps):
             _, _, terminated, truncated, _ = env.step(env.action_space.sample())
@@ -36,8 +39,11 @@ def env_steps_per_second(env_id: str, *, steps: int, workers: int = 1, family: s
         env.close()
         n = steps
     else:
+        # same-step autoreset: with Gymnasium's default (next-step), every other step of a one-step episode
+        # would be a reset that ignores its action, and WarmStart-v0 would count twice the solves it makes
         envs = gym.make_vec(env_id, num_envs=workers, vectorization_mode="async",
-                            vector_kwargs={"context": "spawn"}, family=family)
+                            vector_kwargs={"context": "spawn", "autoreset_mode": gym.vector.AutoresetMode.SAME_STEP},
+                            family=family)
         envs.reset(seed=seed)
         envs.action_space.seed(seed)
         envs.step(envs.action_space.sample())  # the workers build their solvers on first use

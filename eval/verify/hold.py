@@ -7,9 +7,9 @@ Two phases, each from rest at the solution's posture in a fresh simulation:
    generalized accelerations, fitted from 10 ms on (the contacts engage in the first milliseconds), times the
    floating-base mass matrix give the unbalanced joint torques ê [N·m]: the part of the feed-forward that
    neither gravity nor a change of the contact forces balances. Their share Σ|ê| / Σ|τ_ff| is a criterion.
-   Over ten seeds of the six canonical tasks and a ramp it reads 0.02-0.53 % (except a second stairs_walls
-   optimum that has no friction margin and slips: 0.9-2.2 %); a feed-forward scaled by 0.9 or 1.1 reads
-   1.3-12 % (README, "PyBullet verification").
+   Over ten seeds of the six canonical tasks and a ramp it reads 0.01-0.63 % (a posture with no friction
+   margin slips and reads more); a feed-forward scaled by 0.9 or 1.1 reads 1.3-12 % (README, "PyBullet
+   verification").
 2. **Hold** (`simulate_hold`, 2 s): torque control on every joint (PyBullet's default velocity motors are
    disabled), τ = τ_ff + kp·(q* − q) − kd·q̇, clipped to the joint's torque limit, with q* the solution's
    angles and τ_ff its joint torques projected on the joint axes (`eval.verify.angles`). The ankle joints of

@@ -29,7 +29,7 @@ class Thresholds:
         pd_share: Σ|τ_pd| / Σ|τ_ff + τ_pd|, the PD's share of the applied joint torque over the final window
             (15 %); symmetric in over- and under-estimates of the feed-forward.
         open_loop_share: Σ|ê| / Σ|τ_ff| of the open-loop phase, ê the unbalanced joint torques [N·m] under the
-            feed-forward alone (1 %; true optima read ≤ 0.5 %, a feed-forward off by 10 % ≥ 1.3 %).
+            feed-forward alone (1 %; true optima read ≤ 0.63 %, a feed-forward off by 10 % ≥ 1.3 %).
         total_force_error: |Σ PyBullet contact forces − M g ẑ| / (M g) over the final window (5 %).
         contact_force_error: |F_pybullet − F_solution| / (M g) for each contact, final window (5 %).
         unexpected_force_n: a contact of any other link / surface pair counts from this normal force [N] (0.1).

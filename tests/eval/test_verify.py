@@ -99,7 +99,7 @@ def test_open_loop_reads_the_torque_error(solutions: dict[str, Solution]) -> Non
 
 
 def test_pd_share_is_symmetric_in_the_feedforward_error(solutions: dict[str, Solution]) -> None:
-    """×0.8 and ×1.2 leave the PD a like share of the applied torque (measured 14.5 % and 13.2 %; the ankles'
+    """×0.8 and ×1.2 leave the PD a like share of the applied torque (measured 14.1 % and 13.6 %; the ankles'
     feed-forward is not scaled); the former Σ|pd| / Σ(|pd| + |ff|) read 14.1 % and 10.7 %."""
     under, over = (verify_solution(scaled_feedforward(solutions["standing"], s)).figures["pd_share"]
                    for s in (0.8, 1.2))
