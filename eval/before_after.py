@@ -66,8 +66,13 @@ def record_time_everywhere() -> None:
 
 
 def posture_index(nlp: Any) -> np.ndarray:
-    return np.concatenate([np.arange(sl.start, sl.stop) for n, sl in nlp.variables.blocks.items()
-                           if n in POSTURE or n.endswith((".x1", ".x2"))])
+    return np.concatenate(
+        [
+            np.arange(sl.start, sl.stop)
+            for n, sl in nlp.variables.blocks.items()
+            if n in POSTURE or n.endswith((".x1", ".x2"))
+        ]
+    )
 
 
 class Side:
@@ -85,13 +90,18 @@ class Side:
     def solve(self, **kw: Any) -> Any:
         self.problem.ipopt_times = []
         sol = self.problem.solve(**kw)
-        ipopt = (sum(s["ipopt_time_s"] for s in sol.stages) if self.after else sum(self.problem.ipopt_times))
+        ipopt = sum(s["ipopt_time_s"] for s in sol.stages) if self.after else sum(self.problem.ipopt_times)
         sol.ipopt_ms = ipopt * 1e3
         return sol
 
     def add(self, sol: Any) -> None:
-        for key, val in (("it", sol.iterations), ("ms", sol.solve_time_s * 1e3), ("ipopt_ms", sol.ipopt_ms),
-                         ("ok", sol.success), ("obj", sol.objective)):
+        for key, val in (
+            ("it", sol.iterations),
+            ("ms", sol.solve_time_s * 1e3),
+            ("ipopt_ms", sol.ipopt_ms),
+            ("ok", sol.success),
+            ("obj", sol.objective),
+        ):
             self.rec[key].append(val)
         if sol.success:
             self.rec["post"].append(sol.x[self.idx])
@@ -100,20 +110,25 @@ class Side:
 def summary(rec: dict[str, list[Any]], best: float) -> dict[str, Any]:
     ok, obj = np.array(rec["ok"]), np.array(rec["obj"])
     post = np.stack(rec["post"]) if len(rec["post"]) > 1 else None
-    return {"n": len(ok), "median_iterations": float(np.median(rec["it"])),
-            "median_ms": float(np.median(rec["ms"])), "p90_ms": float(np.percentile(rec["ms"], 90)),
-            "ipopt_median_ms": float(np.median(rec["ipopt_ms"])),
-            "ipopt_p90_ms": float(np.percentile(rec["ipopt_ms"], 90)),
-            "success_rate": float(ok.mean()), "same_opt": float(np.mean(ok & (np.abs(obj - best) <= 1e-5))),
-            "best_objective": float(obj[ok].min()) if ok.any() else float("nan"),
-            "max_std": float(np.std(post, axis=0).max()) if post is not None else float("nan")}
+    return {
+        "n": len(ok),
+        "median_iterations": float(np.median(rec["it"])),
+        "median_ms": float(np.median(rec["ms"])),
+        "p90_ms": float(np.percentile(rec["ms"], 90)),
+        "ipopt_median_ms": float(np.median(rec["ipopt_ms"])),
+        "ipopt_p90_ms": float(np.percentile(rec["ipopt_ms"], 90)),
+        "success_rate": float(ok.mean()),
+        "same_opt": float(np.mean(ok & (np.abs(obj - best) <= 1e-5))),
+        "best_objective": float(obj[ok].min()) if ok.any() else float("nan"),
+        "max_std": float(np.std(post, axis=0).max()) if post is not None else float("nan"),
+    }
 
 
 def compare(before: Any, after: Any, task: str, variant: str, trials: int) -> dict[str, Any]:
     d = after.canonical_task(task).to_dict()
     sides = {"before": Side(before, d, variant, False), "after": Side(after, d, variant, True)}
     for k in range(trials):
-        for name in (("before", "after") if k % 2 == 0 else ("after", "before")):
+        for name in ("before", "after") if k % 2 == 0 else ("after", "before"):
             sides[name].add(sides[name].solve(init="random", seed=k))
     objs = [o for s in sides.values() for o, ok in zip(s.rec["obj"], s.rec["ok"], strict=True) if ok]
     best = min(objs) if objs else float("nan")
@@ -135,16 +150,21 @@ def compare_warm(before: Any, after: Any, task: str, variant: str, trials: int, 
         if not (refs["before"].success and refs["after"].success):
             continue
         target = moved_task(a.task, distance, rng).to_dict()
-        for name in (("before", "after") if k % 2 == 0 else ("after", "before")):
+        for name in ("before", "after") if k % 2 == 0 else ("after", "before"):
             side = b if name == "before" else a
             sol = side.solve(task=side.pkg.Task.from_dict(target), init=refs[name])
             rows[name].append((sol.iterations, sol.solve_time_s * 1e3, sol.ipopt_ms, sol.success))
     out: dict[str, Any] = {"task": task, "variant": variant, "distance_m": distance}
     for name, r in rows.items():
         arr = np.array(r, dtype=float)
-        out[name] = {"n": len(r), "median_iterations": float(np.median(arr[:, 0])),
-                     "median_ms": float(np.median(arr[:, 1])), "p90_ms": float(np.percentile(arr[:, 1], 90)),
-                     "ipopt_median_ms": float(np.median(arr[:, 2])), "success_rate": float(arr[:, 3].mean())}
+        out[name] = {
+            "n": len(r),
+            "median_iterations": float(np.median(arr[:, 0])),
+            "median_ms": float(np.median(arr[:, 1])),
+            "p90_ms": float(np.percentile(arr[:, 1], 90)),
+            "ipopt_median_ms": float(np.median(arr[:, 2])),
+            "success_rate": float(arr[:, 3].mean()),
+        }
     return out
 
 
@@ -174,29 +194,45 @@ def main() -> None:
             r = compare(before, after, task, variant, args.trials)
             rows.append(r)
             bf, af = r["before"], r["after"]
-            print(f"{task:15s} {variant:>3s} N={bf['n']} | it {bf['median_iterations']:5.1f} -> "
-                  f"{af['median_iterations']:5.1f} | ms {bf['median_ms']:5.1f}/{bf['p90_ms']:5.1f} -> "
-                  f"{af['median_ms']:5.1f}/{af['p90_ms']:5.1f} x{r['ratio_median_ms']:.2f} | ipopt "
-                  f"{bf['ipopt_median_ms']:5.1f} -> {af['ipopt_median_ms']:5.1f} x{r['ratio_ipopt_median_ms']:.2f} | "
-                  f"succ {bf['success_rate']:.3f} -> {af['success_rate']:.3f} | same {bf['same_opt']:.3f} -> "
-                  f"{af['same_opt']:.3f} | std {bf['max_std']:.1e} -> {af['max_std']:.1e}", flush=True)
+            print(
+                f"{task:15s} {variant:>3s} N={bf['n']} | it {bf['median_iterations']:5.1f} -> "
+                f"{af['median_iterations']:5.1f} | ms {bf['median_ms']:5.1f}/{bf['p90_ms']:5.1f} -> "
+                f"{af['median_ms']:5.1f}/{af['p90_ms']:5.1f} x{r['ratio_median_ms']:.2f} | ipopt "
+                f"{bf['ipopt_median_ms']:5.1f} -> {af['ipopt_median_ms']:5.1f} x{r['ratio_ipopt_median_ms']:.2f} | "
+                f"succ {bf['success_rate']:.3f} -> {af['success_rate']:.3f} | same {bf['same_opt']:.3f} -> "
+                f"{af['same_opt']:.3f} | std {bf['max_std']:.1e} -> {af['max_std']:.1e}",
+                flush=True,
+            )
             if args.warm:
                 for dist in (0.02, 0.05):
                     w = compare_warm(before, after, task, variant, min(args.trials, 50), dist)
                     warm.append(w)
-                    print(f"   warm +{dist * 100:.0f} cm N={w['after']['n']}: it {w['before']['median_iterations']:.1f}"
-                          f" -> {w['after']['median_iterations']:.1f}, ms {w['before']['median_ms']:.1f} -> "
-                          f"{w['after']['median_ms']:.1f}, succ {w['before']['success_rate']:.2f} -> "
-                          f"{w['after']['success_rate']:.2f}", flush=True)
+                    print(
+                        f"   warm +{dist * 100:.0f} cm N={w['after']['n']}: it {w['before']['median_iterations']:.1f}"
+                        f" -> {w['after']['median_iterations']:.1f}, ms {w['before']['median_ms']:.1f} -> "
+                        f"{w['after']['median_ms']:.1f}, succ {w['before']['success_rate']:.2f} -> "
+                        f"{w['after']['success_rate']:.2f}",
+                        flush=True,
+                    )
     if args.json:
         import platform
 
         import casadi
 
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"trials": args.trials, "before": str(args.before), "rows": rows,
-                                         "warm": warm, "casadi": casadi.__version__,
-                                         "python": platform.python_version()}, indent=2))
+        args.json.write_text(
+            json.dumps(
+                {
+                    "trials": args.trials,
+                    "before": str(args.before),
+                    "rows": rows,
+                    "warm": warm,
+                    "casadi": casadi.__version__,
+                    "python": platform.python_version(),
+                },
+                indent=2,
+            )
+        )
 
 
 if __name__ == "__main__":

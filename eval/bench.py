@@ -40,22 +40,43 @@ class TaskBench:
         objs = np.asarray(self.objectives)[ok]
         best = float(objs.min()) if objs.size else float("nan")
         reach = float(np.mean(ok & (np.abs(np.asarray(self.objectives) - best) <= SAME_OBJECTIVE_TOL)))
-        return {"task": self.task, "variant": self.variant, "trials": self.trials,
-                "median_ms": float(np.median(t)), "p90_ms": float(np.percentile(t, 90)),
-                "ipopt_median_ms": float(np.median(self.ipopt_times_s) * 1e3) if self.ipopt_times_s else None,
-                "median_iterations": float(np.median(self.iterations)), "success_rate": float(ok.mean()),
-                "best_objective": best, "reach_best_fraction": reach, "max_std": self.max_std,
-                "unique": bool(self.max_std < UNIQUE_STD and reach == 1.0)}
+        return {
+            "task": self.task,
+            "variant": self.variant,
+            "trials": self.trials,
+            "median_ms": float(np.median(t)),
+            "p90_ms": float(np.percentile(t, 90)),
+            "ipopt_median_ms": float(np.median(self.ipopt_times_s) * 1e3) if self.ipopt_times_s else None,
+            "median_iterations": float(np.median(self.iterations)),
+            "success_rate": float(ok.mean()),
+            "best_objective": best,
+            "reach_best_fraction": reach,
+            "max_std": self.max_std,
+            "unique": bool(self.max_std < UNIQUE_STD and reach == 1.0),
+        }
 
 
-def bench_task(robot: RobotModel, task: Task, variant: Variant, trials: int, *, seed0: int = 0,
-               weights: ObjectiveWeights | None = None, friction: FrictionModel = "inscribed",
-               progress: bool = True) -> TaskBench:
+def bench_task(
+    robot: RobotModel,
+    task: Task,
+    variant: Variant,
+    trials: int,
+    *,
+    seed0: int = 0,
+    weights: ObjectiveWeights | None = None,
+    friction: FrictionModel = "inscribed",
+    progress: bool = True,
+) -> TaskBench:
     """Solve `task` from `trials` random starts with one built problem."""
     problem = PostureProblem(robot, task, variant, weights=weights, friction=friction)
     nlp = problem.nlp
-    idx = np.concatenate([np.arange(sl.start, sl.stop) for name, sl in nlp.variables.blocks.items()
-                          if name in POSTURE_BLOCKS[:4] or name.endswith(POSTURE_BLOCKS[4:])])
+    idx = np.concatenate(
+        [
+            np.arange(sl.start, sl.stop)
+            for name, sl in nlp.variables.blocks.items()
+            if name in POSTURE_BLOCKS[:4] or name.endswith(POSTURE_BLOCKS[4:])
+        ]
+    )
     times, iters, oks, objs, finals, ipopt = [], [], [], [], [], []
     for k in tqdm(range(trials), desc=f"{task.name} {variant}", disable=not progress, leave=False):
         sol = problem.solve(init="random", seed=seed0 + k)
@@ -73,18 +94,26 @@ def bench_task(robot: RobotModel, task: Task, variant: Variant, trials: int, *, 
 def machine_info() -> dict[str, str]:
     import casadi
 
-    return {"python": platform.python_version(), "machine": platform.machine(),
-            "processor": platform.processor() or platform.machine(), "casadi": casadi.__version__}
+    return {
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+        "processor": platform.processor() or platform.machine(),
+        "casadi": casadi.__version__,
+    }
 
 
 def format_bench_table(rows: list[dict[str, Any]]) -> str:
-    head = (f"{'task':16s} {'var':>3s} {'median ms':>9s} {'p90 ms':>7s} {'iters':>5s} {'success':>7s} "
-            f"{'same opt':>8s} {'max std':>8s}")
+    head = (
+        f"{'task':16s} {'var':>3s} {'median ms':>9s} {'p90 ms':>7s} {'iters':>5s} {'success':>7s} "
+        f"{'same opt':>8s} {'max std':>8s}"
+    )
     lines = [head, "-" * len(head)]
     for r in rows:
-        lines.append(f"{r['task']:16s} {r['variant']:>3s} {r['median_ms']:9.1f} {r['p90_ms']:7.1f} "
-                     f"{r['median_iterations']:5.0f} {r['success_rate']:7.0%} {r['reach_best_fraction']:8.0%} "
-                     f"{r['max_std']:8.1e}")
+        lines.append(
+            f"{r['task']:16s} {r['variant']:>3s} {r['median_ms']:9.1f} {r['p90_ms']:7.1f} "
+            f"{r['median_iterations']:5.0f} {r['success_rate']:7.0%} {r['reach_best_fraction']:8.0%} "
+            f"{r['max_std']:8.1e}"
+        )
     return "\n".join(lines)
 
 
@@ -128,22 +157,47 @@ class WarmBench:
             t = np.array([r["ms"] for r in runs])
             ip = np.array([r["ipopt_ms"] for r in runs])
             other = self.runs[(scenario, "primal" if init == "multipliers" else "multipliers")]
-            agree = np.mean([a["success"] and b["success"]
-                             and abs(a["objective"] - b["objective"]) <= SAME_OBJECTIVE_TOL
-                             for a, b in zip(runs, other, strict=True)]) if runs else float("nan")
-            rows.append({"task": self.task, "variant": self.variant, "scenario": scenario, "init": init,
-                         "n": len(runs), "median_iterations": float(np.median(it)),
-                         "p90_iterations": float(np.percentile(it, 90)), "median_ms": float(np.median(t)),
-                         "p90_ms": float(np.percentile(t, 90)), "ipopt_median_ms": float(np.median(ip)),
-                         "success_rate": float(np.mean([r["success"] for r in runs])),
-                         "fallback_rate": float(np.mean([r["start"] == "warm_fallback" for r in runs])),
-                         "same_objective_as_other_init": float(agree)})
+            agree = (
+                np.mean(
+                    [
+                        a["success"] and b["success"] and abs(a["objective"] - b["objective"]) <= SAME_OBJECTIVE_TOL
+                        for a, b in zip(runs, other, strict=True)
+                    ]
+                )
+                if runs
+                else float("nan")
+            )
+            rows.append(
+                {
+                    "task": self.task,
+                    "variant": self.variant,
+                    "scenario": scenario,
+                    "init": init,
+                    "n": len(runs),
+                    "median_iterations": float(np.median(it)),
+                    "p90_iterations": float(np.percentile(it, 90)),
+                    "median_ms": float(np.median(t)),
+                    "p90_ms": float(np.percentile(t, 90)),
+                    "ipopt_median_ms": float(np.median(ip)),
+                    "success_rate": float(np.mean([r["success"] for r in runs])),
+                    "fallback_rate": float(np.mean([r["start"] == "warm_fallback" for r in runs])),
+                    "same_objective_as_other_init": float(agree),
+                }
+            )
         return rows
 
 
-def bench_warm(robot: RobotModel, task: Task, variant: Variant, trials: int, *, seed0: int = 0,
-               weights: ObjectiveWeights | None = None, friction: FrictionModel = "inscribed",
-               progress: bool = True) -> WarmBench:
+def bench_warm(
+    robot: RobotModel,
+    task: Task,
+    variant: Variant,
+    trials: int,
+    *,
+    seed0: int = 0,
+    weights: ObjectiveWeights | None = None,
+    friction: FrictionModel = "inscribed",
+    progress: bool = True,
+) -> WarmBench:
     """Per random start (seed `seed0 + k`): solve cold, then re-solve the same task and a neighbour per
     `WARM_SCENARIOS` from that optimum, once with its multipliers and once from its primal point only."""
     problem = PostureProblem(robot, task, variant, weights=weights, friction=friction)
@@ -161,20 +215,30 @@ def bench_warm(robot: RobotModel, task: Task, variant: Variant, trials: int, *, 
             target = moved_task(task, distance, rng)
             for init in order:
                 sol = problem.solve(task=target, init=inits[init])
-                runs[(scenario, init)].append({
-                    "iterations": sol.iterations, "ms": sol.solve_time_s * 1e3,
-                    "ipopt_ms": sum(st["ipopt_time_s"] for st in sol.stages) * 1e3, "success": sol.success,
-                    "objective": sol.objective, "start": sol.start})
+                runs[(scenario, init)].append(
+                    {
+                        "iterations": sol.iterations,
+                        "ms": sol.solve_time_s * 1e3,
+                        "ipopt_ms": sum(st["ipopt_time_s"] for st in sol.stages) * 1e3,
+                        "success": sol.success,
+                        "objective": sol.objective,
+                        "start": sol.start,
+                    }
+                )
     return WarmBench(task.name, variant, trials, references, runs)
 
 
 def format_warm_table(rows: list[dict[str, Any]]) -> str:
-    head = (f"{'task':16s} {'var':>3s} {'scenario':>8s} {'init':>11s} {'n':>4s} {'iters':>5s} {'p90 it':>6s} "
-            f"{'median ms':>9s} {'p90 ms':>7s} {'success':>7s} {'fallback':>8s} {'agree':>6s}")
+    head = (
+        f"{'task':16s} {'var':>3s} {'scenario':>8s} {'init':>11s} {'n':>4s} {'iters':>5s} {'p90 it':>6s} "
+        f"{'median ms':>9s} {'p90 ms':>7s} {'success':>7s} {'fallback':>8s} {'agree':>6s}"
+    )
     lines = [head, "-" * len(head)]
     for r in rows:
-        lines.append(f"{r['task']:16s} {r['variant']:>3s} {r['scenario']:>8s} {r['init']:>11s} {r['n']:4d} "
-                     f"{r['median_iterations']:5.1f} {r['p90_iterations']:6.1f} {r['median_ms']:9.1f} "
-                     f"{r['p90_ms']:7.1f} {r['success_rate']:7.0%} {r['fallback_rate']:8.0%} "
-                     f"{r['same_objective_as_other_init']:6.0%}")
+        lines.append(
+            f"{r['task']:16s} {r['variant']:>3s} {r['scenario']:>8s} {r['init']:>11s} {r['n']:4d} "
+            f"{r['median_iterations']:5.1f} {r['p90_iterations']:6.1f} {r['median_ms']:9.1f} "
+            f"{r['p90_ms']:7.1f} {r['success_rate']:7.0%} {r['fallback_rate']:8.0%} "
+            f"{r['same_objective_as_other_init']:6.0%}"
+        )
     return "\n".join(lines)

@@ -15,8 +15,9 @@ from solvers import PostureProblem, coman
 from solvers.sampling import TaskSampler, family_names
 
 
-def env_steps_per_second(env_id: str, *, steps: int, workers: int = 1, family: str = "quadruped_sym",
-                         seed: int = 0) -> dict[str, Any]:
+def env_steps_per_second(
+    env_id: str, *, steps: int, workers: int = 1, family: str = "quadruped_sym", seed: int = 0
+) -> dict[str, Any]:
     """Environment steps per second [1/s] with random actions, one env (workers=1) or an async vector env of
     `workers` spawned processes (steps counted per env). Resets are included; start-up and the first step (which
     builds the solvers and, for WarmStart-v0, the family's reference optimum) are not."""
@@ -41,9 +42,13 @@ def env_steps_per_second(env_id: str, *, steps: int, workers: int = 1, family: s
     else:
         # same-step autoreset: with Gymnasium's default (next-step), every other step of a one-step episode
         # would be a reset that ignores its action, and WarmStart-v0 would count twice the solves it makes
-        envs = gym.make_vec(env_id, num_envs=workers, vectorization_mode="async",
-                            vector_kwargs={"context": "spawn", "autoreset_mode": gym.vector.AutoresetMode.SAME_STEP},
-                            family=family)
+        envs = gym.make_vec(
+            env_id,
+            num_envs=workers,
+            vectorization_mode="async",
+            vector_kwargs={"context": "spawn", "autoreset_mode": gym.vector.AutoresetMode.SAME_STEP},
+            family=family,
+        )
         envs.reset(seed=seed)
         envs.action_space.seed(seed)
         envs.step(envs.action_space.sample())  # the workers build their solvers on first use
@@ -54,12 +59,18 @@ def env_steps_per_second(env_id: str, *, steps: int, workers: int = 1, family: s
         dt = time.perf_counter() - t0
         envs.close()
         n = rounds * workers
-    return {"env": env_id, "family": family, "workers": workers, "steps": n, "seconds": dt,
-            "steps_per_second": n / dt}
+    return {"env": env_id, "family": family, "workers": workers, "steps": n, "seconds": dt, "steps_per_second": n / dt}
 
 
-def family_solve_rates(*, n_tasks: int, ranges: str, variant: str = "II", seed: int = 0,
-                       families: list[str] | None = None, progress: bool = True) -> list[dict[str, Any]]:
+def family_solve_rates(
+    *,
+    n_tasks: int,
+    ranges: str,
+    variant: str = "II",
+    seed: int = 0,
+    families: list[str] | None = None,
+    progress: bool = True,
+) -> list[dict[str, Any]]:
     """Per family: the share of `n_tasks` sampled tasks that `variant` solves from one random start each."""
     robot = coman()
     rows = []
@@ -74,7 +85,16 @@ def family_solve_rates(*, n_tasks: int, ranges: str, variant: str = "II", seed: 
             iters.append(sol.iterations)
             if not sol.success:
                 statuses[sol.status] = statuses.get(sol.status, 0) + 1
-        rows.append({"family": family, "ranges": ranges, "variant": variant, "tasks": n_tasks,
-                     "solved": ok, "solve_rate": ok / n_tasks, "median_iterations": float(np.median(iters)),
-                     "failures": statuses})
+        rows.append(
+            {
+                "family": family,
+                "ranges": ranges,
+                "variant": variant,
+                "tasks": n_tasks,
+                "solved": ok,
+                "solve_rate": ok / n_tasks,
+                "median_iterations": float(np.median(iters)),
+                "failures": statuses,
+            }
+        )
     return rows

@@ -28,8 +28,12 @@ if TYPE_CHECKING:
 PLOT_FORMATS = (".png", ".pdf", ".svg")  # `plot OUT` and `solve --plot`: the extension picks the format
 MAX_DURATION_S = 60.0  # verify --duration: a longer hold test is a typo (1e6 s would run for hours)
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
-                  help="Molecule-inspired multi-contact posture planning for humanoids.")
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="Molecule-inspired multi-contact posture planning for humanoids.",
+)
 bench_app = typer.Typer(no_args_is_help=True, help="Benchmarks from random starts.")
 app.add_typer(bench_app, name="bench")
 
@@ -70,8 +74,10 @@ def _output(path: Path | None, what: str, formats: Sequence[str] | None = None) 
         return
     if formats is not None and path.suffix.lower() not in formats:
         alternatives = formats[0] if len(formats) == 1 else f"{', '.join(formats[:-1])} or {formats[-1]}"
-        _fail(f"{what} {path}: the file name must end in {alternatives}"
-              + (" (the extension picks the format)" if len(formats) > 1 else ""))
+        _fail(
+            f"{what} {path}: the file name must end in {alternatives}"
+            + (" (the extension picks the format)" if len(formats) > 1 else "")
+        )
     check_output_path(path, what, example="out" + (formats[0] if formats else ".json"))
 
 
@@ -101,8 +107,10 @@ def robot(as_json: Annotated[bool, typer.Option("--json", help="print the robot 
         return
     typer.echo(f"{r.name}: {r.total_mass:.1f} kg, height {r.height:.2f} m")
     for n, limb in r.limbs.items():
-        typer.echo(f"  {n}: {limb.upper.length:.3f} m + {limb.lower.length:.3f} m, {limb.mass:.1f} kg, "
-                   f"torque limit {limb.torque_limit:.0f} N·m")
+        typer.echo(
+            f"  {n}: {limb.upper.length:.3f} m + {limb.lower.length:.3f} m, {limb.mass:.1f} kg, "
+            f"torque limit {limb.torque_limit:.0f} N·m"
+        )
 
 
 @app.command()
@@ -125,8 +133,13 @@ def solve(
     _output(json_out, "--json")
     _output(plot, "--plot", PLOT_FORMATS)
     t = _load_task(task, task_file)
-    problem = PostureProblem(coman(), t, variant=variant, friction=friction,  # type: ignore[arg-type]
-                             weights=_weights(q_tau, q_f, q_lin, beta))
+    problem = PostureProblem(
+        coman(),
+        t,
+        variant=variant,
+        friction=friction,  # type: ignore[arg-type]
+        weights=_weights(q_tau, q_f, q_lin, beta),
+    )
     sol = problem.solve(seed=seed)
     if json_out is not None:
         sol.to_json(json_out)
@@ -134,15 +147,20 @@ def solve(
         from eval.plot import plot_posture
 
         plot_posture(sol, plot)
-    typer.echo(f"{t.name}: {sol.status}, objective {sol.objective:.6f}, {sol.iterations} iterations, "
-               f"{sol.solve_time_s * 1e3:.1f} ms, max residual {sol.max_residual:.1e}")
+    typer.echo(
+        f"{t.name}: {sol.status}, objective {sol.objective:.6f}, {sol.iterations} iterations, "
+        f"{sol.solve_time_s * 1e3:.1f} ms, max residual {sol.max_residual:.1e}"
+    )
     if not sol.success:
         _fail(f"solver failed on {t.name}: {sol.status}", code=1)
 
 
 @app.command()
-def plot(files: Annotated[list[Path], typer.Argument(
-        help="solution JSON file(s), then the figure to write (.png, .pdf or .svg)")]) -> None:
+def plot(
+    files: Annotated[
+        list[Path], typer.Argument(help="solution JSON file(s), then the figure to write (.png, .pdf or .svg)")
+    ],
+) -> None:
     """Draw solution files as 3D stick figures: one file gives one figure, several give a grid."""
     from solvers import Solution
 
@@ -163,10 +181,12 @@ def plot(files: Annotated[list[Path], typer.Argument(
 
 
 @app.command()
-def demo(out: Annotated[Path, typer.Option(help="output folder")] = Path("out"),
-         variant: Annotated[str, typer.Option(help="I, II or III")] = "III",
-         seed: Annotated[int, typer.Option(min=0)] = 0,
-         verify: Annotated[bool, typer.Option(help="also run the PyBullet hold test")] = True) -> None:
+def demo(
+    out: Annotated[Path, typer.Option(help="output folder")] = Path("out"),
+    variant: Annotated[str, typer.Option(help="I, II or III")] = "III",
+    seed: Annotated[int, typer.Option(min=0)] = 0,
+    verify: Annotated[bool, typer.Option(help="also run the PyBullet hold test")] = True,
+) -> None:
     """Solve the six canonical tasks and check them in PyBullet.
 
     Writes OUT/postures.png, OUT/solutions/<task>.json and (with --verify) OUT/verify.json.
@@ -188,8 +208,10 @@ def demo(out: Annotated[Path, typer.Option(help="output folder")] = Path("out"),
         sol = PostureProblem(r, canonical_task(name), variant=variant).solve(seed=seed)  # type: ignore[arg-type]
         sol.to_json(out / "solutions" / f"{name}.json")
         sols[name] = sol
-        typer.echo(f"{name:16s} {sol.status:24s} objective {sol.objective:9.5f} {sol.iterations:4d} it "
-                   f"{sol.solve_time_s * 1e3:7.1f} ms")
+        typer.echo(
+            f"{name:16s} {sol.status:24s} objective {sol.objective:9.5f} {sol.iterations:4d} it "
+            f"{sol.solve_time_s * 1e3:7.1f} ms"
+        )
     path = plot_postures(sols, out / "postures.png")
     typer.echo(f"wrote {path}")
     failed = [n for n, s in sols.items() if not s.success]
@@ -231,8 +253,10 @@ def verify(
     if not all(math.isfinite(x) and x > 0 for x in (duration, friction_scale)):
         _fail("--duration and --friction-scale must be finite and positive")
     if duration > MAX_DURATION_S:
-        _fail(f"--duration {duration:g} s is longer than the {MAX_DURATION_S:g} s this hold test allows; "
-              "give a shorter one (the default is 2 s)")
+        _fail(
+            f"--duration {duration:g} s is longer than the {MAX_DURATION_S:g} s this hold test allows; "
+            "give a shorter one (the default is 2 s)"
+        )
     names = [] if task is None else canonical_task_names() if task == "all" else [canonical_task(task).name]
     _output(json_out, "--json")
     _output(image, "--image", (".png",))
@@ -256,12 +280,13 @@ def verify(
         if image is not None and len(sols) > 1:
             img = image.with_name(f"{image.stem}_{name}{image.suffix}")
         reports[sol.task if name == "solution" else name] = verify_solution(
-            sol, duration_s=duration, feedforward=not no_feedforward, friction_scale=friction_scale,
-            image=img, gui=gui)
+            sol, duration_s=duration, feedforward=not no_feedforward, friction_scale=friction_scale, image=img, gui=gui
+        )
     typer.echo(format_report_table(reports))
     if json_out is not None:
-        payload = ({k: r.to_dict() for k, r in reports.items()} if len(reports) > 1
-                   else next(iter(reports.values())).to_dict())
+        payload = (
+            {k: r.to_dict() for k, r in reports.items()} if len(reports) > 1 else next(iter(reports.values())).to_dict()
+        )
         write_text_atomic(json_out, json.dumps(payload, indent=2))
     failed = {k: r.failed for k, r in reports.items() if not r.passed}
     if failed:
@@ -292,16 +317,36 @@ def bench_solve(
     weights = _weights(q_tau, q_f, q_lin, beta)
     from eval.bench import bench_task, format_bench_table, machine_info
 
-    rows = [bench_task(coman(), canonical_task(n), variant, trials, friction=friction,  # type: ignore[arg-type]
-                       weights=weights).summary() for n in names]
+    rows = [
+        bench_task(
+            coman(),
+            canonical_task(n),
+            variant,
+            trials,
+            friction=friction,  # type: ignore[arg-type]
+            weights=weights,
+        ).summary()
+        for n in names
+    ]
     allt = np.array([r["median_ms"] for r in rows])
     typer.echo(format_bench_table(rows))
     typer.echo(f"median over tasks of the per-task medians: {np.median(allt):.1f} ms")
     if json_out is not None:
-        write_text_atomic(json_out, json.dumps({"schema": "mol_env.bench_solve/1", "variant": variant,
-                                                "trials": trials, "friction": friction,
-                                                "weights": weights.to_dict(),
-                                                "machine": machine_info(), "tasks": rows}, indent=2))
+        write_text_atomic(
+            json_out,
+            json.dumps(
+                {
+                    "schema": "mol_env.bench_solve/1",
+                    "variant": variant,
+                    "trials": trials,
+                    "friction": friction,
+                    "weights": weights.to_dict(),
+                    "machine": machine_info(),
+                    "tasks": rows,
+                },
+                indent=2,
+            ),
+        )
 
 
 @bench_app.command("verify")
@@ -336,8 +381,10 @@ def bench_verify(
         hi = None if res.over is None else 1 + res.over
         typer.echo(f"{name:16s} {_pct(res.under):>16s} {_pct(res.over):>16s}  {first(lo)} / {first(hi)}")
     if json_out is not None:
-        write_text_atomic(json_out, json.dumps({"schema": "mol_env.bench_verify/1", "variant": variant,
-                                                "seed": seed, "tasks": rows}, indent=2))
+        write_text_atomic(
+            json_out,
+            json.dumps({"schema": "mol_env.bench_verify/1", "variant": variant, "seed": seed, "tasks": rows}, indent=2),
+        )
 
 
 @bench_app.command("warm")
@@ -360,17 +407,38 @@ def bench_warm_cmd(
         canonical_task(n)  # an unknown name fails here, before any solve
     from eval.bench import WARM_SCENARIOS, bench_warm, format_warm_table, machine_info
 
-    rows = [row for n in names for row in bench_warm(coman(), canonical_task(n), variant, trials,  # type: ignore[arg-type]
-                                                      friction=friction).summary()]
+    rows = [
+        row
+        for n in names
+        for row in bench_warm(
+            coman(),
+            canonical_task(n),
+            variant,
+            trials,  # type: ignore[arg-type]
+            friction=friction,
+        ).summary()
+    ]
     typer.echo(format_warm_table(rows))
     for scenario in WARM_SCENARIOS:
         for init in ("multipliers", "primal"):
             med = np.median([r["median_iterations"] for r in rows if r["scenario"] == scenario and r["init"] == init])
             typer.echo(f"{scenario:>6s} {init:>11s}: median over tasks of the median iterations {med:.1f}")
     if json_out is not None:
-        write_text_atomic(json_out, json.dumps({"schema": "mol_env.bench_warm/1", "variant": variant,
-                                                "trials": trials, "friction": friction, "scenarios": WARM_SCENARIOS,
-                                                "machine": machine_info(), "rows": rows}, indent=2))
+        write_text_atomic(
+            json_out,
+            json.dumps(
+                {
+                    "schema": "mol_env.bench_warm/1",
+                    "variant": variant,
+                    "trials": trials,
+                    "friction": friction,
+                    "scenarios": WARM_SCENARIOS,
+                    "machine": machine_info(),
+                    "rows": rows,
+                },
+                indent=2,
+            ),
+        )
 
 
 @bench_app.command("env")
@@ -416,13 +484,19 @@ def bench_families(
         rows += family_solve_rates(n_tasks=n_tasks, ranges=ranges, variant=variant, seed=seed)
     typer.echo(f"{'family':16s} {'ranges':9s} {'solved':>9s} {'iters':>6s}  failures")
     for r in rows:
-        typer.echo(f"{r['family']:16s} {r['ranges']:9s} {r['solved']:4d}/{r['tasks']:<4d} "
-                   f"{r['median_iterations']:6.0f}  {r['failures'] or ''}")
+        typer.echo(
+            f"{r['family']:16s} {r['ranges']:9s} {r['solved']:4d}/{r['tasks']:<4d} "
+            f"{r['median_iterations']:6.0f}  {r['failures'] or ''}"
+        )
     total = sum(r["solved"] for r in rows) / sum(r["tasks"] for r in rows)
     typer.echo(f"solved overall: {total:.1%}")
     if json_out is not None:
-        write_text_atomic(json_out, json.dumps({"schema": "mol_env.bench_families/1", "variant": variant,
-                                                "seed": seed, "rows": rows}, indent=2))
+        write_text_atomic(
+            json_out,
+            json.dumps(
+                {"schema": "mol_env.bench_families/1", "variant": variant, "seed": seed, "rows": rows}, indent=2
+            ),
+        )
 
 
 def _pct(delta: float | None) -> str:

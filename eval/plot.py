@@ -41,6 +41,9 @@ def plot_postures(solutions: dict[str, Solution], path: str | os.PathLike[str], 
     fig = plt.figure(figsize=(4.2 * ncols, 4.2 * nrows))
     for k, (name, sol) in enumerate(solutions.items()):
         ok = "ok" if sol.success else "FAILED"
-        draw_posture(fig.add_subplot(nrows, ncols, k + 1, projection="3d"), sol,
-                     f"{name} — variant {sol.variant}, {ok}, {sol.solve_time_s * 1e3:.0f} ms")
+        draw_posture(
+            fig.add_subplot(nrows, ncols, k + 1, projection="3d"),
+            sol,
+            f"{name} — variant {sol.variant}, {ok}, {sol.solve_time_s * 1e3:.0f} ms",
+        )
     return _save(fig, path)

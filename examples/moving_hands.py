@@ -19,6 +19,8 @@ for dx in np.linspace(0.0, 0.15, 6):
         moved = lt.point + np.array([dx, 0.0, 0.0])
         limbs[hand] = contact(moved, lt.frame[2], lt.frame[0], lt.friction, lt.contact_type)
     sol = problem.solve(task=Task(f"hands +{dx:.2f} m", limbs), init=sol)
-    print(f"hands +{dx:.2f} m: {sol.status}, {sol.start} start, {sol.iterations:3d} it, "
-          f"{sol.solve_time_s * 1e3:5.1f} ms, base height {sol.base[2]:.3f} m")
+    print(
+        f"hands +{dx:.2f} m: {sol.status}, {sol.start} start, {sol.iterations:3d} it, "
+        f"{sol.solve_time_s * 1e3:5.1f} ms, base height {sol.base[2]:.3f} m"
+    )
 print("problem builds:", problem.n_builds)

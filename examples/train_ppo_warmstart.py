@@ -33,8 +33,12 @@ def evaluate(policy: PPO | None, family: str, n_tasks: int, seed: int) -> dict[s
             w = inner.weights
             best = inner.best_known_objective(sol)
             gap = max(0.0, sol.objective - best) if sol.success and np.isfinite(best) else 0.0
-            reward = (w["success_reward"] * sol.success - w["failure_penalty"] * (not sol.success)
-                      - w["iteration_cost"] * sol.iterations - w["gap_cost"] * gap)
+            reward = (
+                w["success_reward"] * sol.success
+                - w["failure_penalty"] * (not sol.success)
+                - w["iteration_cost"] * sol.iterations
+                - w["gap_cost"] * gap
+            )
         else:
             action, _ = policy.predict(obs, deterministic=True)
             _, reward, _, _, info = env.step(action)
@@ -53,8 +57,20 @@ def main() -> None:
 
     venv = SubprocVecEnv([lambda: gym.make(mol_env.WARM_START_ID, family=args.family)] * 2, start_method="spawn")
     venv.seed(args.seed)
-    model = PPO("MlpPolicy", venv, n_steps=128, batch_size=64, n_epochs=10, learning_rate=3e-4, gamma=0.0,
-                gae_lambda=0.0, ent_coef=0.0, seed=args.seed, verbose=0, device="cpu")
+    model = PPO(
+        "MlpPolicy",
+        venv,
+        n_steps=128,
+        batch_size=64,
+        n_epochs=10,
+        learning_rate=3e-4,
+        gamma=0.0,
+        gae_lambda=0.0,
+        ent_coef=0.0,
+        seed=args.seed,
+        verbose=0,
+        device="cpu",
+    )
     eval_seed = 10_000 + args.seed  # tasks the policy does not train on
     random_start = evaluate(None, args.family, args.eval_tasks, eval_seed)
     before = evaluate(model, args.family, args.eval_tasks, eval_seed)

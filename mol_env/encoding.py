@@ -102,9 +102,13 @@ def decode_task(vector: Any, height: float = DEFAULT_HEIGHT, name: str = "decode
             if np.linalg.norm(v[_SLICES[f"{limb}.normal"]]) < 0.5:
                 raise InvalidTaskError(f"limb {limb!r}: an encoded contact needs a unit normal", limb=limb)
             kind = "patch" if v[_SLICES[f"{limb}.patch"]][0] > 0.5 else "point"
-            limbs[limb] = contact(point, normal=v[_SLICES[f"{limb}.normal"]],
-                                  sagittal=v[_SLICES[f"{limb}.tangent"]],
-                                  friction=float(v[_SLICES[f"{limb}.friction"]][0]), contact_type=kind)
+            limbs[limb] = contact(
+                point,
+                normal=v[_SLICES[f"{limb}.normal"]],
+                sagittal=v[_SLICES[f"{limb}.tangent"]],
+                friction=float(v[_SLICES[f"{limb}.friction"]][0]),
+                contact_type=kind,
+            )
     return Task(name, limbs)
 
 

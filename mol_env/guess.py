@@ -66,8 +66,9 @@ def orthonormal_torso(e1_raw: np.ndarray, e2_raw: np.ndarray) -> tuple[np.ndarra
     return e1, e2, _cross(e1, e2)
 
 
-def action_to_guess(action: np.ndarray, nlp: PostureNLP, robot: RobotModel, reference: np.ndarray,
-                    layout: BlockLayout) -> np.ndarray:
+def action_to_guess(
+    action: np.ndarray, nlp: PostureNLP, robot: RobotModel, reference: np.ndarray, layout: BlockLayout
+) -> np.ndarray:
     """The normalised first-stage vector of `nlp` that `action` decodes to (module docstring)."""
     a = np.asarray(action, dtype=float).reshape(-1)
     if a.shape != (layout.size,):
@@ -88,8 +89,9 @@ def action_to_guess(action: np.ndarray, nlp: PostureNLP, robot: RobotModel, refe
     return x
 
 
-def guess_to_action(x: np.ndarray, nlp: PostureNLP, robot: RobotModel, reference: np.ndarray,
-                    layout: BlockLayout) -> np.ndarray:
+def guess_to_action(
+    x: np.ndarray, nlp: PostureNLP, robot: RobotModel, reference: np.ndarray, layout: BlockLayout
+) -> np.ndarray:
     """The action whose decoding has the posture (and forces) of the first-stage vector `x`, clipped to [-1, 1]."""
     H, V = robot.height, nlp.variables
     a = np.zeros(layout.size)

@@ -77,11 +77,24 @@ class PostureEnv(gym.Env):
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 4}
 
-    def __init__(self, family: str = "standing", ranges: RangeSetting = "default", robot: RobotModel | None = None,
-                 *, step_size: float = 0.05, penalty: float = 10.0, feasibility_tol: float = 1e-3,
-                 optimality_tol: float = 1e-3, render_mode: str | None = None) -> None:
-        for key, value in {"step_size": step_size, "penalty": penalty, "feasibility_tol": feasibility_tol,
-                           "optimality_tol": optimality_tol}.items():
+    def __init__(
+        self,
+        family: str = "standing",
+        ranges: RangeSetting = "default",
+        robot: RobotModel | None = None,
+        *,
+        step_size: float = 0.05,
+        penalty: float = 10.0,
+        feasibility_tol: float = 1e-3,
+        optimality_tol: float = 1e-3,
+        render_mode: str | None = None,
+    ) -> None:
+        for key, value in {
+            "step_size": step_size,
+            "penalty": penalty,
+            "feasibility_tol": feasibility_tol,
+            "optimality_tol": optimality_tol,
+        }.items():
             if not np.isfinite(value) or value <= 0:
                 raise MolEnvError(f"{key} must be a finite number > 0, got {value!r}")
         if render_mode not in (None, "rgb_array"):
@@ -122,18 +135,28 @@ class PostureEnv(gym.Env):
         nlp = self.nlp
         f, g = self._merit(x, self._p)
         f, g = float(f), np.asarray(g).reshape(-1)
-        viol = np.concatenate([np.maximum(np.maximum(nlp.lbg - g, g - nlp.ubg), 0.0),
-                               np.maximum(np.maximum(nlp.lbx - x, x - nlp.ubx), 0.0)])
+        viol = np.concatenate(
+            [
+                np.maximum(np.maximum(nlp.lbg - g, g - nlp.ubg), 0.0),
+                np.maximum(np.maximum(nlp.lbx - x, x - nlp.ubx), 0.0),
+            ]
+        )
         total = float(viol.sum())
-        return {"objective": f, "violation": total, "max_violation": float(viol.max(initial=0.0)),
-                "penalty_term": self.penalty * total, "merit": f + self.penalty * total}
+        return {
+            "objective": f,
+            "violation": total,
+            "max_violation": float(viol.max(initial=0.0)),
+            "penalty_term": self.penalty * total,
+            "merit": f + self.penalty * total,
+        }
 
     def _project(self, x: np.ndarray) -> np.ndarray:
         """Segment vectors back onto the unit sphere (hanging where degenerate), the torso frame orthonormal."""
         V, out = self.nlp.variables, x.copy()
         if self._segments is None:
-            self._segments = np.array([np.arange(V[f"{n}.{s}"].start, V[f"{n}.{s}"].stop)
-                                       for n in LIMB_NAMES for s in ("x1", "x2")])
+            self._segments = np.array(
+                [np.arange(V[f"{n}.{s}"].start, V[f"{n}.{s}"].stop) for n in LIMB_NAMES for s in ("x1", "x2")]
+            )
         seg = out[self._segments]
         norms = np.linalg.norm(seg, axis=1, keepdims=True)
         out[self._segments] = np.where(norms > 1e-9, seg / np.maximum(norms, 1e-300), HANGING)
@@ -149,18 +172,24 @@ class PostureEnv(gym.Env):
         assert self.optimum is not None and self.optimum.x is not None
         V = self.nlp.variables
         dist = max(float(np.abs(V.get(self.x, k) - V.get(self.optimum.x, k)).max()) for k in POSTURE_BLOCKS)
-        return {**ev, "optimum_objective": float(self.optimum.objective), "distance_to_optimum": dist,
-                "optimum_success": bool(self.optimum.success)}
+        return {
+            **ev,
+            "optimum_objective": float(self.optimum.objective),
+            "distance_to_optimum": dist,
+            "optimum_success": bool(self.optimum.success),
+        }
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
-              ) -> tuple[np.ndarray, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         task = (options or {}).get("task")
         if task is None:
             task = self.sampler.sample(self.np_random)
         elif not isinstance(task, Task) or task.structure != self.sampler.structure:
-            raise TaskStructureError(f"options['task'] must be a Task of the {self.family!r} family's structure "
-                                     f"{self.sampler.structure}")
+            raise TaskStructureError(
+                f"options['task'] must be a Task of the {self.family!r} family's structure {self.sampler.structure}"
+            )
         self.task = task
         self._task_code = encode_task(task, self.robot.height)
         self._p = parameter_vector(self.nlp, task)
@@ -183,8 +212,10 @@ class PostureEnv(gym.Env):
         reward = float(self._last_merit - ev["merit"])
         self._last_merit = ev["merit"]
         info = self._info(ev)
-        done = bool(ev["max_violation"] <= self.feasibility_tol and
-                    abs(ev["objective"] - info["optimum_objective"]) <= self.optimality_tol)
+        done = bool(
+            ev["max_violation"] <= self.feasibility_tol
+            and abs(ev["objective"] - info["optimum_objective"]) <= self.optimality_tol
+        )
         return self._observation(), reward, done, False, info
 
     def render(self) -> np.ndarray | None:

@@ -90,12 +90,29 @@ class WarmStartEnv(gym.Env):
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 1}
 
-    def __init__(self, family: str = "standing", ranges: RangeSetting = "default", variant: Variant = "II",
-                 robot: RobotModel | None = None, *, success_reward: float = 1.0, failure_penalty: float = 1.0,
-                 iteration_cost: float = 0.01, time_cost: float = 0.0, gap_cost: float = 10.0,
-                 predict_forces: bool = False, reference_starts: int = 5, render_mode: str | None = None) -> None:
-        weights = {"success_reward": success_reward, "failure_penalty": failure_penalty,
-                   "iteration_cost": iteration_cost, "time_cost": time_cost, "gap_cost": gap_cost}
+    def __init__(
+        self,
+        family: str = "standing",
+        ranges: RangeSetting = "default",
+        variant: Variant = "II",
+        robot: RobotModel | None = None,
+        *,
+        success_reward: float = 1.0,
+        failure_penalty: float = 1.0,
+        iteration_cost: float = 0.01,
+        time_cost: float = 0.0,
+        gap_cost: float = 10.0,
+        predict_forces: bool = False,
+        reference_starts: int = 5,
+        render_mode: str | None = None,
+    ) -> None:
+        weights = {
+            "success_reward": success_reward,
+            "failure_penalty": failure_penalty,
+            "iteration_cost": iteration_cost,
+            "time_cost": time_cost,
+            "gap_cost": gap_cost,
+        }
         for key, value in weights.items():
             if not np.isfinite(value) or value < 0:
                 raise MolEnvError(f"{key} must be a finite number >= 0, got {value!r}")
@@ -132,15 +149,17 @@ class WarmStartEnv(gym.Env):
         assert self.task is not None
         return np.clip(encode_task(self.task, self.robot.height), -OBS_BOUND, OBS_BOUND)
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
-              ) -> tuple[np.ndarray, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         task = (options or {}).get("task")
         if task is None:
             task = self.sampler.sample(self.np_random)
         elif not isinstance(task, Task) or task.structure != self.sampler.structure:
-            raise TaskStructureError(f"options['task'] must be a Task of the {self.family!r} family's structure "
-                                     f"{self.sampler.structure}")
+            raise TaskStructureError(
+                f"options['task'] must be a Task of the {self.family!r} family's structure {self.sampler.structure}"
+            )
         self.task, self.last_solution = task, None
         return self._observation(), {"task": task.name}
 
@@ -181,9 +200,17 @@ class WarmStartEnv(gym.Env):
             "reward_gap": -w["gap_cost"] * gap,
         }
         reward = float(sum(terms.values()))
-        info = {**terms, "status": sol.status, "success": bool(sol.success), "iterations": int(sol.iterations),
-                "objective": _finite(sol.objective), "best_known_objective": _finite(best), "gap": float(gap),
-                "constraint_violation": _finite(sol.max_residual), "task": self.task.name}
+        info = {
+            **terms,
+            "status": sol.status,
+            "success": bool(sol.success),
+            "iterations": int(sol.iterations),
+            "objective": _finite(sol.objective),
+            "best_known_objective": _finite(best),
+            "gap": float(gap),
+            "constraint_violation": _finite(sol.max_residual),
+            "task": self.task.name,
+        }
         return self._observation(), reward, True, False, info
 
     def render(self) -> np.ndarray | None:

@@ -13,8 +13,15 @@ from typing import TYPE_CHECKING, Any
 
 _WHERE = {
     "canonical": ["canonical_task", "canonical_task_names"],
-    "errors": ["InvalidRobotError", "InvalidSolutionError", "InvalidTaskError", "MolEnvError", "NoSolutionFound",
-               "OutputPathError", "TaskStructureError"],
+    "errors": [
+        "InvalidRobotError",
+        "InvalidSolutionError",
+        "InvalidTaskError",
+        "MolEnvError",
+        "NoSolutionFound",
+        "OutputPathError",
+        "TaskStructureError",
+    ],
     "nlp": ["ObjectiveWeights", "PostureNLP", "build_posture_nlp"],
     "problem": ["PostureProblem", "problem_size", "solve_posture"],
     "robot": ["LIMB_NAMES", "JointRange", "Limb", "RobotModel", "Segment", "Torso", "coman"],
@@ -24,11 +31,35 @@ _WHERE = {
 _MODULE_OF = {name: module for module, names in _WHERE.items() for name in names}
 
 __all__ = [
-    "LIMB_NAMES", "InvalidRobotError", "InvalidSolutionError", "InvalidTaskError", "JointRange", "Limb",
-    "LimbSolution", "LimbTask", "MolEnvError", "NoSolutionFound", "ObjectiveWeights", "OutputPathError",
-    "PostureNLP", "PostureProblem", "RobotModel", "Segment", "Solution", "Task", "TaskStructureError", "Torso",
-    "build_posture_nlp", "canonical_task", "canonical_task_names", "coman", "contact", "problem_size", "reach",
-    "solve_posture", "validate_task",
+    "LIMB_NAMES",
+    "InvalidRobotError",
+    "InvalidSolutionError",
+    "InvalidTaskError",
+    "JointRange",
+    "Limb",
+    "LimbSolution",
+    "LimbTask",
+    "MolEnvError",
+    "NoSolutionFound",
+    "ObjectiveWeights",
+    "OutputPathError",
+    "PostureNLP",
+    "PostureProblem",
+    "RobotModel",
+    "Segment",
+    "Solution",
+    "Task",
+    "TaskStructureError",
+    "Torso",
+    "build_posture_nlp",
+    "canonical_task",
+    "canonical_task_names",
+    "coman",
+    "contact",
+    "problem_size",
+    "reach",
+    "solve_posture",
+    "validate_task",
 ]
 
 

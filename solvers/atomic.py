@@ -36,8 +36,7 @@ def check_output_path(path: str | os.PathLike[str], what: str = "output", exampl
     if not ancestor.is_dir():
         raise OutputPathError(f"{what} {path}: {ancestor} is a file, not a folder; choose another folder")
     if not os.access(ancestor, os.W_OK | os.X_OK):
-        raise OutputPathError(f"{what} {path}: cannot create files in {ancestor} (not writable); choose another "
-                              "folder")
+        raise OutputPathError(f"{what} {path}: cannot create files in {ancestor} (not writable); choose another folder")
     return path
 
 

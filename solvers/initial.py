@@ -27,8 +27,7 @@ def _unit(rng: np.random.Generator) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
-def random_initial_guess(nlp: PostureNLP, robot: RobotModel, task: Task, rng: np.random.Generator
-                         ) -> np.ndarray:
+def random_initial_guess(nlp: PostureNLP, robot: RobotModel, task: Task, rng: np.random.Generator) -> np.ndarray:
     """A random start (distribution in the module docstring), normalised."""
     H = robot.height
     V = nlp.variables

@@ -39,8 +39,9 @@ def read_json(path: str | os.PathLike[str], what: str, error: type[MolEnvError])
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        raise error(f"{what} {path} is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
-                    "give a JSON file") from None
+        raise error(
+            f"{what} {path} is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); give a JSON file"
+        ) from None
     return parse_json(text, f"{what} {path}", error)
 
 
@@ -61,8 +62,7 @@ def is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def number(value: Any, what: str, error: type[MolEnvError], finite: bool = True,
-           max_abs: float = math.inf) -> float:
+def number(value: Any, what: str, error: type[MolEnvError], finite: bool = True, max_abs: float = math.inf) -> float:
     """`value` as a float; it must be a JSON number (and finite, and |value| <= max_abs, when asked)."""
     if not is_number(value):
         raise error(f"{what} must be a JSON number, got {short(value)}")
@@ -97,8 +97,14 @@ def shape_text(shape: tuple[int, ...]) -> str:
     return f"{shape[0]} rows of " + shape_text(shape[1:]).removeprefix("a list of ")
 
 
-def nested(value: Any, shape: tuple[int, ...], what: str, error: type[MolEnvError], finite: bool = True,
-           max_abs: float = math.inf) -> list[Any]:
+def nested(
+    value: Any,
+    shape: tuple[int, ...],
+    what: str,
+    error: type[MolEnvError],
+    finite: bool = True,
+    max_abs: float = math.inf,
+) -> list[Any]:
     """`value` checked to be nested JSON lists of exactly `shape`, every element a JSON number (see `number`);
     returned as nested lists of floats."""
 

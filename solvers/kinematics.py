@@ -14,8 +14,7 @@ from solvers.robot import Limb
 BENT_TOL = 0.05  # |x1 × x2| (≈ 3°) above which x1, x2 define the middle-joint axis up to sign
 
 
-def root_and_middle_angles(torso_frame: np.ndarray, x1: np.ndarray, y1: np.ndarray, x2: np.ndarray
-                           ) -> dict[str, float]:
+def root_and_middle_angles(torso_frame: np.ndarray, x1: np.ndarray, y1: np.ndarray, x2: np.ndarray) -> dict[str, float]:
     """Joint angles [rad] of one limb. `torso_frame` has rows e1, e2, e3; y1 ⟂ x1 is the middle-joint axis."""
     e1, e2, e3 = torso_frame
     z1 = np.cross(x1, y1)
@@ -52,8 +51,9 @@ def middle_axis(torso_frame: np.ndarray, x1: np.ndarray, x2: np.ndarray, limb: L
     return min(candidates, key=cost)
 
 
-def solution_middle_axis(torso_frame: np.ndarray, x1: np.ndarray, x2: np.ndarray, limb: Limb,
-                         given: np.ndarray | None) -> np.ndarray:
+def solution_middle_axis(
+    torso_frame: np.ndarray, x1: np.ndarray, x2: np.ndarray, limb: Limb, given: np.ndarray | None
+) -> np.ndarray:
     """The middle-joint axis of a solved limb: `given` (variants I/III) or `middle_axis` (variant II), made
     exactly orthogonal to x1 and unit."""
     y1 = np.asarray(given if given is not None else middle_axis(torso_frame, x1, x2, limb), dtype=float)

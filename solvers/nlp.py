@@ -52,8 +52,13 @@ class ObjectiveWeights:
     alpha: tuple[float, float, float] = (0.0, 0.0, 1.0)
 
     def to_dict(self) -> dict[str, object]:
-        return {"torque": self.torque, "force": self.force, "linear": self.linear, "beta": self.beta,
-                "alpha": list(self.alpha)}
+        return {
+            "torque": self.torque,
+            "force": self.force,
+            "linear": self.linear,
+            "beta": self.beta,
+            "alpha": list(self.alpha),
+        }
 
 
 @dataclass
@@ -117,9 +122,15 @@ def _sector(S: ca.SX, C: ca.SX, lo: float, hi: float) -> ca.SX:
     return ca.vertcat(S * math.cos(lo) - C * math.sin(lo), C * math.sin(hi) - S * math.cos(hi))
 
 
-def build_posture_nlp(robot: RobotModel, task: Task, *, joint_limits: bool,
-                      weights: ObjectiveWeights = ObjectiveWeights(),
-                      friction: FrictionModel = "inscribed", torque_limits: bool = False) -> PostureNLP:
+def build_posture_nlp(
+    robot: RobotModel,
+    task: Task,
+    *,
+    joint_limits: bool,
+    weights: ObjectiveWeights = ObjectiveWeights(),
+    friction: FrictionModel = "inscribed",
+    torque_limits: bool = False,
+) -> PostureNLP:
     """Build the paper's vector-based NLP for the structure of `task` (its numbers become parameters)."""
     H, M = robot.height, robot.total_mass
     has_torques = weights.torque > 0 or torque_limits
@@ -198,15 +209,24 @@ def build_posture_nlp(robot: RobotModel, task: Task, *, joint_limits: bool,
             F = v(f"{n}.F")
             fn = ca.dot(F, nz)
             mu = par(f"{n}.mu") * mu_scale
-            G.geq(f"{n}.friction", ca.vertcat(fn, mu * fn - ca.dot(F, nx), mu * fn + ca.dot(F, nx),
-                                              mu * fn - ca.dot(F, ny), mu * fn + ca.dot(F, ny)))  # eq. 14
+            G.geq(
+                f"{n}.friction",
+                ca.vertcat(
+                    fn,
+                    mu * fn - ca.dot(F, nx),
+                    mu * fn + ca.dot(F, nx),
+                    mu * fn - ca.dot(F, ny),
+                    mu * fn + ca.dot(F, ny),
+                ),
+            )  # eq. 14
             if ctype[n] == "patch":
                 Tl = v(f"{n}.T")
                 T = Tl[0] * nx + Tl[1] * ny + Tl[2] * nz
                 half = cop_half_width(limb) / H  # CoP square inscribed in the sole at any yaw
                 twist = torsion_coefficient(limb, 1.0) / H * mu  # |T·Nz| <= this · fn
-                G.geq(f"{n}.cop", ca.vertcat(half * fn - Tl[0], half * fn + Tl[0],
-                                             half * fn - Tl[1], half * fn + Tl[1]))
+                G.geq(
+                    f"{n}.cop", ca.vertcat(half * fn - Tl[0], half * fn + Tl[0], half * fn - Tl[1], half * fn + Tl[1])
+                )
                 G.geq(f"{n}.torsion", ca.vertcat(twist * fn - Tl[2], twist * fn + Tl[2]))
             # eq. 15 with a margin: the lower segment leaves the surface at >= min_surface_angle
             G.geq(f"{n}.in_front", -ca.dot(x2, nz), math.sin(limb.min_surface_angle))
@@ -221,8 +241,14 @@ def build_posture_nlp(robot: RobotModel, task: Task, *, joint_limits: bool,
             g1, g2 = m1 * grav, m2 * grav
             # moment balance of everything distal to each joint (static eq. 6), torques parent → child
             G.eq(f"{n}.t2", t2 + ca.cross(u2 * L2 * x2, g2) + ca.cross(L2 * x2, F) + T)
-            G.eq(f"{n}.t1", t1 + ca.cross(u1 * L1 * x1, g1) + ca.cross(L1 * x1 + u2 * L2 * x2, g2)
-                 + ca.cross(L1 * x1 + L2 * x2, F) + T)
+            G.eq(
+                f"{n}.t1",
+                t1
+                + ca.cross(u1 * L1 * x1, g1)
+                + ca.cross(L1 * x1 + u2 * L2 * x2, g2)
+                + ca.cross(L1 * x1 + L2 * x2, F)
+                + T,
+            )
             f_tau += ca.sumsqr(t1) + ca.sumsqr(t2)
             if torque_limits:
                 lim2 = (limb.torque_limit / (robot.weight * H)) ** 2  # scaled to 1 so the tolerance is relative
@@ -232,12 +258,12 @@ def build_posture_nlp(robot: RobotModel, task: Task, *, joint_limits: bool,
             y1, z1 = v(f"{n}.y1"), v(f"{n}.z1")
             G.eq(f"{n}.frame", ca.vertcat(ca.dot(y1, y1) - 1, ca.dot(x1, y1), ca.dot(x2, y1)))
             G.eq(f"{n}.frame_z", z1 - ca.cross(x1, y1))
-            G.between(f"{n}.root_roll", ca.dot(e2, x1), math.sin(limb.root_roll.lower),
-                      math.sin(limb.root_roll.upper))
-            G.geq(f"{n}.root_pitch", _sector(-ca.dot(e1, x1), -ca.dot(e3, x1),
-                                             limb.root_pitch.lower, limb.root_pitch.upper))
-            G.geq(f"{n}.root_yaw", _sector(ca.dot(e2, z1), ca.dot(e2, y1),
-                                           limb.root_yaw.lower, limb.root_yaw.upper))
+            G.between(f"{n}.root_roll", ca.dot(e2, x1), math.sin(limb.root_roll.lower), math.sin(limb.root_roll.upper))
+            G.geq(
+                f"{n}.root_pitch",
+                _sector(-ca.dot(e1, x1), -ca.dot(e3, x1), limb.root_pitch.lower, limb.root_pitch.upper),
+            )
+            G.geq(f"{n}.root_yaw", _sector(ca.dot(e2, z1), ca.dot(e2, y1), limb.root_yaw.lower, limb.root_yaw.upper))
             G.geq(f"{n}.middle", _sector(-ca.dot(x2, z1), ca.dot(x1, x2), limb.middle.lower, limb.middle.upper))
 
     com = com_sum  # masses are normalised: Σ m̂ = 1
@@ -250,8 +276,11 @@ def build_posture_nlp(robot: RobotModel, task: Task, *, joint_limits: bool,
         moment = moment[:2]
     G.eq("static.moment", moment)
 
-    f = (weights.torque * f_tau + weights.force * f_force
-         + weights.linear * (-ca.dot(ca.DM(weights.alpha), b) + weights.beta * f_beta))
+    f = (
+        weights.torque * f_tau
+        + weights.force * f_force
+        + weights.linear * (-ca.dot(ca.DM(weights.alpha), b) + weights.beta * f_beta)
+    )
 
     # Unit vectors (e1..e3, x1, x2, y1, z1) have no bounds: |v| = 1 already implies |v_i| <= 1, and a
     # redundant bound that becomes active where a vector is axis-aligned (torso e2 = ±y, a hanging arm
@@ -266,9 +295,22 @@ def build_posture_nlp(robot: RobotModel, task: Task, *, joint_limits: bool,
         elif short == "b":
             lbx[sl], ubx[sl] = -50.0, 50.0
     g = ca.vertcat(*G.exprs)
-    return PostureNLP(w=w, p=p, f=f, g=g, lbg=np.array(G.lb), ubg=np.array(G.ub), lbx=lbx, ubx=ubx,
-                      variables=V, parameters=P, constraints=G.layout, joint_limits=joint_limits,
-                      has_torques=has_torques, extra={"com": com})
+    return PostureNLP(
+        w=w,
+        p=p,
+        f=f,
+        g=g,
+        lbg=np.array(G.lb),
+        ubg=np.array(G.ub),
+        lbx=lbx,
+        ubx=ubx,
+        variables=V,
+        parameters=P,
+        constraints=G.layout,
+        joint_limits=joint_limits,
+        has_torques=has_torques,
+        extra={"com": com},
+    )
 
 
 def friction_factor(friction: FrictionModel) -> float:

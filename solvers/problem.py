@@ -49,13 +49,13 @@ from solvers.tasks import Task, validate_task
 
 RESIDUAL_TOL = 1e-5  # largest constraint violation [normalised units] for `success`
 DEFAULT_IPOPT: dict[str, Any] = {
-    "max_iter": 250,             # as the paper's SNOPT set-up
+    "max_iter": 250,  # as the paper's SNOPT set-up
     "tol": 1e-6,
     "constr_viol_tol": 1e-6,
     "acceptable_tol": 1e-5,
     "acceptable_iter": 5,
     "mu_strategy": "adaptive",
-    "min_refinement_steps": 0,   # measured: same iterations and optima, IPOPT time 0.93x (README, "Benchmark")
+    "min_refinement_steps": 0,  # measured: same iterations and optima, IPOPT time 0.93x (README, "Benchmark")
     "print_level": 0,
     "sb": "yes",
 }
@@ -99,9 +99,16 @@ class PostureProblem:
         ipopt_options: overrides of `DEFAULT_IPOPT`.
     """
 
-    def __init__(self, robot: RobotModel, task: Task, variant: Variant = "II",
-                 weights: ObjectiveWeights | None = None, friction: FrictionModel = "inscribed",
-                 torque_limits: bool = False, ipopt_options: dict[str, Any] | None = None) -> None:
+    def __init__(
+        self,
+        robot: RobotModel,
+        task: Task,
+        variant: Variant = "II",
+        weights: ObjectiveWeights | None = None,
+        friction: FrictionModel = "inscribed",
+        torque_limits: bool = False,
+        ipopt_options: dict[str, Any] | None = None,
+    ) -> None:
         if variant not in ("I", "II", "III"):
             raise MolEnvError(f"variant must be 'I', 'II' or 'III', got {variant!r}")
         if friction not in ("inscribed", "paper"):
@@ -120,8 +127,14 @@ class PostureProblem:
             self.stages.append(self._build(joint_limits=True))
 
     def _build(self, joint_limits: bool) -> _Stage:
-        nlp = build_posture_nlp(self.robot, self.task, joint_limits=joint_limits, weights=self.weights,
-                                friction=self.friction, torque_limits=self.torque_limits)
+        nlp = build_posture_nlp(
+            self.robot,
+            self.task,
+            joint_limits=joint_limits,
+            weights=self.weights,
+            friction=self.friction,
+            torque_limits=self.torque_limits,
+        )
         self.n_builds += 1
         return _Stage(nlp, self._nlpsol(nlp, self.ipopt_options))
 
@@ -146,8 +159,13 @@ class PostureProblem:
         return problem_size(self.robot, self.task, self.weights, self.friction)
 
     # -- solving ------------------------------------------------------------------------------------
-    def solve(self, task: Task | None = None, init: str | Solution | np.ndarray = "random",
-              seed: int | None = None, init_multipliers: Mapping[str, Any] | None = None) -> Solution:
+    def solve(
+        self,
+        task: Task | None = None,
+        init: str | Solution | np.ndarray = "random",
+        seed: int | None = None,
+        init_multipliers: Mapping[str, Any] | None = None,
+    ) -> Solution:
         """Solve for `task` (default: the task the problem was built with) from `init`.
 
         Args:
@@ -176,10 +194,23 @@ class PostureProblem:
                 x, lam, start = vector_from_solution(stage.nlp, self.robot, prev), None, "cold"
             result = self._run(stage, x, p, lam, start)
             x = result["x"]
-            stage_info.append({key: result[key] for key in ("status", "iterations", "solve_time_s", "ipopt_time_s",
-                                                            "success", "max_residual", "objective", "start")}
-                              | {"joint_limits": stage.nlp.joint_limits}
-                              | ({"warm_attempt": result["warm_attempt"]} if "warm_attempt" in result else {}))
+            stage_info.append(
+                {
+                    key: result[key]
+                    for key in (
+                        "status",
+                        "iterations",
+                        "solve_time_s",
+                        "ipopt_time_s",
+                        "success",
+                        "max_residual",
+                        "objective",
+                        "start",
+                    )
+                }
+                | {"joint_limits": stage.nlp.joint_limits}
+                | ({"warm_attempt": result["warm_attempt"]} if "warm_attempt" in result else {})
+            )
             if not result["success"]:
                 break
         return self._solution(self.stages[k0 + len(stage_info) - 1].nlp, x, result, stage_info, task)
@@ -190,12 +221,14 @@ class PostureProblem:
         if task.structure != self.task.structure:
             raise TaskStructureError(
                 f"task {task.name!r} has structure {task.structure}, the problem was built for "
-                f"{self.task.structure}; build a new PostureProblem for it")
+                f"{self.task.structure}; build a new PostureProblem for it"
+            )
         validate_task(task, self.robot)
         return task
 
-    def _initial(self, init: str | Solution | np.ndarray, seed: int | None, task: Task,
-                 multipliers: Mapping[str, Any] | None) -> tuple[int, np.ndarray, dict[str, np.ndarray] | None, str]:
+    def _initial(
+        self, init: str | Solution | np.ndarray, seed: int | None, task: Task, multipliers: Mapping[str, Any] | None
+    ) -> tuple[int, np.ndarray, dict[str, np.ndarray] | None, str]:
         """(first stage index, primal vector, multipliers or None, start label) for `init`."""
         if isinstance(init, str):
             if init != "random":
@@ -212,21 +245,27 @@ class PostureProblem:
             nlp = self.stages[k].nlp
             same = init.nlp_layout is not None and init.nlp_layout == nlp_layout(nlp)
             x0 = init.x.copy() if same and init.x is not None else vector_from_solution(nlp, self.robot, init)
-            lam = ({"lam_g": init.lam_g, "lam_x": init.lam_x}
-                   if same and init.lam_g is not None and init.lam_x is not None else None)
+            lam = (
+                {"lam_g": init.lam_g, "lam_x": init.lam_x}
+                if same and init.lam_g is not None and init.lam_x is not None
+                else None
+            )
             return k, x0, lam, "warm" if lam else "cold"
         x0 = np.asarray(init, dtype=float).reshape(-1)
         sizes = [s.nlp.n_variables for s in self.stages]
         if x0.size not in sizes or not np.all(np.isfinite(x0)):
-            raise MolEnvError(f"an initial vector must hold the finite variables of a stage "
-                              f"({' or '.join(map(str, sizes))} numbers), got shape {x0.shape}")
+            raise MolEnvError(
+                f"an initial vector must hold the finite variables of a stage "
+                f"({' or '.join(map(str, sizes))} numbers), got shape {x0.shape}"
+            )
         k = sizes.index(x0.size)
         if multipliers is None:
             return k, x0, None, "cold"
         return k, x0, _checked_multipliers(self.stages[k].nlp, multipliers), "warm"
 
-    def _run(self, stage: _Stage, x0: np.ndarray, p: np.ndarray, lam: dict[str, np.ndarray] | None,
-             start: str) -> dict[str, Any]:
+    def _run(
+        self, stage: _Stage, x0: np.ndarray, p: np.ndarray, lam: dict[str, np.ndarray] | None, start: str
+    ) -> dict[str, Any]:
         """One stage: the warm instance when `lam` is given, falling back on the cold one if it fails."""
         if lam is None:
             return self._call(stage, stage.solver, x0, p, {}) | {"start": start}
@@ -235,14 +274,18 @@ class PostureProblem:
             return warm | {"start": "warm"}
         cold = self._call(stage, stage.solver, x0, p, {})
         attempt = {key: warm[key] for key in ("status", "iterations", "solve_time_s", "ipopt_time_s")}
-        return cold | {"start": "warm_fallback", "warm_attempt": attempt,
-                       "iterations": cold["iterations"] + warm["iterations"],
-                       "solve_time_s": cold["solve_time_s"] + warm["solve_time_s"],
-                       "ipopt_time_s": cold["ipopt_time_s"] + warm["ipopt_time_s"]}
+        return cold | {
+            "start": "warm_fallback",
+            "warm_attempt": attempt,
+            "iterations": cold["iterations"] + warm["iterations"],
+            "solve_time_s": cold["solve_time_s"] + warm["solve_time_s"],
+            "ipopt_time_s": cold["ipopt_time_s"] + warm["ipopt_time_s"],
+        }
 
     @staticmethod
-    def _call(stage: _Stage, solver: ca.Function, x0: np.ndarray, p: np.ndarray, duals: dict[str, np.ndarray]
-              ) -> dict[str, Any]:
+    def _call(
+        stage: _Stage, solver: ca.Function, x0: np.ndarray, p: np.ndarray, duals: dict[str, np.ndarray]
+    ) -> dict[str, Any]:
         nlp = stage.nlp
         t0 = time.perf_counter()
         r = solver(x0=x0, p=p, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, **duals)
@@ -254,11 +297,19 @@ class PostureProblem:
         residuals = {name: float(viol[sl].max()) for name, sl in nlp.constraints.blocks.items()}
         max_res = float(viol.max()) if viol.size else 0.0
         ok = bool(stats.get("success", False)) and max_res <= RESIDUAL_TOL and bool(np.all(np.isfinite(x)))
-        return {"x": x, "status": str(stats.get("return_status", "unknown")), "success": ok,
-                "iterations": int(stats.get("iter_count", 0)), "solve_time_s": dt,
-                "ipopt_time_s": float(stats.get("t_wall_total", math.nan)),
-                "objective": float(r["f"]), "max_residual": max_res, "residuals": residuals,
-                "lam_g": np.asarray(r["lam_g"]).reshape(-1), "lam_x": np.asarray(r["lam_x"]).reshape(-1)}
+        return {
+            "x": x,
+            "status": str(stats.get("return_status", "unknown")),
+            "success": ok,
+            "iterations": int(stats.get("iter_count", 0)),
+            "solve_time_s": dt,
+            "ipopt_time_s": float(stats.get("t_wall_total", math.nan)),
+            "objective": float(r["f"]),
+            "max_residual": max_res,
+            "residuals": residuals,
+            "lam_g": np.asarray(r["lam_g"]).reshape(-1),
+            "lam_x": np.asarray(r["lam_x"]).reshape(-1),
+        }
 
     def posture_solution(self, x: np.ndarray, task: Task | None = None) -> Solution:
         """The posture, forces and torques of a first-stage vector `x` as an unsolved `Solution`
@@ -266,8 +317,9 @@ class PostureProblem:
         return self._solution(self.stages[0].nlp, np.asarray(x, dtype=float), {}, [], self._checked(task))
 
     # -- results ------------------------------------------------------------------------------------
-    def _solution(self, nlp: PostureNLP, x: np.ndarray, result: dict[str, Any],
-                  stages: list[dict[str, Any]], task: Task) -> Solution:
+    def _solution(
+        self, nlp: PostureNLP, x: np.ndarray, result: dict[str, Any], stages: list[dict[str, Any]], task: Task
+    ) -> Solution:
         robot = self.robot
         H, W = robot.height, robot.weight
         V = nlp.variables
@@ -290,21 +342,33 @@ class PostureProblem:
                 jt = np.stack([V.get(x, f"{n}.t1"), V.get(x, f"{n}.t2")]) * W * H
             else:  # torques are not variables (Q_tau = 0): moment balance of the distal bodies
                 t2 = -(np.cross(c2 - mid, limb.lower.mass * gvec) + np.cross(end - mid, force) + torque)
-                t1 = -(np.cross(c1 - root, limb.upper.mass * gvec) + np.cross(c2 - root, limb.lower.mass * gvec)
-                       + np.cross(end - root, force) + torque)
+                t1 = -(
+                    np.cross(c1 - root, limb.upper.mass * gvec)
+                    + np.cross(c2 - root, limb.lower.mass * gvec)
+                    + np.cross(end - root, force)
+                    + torque
+                )
                 jt = np.stack([t1, t2])
             ls = LimbSolution(
-                mode=lt.mode, joints=np.stack([root, mid, end]),
-                segments=[{"length": limb.upper.length, "mass": limb.upper.mass, "com": c1},
-                          {"length": limb.lower.length, "mass": limb.lower.mass, "com": c2}],
-                force=force, contact_torque=torque, joint_torques=jt,
+                mode=lt.mode,
+                joints=np.stack([root, mid, end]),
+                segments=[
+                    {"length": limb.upper.length, "mass": limb.upper.mass, "com": c1},
+                    {"length": limb.lower.length, "mass": limb.lower.mass, "com": c2},
+                ],
+                force=force,
+                contact_torque=torque,
+                joint_torques=jt,
                 target=None if lt.target is None else lt.point,
-                surface_frame=lt.frame if lt.mode == "contact" else None, friction=lt.friction,
+                surface_frame=lt.frame if lt.mode == "contact" else None,
+                friction=lt.friction,
                 contact_type=lt.contact_type,
                 patch_half_width=limb.patch_half_width if lt.contact_type == "patch" else 0.0,
                 cop_half_width=cop_half_width(limb) if lt.contact_type == "patch" else 0.0,
-                torsion_limit=(torsion_coefficient(limb, lt.friction * mu_scale)
-                               if lt.contact_type == "patch" else 0.0))
+                torsion_limit=(
+                    torsion_coefficient(limb, lt.friction * mu_scale) if lt.contact_type == "patch" else 0.0
+                ),
+            )
             if f"{n}.y1" in V:
                 y1 = V.get(x, f"{n}.y1")
                 ls.middle_axis = y1
@@ -316,16 +380,31 @@ class PostureProblem:
         if len(stages) > 1 and not stages[0]["success"]:
             status = f"stage II: {stages[0]['status']}"
         return Solution(
-            status=status, success=ok, objective=float(result.get("objective", math.nan)),
+            status=status,
+            success=ok,
+            objective=float(result.get("objective", math.nan)),
             iterations=sum(s["iterations"] for s in stages),
-            solve_time_s=sum(s["solve_time_s"] for s in stages), variant=self.variant,
-            friction_model=self.friction, weights=self.weights.to_dict(), robot=robot.name, task=task.name,
-            gravity=gvec, base=base, torso_frame=E, torso_mass=robot.torso.mass,
-            torso_com=base + E.T @ np.asarray(robot.torso.com_offset), limbs=limbs,
+            solve_time_s=sum(s["solve_time_s"] for s in stages),
+            variant=self.variant,
+            friction_model=self.friction,
+            weights=self.weights.to_dict(),
+            robot=robot.name,
+            task=task.name,
+            gravity=gvec,
+            base=base,
+            torso_frame=E,
+            torso_mass=robot.torso.mass,
+            torso_com=base + E.T @ np.asarray(robot.torso.com_offset),
+            limbs=limbs,
             max_residual=float(result.get("max_residual", math.nan)),
-            residuals=result.get("residuals", {}), stages=stages, x=x.copy(),
-            start=stages[0]["start"] if stages else "random", lam_g=result.get("lam_g"),
-            lam_x=result.get("lam_x"), nlp_layout=nlp_layout(nlp))
+            residuals=result.get("residuals", {}),
+            stages=stages,
+            x=x.copy(),
+            start=stages[0]["start"] if stages else "random",
+            lam_g=result.get("lam_g"),
+            lam_x=result.get("lam_x"),
+            nlp_layout=nlp_layout(nlp),
+        )
 
 
 def nlp_layout(nlp: PostureNLP) -> dict[str, dict[str, list[int]]]:
@@ -348,21 +427,27 @@ def _checked_multipliers(nlp: PostureNLP, multipliers: Mapping[str, Any]) -> dic
     return out
 
 
-def problem_size(robot: RobotModel, task: Task, weights: ObjectiveWeights | None = None,
-                 friction: FrictionModel = "inscribed") -> dict[str, dict[str, int]]:
+def problem_size(
+    robot: RobotModel, task: Task, weights: ObjectiveWeights | None = None, friction: FrictionModel = "inscribed"
+) -> dict[str, dict[str, int]]:
     """N and M per variant, with and without torque variables (paper Table I), for `task`'s structure."""
     weights = weights or ObjectiveWeights()
     no_tau = replace(weights, torque=0.0, force=max(weights.force, 1.0))
     out = {}
-    for label, jl, w in (("I", True, weights), ("II", False, weights),
-                         ("I w/o torques", True, no_tau), ("II w/o torques", False, no_tau)):
+    for label, jl, w in (
+        ("I", True, weights),
+        ("II", False, weights),
+        ("I w/o torques", True, no_tau),
+        ("II w/o torques", False, no_tau),
+    ):
         nlp = build_posture_nlp(robot, task, joint_limits=jl, weights=w, friction=friction)
         out[label] = {"N": nlp.n_variables, "M": nlp.n_constraints}
     return out
 
 
-def solve_posture(robot: RobotModel, task: Task, variant: Variant = "III", seed: int | None = 0,
-                  **kwargs: Any) -> Solution:
+def solve_posture(
+    robot: RobotModel, task: Task, variant: Variant = "III", seed: int | None = 0, **kwargs: Any
+) -> Solution:
     """One-shot front door: build a `PostureProblem` and solve from a random start."""
     if not isinstance(task, Task):
         raise InvalidTaskError("task must be a solvers.Task; load JSON with Task.from_dict")

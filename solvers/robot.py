@@ -105,8 +105,12 @@ class Limb:
 
     @property
     def ranges(self) -> dict[str, JointRange]:
-        return {"root_pitch": self.root_pitch, "root_roll": self.root_roll,
-                "root_yaw": self.root_yaw, "middle": self.middle}
+        return {
+            "root_pitch": self.root_pitch,
+            "root_roll": self.root_roll,
+            "root_yaw": self.root_yaw,
+            "middle": self.middle,
+        }
 
 
 @dataclass(frozen=True)
@@ -186,8 +190,14 @@ class RobotModel:
                     segment_radius=float(d.get("segment_radius", 0.0)),
                     min_surface_angle=float(d.get("min_surface_angle", 0.0)),
                 )
-            return cls(name=str(data["name"]), torso=torso, limbs=limbs, height=float(data["height"]),
-                       gravity=float(data.get("gravity", GRAVITY)), notes=dict(data.get("notes", {})))
+            return cls(
+                name=str(data["name"]),
+                torso=torso,
+                limbs=limbs,
+                height=float(data["height"]),
+                gravity=float(data.get("gravity", GRAVITY)),
+                notes=dict(data.get("notes", {})),
+            )
         except (KeyError, TypeError) as exc:
             raise InvalidRobotError(f"robot JSON is missing or mistypes a field: {exc!r}") from exc
 
@@ -213,14 +223,16 @@ def validate_robot(robot: RobotModel) -> None:
         for seg_name, seg in (("upper", limb.upper), ("lower", limb.lower)):
             if seg.length <= 0 or seg.mass <= 0 or seg.inertia <= 0 or not 0 <= seg.com_ratio <= 1:
                 raise InvalidRobotError(
-                    f"{name}.{seg_name}: length, mass and inertia must be > 0 and com_ratio in [0, 1], got {seg}")
+                    f"{name}.{seg_name}: length, mass and inertia must be > 0 and com_ratio in [0, 1], got {seg}"
+                )
         for jname, rng in limb.ranges.items():
             if not rng.lower < rng.upper:
                 raise InvalidRobotError(f"{name}.{jname}: lower {rng.lower} must be below upper {rng.upper}")
             if rng.upper - rng.lower >= math.pi:
                 raise InvalidRobotError(
                     f"{name}.{jname}: range width {rng.upper - rng.lower:.3f} rad must be below pi; "
-                    "joint limits are encoded as two half-plane constraints on (sin, cos)")
+                    "joint limits are encoded as two half-plane constraints on (sin, cos)"
+                )
         if not -math.pi / 2 < limb.root_roll.lower < limb.root_roll.upper < math.pi / 2:
             raise InvalidRobotError(f"{name}.root_roll must lie inside (-pi/2, pi/2)")
         if limb.torque_limit <= 0:
@@ -250,39 +262,62 @@ def coman() -> RobotModel:
 
     def leg(name: str, side: float) -> Limb:
         return Limb(
-            name=name, root_offset=(0.0, side * 0.073, 0.0), upper=leg_upper, lower=leg_lower,
+            name=name,
+            root_offset=(0.0, side * 0.073, 0.0),
+            upper=leg_upper,
+            lower=leg_lower,
             root_pitch=JointRange(-2.0, 0.5),
             root_roll=JointRange(-0.6, 0.35) if side < 0 else JointRange(-0.35, 0.6),
-            root_yaw=JointRange(-0.8, 0.8), middle=JointRange(0.0, 2.2), torque_limit=40.0,
-            end_effector="foot", patch_half_width=0.05, middle_joint_points="forward",
-            segment_radius=0.03, min_surface_angle=MIN_SURFACE_ANGLE)
+            root_yaw=JointRange(-0.8, 0.8),
+            middle=JointRange(0.0, 2.2),
+            torque_limit=40.0,
+            end_effector="foot",
+            patch_half_width=0.05,
+            middle_joint_points="forward",
+            segment_radius=0.03,
+            min_surface_angle=MIN_SURFACE_ANGLE,
+        )
 
     def arm(name: str, side: float) -> Limb:
         return Limb(
-            name=name, root_offset=(0.0, side * 0.155, 0.30), upper=arm_upper, lower=arm_lower,
+            name=name,
+            root_offset=(0.0, side * 0.155, 0.30),
+            upper=arm_upper,
+            lower=arm_lower,
             root_pitch=JointRange(-2.8, 0.3),
             root_roll=JointRange(-1.4, 0.3) if side < 0 else JointRange(-0.3, 1.4),
-            root_yaw=JointRange(-1.5, 1.5), middle=JointRange(-2.2, 0.0), torque_limit=40.0,
-            end_effector="hand", patch_half_width=0.0, middle_joint_points="backward",
-            segment_radius=0.02, min_surface_angle=MIN_SURFACE_ANGLE)
+            root_yaw=JointRange(-1.5, 1.5),
+            middle=JointRange(-2.2, 0.0),
+            torque_limit=40.0,
+            end_effector="hand",
+            patch_half_width=0.0,
+            middle_joint_points="backward",
+            segment_radius=0.02,
+            min_surface_angle=MIN_SURFACE_ANGLE,
+        )
 
     notes = {
         "source": "Faraji & Ijspeert 2017 give only total mass ~30 kg, height ~1 m and 40 N·m torque limits; "
-                  "all other numbers are this project's approximations of COMAN (not measured).",
+        "all other numbers are this project's approximations of COMAN (not measured).",
         "torso": "pelvis+trunk+head lumped: 17.2 kg, box-like inertia of 0.20x0.30x0.45 m, CoM 0.16 m above the "
-                 "pelvis centre",
-        "legs": "thigh 0.226 m / 2.6 kg, shank 0.201 m / 1.9 kg (foot mass lumped into the shank), "
-                "hip spacing 0.146 m",
+        "pelvis centre",
+        "legs": "thigh 0.226 m / 2.6 kg, shank 0.201 m / 1.9 kg (foot mass lumped into the shank), hip spacing 0.146 m",
         "arms": "upper arm 0.160 m / 1.1 kg, forearm+hand 0.190 m / 0.8 kg, shoulders 0.31 m apart, 0.30 m above "
-                "the pelvis",
+        "the pelvis",
         "feet": "square sole of half-width 0.05 m (COMAN's sole is about 0.20 x 0.10 m)",
         "ranges": "approximate human-like ranges, each narrower than pi (see validate_robot)",
         "clearance": "segment capsules of radius 0.03 m (legs) / 0.02 m (arms); lower segments keep >= 20 deg from "
-                     "a contact surface, so that a segment of that thickness clears it (eq. 15 with a margin)",
+        "a contact surface, so that a segment of that thickness clears it (eq. 15 with a margin)",
     }
     return RobotModel(
         name="coman",
         torso=Torso(mass=17.2, inertia=(0.42, 0.35, 0.19), com_offset=(0.0, 0.0, 0.16)),
-        limbs={"rleg": leg("rleg", -1.0), "lleg": leg("lleg", 1.0),
-               "rarm": arm("rarm", -1.0), "larm": arm("larm", 1.0)},
-        height=0.95, notes=notes)
+        limbs={
+            "rleg": leg("rleg", -1.0),
+            "lleg": leg("lleg", 1.0),
+            "rarm": arm("rarm", -1.0),
+            "larm": arm("larm", 1.0),
+        },
+        height=0.95,
+        notes=notes,
+    )

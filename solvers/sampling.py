@@ -84,12 +84,33 @@ class FamilyRanges:
 
 
 RANGES: dict[str, FamilyRanges] = {
-    "default": FamilyRanges(Band(0.0, 0.03), Band(0.0, 10.0), Band(0.0, 5.0), Band(0.0, 0.2), Band(0.0, 0.03),
-                            Band(0.0, 0.02), Band(0.0, 0.05)),
-    "held_out": FamilyRanges(Band(0.03, 0.05), Band(10.0, 20.0), Band(5.0, 10.0), Band(0.2, 0.3),
-                             Band(0.03, 0.05), Band(0.02, 0.03), Band(0.05, 0.08)),
-    "wide": FamilyRanges(Band(0.0, 0.05), Band(0.0, 20.0), Band(0.0, 10.0), Band(0.0, 0.3), Band(0.0, 0.05),
-                         Band(0.0, 0.03), Band(0.0, 0.08)),
+    "default": FamilyRanges(
+        Band(0.0, 0.03),
+        Band(0.0, 10.0),
+        Band(0.0, 5.0),
+        Band(0.0, 0.2),
+        Band(0.0, 0.03),
+        Band(0.0, 0.02),
+        Band(0.0, 0.05),
+    ),
+    "held_out": FamilyRanges(
+        Band(0.03, 0.05),
+        Band(10.0, 20.0),
+        Band(5.0, 10.0),
+        Band(0.2, 0.3),
+        Band(0.03, 0.05),
+        Band(0.02, 0.03),
+        Band(0.05, 0.08),
+    ),
+    "wide": FamilyRanges(
+        Band(0.0, 0.05),
+        Band(0.0, 20.0),
+        Band(0.0, 10.0),
+        Band(0.0, 0.3),
+        Band(0.0, 0.05),
+        Band(0.0, 0.03),
+        Band(0.0, 0.08),
+    ),
 }
 
 
@@ -100,8 +121,7 @@ def family_names() -> list[str]:
 
 def _rotate(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
     """Rodrigues' rotation of `v` about the unit `axis` by `angle` [rad]."""
-    return (v * math.cos(angle) + np.cross(axis, v) * math.sin(angle)
-            + axis * float(axis @ v) * (1.0 - math.cos(angle)))
+    return v * math.cos(angle) + np.cross(axis, v) * math.sin(angle) + axis * float(axis @ v) * (1.0 - math.cos(angle))
 
 
 class TaskSampler:
@@ -114,8 +134,9 @@ class TaskSampler:
         max_tries: draws before `sample` gives up with `MolEnvError`.
     """
 
-    def __init__(self, family: str, ranges: RangeSetting = "default", robot: RobotModel | None = None,
-                 max_tries: int = 100) -> None:
+    def __init__(
+        self, family: str, ranges: RangeSetting = "default", robot: RobotModel | None = None, max_tries: int = 100
+    ) -> None:
         if family not in family_names():
             raise InvalidTaskError(f"unknown task family {family!r}; choose one of {family_names()}")
         if ranges not in RANGE_SETTINGS:
@@ -145,14 +166,16 @@ class TaskSampler:
                 continue
             extra = {"family": self.family, "ranges": self.ranges, "params": params, "tries": tries}
             return Task(task.name, task.limbs, task.description, extra)
-        raise MolEnvError(f"{self.family}: no feasible task in {self.max_tries} draws with ranges "
-                          f"{self.ranges!r}; the robot cannot reach these targets")
+        raise MolEnvError(
+            f"{self.family}: no feasible task in {self.max_tries} draws with ranges "
+            f"{self.ranges!r}; the robot cannot reach these targets"
+        )
 
     def _apart(self, task: Task) -> bool:
         """Whether every two contacts are at least their half-widths plus `MIN_CONTACT_GAP` apart."""
         names = task.contacts()
         for i, a in enumerate(names):
-            for b in names[i + 1:]:
+            for b in names[i + 1 :]:
                 need = self.robot.limbs[a].patch_half_width + self.robot.limbs[b].patch_half_width + MIN_CONTACT_GAP
                 if float(np.linalg.norm(task.limbs[a].point - task.limbs[b].point)) < need:
                     return False
@@ -196,6 +219,10 @@ class TaskSampler:
                 nz, nx = _rotate(nz, axis, tilt), _rotate(nx, axis, tilt)
             mu = NOMINAL_FRICTION + float(b.friction.draw(rng))
             limbs[name] = contact(point, normal=nz, sagittal=nx, friction=mu, contact_type=lt.contact_type)
-            params[name] = {"jitter": jitter.tolist(), "yaw_deg": math.degrees(yaw),
-                            "tilt_deg": math.degrees(tilt), "friction": mu}
+            params[name] = {
+                "jitter": jitter.tolist(),
+                "yaw_deg": math.degrees(yaw),
+                "tilt_deg": math.degrees(tilt),
+                "friction": mu,
+            }
         return Task(f"{self.family}~{self.ranges}", limbs, self.nominal.description), params

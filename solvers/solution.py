@@ -72,15 +72,20 @@ class LimbSolution:
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {
-            "mode": self.mode, "joints": self.joints.tolist(),
-            "segments": [{"length": s["length"], "mass": s["mass"], "com": list(map(float, s["com"]))}
-                         for s in self.segments],
-            "force": self.force.tolist(), "contact_torque": self.contact_torque.tolist(),
+            "mode": self.mode,
+            "joints": self.joints.tolist(),
+            "segments": [
+                {"length": s["length"], "mass": s["mass"], "com": list(map(float, s["com"]))} for s in self.segments
+            ],
+            "force": self.force.tolist(),
+            "contact_torque": self.contact_torque.tolist(),
             "joint_torques": self.joint_torques.tolist(),
             "target": None if self.target is None else self.target.tolist(),
             "surface_frame": None if self.surface_frame is None else self.surface_frame.tolist(),
-            "friction": self.friction, "contact_type": self.contact_type,
-            "patch_half_width": self.patch_half_width, "cop_half_width": self.cop_half_width,
+            "friction": self.friction,
+            "contact_type": self.contact_type,
+            "patch_half_width": self.patch_half_width,
+            "cop_half_width": self.cop_half_width,
             "torsion_limit": self.torsion_limit,
         }
         if self.middle_axis is not None:
@@ -119,22 +124,34 @@ class LimbSolution:
             raise InvalidSolutionError(f"{where}.contact_type {jsonio.short(contact_type)} is not 'point' or 'patch'")
         segments = _two(need("segments"), f"{where}.segments")
         out = cls(
-            mode=mode, joints=arr("joints", (3, 3)),
-            segments=[{"length": _number(s.get("length"), f"{where}.segments[{k}].length"),
-                       "mass": _positive(s.get("mass"), f"{where}.segments[{k}].mass"),
-                       "com": _array(s.get("com"), (3,), f"{where}.segments[{k}].com")}
-                      for k, s in enumerate(segments)],
-            force=arr("force", (3,)), contact_torque=arr("contact_torque", (3,)),
-            joint_torques=arr("joint_torques", (2, 3)), target=arr("target", (3,), required=mode != "free"),
+            mode=mode,
+            joints=arr("joints", (3, 3)),
+            segments=[
+                {
+                    "length": _number(s.get("length"), f"{where}.segments[{k}].length"),
+                    "mass": _positive(s.get("mass"), f"{where}.segments[{k}].mass"),
+                    "com": _array(s.get("com"), (3,), f"{where}.segments[{k}].com"),
+                }
+                for k, s in enumerate(segments)
+            ],
+            force=arr("force", (3,)),
+            contact_torque=arr("contact_torque", (3,)),
+            joint_torques=arr("joint_torques", (2, 3)),
+            target=arr("target", (3,), required=mode != "free"),
             surface_frame=arr("surface_frame", (3, 3), required=mode == "contact"),
-            friction=num("friction"), contact_type=contact_type,
-            patch_half_width=num("patch_half_width", 0.0), cop_half_width=num("cop_half_width", 0.0),
-            torsion_limit=num("torsion_limit", 0.0), middle_axis=arr("middle_axis", (3,), required=False),
+            friction=num("friction"),
+            contact_type=contact_type,
+            patch_half_width=num("patch_half_width", 0.0),
+            cop_half_width=num("cop_half_width", 0.0),
+            torsion_limit=num("torsion_limit", 0.0),
+            middle_axis=arr("middle_axis", (3,), required=False),
             joint_angles=_numbers(d.get("joint_angles"), f"{where}.joint_angles", optional=True),
-            range_violations=_numbers(d.get("range_violations"), f"{where}.range_violations", optional=True) or {})
+            range_violations=_numbers(d.get("range_violations"), f"{where}.range_violations", optional=True) or {},
+        )
         if mode == "contact" and (out.friction is None or out.friction <= 0):
-            raise InvalidSolutionError(f"{where}.friction must be a number > 0 for a contact limb, got "
-                                       f"{jsonio.short(d.get('friction'))}")
+            raise InvalidSolutionError(
+                f"{where}.friction must be a number > 0 for a contact limb, got {jsonio.short(d.get('friction'))}"
+            )
         return out
 
 
@@ -208,28 +225,43 @@ class Solution:
 
     def raise_if_failed(self) -> Solution:
         if not self.success:
-            raise NoSolutionFound(f"posture solve failed: {self.status} (max residual {self.max_residual:.2e})",
-                                  self)
+            raise NoSolutionFound(f"posture solve failed: {self.status} (max residual {self.max_residual:.2e})", self)
         return self
 
     # -- JSON ---------------------------------------------------------------------------------------
     def to_dict(self, warm_start: bool = False) -> dict[str, Any]:
         """The JSON object; with `warm_start`, also "warm_start": x, lam_g, lam_x and the NLP layout."""
         out = {
-            "schema": SOLUTION_SCHEMA, "status": self.status, "success": bool(self.success),
-            "objective": float(self.objective), "iterations": int(self.iterations),
-            "solve_time_s": float(self.solve_time_s), "variant": self.variant,
-            "friction_model": self.friction_model, "weights": self.weights, "robot": self.robot,
-            "task": self.task, "gravity": self.gravity.tolist(), "total_mass": float(self.total_mass),
-            "com": self.com.tolist(), "base": self.base.tolist(), "torso_frame": self.torso_frame.tolist(),
+            "schema": SOLUTION_SCHEMA,
+            "status": self.status,
+            "success": bool(self.success),
+            "objective": float(self.objective),
+            "iterations": int(self.iterations),
+            "solve_time_s": float(self.solve_time_s),
+            "variant": self.variant,
+            "friction_model": self.friction_model,
+            "weights": self.weights,
+            "robot": self.robot,
+            "task": self.task,
+            "gravity": self.gravity.tolist(),
+            "total_mass": float(self.total_mass),
+            "com": self.com.tolist(),
+            "base": self.base.tolist(),
+            "torso_frame": self.torso_frame.tolist(),
             "torso": {"mass": float(self.torso_mass), "com": self.torso_com.tolist()},
             "limbs": {n: limb.to_dict() for n, limb in self.limbs.items()},
-            "max_residual": float(self.max_residual), "residuals": self.residuals, "stages": self.stages,
+            "max_residual": float(self.max_residual),
+            "residuals": self.residuals,
+            "stages": self.stages,
             "start": self.start,
         }
         if warm_start and self.x is not None and self.lam_g is not None and self.lam_x is not None:
-            out["warm_start"] = {"x": self.x.tolist(), "lam_g": self.lam_g.tolist(), "lam_x": self.lam_x.tolist(),
-                                 "layout": self.nlp_layout}
+            out["warm_start"] = {
+                "x": self.x.tolist(),
+                "lam_g": self.lam_g.tolist(),
+                "lam_x": self.lam_x.tolist(),
+                "layout": self.nlp_layout,
+            }
         return out
 
     def to_json(self, path: str | os.PathLike[str] | None = None, indent: int = 2, warm_start: bool = False) -> str:
@@ -246,8 +278,10 @@ class Solution:
         if not isinstance(data, dict):
             raise InvalidSolutionError(f"a solution is a JSON object, got {jsonio.short(data)}")
         if data.get("schema") != SOLUTION_SCHEMA:
-            raise InvalidSolutionError(f"schema {jsonio.short(data.get('schema'))} is not {SOLUTION_SCHEMA!r}: "
-                                       "give a solution file written by `mol-env solve --json`")
+            raise InvalidSolutionError(
+                f"schema {jsonio.short(data.get('schema'))} is not {SOLUTION_SCHEMA!r}: "
+                "give a solution file written by `mol-env solve --json`"
+            )
 
         def need(key: str) -> Any:
             if key not in data:
@@ -259,12 +293,14 @@ class Solution:
 
         limbs_data = need("limbs")
         if not isinstance(limbs_data, dict):
-            raise InvalidSolutionError(f"'limbs' must be an object with {list(LIMB_NAMES)}, got "
-                                       f"{jsonio.short(limbs_data)}")
+            raise InvalidSolutionError(
+                f"'limbs' must be an object with {list(LIMB_NAMES)}, got {jsonio.short(limbs_data)}"
+            )
         for n in LIMB_NAMES:
             if n not in limbs_data:
-                raise InvalidSolutionError(f"limb {n!r} is missing from 'limbs': a solution has all four limbs "
-                                           f"({', '.join(LIMB_NAMES)})")
+                raise InvalidSolutionError(
+                    f"limb {n!r} is missing from 'limbs': a solution has all four limbs ({', '.join(LIMB_NAMES)})"
+                )
         unknown = sorted(str(n) for n in set(limbs_data) - set(LIMB_NAMES))
         if unknown:
             raise InvalidSolutionError(f"unknown limb(s) {unknown} in 'limbs'; limbs are {list(LIMB_NAMES)}")
@@ -274,7 +310,7 @@ class Solution:
             raise InvalidSolutionError(f"'success' must be true or false, got {jsonio.short(success)}")
         torso = need("torso")
         if not isinstance(torso, dict):
-            raise InvalidSolutionError(f"'torso' must be an object {{\"mass\", \"com\"}}, got {jsonio.short(torso)}")
+            raise InvalidSolutionError(f'\'torso\' must be an object {{"mass", "com"}}, got {jsonio.short(torso)}')
         gravity = _array(need("gravity"), (3,), "gravity")
         if not np.any(gravity):
             raise InvalidSolutionError("'gravity' is zero; a solution file has gravity [0, 0, -9.81] [m/s²]")
@@ -282,19 +318,28 @@ class Solution:
         if iterations < 0:
             raise InvalidSolutionError(f"'iterations' must be >= 0, got {iterations}")
         return cls(
-            status=text("status"), success=success, objective=_number(need("objective"), "objective", math.inf),
-            iterations=iterations, solve_time_s=_number(need("solve_time_s"), "solve_time_s", math.inf),
-            variant=text("variant"), friction_model=text("friction_model"),
-            weights=_object(need("weights"), "weights"), robot=text("robot"), task=text("task"),
-            gravity=gravity, base=_array(need("base"), (3,), "base"),
+            status=text("status"),
+            success=success,
+            objective=_number(need("objective"), "objective", math.inf),
+            iterations=iterations,
+            solve_time_s=_number(need("solve_time_s"), "solve_time_s", math.inf),
+            variant=text("variant"),
+            friction_model=text("friction_model"),
+            weights=_object(need("weights"), "weights"),
+            robot=text("robot"),
+            task=text("task"),
+            gravity=gravity,
+            base=_array(need("base"), (3,), "base"),
             torso_frame=_array(need("torso_frame"), (3, 3), "torso_frame"),
             torso_mass=_positive(torso.get("mass"), "torso.mass"),
             torso_com=_array(torso.get("com"), (3,), "torso.com"),
-            limbs=limbs, max_residual=_number(data.get("max_residual", 0.0), "max_residual", math.inf),
+            limbs=limbs,
+            max_residual=_number(data.get("max_residual", 0.0), "max_residual", math.inf),
             residuals=_numbers(data.get("residuals", {}), "residuals", max_abs=math.inf),
             stages=_objects(data.get("stages", []), "stages"),
             start=jsonio.string(data.get("start", "unknown"), "start", InvalidSolutionError),
-            **_warm_start_from_dict(data.get("warm_start")))
+            **_warm_start_from_dict(data.get("warm_start")),
+        )
 
     @classmethod
     def from_json(cls, text_or_path: str | os.PathLike[str]) -> Solution:
@@ -358,8 +403,9 @@ def _warm_start_from_dict(block: Any) -> dict[str, Any]:
     if not isinstance(block, dict):
         raise InvalidSolutionError("'warm_start' must be an object with x, lam_g, lam_x and layout")
     layout = block.get("layout")
-    bad = InvalidSolutionError("'warm_start.layout' must map 'variables' and 'constraints' to blocks "
-                               "{name: [start, stop]} of whole numbers")
+    bad = InvalidSolutionError(
+        "'warm_start.layout' must map 'variables' and 'constraints' to blocks {name: [start, stop]} of whole numbers"
+    )
     if not isinstance(layout, dict) or not all(isinstance(layout.get(k), dict) for k in ("variables", "constraints")):
         raise bad
     sizes = {}

@@ -90,8 +90,13 @@ class LimbTask:
         return out
 
 
-def contact(target: Any, normal: Any = (0.0, 0.0, 1.0), sagittal: Any = (1.0, 0.0, 0.0),
-            friction: float = 0.8, contact_type: ContactType = "point") -> LimbTask:
+def contact(
+    target: Any,
+    normal: Any = (0.0, 0.0, 1.0),
+    sagittal: Any = (1.0, 0.0, 0.0),
+    friction: float = 0.8,
+    contact_type: ContactType = "point",
+) -> LimbTask:
     """A contact at `target` [m] on a surface with outward `normal`; `sagittal` is projected onto the surface."""
     nz = np.asarray(normal, dtype=float)
     nz = nz / np.linalg.norm(nz)
@@ -126,13 +131,16 @@ class Task:
         unknown = set(self.limbs) - set(LIMB_NAMES)
         if unknown:
             raise InvalidTaskError(
-                f"unknown limb(s) {sorted(unknown)}; limbs are {list(LIMB_NAMES)}", limb=sorted(unknown)[0])
+                f"unknown limb(s) {sorted(unknown)}; limbs are {list(LIMB_NAMES)}", limb=sorted(unknown)[0]
+            )
         object.__setattr__(self, "limbs", full)
         for name, lt in full.items():
             _check_limb_task(name, lt)
         if not any(lt.mode == "contact" for lt in full.values()):
-            raise InvalidTaskError("the task has no contact at all: a static posture needs at least one "
-                                   "limb in 'contact' mode to carry the weight")
+            raise InvalidTaskError(
+                "the task has no contact at all: a static posture needs at least one "
+                "limb in 'contact' mode to carry the weight"
+            )
 
     @property
     def structure(self) -> tuple[tuple[str, str, str | None], ...]:
@@ -146,13 +154,24 @@ class Task:
         return Task(self.name, {**self.limbs, name: limb_task}, self.description, self.extra)
 
     def scaled_friction(self, factor: float) -> Task:
-        limbs = {n: (LimbTask(lt.mode, lt.target, lt.surface_frame, lt.friction * factor, lt.contact_type)
-                     if lt.mode == "contact" else lt) for n, lt in self.limbs.items()}
+        limbs = {
+            n: (
+                LimbTask(lt.mode, lt.target, lt.surface_frame, lt.friction * factor, lt.contact_type)
+                if lt.mode == "contact"
+                else lt
+            )
+            for n, lt in self.limbs.items()
+        }
         return Task(self.name, limbs, self.description, self.extra)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"schema": TASK_SCHEMA, "name": self.name, "description": self.description,
-                "limbs": {n: lt.to_dict() for n, lt in self.limbs.items()}, **self.extra}
+        return {
+            "schema": TASK_SCHEMA,
+            "name": self.name,
+            "description": self.description,
+            "limbs": {n: lt.to_dict() for n, lt in self.limbs.items()},
+            **self.extra,
+        }
 
     @classmethod
     def from_dict(cls, data: Any) -> Task:
@@ -160,12 +179,16 @@ class Task:
         if not isinstance(data, dict) or not isinstance(data.get("limbs"), dict):
             raise InvalidTaskError('a task is a JSON object with a "limbs" object: {"limbs": {"rleg": {...}}}')
         if data.get("schema", TASK_SCHEMA) != TASK_SCHEMA:
-            raise InvalidTaskError(f'"schema" is {jsonio.short(data["schema"])}, not "{TASK_SCHEMA}": '
-                                   'give a task file (e.g. `mol-env tasks --json standing`)')
+            raise InvalidTaskError(
+                f'"schema" is {jsonio.short(data["schema"])}, not "{TASK_SCHEMA}": '
+                "give a task file (e.g. `mol-env tasks --json standing`)"
+            )
         default_mode = data.get("default_mode")
         if default_mode not in (None, "free"):
-            raise InvalidTaskError(f'"default_mode" may only be "free", got {jsonio.short(default_mode)}; '
-                                   'give the other limbs their own "mode"')
+            raise InvalidTaskError(
+                f'"default_mode" may only be "free", got {jsonio.short(default_mode)}; '
+                'give the other limbs their own "mode"'
+            )
         given = data["limbs"]
         unknown = sorted(str(n) for n in set(given) - set(LIMB_NAMES))
         if unknown:
@@ -177,17 +200,26 @@ class Task:
             elif default_mode is None:
                 raise InvalidTaskError(
                     f'limb {name!r} is missing from "limbs": give all four limbs ({", ".join(LIMB_NAMES)}) '
-                    'each with a "mode", or set "default_mode": "free"', limb=name)
-        texts = {k: jsonio.string(data.get(k, default), f'"{k}"', InvalidTaskError)
-                 for k, default in (("name", "custom"), ("description", ""))}
+                    'each with a "mode", or set "default_mode": "free"',
+                    limb=name,
+                )
+        texts = {
+            k: jsonio.string(data.get(k, default), f'"{k}"', InvalidTaskError)
+            for k, default in (("name", "custom"), ("description", ""))
+        }
         known = {"schema", "name", "description", "limbs", "default_mode"}
-        return cls(name=texts["name"], limbs=limbs, description=texts["description"],
-                   extra={k: v for k, v in data.items() if k not in known})
+        return cls(
+            name=texts["name"],
+            limbs=limbs,
+            description=texts["description"],
+            extra={k: v for k, v in data.items() if k not in known},
+        )
 
 
 def _limb_from_dict(name: str, d: Any) -> LimbTask:
     """One limb of a task file; types and shapes here, values (finite, unit frames, μ range) in
     `_check_limb_task`."""
+
     def bad(msg: str) -> InvalidTaskError:
         return InvalidTaskError(f"limb {name!r}: {msg}", limb=name)
 
@@ -208,8 +240,7 @@ def _limb_from_dict(name: str, d: Any) -> LimbTask:
         return LimbTask("reach", target)
     if d.get("surface_frame") is None:
         raise bad('a contact needs "surface_frame": [Nx, Ny, Nz] (rows, unit vectors, Nz the outward normal)')
-    frame = jsonio.nested(d["surface_frame"], (3, 3), f"limb {name!r}: surface_frame", InvalidTaskError,
-                          finite=False)
+    frame = jsonio.nested(d["surface_frame"], (3, 3), f"limb {name!r}: surface_frame", InvalidTaskError, finite=False)
     if d.get("friction") is None:
         raise bad(f'a contact needs "friction": μ, a number in (0, {MAX_FRICTION:g}]')
     friction = jsonio.number(d["friction"], f"limb {name!r}: friction", InvalidTaskError, finite=False)
@@ -240,8 +271,10 @@ def _check_limb_task(name: str, lt: LimbTask) -> None:
     if not np.all(np.isfinite(lt.point)):
         raise bad(f"target {list(lt.target)} has NaN or inf")
     if np.max(np.abs(lt.point)) > MAX_COORDINATE:
-        raise bad(f"target {[float(f'{x:.6g}') for x in lt.target]} is out of range: every coordinate must "
-                  f"lie within ±{MAX_COORDINATE:g} m of the origin")
+        raise bad(
+            f"target {[float(f'{x:.6g}') for x in lt.target]} is out of range: every coordinate must "
+            f"lie within ±{MAX_COORDINATE:g} m of the origin"
+        )
     if lt.mode == "reach":
         return
     if lt.surface_frame is None:
@@ -280,8 +313,11 @@ def validate_task(task: Task, robot: RobotModel) -> None:
     """
     for name, lt in task.limbs.items():
         if lt.mode == "contact" and lt.contact_type == "patch" and robot.limbs[name].patch_half_width <= 0:
-            raise InvalidTaskError(f"limb {name!r}: a patch contact needs a sole (patch_half_width > 0); "
-                                   "use contact_type 'point' for hands", limb=name)
+            raise InvalidTaskError(
+                f"limb {name!r}: a patch contact needs a sole (patch_half_width > 0); "
+                "use contact_type 'point' for hands",
+                limb=name,
+            )
     placed = [n for n in LIMB_NAMES if task.limbs[n].mode != "free"]
     for a, b in itertools.combinations(placed, 2):
         la, lb = robot.limbs[a], robot.limbs[b]
@@ -290,4 +326,6 @@ def validate_task(task: Task, robot: RobotModel) -> None:
         if gap > span:
             raise InvalidTaskError(
                 f"limbs {a!r} and {b!r}: targets are {gap:.3f} m apart but the robot spans at most "
-                f"{span:.3f} m between them; move the targets closer", limb=b)
+                f"{span:.3f} m between them; move the targets closer",
+                limb=b,
+            )

@@ -30,15 +30,21 @@ def imported_top_levels(path: Path) -> set[str]:
 
 @pytest.mark.parametrize("layer", LAYERS)
 def test_no_backward_imports(layer):
-    later = set(LAYERS[LAYERS.index(layer) + 1:])
-    offenders = {str(p.relative_to(ROOT)): sorted(imported_top_levels(p) & later)
-                 for p in (ROOT / layer).rglob("*.py") if imported_top_levels(p) & later}
+    later = set(LAYERS[LAYERS.index(layer) + 1 :])
+    offenders = {
+        str(p.relative_to(ROOT)): sorted(imported_top_levels(p) & later)
+        for p in (ROOT / layer).rglob("*.py")
+        if imported_top_levels(p) & later
+    }
     assert offenders == {}
 
 
 def test_solvers_import_no_gym_torch_or_simulator():
-    offenders = {str(p.relative_to(ROOT)): sorted(imported_top_levels(p) & FORBIDDEN_IN_SOLVERS)
-                 for p in (ROOT / "solvers").rglob("*.py") if imported_top_levels(p) & FORBIDDEN_IN_SOLVERS}
+    offenders = {
+        str(p.relative_to(ROOT)): sorted(imported_top_levels(p) & FORBIDDEN_IN_SOLVERS)
+        for p in (ROOT / "solvers").rglob("*.py")
+        if imported_top_levels(p) & FORBIDDEN_IN_SOLVERS
+    }
     assert offenders == {}
 
 

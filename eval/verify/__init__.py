@@ -58,9 +58,7 @@ def verify_solution(
     th = thresholds or Thresholds()
     st = settings or HoldSettings()
     post = posture_from_solution(solution, robot)
-    surfaces = scene_surfaces(
-        solution, robot, {k: v for k, v in post.link_frames.items() if k.endswith("_foot")}
-    )
+    surfaces = scene_surfaces(solution, robot, {k: v for k, v in post.link_frames.items() if k.endswith("_foot")})
     ol = simulate_open_loop(
         solution,
         robot,
@@ -88,9 +86,7 @@ def verify_solution(
     W = robot.weight
     contacts = [n for n, ls in solution.limbs.items() if ls.mode == "contact"]
     sol_forces = {n: solution.limbs[n].force for n in contacts}
-    force_err = {
-        n: float(np.linalg.norm(np.asarray(m["pybullet_forces"][n]) - sol_forces[n]) / W) for n in contacts
-    }
+    force_err = {n: float(np.linalg.norm(np.asarray(m["pybullet_forces"][n]) - sol_forces[n]) / W) for n in contacts}
     total_err = float(np.linalg.norm(np.asarray(m["total_force"]) - np.array([0.0, 0.0, W])) / W)
     worst_range = max(post.range_violations.values(), default=0.0)
     slip = max(m["slip_m"].values(), default=0.0)
@@ -113,8 +109,13 @@ def verify_solution(
     residual = max(float(np.linalg.norm(net_f)), float(np.linalg.norm(net_m))) / W
     criteria = [
         crit("solver_success", float(solution.success), 1.0, "bool", solution.status, minimum=True),
-        crit("solution_statics", residual, th.statics_residual, "fraction of weight",
-             f"net force {np.round(net_f, 3).tolist()} N, net moment {np.round(net_m, 3).tolist()} N·m"),
+        crit(
+            "solution_statics",
+            residual,
+            th.statics_residual,
+            "fraction of weight",
+            f"net force {np.round(net_f, 3).tolist()} N, net moment {np.round(net_m, 3).tolist()} N·m",
+        ),
         crit(
             "joint_ranges",
             worst_range,
@@ -132,9 +133,7 @@ def verify_solution(
             "fraction",
             per_limb({n: v for n, v in m["contact_fraction"].items() if n in loaded})
             + "".join(f"; {n} unloaded in the solution" for n in contacts if n not in loaded)
-            + (
-                f"; lost at {per_limb(m['contact_lost_at_s'], fmt='.3f')} s" if m["contact_lost_at_s"] else ""
-            ),
+            + (f"; lost at {per_limb(m['contact_lost_at_s'], fmt='.3f')} s" if m["contact_lost_at_s"] else ""),
             minimum=True,
         ),
         crit(
@@ -143,8 +142,7 @@ def verify_solution(
             0,
             "count",
             "; ".join(
-                f"{u['link']}-{u['surface']} from {u['first_time_s']:.3f} s, up to "
-                f"{u['max_normal_force']:.1f} N"
+                f"{u['link']}-{u['surface']} from {u['first_time_s']:.3f} s, up to {u['max_normal_force']:.1f} N"
                 for u in m["unexpected_contacts"]
             )
             or "none",

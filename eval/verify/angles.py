@@ -106,9 +106,7 @@ def check_solution(sol: Solution, robot: RobotModel) -> None:
             length = float(np.linalg.norm(ls.joints[k + 1] - ls.joints[k]))
             which = ("upper", "lower")[k]
             if abs(length - seg.length) > LENGTH_TOL:
-                raise _bad(
-                    f"{name}.{which} segment is {length:.4f} m long, the robot's is {seg.length:.4f} m"
-                )
+                raise _bad(f"{name}.{which} segment is {length:.4f} m long, the robot's is {seg.length:.4f} m")
             if len(ls.segments) != 2 or abs(float(ls.segments[k]["mass"]) - seg.mass) > MASS_TOL:
                 raise _bad(f"{name}.{which} segment mass differs from the robot's {seg.mass} kg")
         if ls.mode == "contact":
@@ -127,11 +125,7 @@ def check_solution(sol: Solution, robot: RobotModel) -> None:
         if ls.middle_axis is not None:
             y1 = np.asarray(ls.middle_axis, dtype=float)
             x1, x2 = ls.directions
-            if (
-                abs(np.linalg.norm(y1) - 1) > FRAME_TOL
-                or abs(y1 @ x1) > FRAME_TOL
-                or abs(y1 @ x2) > FRAME_TOL
-            ):
+            if abs(np.linalg.norm(y1) - 1) > FRAME_TOL or abs(y1 @ x1) > FRAME_TOL or abs(y1 @ x2) > FRAME_TOL:
                 raise _bad(f"{name}: middle_axis is not a unit vector orthogonal to both segments")
 
 

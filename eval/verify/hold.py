@@ -95,8 +95,14 @@ def _load_robot(pb: Any, client: int, robot: RobotModel, post: Posture) -> tuple
     """
     urdf = write_urdf(robot, post.hand_offsets)
     quat = Rotation.from_matrix(post.base_rotation).as_quat().tolist()
-    body = pb.loadURDF(str(urdf), post.base_position.tolist(), quat, useFixedBase=False,
-                       flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client)
+    body = pb.loadURDF(
+        str(urdf),
+        post.base_position.tolist(),
+        quat,
+        useFixedBase=False,
+        flags=pb.URDF_USE_INERTIA_FROM_FILE,
+        physicsClientId=client,
+    )
     local_com = np.asarray(pb.getDynamicsInfo(body, -1, physicsClientId=client)[3])
     com0 = post.base_position + post.base_rotation @ local_com
     pb.resetBasePositionAndOrientation(body, com0.tolist(), quat, physicsClientId=client)
@@ -138,8 +144,9 @@ class _Sim:
         return np.asarray(pos) - R @ self.local_com, R
 
     def end_positions(self) -> dict[str, np.ndarray]:
-        states = self.pb.getLinkStates(self.body, [self.end_links[n] for n in LIMB_NAMES],
-                                       computeForwardKinematics=1, physicsClientId=self.client)
+        states = self.pb.getLinkStates(
+            self.body, [self.end_links[n] for n in LIMB_NAMES], computeForwardKinematics=1, physicsClientId=self.client
+        )
         return {n: np.asarray(st[4]) for n, st in zip(LIMB_NAMES, states, strict=True)}
 
     def joint_states(self) -> tuple[np.ndarray, np.ndarray]:
@@ -147,8 +154,9 @@ class _Sim:
         return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
     def apply(self, tau: np.ndarray) -> None:
-        self.pb.setJointMotorControlArray(self.body, self.jidx, self.pb.TORQUE_CONTROL, forces=tau.tolist(),
-                                          physicsClientId=self.client)
+        self.pb.setJointMotorControlArray(
+            self.body, self.jidx, self.pb.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=self.client
+        )
         self.pb.stepSimulation(physicsClientId=self.client)
 
 
@@ -198,11 +206,19 @@ def _simulation(
                 pb.changeDynamics(body, j, jointLowerLimit=-10.0, jointUpperLimit=10.0, physicsClientId=client)
         for j, q in zip(jidx, q_ref, strict=True):
             pb.resetJointState(body, j, float(q), 0.0, physicsClientId=client)
-        pb.setJointMotorControlArray(body, jidx, pb.VELOCITY_CONTROL, forces=[0.0] * len(jidx),
-                                     physicsClientId=client)
+        pb.setJointMotorControlArray(body, jidx, pb.VELOCITY_CONTROL, forces=[0.0] * len(jidx), physicsClientId=client)
         for link in [-1, *range(len(info))]:
-            pb.changeDynamics(body, link, linearDamping=0.0, angularDamping=0.0, lateralFriction=1.0,
-                              restitution=0.0, rollingFriction=0.0, spinningFriction=0.0, physicsClientId=client)
+            pb.changeDynamics(
+                body,
+                link,
+                linearDamping=0.0,
+                angularDamping=0.0,
+                lateralFriction=1.0,
+                restitution=0.0,
+                rollingFriction=0.0,
+                spinningFriction=0.0,
+                physicsClientId=client,
+            )
         expected: dict[str, tuple[int, int]] = {}
         mu_used: dict[str, float] = {}
         for s in surfaces:
@@ -214,9 +230,21 @@ def _simulation(
         for link, surf in ignore_collisions:  # diagnostic only: (robot link, surface name) pairs
             pb.setCollisionFilterPair(body, scene_ids[surf], link_index.get(link, -1), -1, 0, physicsClientId=client)
         yield _Sim(
-            pb=pb, client=client, body=body, urdf=urdf, local_com=local_com, names=names, jidx=jidx, q_ref=q_ref,
-            tau_ff=tau_ff, limits=limits, contact_ankle=contact_ankle, link_index=link_index,
-            link_name={v: k for k, v in link_index.items()} | {-1: "torso"}, expected=expected, mu_used=mu_used,
+            pb=pb,
+            client=client,
+            body=body,
+            urdf=urdf,
+            local_com=local_com,
+            names=names,
+            jidx=jidx,
+            q_ref=q_ref,
+            tau_ff=tau_ff,
+            limits=limits,
+            contact_ankle=contact_ankle,
+            link_index=link_index,
+            link_name={v: k for k, v in link_index.items()} | {-1: "torso"},
+            expected=expected,
+            mu_used=mu_used,
             end_links={n: link_index[end_link_name(robot.limbs[n])] for n in LIMB_NAMES},
             surface_name={v: k for k, v in scene_ids.items()},
         )
@@ -241,8 +269,17 @@ def simulate_hold(
 ) -> dict[str, Any]:
     """Run the hold test; returns the raw measurements (see `eval.verify.report` for the criteria)."""
     t_wall = time.perf_counter()
-    with _simulation(sol, robot, post, surfaces, feedforward=feedforward, friction_scale=friction_scale,
-                     settings=settings, gui=gui, ignore_collisions=ignore_collisions) as sim:
+    with _simulation(
+        sol,
+        robot,
+        post,
+        surfaces,
+        feedforward=feedforward,
+        friction_scale=friction_scale,
+        settings=settings,
+        gui=gui,
+        ignore_collisions=ignore_collisions,
+    ) as sim:
         pb, client, body, names = sim.pb, sim.client, sim.body, sim.names
         q_ref, tau_ff, limits = sim.q_ref, sim.tau_ff, sim.limits
         kp = np.where(sim.contact_ankle, settings.ankle_kp, settings.kp)
@@ -325,18 +362,14 @@ def simulate_hold(
             "slip_m": max_slip,
             "contact_fraction": {n: present[n] / max(n_samples, 1) for n in contact_limbs},
             "contact_lost_at_s": lost_at,
-            "unexpected_contacts": [
-                {"link": k[0], "surface": k[1], **v} for k, v in sorted(unexpected.items())
-            ],
+            "unexpected_contacts": [{"link": k[0], "surface": k[1], **v} for k, v in sorted(unexpected.items())],
             "pd_share": pd_abs / max(applied_abs, 1e-12),
             "pybullet_forces": {n: (force_acc[n] / max(n_samples, 1)).tolist() for n in contact_limbs},
             "total_force": (total_acc / max(n_samples, 1)).tolist(),
             "normal_force_sum": normal_acc / max(n_samples, 1),
             "saturated_joints": sorted(saturated),
             "final_pd_torques": dict(zip(names, map(float, tau_pd), strict=True)),
-            "final_angles": dict(
-                zip(names, map(float, sim.joint_states()[0]), strict=True)
-            ),
+            "final_angles": dict(zip(names, map(float, sim.joint_states()[0]), strict=True)),
         }
         if image is not None:
             _render(pb, client, sol, Path(image))
@@ -418,8 +451,16 @@ def simulate_open_loop(
     Returns the raw measurements: "unbalanced_torques_nm" per joint, "unbalanced_share" = Σ|ê_j| / Σ|τ_ff,j|,
     the largest joint excursion [rad] and base drift [m] over the window, and the feed-forward it used.
     """
-    with _simulation(sol, robot, post, surfaces, feedforward=feedforward, friction_scale=friction_scale,
-                     settings=settings, ignore_collisions=ignore_collisions) as sim:
+    with _simulation(
+        sol,
+        robot,
+        post,
+        surfaces,
+        feedforward=feedforward,
+        friction_scale=friction_scale,
+        settings=settings,
+        ignore_collisions=ignore_collisions,
+    ) as sim:
         pb, client, body = sim.pb, sim.client, sim.body
         M = np.asarray(pb.calculateMassMatrix(body, sim.q_ref.tolist(), physicsClientId=client))
         n_steps = max(2, round(settings.open_loop_s / settings.dt))

@@ -89,8 +89,7 @@ def _lowest_corner(slab: Surface) -> float:
     return float(slab.point[2] - hx * abs(nx[2]) - hy * abs(ny[2]))
 
 
-def scene_surfaces(sol: Solution, robot: RobotModel,
-                   foot_frames: dict[str, np.ndarray] | None = None) -> list[Surface]:
+def scene_surfaces(sol: Solution, robot: RobotModel, foot_frames: dict[str, np.ndarray] | None = None) -> list[Surface]:
     """The ground and the contact slabs of `sol` (see the module docstring).
 
     `foot_frames`: limb → world rotation of the sole (columns x, y, z = Nz), e.g. `Posture.link_frames
@@ -150,9 +149,7 @@ def scene_surfaces(sol: Solution, robot: RobotModel,
             )
         )
     out = []
-    lowest = min(
-        (float(sol.limbs[n].target[2]) for n in LIMB_NAMES if sol.limbs[n].mode == "contact"), default=0.0
-    )
+    lowest = min((float(sol.limbs[n].target[2]) for n in LIMB_NAMES if sol.limbs[n].mode == "contact"), default=0.0)
     if ground_limbs or lowest >= -GROUND_TOL:
         eye = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
         ground_z = 0.0
@@ -160,9 +157,7 @@ def scene_surfaces(sol: Solution, robot: RobotModel,
         if not ground_limbs and dip < 0.0:
             ground_z = dip - GROUND_CLEARANCE  # a ramp through z = 0: the ground lies just below the ramp
         out.append(
-            Surface(
-                "ground", "ground", (0.0, 0.0, ground_z), eye, (float("inf"), float("inf")), tuple(ground_limbs)
-            )
+            Surface("ground", "ground", (0.0, 0.0, ground_z), eye, (float("inf"), float("inf")), tuple(ground_limbs))
         )
     return out + slabs
 
@@ -183,9 +178,7 @@ def create_scene(pb: object, client: int, surfaces: list[Surface]) -> dict[str, 
                 rgbaColor=[0.85, 0.85, 0.8, 1.0],
                 physicsClientId=client,
             )
-            body = pb.createMultiBody(
-                0.0, col, vis, list(s.point), [0.0, 0.0, 0.0, 1.0], physicsClientId=client
-            )
+            body = pb.createMultiBody(0.0, col, vis, list(s.point), [0.0, 0.0, 0.0, 1.0], physicsClientId=client)
         else:
             half = [s.half_extents[0], s.half_extents[1], SLAB_THICKNESS / 2]
             centre = np.asarray(s.point) - frame[2] * SLAB_THICKNESS / 2

@@ -53,12 +53,12 @@ class DetectionThreshold:
         return None if self.under is None or self.over is None else max(self.under, self.over)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"task": self.task, "under": self.under, "over": self.over, "both": self.both,
-                "trials": self.trials}
+        return {"task": self.task, "under": self.under, "over": self.over, "both": self.both, "trials": self.trials}
 
 
-def detection_threshold(solution: Solution, robot: RobotModel | None = None,
-                        deltas: Sequence[float] = DEFAULT_DELTAS, **verify_kwargs: Any) -> DetectionThreshold:
+def detection_threshold(
+    solution: Solution, robot: RobotModel | None = None, deltas: Sequence[float] = DEFAULT_DELTAS, **verify_kwargs: Any
+) -> DetectionThreshold:
     """Scan δ in ascending order, per direction, until `verify_solution` fails; see the module docstring.
 
     `verify_kwargs` go to `verify_solution` (duration_s, thresholds, settings, ...). The unscaled solution is
@@ -72,13 +72,22 @@ def detection_threshold(solution: Solution, robot: RobotModel | None = None,
 
     def run(scale: float) -> bool:
         rep = verify_solution(scaled_feedforward(solution, scale), robot, **verify_kwargs)
-        trials.append({"scale": scale, "passed": rep.passed, "failed": rep.failed,
-                       "open_loop_share": rep.figures["open_loop_share"], "pd_share": rep.figures["pd_share"]})
+        trials.append(
+            {
+                "scale": scale,
+                "passed": rep.passed,
+                "failed": rep.failed,
+                "open_loop_share": rep.figures["open_loop_share"],
+                "pd_share": rep.figures["pd_share"],
+            }
+        )
         return rep.passed
 
     if not run(1.0):
-        raise MolEnvError(f"{solution.task}: the unscaled solution fails the hold test ({trials[0]['failed']}); "
-                          "a detection threshold needs a solution that passes")
+        raise MolEnvError(
+            f"{solution.task}: the unscaled solution fails the hold test ({trials[0]['failed']}); "
+            "a detection threshold needs a solution that passes"
+        )
     found: dict[int, float | None] = {}
     for sign in (-1, +1):
         found[sign] = next((d for d in sorted(deltas) if not run(1.0 + sign * d)), None)

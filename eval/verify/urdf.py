@@ -52,17 +52,13 @@ from solvers.robot import LIMB_NAMES, Limb, RobotModel
 
 DUMMY_MASS = 0.01  # [kg] mass of each intermediate / end-effector link
 DUMMY_INERTIA = 1e-4  # [kg·m²] isotropic inertia of the root intermediate links and the hand links
-ANKLE_INERTIA = (
-    2e-3  # [kg·m²] isotropic inertia of the ankle and foot links: a free foot is moved by its ankle
-)
+ANKLE_INERTIA = 2e-3  # [kg·m²] isotropic inertia of the ankle and foot links: a free foot is moved by its ankle
 # joints alone, and the explicit PD damping kd·dt/I must stay well below 2 for the ankle gains of `HoldSettings`
 FOOT_THICKNESS = 0.01  # [m]
 HAND_RADIUS = 0.01  # [m]
 DISTAL_CLEARANCE = 0.04  # [m] distal length of a lower segment without collision shape, when the limb sets no
 # min_surface_angle; otherwise the length that keeps the capsule off the surface at that angle (`distal_clearance`)
-ANKLE_RANGE = (
-    1.5  # [rad] |end_pitch|, |end_roll| bound; the model has no ankle (the foot is flat on its surface)
-)
+ANKLE_RANGE = 1.5  # [rad] |end_pitch|, |end_roll| bound; the model has no ankle (the foot is flat on its surface)
 TORSO_COLLISION_HALF = (0.08, 0.11, 0.19)  # [m] half extents of the torso's collision box, centred on its CoM
 MAX_JOINT_VELOCITY = 10.0  # [rad/s] URDF velocity attribute (unused in torque control)
 
@@ -189,9 +185,7 @@ def _segment_link(
     return _link(name, body)
 
 
-def build_urdf(
-    robot: RobotModel, hand_offsets: Mapping[str, tuple[float, float, float]] | None = None
-) -> str:
+def build_urdf(robot: RobotModel, hand_offsets: Mapping[str, tuple[float, float, float]] | None = None) -> str:
     """URDF text of `robot` (deterministic: the same inputs give the same bytes).
 
     Args:

@@ -23,8 +23,11 @@ def run_cli(*args: str) -> Result:
     """`mol-env ARGS` in-process. An exception that `main` does not map escapes (a traceback for a user)."""
     out, err = io.StringIO(), io.StringIO()
     code: int | str | None = 0
-    with warnings.catch_warnings(record=True) as caught, contextlib.redirect_stdout(out), \
-            contextlib.redirect_stderr(err):
+    with (
+        warnings.catch_warnings(record=True) as caught,
+        contextlib.redirect_stdout(out),
+        contextlib.redirect_stderr(err),
+    ):
         warnings.simplefilter("always")
         try:
             main(list(args))
@@ -32,8 +35,12 @@ def run_cli(*args: str) -> Result:
             code = exc.code
     if not isinstance(code, int):
         code = 0 if code is None else 1
-    return Result(code, out.getvalue(), err.getvalue(),
-                  [f"{w.category.__name__}: {w.message}" for w in caught if issubclass(w.category, RuntimeWarning)])
+    return Result(
+        code,
+        out.getvalue(),
+        err.getvalue(),
+        [f"{w.category.__name__}: {w.message}" for w in caught if issubclass(w.category, RuntimeWarning)],
+    )
 
 
 def assert_one_line_error(res: Result, code: int = 2) -> str:

@@ -16,8 +16,9 @@ def test_bench_warm_json(tmp_path):
     res = run("bench", "warm", "--trials", "2", "--task", "quadruped_sym", "--json", str(out))
     assert res.returncode == 0, res.stderr
     rows = json.loads(out.read_text())["rows"]
-    assert {(r["scenario"], r["init"]) for r in rows} == {(s, i) for s in ("same", "+2 cm", "+5 cm")
-                                                          for i in ("multipliers", "primal")}
+    assert {(r["scenario"], r["init"]) for r in rows} == {
+        (s, i) for s in ("same", "+2 cm", "+5 cm") for i in ("multipliers", "primal")
+    }
     same = next(r for r in rows if r["scenario"] == "same" and r["init"] == "multipliers")
     assert same["n"] == 2 and same["median_iterations"] == 0 and same["success_rate"] == 1.0
 
@@ -26,7 +27,19 @@ def test_bench_solve_keeps_its_columns(tmp_path):
     out = tmp_path / "solve.json"
     res = run("bench", "solve", "--trials", "2", "--task", "standing", "--json", str(out))
     assert res.returncode == 0, res.stderr
-    assert res.stdout.split("\n")[0].split() == ["task", "var", "median", "ms", "p90", "ms", "iters", "success",
-                                                 "same", "opt", "max", "std"]
+    assert res.stdout.split("\n")[0].split() == [
+        "task",
+        "var",
+        "median",
+        "ms",
+        "p90",
+        "ms",
+        "iters",
+        "success",
+        "same",
+        "opt",
+        "max",
+        "std",
+    ]
     row = json.loads(out.read_text())["tasks"][0]
     assert row["ipopt_median_ms"] > 0 and row["median_iterations"] > 0

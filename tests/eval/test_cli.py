@@ -71,10 +71,21 @@ def test_bad_input_exits_non_zero_with_one_line(args, message):
 
 def test_bad_task_file_exits_non_zero(tmp_path):
     path = tmp_path / "bad.json"
-    path.write_text(json.dumps({"default_mode": "free",
-                                "limbs": {"rleg": {"mode": "contact", "target": [0, 0, 0],
-                                                   "surface_frame": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
-                                                   "friction": -1}}}))
+    path.write_text(
+        json.dumps(
+            {
+                "default_mode": "free",
+                "limbs": {
+                    "rleg": {
+                        "mode": "contact",
+                        "target": [0, 0, 0],
+                        "surface_frame": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+                        "friction": -1,
+                    }
+                },
+            }
+        )
+    )
     out = run("solve", "--task-file", str(path))
     assert out.returncode == 2 and "friction must be" in out.stderr
 
@@ -82,10 +93,22 @@ def test_bad_task_file_exits_non_zero(tmp_path):
 def test_solver_failure_exits_1(tmp_path):
     """Feasible on its face (passes validation) but impossible: one foot on a wall, nothing else."""
     path = tmp_path / "wall.json"
-    path.write_text(json.dumps({"default_mode": "free",
-                                "limbs": {"lleg": {"mode": "contact", "target": [0, 0.3, 0.3],
-                                                   "surface_frame": [[1, 0, 0], [0, 0, 1], [0, -1, 0]],
-                                                   "friction": 0.3, "contact_type": "point"}}}))
+    path.write_text(
+        json.dumps(
+            {
+                "default_mode": "free",
+                "limbs": {
+                    "lleg": {
+                        "mode": "contact",
+                        "target": [0, 0.3, 0.3],
+                        "surface_frame": [[1, 0, 0], [0, 0, 1], [0, -1, 0]],
+                        "friction": 0.3,
+                        "contact_type": "point",
+                    }
+                },
+            }
+        )
+    )
     out = run("solve", "--task-file", str(path), "--variant", "II")
     assert out.returncode == 1, out.stdout + out.stderr
     assert "solver failed" in out.stderr
@@ -120,8 +143,17 @@ def test_verify_inconsistent_solution_file_exits_2(tmp_path):
 @pytest.mark.parametrize(
     ("limbs", "message"),
     [
-        ({"rleg": {"mode": "contact", "target": [0, 0, 0], "surface_frame": [[1, 0], [0, 1, 0], [0, 0, 1]],
-                   "friction": 0.5}}, "3 rows of 3 numbers"),
+        (
+            {
+                "rleg": {
+                    "mode": "contact",
+                    "target": [0, 0, 0],
+                    "surface_frame": [[1, 0], [0, 1, 0], [0, 0, 1]],
+                    "friction": 0.5,
+                }
+            },
+            "3 rows of 3 numbers",
+        ),
         ({"rleg": [1, 2]}, "expected an object"),
     ],
 )
@@ -153,6 +185,7 @@ def test_malformed_solution_files_exit_2(tmp_path, inputs, change, message):
 
 # -- Issue 6, inputs that slipped through or crashed: exit 2, one line, before any work -----------------------
 
+
 @pytest.fixture(scope="module")
 def inputs(tmp_path_factory):
     """A folder with a valid task file, a valid solution file, a plain file and a folder named like a PNG."""
@@ -175,8 +208,8 @@ def _write(path, data):
 @pytest.mark.parametrize(
     ("change", "message"),
     [
-        (lambda t: t["limbs"].pop("lleg"), 'limb \'lleg\' is missing from "limbs": give all four limbs'),
-        (lambda t: t["limbs"]["rarm"].pop("mode"), 'limb \'rarm\' has no "mode"'),
+        (lambda t: t["limbs"].pop("lleg"), "limb 'lleg' is missing from \"limbs\": give all four limbs"),
+        (lambda t: t["limbs"]["rarm"].pop("mode"), "limb 'rarm' has no \"mode\""),
         (lambda t: t["limbs"]["rleg"].__setitem__("friction", "0.8"), "friction must be a JSON number, got '0.8'"),
         (lambda t: t["limbs"]["rleg"].__setitem__("friction", True), "friction must be a JSON number, got True"),
         (lambda t: t["limbs"]["rleg"].__setitem__("friction", 1e308), "friction must be a number in (0, 10]"),
@@ -212,9 +245,14 @@ def test_bad_solution_file_exits_2_the_same_for_plot_and_verify(inputs, command,
     assert not (d / "bad.png").exists()
 
 
-@pytest.mark.parametrize("args", [("solve", "--task-file", "{d}/binary.json"),
-                                  ("verify", "--solution", "{d}/binary.json"),
-                                  ("plot", "{d}/binary.json", "{d}/out.png")])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("solve", "--task-file", "{d}/binary.json"),
+        ("verify", "--solution", "{d}/binary.json"),
+        ("plot", "{d}/binary.json", "{d}/out.png"),
+    ],
+)
 def test_binary_file_exits_2(inputs, args):
     d = inputs[0]
     line = assert_one_line_error(run_cli(*(a.format(d=d) for a in args)))
@@ -265,8 +303,10 @@ def test_huge_target_prints_one_line_and_no_warning(inputs):
     bad["limbs"]["rleg"]["target"] = [1e308, 0.0, 0.0]
     out = run("solve", "--task-file", _write(d / "huge.json", bad))
     assert out.returncode == 2
-    assert out.stderr.splitlines() == ["error: limb 'rleg': target [1e+308, 0.0, 0.0] is out of range: every "
-                                       "coordinate must lie within ±1000 m of the origin"]
+    assert out.stderr.splitlines() == [
+        "error: limb 'rleg': target [1e+308, 0.0, 0.0] is out of range: every "
+        "coordinate must lie within ±1000 m of the origin"
+    ]
 
 
 def test_binary_task_file_as_a_subprocess(inputs):
@@ -275,9 +315,11 @@ def test_binary_task_file_as_a_subprocess(inputs):
 
 
 def test_help_imports_no_heavy_module():
-    code = ("import sys\nfrom eval.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
-            "heavy = {'casadi', 'scipy', 'matplotlib', 'pybullet'}\n"
-            "print(sorted({m.split('.')[0] for m in sys.modules} & heavy))")
+    code = (
+        "import sys\nfrom eval.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+        "heavy = {'casadi', 'scipy', 'matplotlib', 'pybullet'}\n"
+        "print(sorted({m.split('.')[0] for m in sys.modules} & heavy))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1] == "[]"

@@ -21,24 +21,43 @@ from hypothesis import strategies as st
 from solvers import PostureProblem, canonical_task, canonical_task_names, coman
 from tests.eval.cli_run import assert_one_line_error, run_cli
 
-SETTINGS = settings(max_examples=int(os.environ.get("FUZZ_EXAMPLES", "120")), deadline=None, database=None,
-                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+SETTINGS = settings(
+    max_examples=int(os.environ.get("FUZZ_EXAMPLES", "120")),
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 
-WEIRD_NUMBERS = [0.0, -0.0, 1.0, -1.0, 1e-320, 1e6 + 1, 1e308, -1e308, 10**400, float("nan"), float("inf"),
-                 -float("inf"), 2**63]
-weird = st.deferred(lambda: st.one_of(
-    st.none(),
-    st.booleans(),
-    st.sampled_from(WEIRD_NUMBERS),
-    st.integers(-(10**6), 10**6),
-    st.floats(allow_nan=True, allow_infinity=True),
-    st.floats(-2, 2).map(str),  # a number as a string
-    st.text(max_size=6),
-    st.sampled_from(["free", "reach", "contact", "point", "patch", "mol_env.task/1", "mol_env.solution/1"]),
-    st.lists(st.floats(-2, 2), max_size=4),
-    st.lists(st.lists(st.floats(-2, 2), min_size=3, max_size=3), min_size=2, max_size=4),
-    st.dictionaries(st.sampled_from(["mode", "mass", "com", "x", ""]), st.integers(-3, 3), max_size=2),
-))
+WEIRD_NUMBERS = [
+    0.0,
+    -0.0,
+    1.0,
+    -1.0,
+    1e-320,
+    1e6 + 1,
+    1e308,
+    -1e308,
+    10**400,
+    float("nan"),
+    float("inf"),
+    -float("inf"),
+    2**63,
+]
+weird = st.deferred(
+    lambda: st.one_of(
+        st.none(),
+        st.booleans(),
+        st.sampled_from(WEIRD_NUMBERS),
+        st.integers(-(10**6), 10**6),
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.floats(-2, 2).map(str),  # a number as a string
+        st.text(max_size=6),
+        st.sampled_from(["free", "reach", "contact", "point", "patch", "mol_env.task/1", "mol_env.solution/1"]),
+        st.lists(st.floats(-2, 2), max_size=4),
+        st.lists(st.lists(st.floats(-2, 2), min_size=3, max_size=3), min_size=2, max_size=4),
+        st.dictionaries(st.sampled_from(["mode", "mass", "com", "x", ""]), st.integers(-3, 3), max_size=2),
+    )
+)
 
 
 def paths(doc: Any, prefix: tuple = ()) -> list[tuple]:
@@ -110,8 +129,11 @@ def test_any_solution_file_gives_exit_2_or_a_plot_or_a_verdict(bases, data, comm
     folder, sol = bases
     path, out = folder / "sol.json", folder / "out.png"
     path.write_bytes(data.draw(mutated(sol)))
-    args = ["plot", str(path), str(out)] if command == "plot" else ["verify", "--solution", str(path),
-                                                                      "--duration", "0.01"]
+    args = (
+        ["plot", str(path), str(out)]
+        if command == "plot"
+        else ["verify", "--solution", str(path), "--duration", "0.01"]
+    )
     res = run_cli(*args)
     check(res)
     if command == "plot":

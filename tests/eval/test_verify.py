@@ -46,9 +46,7 @@ def reports(solutions: dict[str, Solution]) -> dict[str, VerifyReport]:
 @pytest.mark.parametrize("name", canonical_task_names())
 def test_canonical_task_holds(reports: dict[str, VerifyReport], name: str) -> None:
     rep = reports[name]
-    assert rep.passed, (
-        rep.summary() + "\n" + "\n".join(f"{c.name}: {c.value} ({c.detail})" for c in rep.criteria)
-    )
+    assert rep.passed, rep.summary() + "\n" + "\n".join(f"{c.name}: {c.value} ({c.detail})" for c in rep.criteria)
     assert rep.figures["base_drift_m"] < 0.01 and rep.figures["base_rotation_deg"] < 1.0
 
 
@@ -63,8 +61,9 @@ def test_forearm_in_the_wall_is_an_unexpected_contact() -> None:
     """Without the solver's surface-angle margin (eq. 15 as written), the stairs forearm lies in the wall plane."""
     flat_robot = ROBOT.with_changes(limbs={n: replace(lb, min_surface_angle=0.0) for n, lb in ROBOT.limbs.items()})
     flat = PostureProblem(flat_robot, canonical_task("stairs_walls"), variant="III").solve(seed=0)
-    in_plane = [n for n, ls in flat.limbs.items()
-                if ls.mode == "contact" and abs(ls.directions[1] @ ls.surface_frame[2]) < 1e-3]
+    in_plane = [
+        n for n, ls in flat.limbs.items() if ls.mode == "contact" and abs(ls.directions[1] @ ls.surface_frame[2]) < 1e-3
+    ]
     assert in_plane, "eq. 15 no longer becomes active on stairs_walls; this control needs another task"
     rep = verify_solution(flat, flat_robot, duration_s=0.5)
     assert "unexpected_contacts" in rep.failed
@@ -93,16 +92,19 @@ def test_fails_with_a_feedforward_off_by_ten_percent(solutions: dict[str, Soluti
 
 def test_open_loop_reads_the_torque_error(solutions: dict[str, Solution]) -> None:
     """Standing has free arms, whose torque error no contact absorbs: the share grows with the error."""
-    shares = [verify_solution(scaled_feedforward(solutions["standing"], s), duration_s=0.05).figures[
-        "open_loop_share"] for s in (1.0, 1.05, 1.1)]
+    shares = [
+        verify_solution(scaled_feedforward(solutions["standing"], s), duration_s=0.05).figures["open_loop_share"]
+        for s in (1.0, 1.05, 1.1)
+    ]
     assert shares[0] < 0.01 < shares[1] < shares[2]
 
 
 def test_pd_share_is_symmetric_in_the_feedforward_error(solutions: dict[str, Solution]) -> None:
     """×0.8 and ×1.2 leave the PD a like share of the applied torque (measured 14.1 % and 13.6 %; the ankles'
     feed-forward is not scaled); the former Σ|pd| / Σ(|pd| + |ff|) read 14.1 % and 10.7 %."""
-    under, over = (verify_solution(scaled_feedforward(solutions["standing"], s)).figures["pd_share"]
-                   for s in (0.8, 1.2))
+    under, over = (
+        verify_solution(scaled_feedforward(solutions["standing"], s)).figures["pd_share"] for s in (0.8, 1.2)
+    )
     assert abs(under - over) < 0.15 * max(under, over), (under, over)
     assert 0.1 < under < 0.2 and 0.1 < over < 0.2
 
@@ -248,8 +250,13 @@ def test_fails_a_solution_the_solver_reported_as_failed(solutions: dict[str, Sol
 def test_both_feet_on_a_ramp_through_the_ground_hold() -> None:
     a = np.radians(10.0)
     normal = (np.sin(a), 0.0, np.cos(a))
-    task = Task("ramp", {"rleg": contact((0.0, -0.073, 0.0), normal=normal, contact_type="patch"),
-                         "lleg": contact((0.0, 0.073, 0.0), normal=normal, contact_type="patch")})
+    task = Task(
+        "ramp",
+        {
+            "rleg": contact((0.0, -0.073, 0.0), normal=normal, contact_type="patch"),
+            "lleg": contact((0.0, 0.073, 0.0), normal=normal, contact_type="patch"),
+        },
+    )
     sol = PostureProblem(ROBOT, task, variant="III").solve(seed=0)
     assert sol.success, sol.status
     rep = verify_solution(sol)
@@ -259,9 +266,13 @@ def test_both_feet_on_a_ramp_through_the_ground_hold() -> None:
 def test_feet_on_two_close_tilted_stones_get_disjoint_slabs() -> None:
     """12.8 cm apart on stones tilted 6-9° in different directions: a slab per sole, turned with it, stops short
     of the other sole (slabs sized for any yaw overlapped and the feet stood on each other's stone)."""
-    task = Task("stones", {
-        "rleg": contact((-0.039, -0.072, 0.0), normal=(0.13, -0.101, 0.986), contact_type="patch"),
-        "lleg": contact((-0.027, 0.056, 0.0), normal=(0.121, 0.004, 0.993), contact_type="patch")})
+    task = Task(
+        "stones",
+        {
+            "rleg": contact((-0.039, -0.072, 0.0), normal=(0.13, -0.101, 0.986), contact_type="patch"),
+            "lleg": contact((-0.027, 0.056, 0.0), normal=(0.121, 0.004, 0.993), contact_type="patch"),
+        },
+    )
     sol = PostureProblem(ROBOT, task, variant="III").solve(seed=0)
     assert sol.success, sol.status
     rep = verify_solution(sol)

@@ -68,8 +68,13 @@ def test_pickle_round_trip_rebuilds_the_solver(cls) -> None:
 
 
 def test_async_vector_env_with_spawned_workers() -> None:
-    envs = gym.make_vec(mol_env.WARM_START_ID, num_envs=2, vectorization_mode="async",
-                        vector_kwargs={"context": "spawn"}, family="quadruped_sym")
+    envs = gym.make_vec(
+        mol_env.WARM_START_ID,
+        num_envs=2,
+        vectorization_mode="async",
+        vector_kwargs={"context": "spawn"},
+        family="quadruped_sym",
+    )
     try:
         obs, _ = envs.reset(seed=[1, 2])
         assert obs.shape == (2, mol_env.OBS_SIZE)
@@ -113,8 +118,9 @@ def test_warm_start_env_extreme_actions_are_a_status_not_an_exception() -> None:
     for action in (np.ones(env.action_space.shape), -np.ones(env.action_space.shape), np.full(33, 5.0)):
         _obs, reward, terminated, truncated, info = env.step(action)
         assert terminated and not truncated and np.isfinite(reward)
-        parts = [info[k] for k in ("reward_success", "reward_failure", "reward_iterations", "reward_time",
-                                   "reward_gap")]
+        parts = [
+            info[k] for k in ("reward_success", "reward_failure", "reward_iterations", "reward_time", "reward_gap")
+        ]
         assert reward == pytest.approx(sum(parts))
         assert isinstance(info["status"], str) and np.isfinite(info["objective"])
         env.reset()
@@ -155,16 +161,26 @@ def test_a_given_task_and_bad_arguments() -> None:
 @pytest.mark.parametrize("cls", [WarmStartEnv, PostureEnv])
 def test_docstring_sections_and_layout_table(cls) -> None:
     doc = cls.__doc__
-    for section in ("Description", "Action Space", "Observation Space", "Rewards", "Starting State",
-                    "Episode End", "Arguments", "Version History"):
+    for section in (
+        "Description",
+        "Action Space",
+        "Observation Space",
+        "Rewards",
+        "Starting State",
+        "Episode End",
+        "Arguments",
+        "Version History",
+    ):
         assert f"## {section}" in doc
     table = "\n".join(line.strip() for line in doc.splitlines() if line.strip().startswith("|"))
     assert table == layout_table()
 
 
 def test_makeable_without_a_prior_import() -> None:
-    code = ("import gymnasium as gym; env = gym.make('mol_env:mol_env/WarmStart-v0', family='quadruped_sym'); "
-            "print(env.reset(seed=0)[0].shape)")
+    code = (
+        "import gymnasium as gym; env = gym.make('mol_env:mol_env/WarmStart-v0', family='quadruped_sym'); "
+        "print(env.reset(seed=0)[0].shape)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == f"({mol_env.OBS_SIZE},)"

@@ -67,8 +67,10 @@ def statics_failures(d: dict[str, Any], tol_force: float = 1e-3, tol_len: float 
                 out.append(f"{n}: limb behind its contact surface")
         # joint torques: parent on child = -(moment of every distal external force about the joint)
         segs = L["segments"]
-        distal = [[(segs[1]["mass"] * g, segs[1]["com"])], [(segs[0]["mass"] * g, segs[0]["com"]),
-                                                           (segs[1]["mass"] * g, segs[1]["com"])]]
+        distal = [
+            [(segs[1]["mass"] * g, segs[1]["com"])],
+            [(segs[0]["mass"] * g, segs[0]["com"]), (segs[1]["mass"] * g, segs[1]["com"])],
+        ]
         for k, joint in ((1, J[1]), (0, J[0])):
             moment = np.cross(J[2] - joint, F) + T
             for f, c in distal[1 - k]:

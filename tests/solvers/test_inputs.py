@@ -49,9 +49,20 @@ def _without_mode(limb):
 @pytest.mark.parametrize(
     ("data", "message"),
     [
-        ({"limbs": {"tail": {"mode": "free"}, "lleg": {"mode": "contact", "target": [0, 0, 0],
-                                                        "surface_frame": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
-                                                        "friction": 0.5}}}, "unknown limb"),
+        (
+            {
+                "limbs": {
+                    "tail": {"mode": "free"},
+                    "lleg": {
+                        "mode": "contact",
+                        "target": [0, 0, 0],
+                        "surface_frame": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+                        "friction": 0.5,
+                    },
+                }
+            },
+            "unknown limb",
+        ),
         (_task_dict(target=[0.0, math.nan, 0.0]), "NaN or inf"),
         (_task_dict(target=[0.0, math.inf, 0.0]), "NaN or inf"),
         (_task_dict(surface_frame=[[1, 0, 0], [0, 2, 0], [0, 0, 1]]), "unit vectors"),
@@ -70,7 +81,7 @@ def _without_mode(limb):
         ([1, 2, 3], '"limbs"'),
         # a forgotten limb or mode is refused, not made free
         (_without("lleg"), "limb 'lleg' is missing from \"limbs\": give all four limbs"),
-        (_without("larm"), "or set \"default_mode\": \"free\""),
+        (_without("larm"), 'or set "default_mode": "free"'),
         (_task_dict(mode=None) | {}, "limb 'rleg': mode None is not one of"),
         (_without_mode("rarm"), "limb 'rarm' has no \"mode\""),
         ({**canonical_task("standing").to_dict(), "default_mode": "reach"}, '"default_mode" may only be "free"'),
@@ -94,8 +105,8 @@ def _without_mode(limb):
         (_task_dict(contact_type=["patch"]), "contact_type must be 'point' or 'patch'"),
         ({**canonical_task("standing").to_dict(), "name": 7}, '"name" must be a JSON string'),
         ({**canonical_task("standing").to_dict(), "description": None}, '"description" must be a JSON string'),
-        (_task_dict(friction=None), 'limb \'rleg\': a contact needs "friction"'),
-        ({**canonical_task("standing").to_dict(), "schema": "mol_env.solution/1"}, "not \"mol_env.task/1\""),
+        (_task_dict(friction=None), "limb 'rleg': a contact needs \"friction\""),
+        ({**canonical_task("standing").to_dict(), "schema": "mol_env.solution/1"}, 'not "mol_env.task/1"'),
         ({"limbs": {**canonical_task("standing").to_dict()["limbs"], "rleg": "free"}}, "expected an object"),
     ],
 )
@@ -108,8 +119,10 @@ def test_bad_task_raises_typed_error(data, message):
 def test_huge_numbers_give_no_numpy_warning():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        for d in (_task_dict(target=[1e308, 0.0, 0.0]),
-                  _task_dict(surface_frame=[[1e308, 0, 0], [0, 1, 0], [0, 0, 1]])):
+        for d in (
+            _task_dict(target=[1e308, 0.0, 0.0]),
+            _task_dict(surface_frame=[[1e308, 0, 0], [0, 1, 0], [0, 0, 1]]),
+        ):
             with pytest.raises(InvalidTaskError):
                 Task.from_dict(d)
 
@@ -151,9 +164,19 @@ def test_task_json_round_trip(name):
 
 
 def test_default_mode_free_makes_missing_limbs_free_and_contact_type_defaults_by_limb():
-    task = Task.from_dict({"default_mode": "free",
-                           "limbs": {"lleg": {"mode": "contact", "target": [0, 0, 0],
-                                              "surface_frame": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "friction": 0.5}}})
+    task = Task.from_dict(
+        {
+            "default_mode": "free",
+            "limbs": {
+                "lleg": {
+                    "mode": "contact",
+                    "target": [0, 0, 0],
+                    "surface_frame": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+                    "friction": 0.5,
+                }
+            },
+        }
+    )
     assert task.limbs["rleg"].mode == "free" and task.limbs["larm"].mode == "free"
     assert task.limbs["lleg"].contact_type == "patch"
     assert "default_mode" not in task.extra and "default_mode" not in task.to_dict()
@@ -197,6 +220,7 @@ def test_joint_range_contains():
 
 # -- solution files: one structural check (Solution.from_dict), shared by `plot` and `verify` -------------------
 
+
 @pytest.fixture(scope="module")
 def solution_dict():
     sol = PostureProblem(coman(), canonical_task("standing"), variant="II").solve(seed=0)
@@ -211,6 +235,7 @@ def _set(*path_and_value):
         for key in path[:-1]:
             d = d[key]
         d[path[-1]] = value
+
     return change
 
 
@@ -219,6 +244,7 @@ def _drop(*path):
         for key in path[:-1]:
             d = d[key]
         del d[path[-1]]
+
     return change
 
 

@@ -99,9 +99,12 @@ def test_bad_arguments_and_unreachable_families() -> None:
         TaskSampler("cartwheel")
     with pytest.raises(MolEnvError, match="ranges"):
         TaskSampler("standing", "huge")  # type: ignore[arg-type]
-    short = ROBOT.with_changes(limbs={n: replace(lb, upper=replace(lb.upper, length=0.02),
-                                                  lower=replace(lb.lower, length=0.02))
-                                      for n, lb in ROBOT.limbs.items()})
+    short = ROBOT.with_changes(
+        limbs={
+            n: replace(lb, upper=replace(lb.upper, length=0.02), lower=replace(lb.lower, length=0.02))
+            for n, lb in ROBOT.limbs.items()
+        }
+    )
     with pytest.raises(MolEnvError, match="no feasible task in 5 draws"):
         TaskSampler("quadruped_sym", robot=short, max_tries=5).sample(np.random.default_rng(0))
 
@@ -109,6 +112,8 @@ def test_bad_arguments_and_unreachable_families() -> None:
 def test_sampled_contacts_keep_their_soles_apart() -> None:
     rng = np.random.default_rng(2)
     sampler = TaskSampler("standing", "held_out")  # feet 14.6 cm apart, jittered by up to 5 cm each
-    gaps = [float(np.linalg.norm(t.limbs["rleg"].point - t.limbs["lleg"].point))
-            for t in (sampler.sample(rng) for _ in range(200))]
+    gaps = [
+        float(np.linalg.norm(t.limbs["rleg"].point - t.limbs["lleg"].point))
+        for t in (sampler.sample(rng) for _ in range(200))
+    ]
     assert min(gaps) >= 0.05 + 0.05 + MIN_CONTACT_GAP

@@ -25,18 +25,36 @@ def test_solution_is_static_equilibrium(solutions, task, variant):
 @pytest.mark.parametrize(
     ("tamper", "expected"),
     [
-        (lambda d: d["limbs"]["rleg"].__setitem__("force", (np.asarray(d["limbs"]["rleg"]["force"]) * 1.2)
-                                                   .tolist()), "net force"),
-        (lambda d: d["torso"].__setitem__("com", (np.asarray(d["torso"]["com"]) + np.array([0.05, 0.0, 0.0])).tolist()),
-         "com differs"),
-        (lambda d: d["limbs"]["lleg"]["joints"][1].__setitem__(0, d["limbs"]["lleg"]["joints"][1][0] + 0.01),
-         "length is off"),
-        (lambda d: d["limbs"]["rleg"]["joint_torques"][0].__setitem__(0, d["limbs"]["rleg"]["joint_torques"][0][0]
-                                                                      + 2.0), "joint torque 0"),
-        (lambda d: d["limbs"]["rleg"].__setitem__(
-            "force", (np.asarray(d["limbs"]["rleg"]["force"])
-                      + 0.8 * np.asarray(d["limbs"]["rleg"]["force"])[2] * np.array([1.0, 0, 0])).tolist()),
-         "friction pyramid"),
+        (
+            lambda d: d["limbs"]["rleg"].__setitem__("force", (np.asarray(d["limbs"]["rleg"]["force"]) * 1.2).tolist()),
+            "net force",
+        ),
+        (
+            lambda d: d["torso"].__setitem__(
+                "com", (np.asarray(d["torso"]["com"]) + np.array([0.05, 0.0, 0.0])).tolist()
+            ),
+            "com differs",
+        ),
+        (
+            lambda d: d["limbs"]["lleg"]["joints"][1].__setitem__(0, d["limbs"]["lleg"]["joints"][1][0] + 0.01),
+            "length is off",
+        ),
+        (
+            lambda d: d["limbs"]["rleg"]["joint_torques"][0].__setitem__(
+                0, d["limbs"]["rleg"]["joint_torques"][0][0] + 2.0
+            ),
+            "joint torque 0",
+        ),
+        (
+            lambda d: d["limbs"]["rleg"].__setitem__(
+                "force",
+                (
+                    np.asarray(d["limbs"]["rleg"]["force"])
+                    + 0.8 * np.asarray(d["limbs"]["rleg"]["force"])[2] * np.array([1.0, 0, 0])
+                ).tolist(),
+            ),
+            "friction pyramid",
+        ),
     ],
 )
 def test_statics_check_catches_tampering(solutions, tamper, expected):
@@ -76,8 +94,10 @@ def test_single_patch_on_a_tilted_surface_balances_every_moment(robot, tilt_deg,
     from solvers import PostureProblem, Task, contact
 
     a = np.radians(tilt_deg)
-    task = Task("ramp", {"lleg": contact((0.0, 0.073, 0.0), normal=(np.sin(a), 0.0, np.cos(a)), friction=0.8,
-                                         contact_type="patch")})
+    task = Task(
+        "ramp",
+        {"lleg": contact((0.0, 0.073, 0.0), normal=(np.sin(a), 0.0, np.cos(a)), friction=0.8, contact_type="patch")},
+    )
     sol = PostureProblem(robot, task, variant=variant).solve(seed=1)
     assert sol.success, sol.status
     assert statics_failures(json.loads(sol.to_json())) == []

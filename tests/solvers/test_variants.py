@@ -57,8 +57,15 @@ def test_resolve_same_structure_does_not_rebuild(robot):
     assert first.success
     base = canonical_task("quadruped_sym")
     for k, dx in enumerate((0.02, -0.03, 0.05)):
-        moved = Task("moved", {n: (contact(lt.point + np.array([dx, 0.0, 0.0]), lt.frame[2], lt.frame[0],
-                                           lt.friction, lt.contact_type)) for n, lt in base.limbs.items()})
+        moved = Task(
+            "moved",
+            {
+                n: (
+                    contact(lt.point + np.array([dx, 0.0, 0.0]), lt.frame[2], lt.frame[0], lt.friction, lt.contact_type)
+                )
+                for n, lt in base.limbs.items()
+            },
+        )
         sol = problem.solve(task=moved, init=first if k else "random", seed=k)
         assert sol.success, sol.status
         assert np.allclose(sol.limbs["rarm"].joints[2], moved.limbs["rarm"].point, atol=1e-6)
