@@ -33,6 +33,7 @@ demo: $(STAMP)
 
 test: $(DEVSTAMP)
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
 	$(PY) -m pytest
 
 lint: $(DEVSTAMP)
