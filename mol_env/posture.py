@@ -11,7 +11,7 @@ from gymnasium import spaces
 
 from mol_env.encoding import OBS_SIZE, encode_task
 from mol_env.guess import HANGING, orthonormal_torso
-from solvers.errors import MolEnvError, TaskStructureError
+from solvers.errors import MolEnvError
 from solvers.initial import random_initial_guess
 from solvers.nlp import PostureNLP, parameter_vector
 from solvers.problem import PostureProblem
@@ -183,13 +183,7 @@ class PostureEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        task = (options or {}).get("task")
-        if task is None:
-            task = self.sampler.sample(self.np_random)
-        elif not isinstance(task, Task) or task.structure != self.sampler.structure:
-            raise TaskStructureError(
-                f"options['task'] must be a Task of the {self.family!r} family's structure {self.sampler.structure}"
-            )
+        task = self.sampler.episode_task(self.np_random, (options or {}).get("task"))
         self.task = task
         self._task_code = encode_task(task, self.robot.height)
         self._p = parameter_vector(self.nlp, task)

@@ -10,7 +10,7 @@ from gymnasium import spaces
 
 from mol_env.encoding import OBS_SIZE, encode_task, reference_point
 from mol_env.guess import action_to_guess, guess_layout
-from solvers.errors import MolEnvError, TaskStructureError
+from solvers.errors import MolEnvError
 from solvers.nlp import Variant
 from solvers.problem import PostureProblem
 from solvers.robot import RobotModel, coman
@@ -153,13 +153,7 @@ class WarmStartEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        task = (options or {}).get("task")
-        if task is None:
-            task = self.sampler.sample(self.np_random)
-        elif not isinstance(task, Task) or task.structure != self.sampler.structure:
-            raise TaskStructureError(
-                f"options['task'] must be a Task of the {self.family!r} family's structure {self.sampler.structure}"
-            )
+        task = self.sampler.episode_task(self.np_random, (options or {}).get("task"))
         self.task, self.last_solution = task, None
         return self._observation(), {"task": task.name}
 

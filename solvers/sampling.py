@@ -38,7 +38,7 @@ from typing import Any, Literal
 import numpy as np
 
 from solvers.canonical import canonical_task, canonical_task_names
-from solvers.errors import InvalidTaskError, MolEnvError
+from solvers.errors import InvalidTaskError, MolEnvError, TaskStructureError
 from solvers.robot import LIMB_NAMES, RobotModel, coman
 from solvers.tasks import LimbTask, Task, contact, reach, validate_task
 
@@ -170,6 +170,16 @@ class TaskSampler:
             f"{self.family}: no feasible task in {self.max_tries} draws with ranges "
             f"{self.ranges!r}; the robot cannot reach these targets"
         )
+
+    def episode_task(self, rng: np.random.Generator, task: Any = None) -> Task:
+        """`task` when one is given (a `Task` of the family's structure, else `TaskStructureError`), or a sample."""
+        if task is None:
+            return self.sample(rng)
+        if not isinstance(task, Task) or task.structure != self.structure:
+            raise TaskStructureError(
+                f"the task must be a Task of the {self.family!r} family's structure {self.structure}"
+            )
+        return task
 
     def _apart(self, task: Task) -> bool:
         """Whether every two contacts are at least their half-widths plus `MIN_CONTACT_GAP` apart."""
