@@ -49,3 +49,32 @@ class NoSolutionFound(MolEnvError):
     def __init__(self, message: str, solution: Any) -> None:
         super().__init__(message)
         self.solution = solution
+
+
+class BatchError(MolEnvError):
+    """A parallel run (`solvers.batch.solve_many`) cannot go on; the message says what to do."""
+
+
+class InvalidJobError(BatchError, ValueError):
+    """A `SolveJob` is malformed (unknown variant, an init of the wrong length, a duplicate id, …); raised for
+    the whole job list before any solve.
+
+    Attributes:
+        job_id: the id of the offending job, or None for list-wide problems.
+    """
+
+    def __init__(self, message: str, job_id: Any = None) -> None:
+        super().__init__(message)
+        self.job_id = job_id
+
+
+class BatchMismatchError(BatchError):
+    """The output folder of a parallel run holds another run (another job list, chunk size or kept fields)."""
+
+
+class CorruptChunkError(BatchError):
+    """A chunk file of a parallel run's output folder cannot be read or does not match its jobs."""
+
+
+class WorkerCrashError(BatchError):
+    """A worker of a parallel run died or raised an unexpected exception; finished chunks are kept on disk."""
