@@ -1,0 +1,85 @@
+"""Speed-up of `solvers.batch.solve_many` with more workers: random-start solves of the six canonical tasks.
+
+    python -m eval.bench_batch --trials 200 --variant II --workers 1 2 --backend process ray --repeats 2
+
+Each configuration solves the same jobs (`trials` random starts per task, seeds 0 … trials − 1); the
+configurations alternate `repeats` times, so that a load change on a shared machine hits all of them. The wall
+time includes starting the workers (spawn, imports, the problem builds). Prints a table and, with `--json`,
+writes the numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import time
+from typing import Any
+
+from solvers import canonical_task, canonical_task_names
+from solvers.atomic import write_text_atomic
+from solvers.batch import random_start_jobs, solve_many
+
+
+def bench_speedup(
+    trials: int = 200,
+    variant: str = "II",
+    workers: tuple[int, ...] = (1, 2),
+    backends: tuple[str, ...] = ("process",),
+    repeats: int = 1,
+    chunk_size: int = 16,
+) -> dict[str, Any]:
+    """Wall time [s] of each (backend, workers) over the same jobs; speed-ups against the first worker count of
+    the same backend (medians over `repeats`). Results must agree across configurations (checked)."""
+    jobs = random_start_jobs([canonical_task(n) for n in canonical_task_names()], trials=trials, variant=variant)
+    walls: dict[str, list[float]] = {}
+    reference: list[tuple[Any, ...]] | None = None
+    solver_s = 0.0
+    for _ in range(repeats):
+        for backend in backends:
+            for w in workers:
+                t0 = time.perf_counter()
+                results = solve_many(jobs, workers=w, backend=backend, chunk_size=chunk_size, progress=False)  # type: ignore[arg-type]
+                walls.setdefault(f"{backend}/{w}", []).append(time.perf_counter() - t0)
+                key = [(r["id"], r["objective"], r["iterations"]) for r in results]
+                if reference is None:
+                    reference, solver_s = key, sum(r["solve_time_s"] for r in results)
+                elif key != reference:
+                    raise RuntimeError(f"{backend} with {w} workers gave other results than the first run")
+    median = {k: statistics.median(v) for k, v in walls.items()}
+    speedup = {f"{b}/{w}": median[f"{b}/{workers[0]}"] / median[f"{b}/{w}"] for b in backends for w in workers}
+    return {
+        "jobs": len(jobs),
+        "variant": variant,
+        "chunk_size": chunk_size,
+        "cpu_count": os.cpu_count(),
+        "solver_time_s_one_run": solver_s,
+        "wall_s": walls,
+        "median_wall_s": median,
+        "speedup": speedup,
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--trials", type=int, default=200, help="random starts per task (default 200)")
+    ap.add_argument("--variant", default="II", choices=["I", "II", "III"])
+    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--backend", nargs="+", default=["process"], choices=["process", "serial", "ray"])
+    ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("--chunk-size", type=int, default=16)
+    ap.add_argument("--json", help="write the numbers to this file")
+    a = ap.parse_args(argv)
+    out = bench_speedup(a.trials, a.variant, tuple(a.workers), tuple(a.backend), a.repeats, a.chunk_size)
+    print(f"{out['jobs']} solves, variant {a.variant}, {out['cpu_count']} cores, chunk size {a.chunk_size}")
+    print(f"solver time of one run (sum of solve_time_s): {out['solver_time_s_one_run']:.1f} s")
+    for key, wall in out["median_wall_s"].items():
+        runs = ", ".join(f"{t:.1f}" for t in out["wall_s"][key])
+        print(f"{key:<12} wall {wall:6.1f} s (runs: {runs})  speed-up {out['speedup'][key]:.2f}x")
+    if a.json:
+        write_text_atomic(a.json, json.dumps(out, indent=2))
+
+
+if __name__ == "__main__":
+    main()

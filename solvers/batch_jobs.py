@@ -1,0 +1,266 @@
+"""Jobs and the worker side of `solvers.batch`: `SolveJob`, result records, and the per-process problem cache.
+
+Everything here runs in a worker too (`solve_chunk` is the unit of work of every backend), so it imports only
+numpy and `solvers`, and a job or a result holds plain JSON values (no CasADi object is ever pickled).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from solvers.errors import InvalidJobError, MolEnvError
+
+KEEP_FIELDS = ("x", "multipliers", "solution")
+
+
+@dataclass(frozen=True)
+class SolveJob:
+    """One solve. JSON-able (`to_dict` / `from_dict`) and picklable; it holds no CasADi object.
+
+    Attributes:
+        id: unique within a job list (str or int); results carry it.
+        task: the task as `Task.to_dict()` (SI units, world frame).
+        variant: "I", "II" or "III".
+        seed: seed of the random start; required (an int) when `init` is None, so that the run is reproducible.
+        init: a flat normalised solver vector of a stage's layout (see `PostureProblem.solve`), or None for a
+            random start.
+        weights: `ObjectiveWeights` fields (eq. 8), or None for the defaults.
+        friction: "inscribed" or "paper".
+        torque_limits: bound the joint torques by the robot's limits.
+        ipopt_options: overrides of `solvers.problem.DEFAULT_IPOPT` (e.g. {"max_iter": 50}).
+        robot: the robot model's name; only "coman" exists.
+    """
+
+    id: str | int
+    task: dict[str, Any]
+    variant: str = "II"
+    seed: int | None = None
+    init: list[float] | None = None
+    weights: dict[str, Any] | None = None
+    friction: str = "inscribed"
+    torque_limits: bool = False
+    ipopt_options: dict[str, Any] | None = None
+    robot: str = "coman"
+
+    @classmethod
+    def make(cls, id: str | int, task: Any, variant: str = "II", seed: int | None = None, **kwargs: Any) -> SolveJob:
+        """A job from a `Task` (or its dict), an optional `ObjectiveWeights` and an optional init array."""
+        if hasattr(task, "to_dict"):
+            task = task.to_dict()
+        if hasattr(kwargs.get("weights"), "to_dict"):
+            kwargs["weights"] = kwargs["weights"].to_dict()
+        if kwargs.get("init") is not None:
+            kwargs["init"] = [float(v) for v in np.asarray(kwargs["init"], dtype=float).reshape(-1)]
+        return cls(id=id, task=task, variant=variant, seed=seed, **kwargs)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> SolveJob:
+        unknown = set(data) - set(cls.__dataclass_fields__)
+        if unknown or "id" not in data or "task" not in data:
+            raise InvalidJobError(
+                f"a job needs 'id' and 'task' and no keys but {list(cls.__dataclass_fields__)}; got {sorted(data)}",
+                data.get("id"),
+            )
+        return cls(**data)
+
+    def problem_key(self) -> str:
+        """What a built problem depends on: equal keys share one `PostureProblem` in a worker."""
+        from solvers.tasks import Task
+
+        structure = Task.from_dict(self.task).structure
+        parts = [
+            self.robot,
+            structure,
+            self.variant,
+            self.weights,
+            self.friction,
+            self.torque_limits,
+            self.ipopt_options,
+        ]
+        return json.dumps(parts, sort_keys=True)
+
+
+def random_start_jobs(
+    tasks: Sequence[Any], trials: int, variant: str = "II", first_seed: int = 0, **kwargs: Any
+) -> list[SolveJob]:
+    """`trials` random-start jobs per task, seeds first_seed … first_seed + trials − 1, ids "task/variant/seed"."""
+    return [
+        SolveJob.make(f"{task.name}/{variant}/{seed}", task, variant, seed, **kwargs)
+        for task in tasks
+        for seed in range(first_seed, first_seed + trials)
+    ]
+
+
+# -- the worker side (runs in each worker process) ---------------------------------------------------------
+_PROBLEMS: dict[str, Any] = {}  # problem_key -> PostureProblem, one cache per worker process
+
+
+def _problem(job: SolveJob) -> Any:
+    from solvers import PostureProblem, Task, coman
+
+    key = job.problem_key()
+    if key not in _PROBLEMS:
+        _PROBLEMS[key] = PostureProblem(
+            coman(),
+            Task.from_dict(job.task),
+            job.variant,  # type: ignore[arg-type]
+            weights=None if job.weights is None else _weights(job.weights),
+            friction=job.friction,  # type: ignore[arg-type]
+            torque_limits=job.torque_limits,
+            ipopt_options=job.ipopt_options,
+        )
+    return _PROBLEMS[key]
+
+
+def _weights(d: Mapping[str, Any]) -> Any:
+    from solvers import ObjectiveWeights
+
+    d = dict(d)
+    if "alpha" in d:
+        d["alpha"] = tuple(d["alpha"])
+    return ObjectiveWeights(**d)
+
+
+def _finite(v: float) -> float | None:
+    return float(v) if math.isfinite(v) else None
+
+
+def result_record(job: SolveJob, sol: Any, keep: Sequence[str] = ()) -> dict[str, Any]:
+    """The JSON-able result of `job` solved as `sol` (a `Solution`).
+
+    Always: id, task (name), variant, seed, status, success, objective (normalised, eq. 8; None when not
+    finite), iterations, solve_time_s (wall time in the solver calls [s]), ipopt_time_s (IPOPT's own wall time
+    summed over stages [s], None when IPOPT did not report it), max_residual (normalised), start, and the SI
+    posture: base [m], torso_frame (rows e1, e2, e3) and joints {limb: [root, middle, end] [m]}.
+    With `keep`: "x" (the final stage's normalised solver vector), "multipliers" ("lam_g", "lam_x"),
+    "solution" (`Solution.to_dict()`).
+    """
+    ipopt = [s["ipopt_time_s"] for s in sol.stages if "ipopt_time_s" in s]
+    rec: dict[str, Any] = {
+        "id": job.id,
+        "task": sol.task,
+        "variant": job.variant,
+        "seed": job.seed,
+        "status": sol.status,
+        "success": bool(sol.success),
+        "objective": _finite(sol.objective),
+        "iterations": int(sol.iterations),
+        "solve_time_s": float(sol.solve_time_s),
+        "ipopt_time_s": _finite(sum(ipopt)) if ipopt else None,
+        "max_residual": _finite(sol.max_residual),
+        "start": sol.start,
+        "base": sol.base.tolist(),
+        "torso_frame": sol.torso_frame.tolist(),
+        "joints": {n: limb.joints.tolist() for n, limb in sol.limbs.items()},
+    }
+    if "x" in keep:
+        rec["x"] = None if sol.x is None else sol.x.tolist()
+    if "multipliers" in keep:
+        rec["lam_g"] = None if sol.lam_g is None else sol.lam_g.tolist()
+        rec["lam_x"] = None if sol.lam_x is None else sol.lam_x.tolist()
+    if "solution" in keep:
+        rec["solution"] = json.loads(json.dumps(sol.to_dict(), default=_jsonable))
+    return json.loads(json.dumps(rec, default=_jsonable))  # NaN in a vector becomes an error here, not in a file
+
+
+def _jsonable(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"{type(o).__name__} is not JSON serialisable")
+
+
+def solve_job(job: SolveJob, keep: Sequence[str] = ()) -> dict[str, Any]:
+    """Solve one job in this process (with the per-process problem cache) and return its result record.
+
+    A solver failure is a record with "success": false; a `MolEnvError` raised by the solve (which
+    `check_jobs` should have caught before) is a record with status "error: ..." and the message in "error".
+    """
+    from solvers import Task
+
+    try:
+        task = Task.from_dict(job.task)
+        init = "random" if job.init is None else np.asarray(job.init, dtype=float)
+        sol = _problem(job).solve(task=task, init=init, seed=job.seed)
+    except MolEnvError as e:
+        return {"id": job.id, "task": job.task.get("name"), "variant": job.variant, "seed": job.seed,
+                "status": f"error: {type(e).__name__}", "success": False, "error": str(e)}  # fmt: skip
+    return result_record(job, sol, keep)
+
+
+def solve_chunk(job_dicts: list[dict[str, Any]], keep: Sequence[str]) -> list[dict[str, Any]]:
+    """Solve a chunk of jobs (given as dicts) in job order: the unit of work of every backend."""
+    return [solve_job(SolveJob.from_dict(d), keep) for d in job_dicts]
+
+
+# -- checks before any work ---------------------------------------------------------------------------------
+def check_jobs(jobs: Sequence[SolveJob]) -> None:
+    """Raise `InvalidJobError` (or the task's `InvalidTaskError`) for the first malformed job, before any solve:
+    duplicate ids, a task that is not a valid task file, unknown variant/friction/robot, bad weights, a random
+    start without an int seed, an init that is not finite or has the size of no stage of its problem."""
+    from solvers import Task, build_posture_nlp, coman, validate_task
+
+    robot = coman()
+    seen: set[Any] = set()
+    sizes: dict[str, list[int]] = {}
+    for job in jobs:
+        if not isinstance(job, SolveJob):
+            raise InvalidJobError(f"jobs must be SolveJob objects, got {type(job).__name__}")
+        jid = job.id
+
+        def bad(msg: str, jid: Any = jid) -> InvalidJobError:
+            return InvalidJobError(f"job {jid!r}: {msg}", jid)
+
+        if not isinstance(jid, (str, int)) or isinstance(jid, bool):
+            raise bad("id must be a str or an int")
+        if jid in seen:
+            raise bad("duplicate id; every job needs its own")
+        seen.add(jid)
+        if job.robot != "coman":
+            raise bad(f"robot must be 'coman', got {job.robot!r}")
+        if job.variant not in ("I", "II", "III"):
+            raise bad(f"variant must be 'I', 'II' or 'III', got {job.variant!r}")
+        if job.friction not in ("inscribed", "paper"):
+            raise bad(f"friction must be 'inscribed' or 'paper', got {job.friction!r}")
+        task = Task.from_dict(job.task)
+        validate_task(task, robot)
+        try:
+            weights = None if job.weights is None else _weights(job.weights)
+        except TypeError as e:
+            raise bad(f"weights: {e}") from None
+        if job.ipopt_options is not None and not isinstance(job.ipopt_options, dict):
+            raise bad("ipopt_options must be a dict")
+        try:
+            json.dumps(job.to_dict(), allow_nan=False)
+        except (TypeError, ValueError) as e:
+            raise bad(f"is not JSON-able ({e})") from None
+        if job.init is None:
+            if not isinstance(job.seed, int) or isinstance(job.seed, bool):
+                raise bad("a random start needs an int seed (results must be reproducible)")
+            continue
+        x0 = np.asarray(job.init, dtype=float).reshape(-1)
+        key = job.problem_key()
+        if key not in sizes:
+            kw = {"weights": weights} if weights is not None else {}
+            stages = {"I": [True], "II": [False], "III": [False, True]}[job.variant]
+            sizes[key] = [
+                build_posture_nlp(
+                    robot, task, joint_limits=jl, friction=job.friction, torque_limits=job.torque_limits, **kw
+                ).n_variables  # type: ignore[arg-type]
+                for jl in stages
+            ]
+        if x0.size not in sizes[key] or not np.all(np.isfinite(x0)):
+            raise bad(
+                f"init must hold the finite variables of a stage ({' or '.join(map(str, sizes[key]))} numbers), "
+                f"got {x0.size}"
+            )
