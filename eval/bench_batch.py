@@ -4,7 +4,9 @@
 
 Each configuration solves the same jobs (`trials` random starts per task, seeds 0 … trials − 1); the
 configurations alternate `repeats` times, so that a load change on a shared machine hits all of them. The wall
-time includes starting the workers (spawn, imports, the problem builds). Prints a table and, with `--json`,
+time includes starting the workers (spawn, imports, the problem builds). "other load" is the CPU that other
+processes used during a run, in cores (from /proc/stat; with Ray, its own daemons and workers count as other):
+on a shared machine, a speed-up means something only when it is near 0. Prints a table and, with `--json`,
 writes the numbers.
 """
 
@@ -13,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import time
 from typing import Any
@@ -20,6 +23,24 @@ from typing import Any
 from solvers import canonical_task, canonical_task_names
 from solvers.atomic import write_text_atomic
 from solvers.batch import random_start_jobs, solve_many
+
+
+def _busy_cpu_s() -> float:
+    """CPU time [s] the whole machine has spent busy since boot (/proc/stat; NaN where there is none)."""
+    try:
+        with open("/proc/stat") as fh:
+            fields = [int(v) for v in fh.readline().split()[1:]]
+    except OSError:
+        return float("nan")
+    idle = fields[3] + fields[4]  # idle, iowait
+    return (sum(fields[:8]) - idle) / os.sysconf("SC_CLK_TCK")
+
+
+def _own_cpu_s() -> float:
+    """CPU time [s] of this process and of its finished children (the pool's workers, once joined)."""
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def bench_speedup(
@@ -34,14 +55,19 @@ def bench_speedup(
     the same backend (medians over `repeats`). Results must agree across configurations (checked)."""
     jobs = random_start_jobs([canonical_task(n) for n in canonical_task_names()], trials=trials, variant=variant)
     walls: dict[str, list[float]] = {}
+    foreign: dict[str, list[float]] = {}
     reference: list[tuple[Any, ...]] | None = None
     solver_s = 0.0
     for _ in range(repeats):
         for backend in backends:
             for w in workers:
-                t0 = time.perf_counter()
+                t0, busy0, own0 = time.perf_counter(), _busy_cpu_s(), _own_cpu_s()
                 results = solve_many(jobs, workers=w, backend=backend, chunk_size=chunk_size, progress=False)  # type: ignore[arg-type]
-                walls.setdefault(f"{backend}/{w}", []).append(time.perf_counter() - t0)
+                wall = time.perf_counter() - t0
+                walls.setdefault(f"{backend}/{w}", []).append(wall)
+                # cores busy with other processes during the run (Ray's workers are not our children: counted)
+                other = (_busy_cpu_s() - busy0 - (_own_cpu_s() - own0)) / wall
+                foreign.setdefault(f"{backend}/{w}", []).append(max(other, 0.0))
                 key = [(r["id"], r["objective"], r["iterations"]) for r in results]
                 if reference is None:
                     reference, solver_s = key, sum(r["solve_time_s"] for r in results)
@@ -57,6 +83,7 @@ def bench_speedup(
         "solver_time_s_one_run": solver_s,
         "wall_s": walls,
         "median_wall_s": median,
+        "other_load_cores": foreign,
         "speedup": speedup,
     }
 
@@ -76,7 +103,10 @@ def main(argv: list[str] | None = None) -> None:
     print(f"solver time of one run (sum of solve_time_s): {out['solver_time_s_one_run']:.1f} s")
     for key, wall in out["median_wall_s"].items():
         runs = ", ".join(f"{t:.1f}" for t in out["wall_s"][key])
-        print(f"{key:<12} wall {wall:6.1f} s (runs: {runs})  speed-up {out['speedup'][key]:.2f}x")
+        load = ", ".join(f"{c:.2f}" for c in out["other_load_cores"][key])
+        print(
+            f"{key:<12} wall {wall:6.1f} s (runs: {runs})  speed-up {out['speedup'][key]:.2f}x, other load {load} cores"
+        )
     if a.json:
         write_text_atomic(a.json, json.dumps(out, indent=2))
 
