@@ -20,6 +20,7 @@ import statistics
 import time
 from typing import Any
 
+import solvers
 from solvers import canonical_task, canonical_task_names
 from solvers.atomic import write_text_atomic
 from solvers.batch import random_start_jobs, solve_many
@@ -50,12 +51,31 @@ def bench_speedup(
     backends: tuple[str, ...] = ("process",),
     repeats: int = 1,
     chunk_size: int = 16,
+    ray_once: bool = False,
 ) -> dict[str, Any]:
     """Wall time [s] of each (backend, workers) over the same jobs; speed-ups against the first worker count of
-    the same backend (medians over `repeats`). Results must agree across configurations (checked)."""
+    the same backend (medians over `repeats`). Results must agree across configurations (checked). With
+    `ray_once`, one local Ray (num_cpus = the largest worker count) serves every Ray run, so that their wall times
+    leave out Ray's start-up; otherwise each `solve_many` call starts and stops its own."""
+    if ray_once and "ray" in backends:
+        import ray
+
+        root = os.path.dirname(os.path.dirname(os.path.abspath(solvers.__file__)))
+        ray.init(num_cpus=max(workers), include_dashboard=False, runtime_env={"env_vars": {"PYTHONPATH": root}})
+    try:
+        return _bench(trials, variant, workers, backends, repeats, chunk_size)
+    finally:
+        if ray_once and "ray" in backends:
+            ray.shutdown()
+
+
+def _bench(
+    trials: int, variant: str, workers: tuple[int, ...], backends: tuple[str, ...], repeats: int, chunk_size: int
+) -> dict[str, Any]:
     jobs = random_start_jobs([canonical_task(n) for n in canonical_task_names()], trials=trials, variant=variant)
     walls: dict[str, list[float]] = {}
     foreign: dict[str, list[float]] = {}
+    solver: dict[str, list[float]] = {}
     reference: list[tuple[Any, ...]] | None = None
     solver_s = 0.0
     for _ in range(repeats):
@@ -68,6 +88,7 @@ def bench_speedup(
                 # cores busy with other processes during the run (Ray's workers are not our children: counted)
                 other = (_busy_cpu_s() - busy0 - (_own_cpu_s() - own0)) / wall
                 foreign.setdefault(f"{backend}/{w}", []).append(max(other, 0.0))
+                solver.setdefault(f"{backend}/{w}", []).append(sum(r["solve_time_s"] for r in results))
                 key = [(r["id"], r["objective"], r["iterations"]) for r in results]
                 if reference is None:
                     reference, solver_s = key, sum(r["solve_time_s"] for r in results)
@@ -84,6 +105,7 @@ def bench_speedup(
         "wall_s": walls,
         "median_wall_s": median,
         "other_load_cores": foreign,
+        "solver_time_s": solver,  # sum of solve_time_s per run: grows when the workers slow each other down
         "speedup": speedup,
     }
 
@@ -96,16 +118,19 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--backend", nargs="+", default=["process"], choices=["process", "serial", "ray"])
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--chunk-size", type=int, default=16)
+    ap.add_argument("--ray-once", action="store_true", help="one Ray for all Ray runs (leaves out its start-up)")
     ap.add_argument("--json", help="write the numbers to this file")
     a = ap.parse_args(argv)
-    out = bench_speedup(a.trials, a.variant, tuple(a.workers), tuple(a.backend), a.repeats, a.chunk_size)
+    out = bench_speedup(a.trials, a.variant, tuple(a.workers), tuple(a.backend), a.repeats, a.chunk_size, a.ray_once)
     print(f"{out['jobs']} solves, variant {a.variant}, {out['cpu_count']} cores, chunk size {a.chunk_size}")
     print(f"solver time of one run (sum of solve_time_s): {out['solver_time_s_one_run']:.1f} s")
     for key, wall in out["median_wall_s"].items():
         runs = ", ".join(f"{t:.1f}" for t in out["wall_s"][key])
         load = ", ".join(f"{c:.2f}" for c in out["other_load_cores"][key])
+        solve = ", ".join(f"{c:.1f}" for c in out["solver_time_s"][key])
         print(
-            f"{key:<12} wall {wall:6.1f} s (runs: {runs})  speed-up {out['speedup'][key]:.2f}x, other load {load} cores"
+            f"{key:<12} wall {wall:6.1f} s (runs: {runs})  speed-up {out['speedup'][key]:.2f}x, "
+            f"other load {load} cores, solver time {solve} s"
         )
     if a.json:
         write_text_atomic(a.json, json.dumps(out, indent=2))

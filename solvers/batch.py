@@ -66,8 +66,8 @@ def solve_many(
 
     Args:
         jobs: the jobs, checked by `check_jobs` before any work (`InvalidJobError`, `InvalidTaskError`).
-        workers: worker processes (default: all cores, `os.cpu_count()`). Each has OMP/OpenBLAS/MKL threads
-            pinned to 1.
+        workers: worker processes (default: all cores, `os.cpu_count()`; with Ray, at most this many chunks
+            in flight, default the cluster's CPUs). Each worker has OMP/OpenBLAS/MKL threads pinned to 1.
         backend: "process" (a spawn-context process pool of `workers` processes, also for workers=1),
             "serial" (this process, no pool: for debugging; the thread counts are this process's own) or "ray"
             (one Ray task per chunk; see the README, "Parallel runs"). All three give the same results.
@@ -93,9 +93,9 @@ def solve_many(
     keep = _checked_keep(keep)
     if backend not in ("process", "serial", "ray"):
         raise MolEnvError(f"backend must be 'process', 'serial' or 'ray', got {backend!r}")
-    n_workers = (os.cpu_count() or 1) if workers is None else workers
-    if not isinstance(n_workers, int) or n_workers < 1:
-        raise MolEnvError(f"workers must be an int >= 1, got {workers!r}")
+    if workers is not None and (not isinstance(workers, int) or isinstance(workers, bool) or workers < 1):
+        raise MolEnvError(f"workers must be an int >= 1 or None (all cores), got {workers!r}")
+    n_workers = workers if workers is not None or backend == "ray" else os.cpu_count() or 1
     if not isinstance(chunk_size, int) or isinstance(chunk_size, bool) or chunk_size < 1:
         raise MolEnvError(f"chunk_size must be an int >= 1, got {chunk_size!r}")
     dicts = [job.to_dict() for job in jobs]
@@ -134,7 +134,7 @@ Finish = Callable[[int, list[dict[str, Any]]], None]
 
 
 def _run_serial(
-    chunks: list[list[dict[str, Any]]], todo: list[int], keep: list[str], workers: int, finish: Finish
+    chunks: list[list[dict[str, Any]]], todo: list[int], keep: list[str], workers: int | None, finish: Finish
 ) -> None:
     for k in todo:
         finish(k, solve_chunk(chunks[k], keep))
@@ -164,14 +164,14 @@ def _crash(what: str, k: int, chunks: list[list[dict[str, Any]]], n_done: int, e
 
 
 def _run_process(
-    chunks: list[list[dict[str, Any]]], todo: list[int], keep: list[str], workers: int, finish: Finish
+    chunks: list[list[dict[str, Any]]], todo: list[int], keep: list[str], workers: int | None, finish: Finish
 ) -> None:
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
 
     with _pinned_threads():  # the pool spawns its processes on submit, inside this block
-        pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=mp.get_context("spawn"))
+        pool = ProcessPoolExecutor(max_workers=min(workers or 1, len(todo)), mp_context=mp.get_context("spawn"))
         futures = {pool.submit(solve_chunk, chunks[k], keep): k for k in todo}
     n_done = 0
     try:
@@ -192,8 +192,9 @@ def _run_process(
 
 
 def _run_ray(
-    chunks: list[list[dict[str, Any]]], todo: list[int], keep: list[str], workers: int, finish: Finish
+    chunks: list[list[dict[str, Any]]], todo: list[int], keep: list[str], workers: int | None, finish: Finish
 ) -> None:
+    """One Ray task per chunk, at most `workers` in flight (None: the cluster's CPUs)."""
     try:
         import ray
     except ImportError:
@@ -203,18 +204,22 @@ def _run_ray(
     if started:  # a local Ray for this call; the workers import `solvers` from where this process does
         root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
         path = os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p)
-        ray.init(num_cpus=workers, include_dashboard=False, runtime_env={"env_vars": {**env, "PYTHONPATH": path}})
+        n_cpus = workers or os.cpu_count() or 1
+        ray.init(num_cpus=n_cpus, include_dashboard=False, runtime_env={"env_vars": {**env, "PYTHONPATH": path}})
     try:
+        limit = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
         remote = ray.remote(solve_chunk).options(num_cpus=1, max_retries=0, runtime_env={"env_vars": env})
-        refs = {remote.remote(chunks[k], keep): k for k in todo}
-        pending, n_done = list(refs), 0
-        while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
-            k = refs[ready[0]]
+        queue, refs, n_done = list(todo), {}, 0
+        while queue or refs:
+            while queue and len(refs) < limit:
+                k = queue.pop(0)
+                refs[remote.remote(chunks[k], keep)] = k
+            ready, _ = ray.wait(list(refs), num_returns=1)
+            k = refs.pop(ready[0])
             try:
                 results = ray.get(ready[0])
             except ray.exceptions.RayError as e:
-                for ref in pending:
+                for ref in refs:
                     ray.cancel(ref, force=True)
                 raise _crash("a Ray task failed", k, chunks, n_done, e) from e
             finish(k, results)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -60,7 +60,8 @@ class SolveJob:
         return cls(id=id, task=task, variant=variant, seed=seed, **kwargs)
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """The job as a dict of its fields; nested values (the task dict) are shared, not copied."""
+        return {name: getattr(self, name) for name in self.__dataclass_fields__}
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> SolveJob:
@@ -72,11 +73,12 @@ class SolveJob:
             )
         return cls(**data)
 
-    def problem_key(self) -> str:
-        """What a built problem depends on: equal keys share one `PostureProblem` in a worker."""
+    def problem_key(self, task: Any = None) -> str:
+        """What a built problem depends on: equal keys share one `PostureProblem` in a worker. `task`: this job's
+        task as a `Task`, when the caller has it already."""
         from solvers.tasks import Task
 
-        structure = Task.from_dict(self.task).structure
+        structure = (task or Task.from_dict(self.task)).structure
         parts = [
             self.robot,
             structure,
@@ -92,10 +94,12 @@ class SolveJob:
 def random_start_jobs(
     tasks: Sequence[Any], trials: int, variant: str = "II", first_seed: int = 0, **kwargs: Any
 ) -> list[SolveJob]:
-    """`trials` random-start jobs per task, seeds first_seed … first_seed + trials − 1, ids "task/variant/seed"."""
+    """`trials` random-start jobs per task, seeds first_seed … first_seed + trials − 1, ids "task/variant/seed".
+    The jobs of one task share one task dict (so that `check_jobs` and the workers convert it once)."""
+    dicts = [task.to_dict() for task in tasks]
     return [
-        SolveJob.make(f"{task.name}/{variant}/{seed}", task, variant, seed, **kwargs)
-        for task in tasks
+        SolveJob.make(f"{task.name}/{variant}/{seed}", d, variant, seed, **kwargs)
+        for task, d in zip(tasks, dicts, strict=True)
         for seed in range(first_seed, first_seed + trials)
     ]
 
@@ -104,14 +108,14 @@ def random_start_jobs(
 _PROBLEMS: dict[str, Any] = {}  # problem_key -> PostureProblem, one cache per worker process
 
 
-def _problem(job: SolveJob) -> Any:
-    from solvers import PostureProblem, Task, coman
+def _problem(job: SolveJob, task: Any) -> Any:
+    from solvers import PostureProblem, coman
 
-    key = job.problem_key()
+    key = job.problem_key(task)
     if key not in _PROBLEMS:
         _PROBLEMS[key] = PostureProblem(
             coman(),
-            Task.from_dict(job.task),
+            task,
             job.variant,  # type: ignore[arg-type]
             weights=None if job.weights is None else _weights(job.weights),
             friction=job.friction,  # type: ignore[arg-type]
@@ -180,8 +184,9 @@ def _jsonable(o: Any) -> Any:
     raise TypeError(f"{type(o).__name__} is not JSON serialisable")
 
 
-def solve_job(job: SolveJob, keep: Sequence[str] = ()) -> dict[str, Any]:
+def solve_job(job: SolveJob, keep: Sequence[str] = (), task: Any = None) -> dict[str, Any]:
     """Solve one job in this process (with the per-process problem cache) and return its result record.
+    `task`: the job's task as a `Task`, when the caller has converted it already.
 
     A solver failure is a record with "success": false; a `MolEnvError` raised by the solve (which
     `check_jobs` should have caught before) is a record with status "error: ..." and the message in "error".
@@ -189,9 +194,9 @@ def solve_job(job: SolveJob, keep: Sequence[str] = ()) -> dict[str, Any]:
     from solvers import Task
 
     try:
-        task = Task.from_dict(job.task)
+        task = task or Task.from_dict(job.task)
         init = "random" if job.init is None else np.asarray(job.init, dtype=float)
-        sol = _problem(job).solve(task=task, init=init, seed=job.seed)
+        sol = _problem(job, task).solve(task=task, init=init, seed=job.seed)
     except MolEnvError as e:
         return {"id": job.id, "task": job.task.get("name"), "variant": job.variant, "seed": job.seed,
                 "status": f"error: {type(e).__name__}", "success": False, "error": str(e)}  # fmt: skip
@@ -199,8 +204,20 @@ def solve_job(job: SolveJob, keep: Sequence[str] = ()) -> dict[str, Any]:
 
 
 def solve_chunk(job_dicts: list[dict[str, Any]], keep: Sequence[str]) -> list[dict[str, Any]]:
-    """Solve a chunk of jobs (given as dicts) in job order: the unit of work of every backend."""
-    return [solve_job(SolveJob.from_dict(d), keep) for d in job_dicts]
+    """Solve a chunk of jobs (given as dicts) in job order: the unit of work of every backend. Jobs that share
+    one task dict object (pickling keeps that sharing within a chunk) convert it to a `Task` once."""
+    from solvers import Task
+
+    tasks: dict[int, Any] = {}  # id(task dict) -> Task; the dicts live in job_dicts throughout
+    out = []
+    for d in job_dicts:
+        job = SolveJob.from_dict(d)
+        try:
+            task = tasks.get(id(job.task)) or tasks.setdefault(id(job.task), Task.from_dict(job.task))
+        except MolEnvError:
+            task = None  # solve_job reports it
+        out.append(solve_job(job, keep, task))
+    return out
 
 
 # -- checks before any work ---------------------------------------------------------------------------------
@@ -213,6 +230,7 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
     robot = coman()
     seen: set[Any] = set()
     sizes: dict[str, list[int]] = {}
+    tasks: dict[int, Any] = {}  # id(task dict) -> checked Task; the dicts live in `jobs` throughout
     for job in jobs:
         if not isinstance(job, SolveJob):
             raise InvalidJobError(f"jobs must be SolveJob objects, got {type(job).__name__}")
@@ -232,8 +250,15 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
             raise bad(f"variant must be 'I', 'II' or 'III', got {job.variant!r}")
         if job.friction not in ("inscribed", "paper"):
             raise bad(f"friction must be 'inscribed' or 'paper', got {job.friction!r}")
-        task = Task.from_dict(job.task)
-        validate_task(task, robot)
+        task = tasks.get(id(job.task))
+        if task is None:
+            task = Task.from_dict(job.task)
+            validate_task(task, robot)
+            try:
+                json.dumps(job.task, allow_nan=False)
+            except (TypeError, ValueError) as e:
+                raise bad(f"task is not JSON-able ({e})") from None
+            tasks[id(job.task)] = task
         try:
             weights = None if job.weights is None else _weights(job.weights)
         except TypeError as e:
@@ -241,7 +266,7 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
         if job.ipopt_options is not None and not isinstance(job.ipopt_options, dict):
             raise bad("ipopt_options must be a dict")
         try:
-            json.dumps(job.to_dict(), allow_nan=False)
+            json.dumps([job.id, job.seed, job.weights, job.ipopt_options], allow_nan=False)
         except (TypeError, ValueError) as e:
             raise bad(f"is not JSON-able ({e})") from None
         if job.init is None:
@@ -249,7 +274,7 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
                 raise bad("a random start needs an int seed (results must be reproducible)")
             continue
         x0 = np.asarray(job.init, dtype=float).reshape(-1)
-        key = job.problem_key()
+        key = job.problem_key(task)
         if key not in sizes:
             kw = {"weights": weights} if weights is not None else {}
             stages = {"I": [True], "II": [False], "III": [False, True]}[job.variant]

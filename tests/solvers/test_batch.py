@@ -193,9 +193,13 @@ def test_unexpected_worker_exception_is_reported_with_its_chunk():
 
 def test_ray_gives_the_same_results_as_process(reference):
     ray = pytest.importorskip("ray", reason='Ray is optional: pip install "mol_env[ray]"')
+    # an existing Ray is used as it is (here a local one; on a cluster, ray.init(address=...) before the call)
     ray.init(num_cpus=2, include_dashboard=False, runtime_env={"env_vars": {"PYTHONPATH": str(ROOT)}})
     try:
-        results = solve_many(_jobs(), workers=2, backend="ray", chunk_size=5, progress=False)
+        two = solve_many(_jobs(), workers=2, backend="ray", chunk_size=5, progress=False)
+        cluster = solve_many(_jobs(), workers=None, backend="ray", chunk_size=3, progress=False)  # all its CPUs
+        assert ray.is_initialized()  # not shut down: it was not started by solve_many
     finally:
         ray.shutdown()
-    assert [_key(r) for r in results] == [_key(r) for r in reference]
+    assert [_key(r) for r in two] == [_key(r) for r in reference]
+    assert [_key(r) for r in cluster] == [_key(r) for r in reference]
