@@ -231,6 +231,7 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
     seen: set[Any] = set()
     sizes: dict[str, list[int]] = {}
     tasks: dict[int, Any] = {}  # id(task dict) -> checked Task; the dicts live in `jobs` throughout
+    probed: dict[str, str | None] = {}
     for job in jobs:
         if not isinstance(job, SolveJob):
             raise InvalidJobError(f"jobs must be SolveJob objects, got {type(job).__name__}")
@@ -263,8 +264,10 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
             weights = None if job.weights is None else _weights(job.weights)
         except TypeError as e:
             raise bad(f"weights: {e}") from None
-        if job.ipopt_options is not None and not isinstance(job.ipopt_options, dict):
-            raise bad("ipopt_options must be a dict")
+        if job.ipopt_options is not None:
+            problem = _ipopt_problem(job.ipopt_options, probed)
+            if problem:
+                raise bad(f"ipopt_options: {problem}")
         try:
             json.dumps([job.id, job.seed, job.weights, job.ipopt_options], allow_nan=False)
         except (TypeError, ValueError) as e:
@@ -289,3 +292,25 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
                 f"init must hold the finite variables of a stage ({' or '.join(map(str, sizes[key]))} numbers), "
                 f"got {x0.size}"
             )
+
+
+def _ipopt_problem(options: Any, probed: dict[str, str | None]) -> str | None:
+    """What is wrong with IPOPT options (an unknown name, a value of the wrong type), or None; found by building
+    IPOPT on a one-variable NLP (about 1 ms), once per distinct option set."""
+    if not isinstance(options, dict):
+        return "must be a dict of IPOPT option names to values"
+    try:
+        key = json.dumps(options, sort_keys=True, allow_nan=False)
+    except (TypeError, ValueError) as e:
+        return f"must be JSON-able ({e})"
+    if key not in probed:
+        import casadi as ca
+
+        x = ca.SX.sym("x")
+        try:
+            opts = {"ipopt": {**options, "print_level": 0, "sb": "yes"}, "print_time": False}
+            ca.nlpsol("probe", "ipopt", {"x": x, "f": x**2}, opts)
+            probed[key] = None
+        except RuntimeError as e:
+            probed[key] = str(e).strip().splitlines()[-1].split(": ", 1)[-1]
+    return probed[key]

@@ -14,7 +14,9 @@ import pytest
 
 from solvers import canonical_task, canonical_task_names
 from solvers.batch import SolveJob, random_start_jobs, solve_chunk, solve_many
+from solvers.batch_store import ChunkStore
 from solvers.errors import (
+    BatchError,
     BatchMismatchError,
     CorruptChunkError,
     InvalidJobError,
@@ -107,6 +109,14 @@ def test_rerun_skips_finished_and_refuses_another_job_list(tmp_path):
     assert issubclass(BatchMismatchError, MolEnvError)
 
 
+def test_a_folder_in_use_is_refused(tmp_path):
+    jobs = _jobs(trials=1)
+    store = ChunkStore(tmp_path, [j.to_dict() for j in jobs], 4, [])
+    with store.locked(), pytest.raises(BatchError, match="another run"):
+        solve_many(jobs, backend="serial", chunk_size=4, out_dir=tmp_path, progress=False)
+    assert not (tmp_path / "manifest.json").exists()
+
+
 def test_chunk_files_without_manifest_are_refused(tmp_path):
     (tmp_path / "chunk-00000.json").write_text("{}")
     with pytest.raises(BatchMismatchError, match="no manifest"):
@@ -150,6 +160,8 @@ def test_bad_jobs_are_refused_before_any_work(tmp_path):
         ([SolveJob.make("x", TASKS[0], "IV", seed=0)], InvalidJobError, "variant"),
         ([SolveJob.make("x", TASKS[0], "II", seed=0, weights={"torque": 1, "tork": 2})], InvalidJobError, "weights"),
         ([SolveJob("x", {"limbs": {"rleg": {}}}, seed=0)], InvalidTaskError, "mode"),
+        ([SolveJob.make("x", TASKS[0], seed=0, ipopt_options={"max_itr": 3})], InvalidJobError, "No such IPOPT option"),
+        ([SolveJob.make("x", TASKS[0], seed=0, ipopt_options={"tol": "small"})], InvalidJobError, "type mismatch"),
     ]
     for jobs, error, match in cases:
         out = tmp_path / "never"
