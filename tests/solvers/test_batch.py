@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from solvers import canonical_task, canonical_task_names
+from solvers import Solution, canonical_task, canonical_task_names
 from solvers.batch import SolveJob, random_start_jobs, solve_chunk, solve_many
 from solvers.batch_store import ChunkStore
 from solvers.errors import (
@@ -179,7 +179,7 @@ def test_solver_failure_is_a_result_and_kept_fields(reference):
         SolveJob.make("short", task, "II", seed=0, ipopt_options={"max_iter": 3}),
         SolveJob.make("full", task, "II", seed=0),
     ]
-    short, full = solve_many(jobs, backend="serial", keep=["x", "multipliers"], progress=False)
+    short, full = solve_many(jobs, backend="serial", keep=["x", "multipliers", "solution"], progress=False)
     assert short["success"] is False and short["status"] == "Maximum_Iterations_Exceeded"
     assert short["iterations"] == 3
     assert (
@@ -187,6 +187,7 @@ def test_solver_failure_is_a_result_and_kept_fields(reference):
         and full["objective"] == next(r for r in reference if r["id"] == "stairs_walls/II/0")["objective"]
     )
     assert len(full["x"]) == len(full["lam_x"]) and len(full["lam_g"]) > 0
+    assert Solution.from_dict(full["solution"]).objective == full["objective"]  # the whole solution, valid JSON
     # a kept x is a valid init: solving from the optimum stays there, in a few iterations
     (again,) = solve_many([SolveJob.make("again", task, "II", init=full["x"])], backend="serial", progress=False)
     assert again["success"] and again["iterations"] < full["iterations"]
