@@ -5,8 +5,9 @@
 Each configuration solves the same jobs (`trials` random starts per task, seeds 0 … trials − 1); the
 configurations alternate `repeats` times, so that a load change on a shared machine hits all of them. The wall
 time includes starting the workers (spawn, imports, the problem builds). "other load" is the CPU that other
-processes used during a run, in cores (from /proc/stat; with Ray, its own daemons and workers count as other):
-on a shared machine, a speed-up means something only when it is near 0. Prints a table and, with `--json`,
+processes used during a run, in cores (from /proc/stat; with Ray, its own daemons and workers count as other),
+and "stolen" the CPU the hypervisor gave to other machines while this one wanted it: on a shared machine, a
+speed-up means something only when both are near 0. Prints a table and, with `--json`,
 writes the numbers.
 """
 
@@ -26,15 +27,16 @@ from solvers.atomic import write_text_atomic
 from solvers.batch import random_start_jobs, solve_many
 
 
-def _busy_cpu_s() -> float:
-    """CPU time [s] the whole machine has spent busy since boot (/proc/stat; NaN where there is none)."""
+def _busy_cpu_s() -> tuple[float, float]:
+    """(CPU time [s] this machine's processes have run since boot, time [s] the hypervisor stole from its
+    virtual CPUs) from /proc/stat; NaN where there is none."""
     try:
         with open("/proc/stat") as fh:
-            fields = [int(v) for v in fh.readline().split()[1:]]
+            f = [int(v) for v in fh.readline().split()[1:]]
     except OSError:
-        return float("nan")
-    idle = fields[3] + fields[4]  # idle, iowait
-    return (sum(fields[:8]) - idle) / os.sysconf("SC_CLK_TCK")
+        return float("nan"), float("nan")
+    hz = os.sysconf("SC_CLK_TCK")
+    return (f[0] + f[1] + f[2] + f[5] + f[6]) / hz, f[7] / hz  # user nice system irq softirq; steal
 
 
 def _own_cpu_s() -> float:
@@ -75,6 +77,7 @@ def _bench(
     jobs = random_start_jobs([canonical_task(n) for n in canonical_task_names()], trials=trials, variant=variant)
     walls: dict[str, list[float]] = {}
     foreign: dict[str, list[float]] = {}
+    stolen: dict[str, list[float]] = {}
     solver: dict[str, list[float]] = {}
     reference: list[tuple[Any, ...]] | None = None
     solver_s = 0.0
@@ -85,9 +88,12 @@ def _bench(
                 results = solve_many(jobs, workers=w, backend=backend, chunk_size=chunk_size, progress=False)  # type: ignore[arg-type]
                 wall = time.perf_counter() - t0
                 walls.setdefault(f"{backend}/{w}", []).append(wall)
-                # cores busy with other processes during the run (Ray's workers are not our children: counted)
-                other = (_busy_cpu_s() - busy0 - (_own_cpu_s() - own0)) / wall
+                # cores busy with other processes during the run (Ray's workers are not our children: counted),
+                # and cores the hypervisor took away from this machine
+                busy1 = _busy_cpu_s()
+                other = (busy1[0] - busy0[0] - (_own_cpu_s() - own0)) / wall
                 foreign.setdefault(f"{backend}/{w}", []).append(max(other, 0.0))
+                stolen.setdefault(f"{backend}/{w}", []).append((busy1[1] - busy0[1]) / wall)
                 solver.setdefault(f"{backend}/{w}", []).append(sum(r["solve_time_s"] for r in results))
                 key = [(r["id"], r["objective"], r["iterations"]) for r in results]
                 if reference is None:
@@ -105,6 +111,7 @@ def _bench(
         "wall_s": walls,
         "median_wall_s": median,
         "other_load_cores": foreign,
+        "stolen_cores": stolen,
         "solver_time_s": solver,  # sum of solve_time_s per run: grows when the workers slow each other down
         "speedup": speedup,
     }
@@ -128,9 +135,10 @@ def main(argv: list[str] | None = None) -> None:
         runs = ", ".join(f"{t:.1f}" for t in out["wall_s"][key])
         load = ", ".join(f"{c:.2f}" for c in out["other_load_cores"][key])
         solve = ", ".join(f"{c:.1f}" for c in out["solver_time_s"][key])
+        steal = ", ".join(f"{c:.2f}" for c in out["stolen_cores"][key])
         print(
             f"{key:<12} wall {wall:6.1f} s (runs: {runs})  speed-up {out['speedup'][key]:.2f}x, "
-            f"other load {load} cores, solver time {solve} s"
+            f"other load {load} cores, stolen {steal} cores, solver time {solve} s"
         )
     if a.json:
         write_text_atomic(a.json, json.dumps(out, indent=2))
