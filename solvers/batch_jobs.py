@@ -76,7 +76,7 @@ class SolveJob:
     def problem_key(self, task: Any = None) -> str:
         """What a built problem depends on: equal keys share one `PostureProblem` in a worker. `task`: this job's
         task as a `Task`, when the caller has it already."""
-        from solvers.tasks import Task
+        from solvers import Task
 
         structure = (task or Task.from_dict(self.task)).structure
         parts = [
