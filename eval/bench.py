@@ -167,6 +167,30 @@ class WarmBench:
                 if runs
                 else float("nan")
             )
+            if not runs:  # no random start succeeded: nothing to re-solve from
+                rows.append(
+                    {
+                        "task": self.task,
+                        "variant": self.variant,
+                        "scenario": scenario,
+                        "init": init,
+                        "n": 0,
+                        **dict.fromkeys(
+                            (
+                                "median_iterations",
+                                "p90_iterations",
+                                "median_ms",
+                                "p90_ms",
+                                "ipopt_median_ms",
+                                "success_rate",
+                                "fallback_rate",
+                                "same_objective_as_other_init",
+                            ),
+                            float("nan"),
+                        ),
+                    }
+                )
+                continue
             rows.append(
                 {
                     "task": self.task,

@@ -29,16 +29,8 @@ def evaluate(policy: PPO | None, family: str, n_tasks: int, seed: int) -> dict[s
         if policy is None:  # the paper's random start, scored with the env's own reward
             inner = env.unwrapped
             sol = inner.problem.solve(task=inner.task, seed=seed + k)
-            info = {"iterations": sol.iterations, "success": sol.success}
-            w = inner.weights
-            best = inner.best_known_objective(sol)
-            gap = max(0.0, sol.objective - best) if sol.success and np.isfinite(best) else 0.0
-            reward = (
-                w["success_reward"] * sol.success
-                - w["failure_penalty"] * (not sol.success)
-                - w["iteration_cost"] * sol.iterations
-                - w["gap_cost"] * gap
-            )
+            terms, _, _ = inner.reward_terms(sol)
+            reward, info = sum(terms.values()), {"iterations": sol.iterations}
         else:
             action, _ = policy.predict(obs, deterministic=True)
             _, reward, _, _, info = env.step(action)

@@ -82,6 +82,18 @@ def encode_task(task: Task, height: float = DEFAULT_HEIGHT) -> np.ndarray:
     return out.astype(np.float32)
 
 
+def bounded_encoding(task: Task, bound: float, height: float = DEFAULT_HEIGHT) -> np.ndarray:
+    """`encode_task`, refused with `InvalidTaskError` when an entry leaves [-bound, bound] (a task whose contacts
+    lie farther than bound·H from the world origin, or μ > bound): an observation is never clipped silently."""
+    code = encode_task(task, height)
+    if np.max(np.abs(code)) > bound:
+        raise InvalidTaskError(
+            f"task {task.name!r} encodes outside ±{bound} (contacts more than {bound * height:.1f} m from the "
+            "world origin, or friction above it); translate the task towards the origin"
+        )
+    return code
+
+
 def decode_task(vector: Any, height: float = DEFAULT_HEIGHT, name: str = "decoded") -> Task:
     """The task of an encoded vector (frames re-orthonormalised from Nz and Nx); raises `InvalidTaskError`."""
     v = np.asarray(vector, dtype=np.float64).reshape(-1)

@@ -11,8 +11,10 @@ point (`mol_env.encoding.reference_point`), d a block's default direction:
 | `<limb>.x1`, `<limb>.x2` | 3 each | x ∝ (0, 0, −1) + 2a, normalised (rleg, lleg, rarm, larm) |
 | `<limb>.F` | 3 per contact | F = a·M g, the contact force in body weights (with `forces=True` only) |
 
-The zero action is the upright torso at H/2 above r with every segment hanging. Every other variable (contact
-torques, joint torques, forces when `forces=False`) starts at 0, as the random starts do. A degenerate vector
+The zero action is the upright torso at H/2 above r with every segment hanging. For a stage with joint limits
+(variant I) the knee/elbow axis y1 and z1 = x1 × y1 follow from the posture (`solvers.kinematics.middle_axis`).
+Every other variable (contact torques, joint torques, forces when `forces=False`) starts at 0, as the random
+starts do. A degenerate vector
 (norm < 1e-6) falls back to its default direction. `guess_to_action` is the inverse on the posture blocks.
 """
 
@@ -21,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from solvers.errors import MolEnvError
+from solvers.kinematics import solution_middle_axis
 from solvers.layout import BlockLayout
 from solvers.nlp import PostureNLP
 from solvers.robot import LIMB_NAMES, RobotModel
@@ -53,6 +56,7 @@ def _unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b for two 3-vectors (np.cross costs ~20 µs a call, and Posture-v0 calls this every step)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
@@ -84,6 +88,11 @@ def action_to_guess(
     for n in LIMB_NAMES:
         for seg in ("x1", "x2"):
             V.put(x, f"{n}.{seg}", _unit(HANGING + 2 * layout.get(a, f"{n}.{seg}"), HANGING))
+        if f"{n}.y1" in V:  # a stage with joint limits (variant I): the knee/elbow axis from the posture
+            x1, x2 = V.get(x, f"{n}.x1"), V.get(x, f"{n}.x2")
+            y1 = solution_middle_axis(np.stack(frame), x1, x2, robot.limbs[n], None)
+            V.put(x, f"{n}.y1", y1)
+            V.put(x, f"{n}.z1", _cross(x1, y1))
         if f"{n}.F" in layout:
             V.put(x, f"{n}.F", layout.get(a, f"{n}.F"))
     return x

@@ -9,18 +9,18 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from mol_env.encoding import OBS_SIZE, encode_task
+from mol_env.encoding import OBS_SIZE, bounded_encoding
 from mol_env.guess import HANGING, orthonormal_torso
+from mol_env.reference import OBS_BOUND, FamilyReference
 from solvers.errors import MolEnvError
 from solvers.initial import random_initial_guess
-from solvers.nlp import PostureNLP, parameter_vector
+from solvers.nlp import PostureNLP, Variant, parameter_vector
 from solvers.problem import PostureProblem
 from solvers.robot import LIMB_NAMES, RobotModel, coman
 from solvers.sampling import RangeSetting, TaskSampler
 from solvers.solution import Solution
 from solvers.tasks import Task
 
-OBS_BOUND = 10.0
 POSTURE_BLOCKS = ("b", "e1", "e2", "e3")
 
 
@@ -29,18 +29,21 @@ class PostureEnv(gym.Env):
 
     ## Description
     Each episode draws a task from a task family (`solvers.sampling.TaskSampler`) and a random start of the
-    vector-based NLP (variant II, `solvers.initial.random_initial_guess`). Each step adds a bounded increment to
-    every decision variable, projects the segment vectors back onto the unit sphere and the torso frame onto
-    the orthonormal frames, and pays the decrease of the merit function objective + penalty × constraint
+    vector-based NLP (variant II, or I with joint limits; `solvers.initial.random_initial_guess`). Each step adds a
+    bounded increment to every decision variable, projects the segment vectors back onto the unit sphere, the
+    torso frame onto the orthonormal frames (and, in variant I, the knee/elbow axis y1 onto x1's normal plane,
+    with z1 = x1 × y1), and pays the decrease of the merit function objective + penalty × constraint
     violation, evaluated with the CasADi expressions the solver itself uses. No IPOPT call is made per step.
 
     ## Action Space
-    `Box(-1, 1, (n,), float32)`, n the number of decision variables of the family's NLP (e.g. 72 for the
-    quadrupeds, `env.unwrapped.nlp.variables` names the blocks). The increment is `step_size · a` in the
-    normalised units of the NLP (lengths by H, forces by M g, torques by M g H). NaN or inf raise `ValueError`.
+    `Box(-1, 1, (n,), float32)`, n the number of decision variables of the family's NLP (variant II: 72 for
+    standing, 78 for the quadrupeds and stairs_walls; `env.unwrapped.nlp.variables` names the blocks). The
+    increment is `step_size · a` in the normalised units of the NLP (lengths by H, forces by M g, torques by
+    M g H). NaN or inf raise `ValueError`.
 
     ## Observation Space
-    `Box(-10, 10, (n + 59,), float32)`: the current decision vector (clipped to ±10), then the task encoding
+    `Box(-10, 10, (n + 59,), float32)`: the current decision vector (clipped to ±10 in the observation; the state
+    itself is not clipped: the NLP bounds the base to ±50 H and every other variable to ±10), then the task encoding
     `mol_env.encoding.encode_task`, per limb in the order rleg, lleg, rarm, larm, then the reference point:
 
     | block | size | content |
@@ -61,15 +64,19 @@ class PostureEnv(gym.Env):
 
     ## Starting State
     A task and a random start drawn with `self.np_random`, or `options={"task": task}`. The optimum that
-    `terminated` and `distance_to_optimum` refer to is solved once per reset by IPOPT (≈ 20–60 ms).
+    `terminated` and `distance_to_optimum` refer to is the family's reference optimum of the task
+    (`mol_env.reference`: one warm-started IPOPT solve per reset from the family's nominal optimum, a few ms;
+    the nominal one costs `reference_starts` random starts once per instance), the same as WarmStart-v0's.
 
     ## Episode End
-    `terminated` when the iterate is feasible (max violation ≤ `feasibility_tol`) and its objective within
-    `optimality_tol` of the optimum's; `truncated` by `max_episode_steps` (200 as registered).
+    `terminated` when the iterate is feasible (max violation ≤ `feasibility_tol`) and its objective at most
+    `optimality_tol` above the reference optimum's (a better optimum terminates too); `truncated` by
+    `max_episode_steps` (200 as registered).
 
     ## Arguments
-    `family`, `ranges` ("default", "wide", "held_out"), `robot` (default `coman()`), `step_size=0.05`,
-    `penalty=10.0`, `feasibility_tol=1e-3`, `optimality_tol=1e-3`, `render_mode` (None or "rgb_array").
+    `family`, `ranges` ("default", "wide", "held_out"), `variant` ("II" or "I"; "III" is two solves, not one
+    landscape), `robot` (default `coman()`), `step_size=0.05`, `penalty=10.0`, `feasibility_tol=1e-3`,
+    `optimality_tol=1e-3`, `reference_starts=5`, `render_mode` (None or "rgb_array").
 
     ## Version History
     * v0: initial version.
@@ -81,14 +88,22 @@ class PostureEnv(gym.Env):
         self,
         family: str = "standing",
         ranges: RangeSetting = "default",
+        variant: Variant = "II",
         robot: RobotModel | None = None,
         *,
         step_size: float = 0.05,
         penalty: float = 10.0,
         feasibility_tol: float = 1e-3,
         optimality_tol: float = 1e-3,
+        reference_starts: int = 5,
         render_mode: str | None = None,
     ) -> None:
+        if variant not in ("I", "II"):
+            raise MolEnvError(
+                f"Posture-v0 walks one NLP: variant must be 'II' or 'I' (with joint limits), got {variant!r}"
+            )
+        if reference_starts < 1:
+            raise MolEnvError(f"reference_starts must be >= 1, got {reference_starts}")
         for key, value in {
             "step_size": step_size,
             "penalty": penalty,
@@ -99,13 +114,15 @@ class PostureEnv(gym.Env):
                 raise MolEnvError(f"{key} must be a finite number > 0, got {value!r}")
         if render_mode not in (None, "rgb_array"):
             raise MolEnvError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        self.family, self.ranges = family, ranges
+        self.family, self.ranges, self.variant = family, ranges, variant
+        self.reference_starts = reference_starts
         self.robot = robot or coman()
         self.sampler = TaskSampler(family, ranges, self.robot)
         self.step_size, self.penalty = step_size, penalty
         self.feasibility_tol, self.optimality_tol = feasibility_tol, optimality_tol
         self.render_mode = render_mode
         self._problem: PostureProblem | None = None
+        self._reference: FamilyReference | None = None
         self._merit: ca.Function | None = None
         self._segments: np.ndarray | None = None
         self.task: Task | None = None
@@ -116,13 +133,20 @@ class PostureEnv(gym.Env):
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (n + OBS_SIZE,), np.float32)
 
     def __getstate__(self) -> dict[str, Any]:  # CasADi objects are rebuilt in each process
-        return {**self.__dict__, "_problem": None, "_merit": None, "_segments": None}
+        return {**self.__dict__, "_problem": None, "_reference": None, "_merit": None, "_segments": None}
 
     @property
     def problem(self) -> PostureProblem:
         if self._problem is None:
-            self._problem = PostureProblem(self.robot, self.sampler.nominal, variant="II")
+            self._problem = PostureProblem(self.robot, self.sampler.nominal, variant=self.variant)
         return self._problem
+
+    @property
+    def reference(self) -> FamilyReference:
+        """The family's reference optima (`mol_env.reference`), built once per process on first use."""
+        if self._reference is None:
+            self._reference = FamilyReference(self.problem, self.sampler, self.reference_starts)
+        return self._reference
 
     @property
     def nlp(self) -> PostureNLP:
@@ -162,6 +186,10 @@ class PostureEnv(gym.Env):
         out[self._segments] = np.where(norms > 1e-9, seg / np.maximum(norms, 1e-300), HANGING)
         e1, e2, e3 = orthonormal_torso(V.get(out, "e1"), V.get(out, "e2"))
         out[V["e1"]], out[V["e2"]], out[V["e3"]] = e1, e2, e3
+        if self.variant == "I":  # y1 ⟂ x1, unit; z1 = x1 × y1
+            for n in LIMB_NAMES:
+                _, y1, z1 = orthonormal_torso(out[V[f"{n}.x1"]], out[V[f"{n}.y1"]])
+                out[V[f"{n}.y1"]], out[V[f"{n}.z1"]] = y1, z1
         return out
 
     def _observation(self) -> np.ndarray:
@@ -185,9 +213,9 @@ class PostureEnv(gym.Env):
         super().reset(seed=seed)
         task = self.sampler.episode_task(self.np_random, (options or {}).get("task"))
         self.task = task
-        self._task_code = encode_task(task, self.robot.height)
+        self._task_code = bounded_encoding(task, OBS_BOUND, self.robot.height)
         self._p = parameter_vector(self.nlp, task)
-        self.optimum = self.problem.solve(task=task, seed=int(self.np_random.integers(2**31)))
+        self.optimum = self.reference.optimum(task)
         self.x = self._project(random_initial_guess(self.nlp, self.robot, task, self.np_random))
         ev = self._evaluate(self.x)
         self._last_merit = ev["merit"]
@@ -208,7 +236,7 @@ class PostureEnv(gym.Env):
         info = self._info(ev)
         done = bool(
             ev["max_violation"] <= self.feasibility_tol
-            and abs(ev["objective"] - info["optimum_objective"]) <= self.optimality_tol
+            and ev["objective"] <= info["optimum_objective"] + self.optimality_tol
         )
         return self._observation(), reward, done, False, info
 

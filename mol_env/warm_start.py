@@ -8,8 +8,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from mol_env.encoding import OBS_SIZE, encode_task, reference_point
+from mol_env.encoding import OBS_SIZE, bounded_encoding, reference_point
 from mol_env.guess import action_to_guess, guess_layout
+from mol_env.reference import OBS_BOUND, FamilyReference
 from solvers.errors import MolEnvError
 from solvers.nlp import Variant
 from solvers.problem import PostureProblem
@@ -17,8 +18,6 @@ from solvers.robot import RobotModel, coman
 from solvers.sampling import RangeSetting, TaskSampler
 from solvers.solution import Solution
 from solvers.tasks import Task
-
-OBS_BOUND = 10.0  # every encoded number lies in [-OBS_BOUND, OBS_BOUND] (μ ≤ 10, targets within a few H)
 
 
 class WarmStartEnv(gym.Env):
@@ -127,7 +126,7 @@ class WarmStartEnv(gym.Env):
         self.predict_forces, self.reference_starts = predict_forces, reference_starts
         self.render_mode = render_mode
         self._problem: PostureProblem | None = None
-        self._nominal: Solution | None = None
+        self._reference: FamilyReference | None = None
         self.task: Task | None = None
         self.last_solution: Solution | None = None
         n_actions = guess_layout(self.problem.stages[0].nlp, predict_forces).size
@@ -136,7 +135,7 @@ class WarmStartEnv(gym.Env):
 
     # CasADi objects are built in each process that uses the env, never pickled
     def __getstate__(self) -> dict[str, Any]:
-        return {**self.__dict__, "_problem": None, "_nominal": None}
+        return {**self.__dict__, "_problem": None, "_reference": None}
 
     @property
     def problem(self) -> PostureProblem:
@@ -146,14 +145,14 @@ class WarmStartEnv(gym.Env):
         return self._problem
 
     def _observation(self) -> np.ndarray:
-        assert self.task is not None
-        return np.clip(encode_task(self.task, self.robot.height), -OBS_BOUND, OBS_BOUND)
+        return self._task_code.copy()
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         task = self.sampler.episode_task(self.np_random, (options or {}).get("task"))
+        self._task_code = bounded_encoding(task, OBS_BOUND, self.robot.height)
         self.task, self.last_solution = task, None
         return self._observation(), {"task": task.name}
 
@@ -167,22 +166,22 @@ class WarmStartEnv(gym.Env):
         nlp = self.problem.stages[0].nlp
         return action_to_guess(a, nlp, self.robot, reference_point(self.task), guess_layout(nlp, self.predict_forces))
 
+    @property
+    def reference(self) -> FamilyReference:
+        """The family's reference optima (`mol_env.reference`), built once per process on first use."""
+        if self._reference is None:
+            self._reference = FamilyReference(self.problem, self.sampler, self.reference_starts)
+        return self._reference
+
     def best_known_objective(self, sol: Solution) -> float:
-        """min(this solve's objective, the reference solve's); see "Rewards"."""
+        """min(this solve's objective, the reference solve's) for the current task; see "Rewards"."""
         assert self.task is not None
-        if self._nominal is None:
-            starts = [self.problem.solve(task=self.sampler.nominal, seed=k) for k in range(self.reference_starts)]
-            ok = [s for s in starts if s.success]
-            self._nominal = min(ok, key=lambda s: s.objective) if ok else starts[0]
-        ref = self.problem.solve(task=self.task, init=self._nominal)
-        candidates = [s.objective for s in (sol, ref) if s.success]
+        candidates = [s.objective for s in (sol, self.reference.optimum(self.task)) if s.success]
         return min(candidates) if candidates else float("nan")
 
-    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        x0 = self.decode_action(action)
-        assert self.task is not None
-        sol = self.problem.solve(task=self.task, init=x0)
-        self.last_solution = sol
+    def reward_terms(self, sol: Solution) -> tuple[dict[str, float], float, float]:
+        """The reward terms of a solve of the current task (whatever its start), the best-known objective and
+        the gap; `sum(terms.values())` is the reward."""
         w = self.weights
         best = self.best_known_objective(sol) if w["gap_cost"] > 0 else float("nan")
         gap = max(0.0, sol.objective - best) if sol.success and np.isfinite(best) else 0.0
@@ -193,6 +192,14 @@ class WarmStartEnv(gym.Env):
             "reward_time": -w["time_cost"] * sol.solve_time_s * 1e3,
             "reward_gap": -w["gap_cost"] * gap,
         }
+        return terms, best, gap
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        x0 = self.decode_action(action)
+        assert self.task is not None
+        sol = self.problem.solve(task=self.task, init=x0)
+        self.last_solution = sol
+        terms, best, gap = self.reward_terms(sol)
         reward = float(sum(terms.values()))
         info = {
             **terms,

@@ -9,12 +9,12 @@ one built `PostureProblem` serves all of its tasks. What varies, per family (mag
 
 | parameter | applies to | default | held_out | wide |
 |---|---|---|---|---|
-| contact jitter [m] | every contact and reach point, in its surface plane | 0–0.03 | 0.03–0.05 | 0–0.05 |
+| contact jitter [m] | every contact point, in its surface plane | 0–0.03 | 0.03–0.05 | 0–0.05 |
 | frame yaw [deg] | every contact frame, about its normal | 0–10 | 10–20 | 0–20 |
 | surface tilt [deg] | every ground and step contact (random azimuth) | 0–5 | 5–10 | 0–10 |
 | μ − 0.8 | every contact | ±(0–0.2) | ±(0.2–0.3) | ±(0–0.3) |
 | step height − 0.12 [m] | stairs_walls, the upper foot | ±(0–0.03) | ±(0.03–0.05) | ±(0–0.05) |
-| wall half-distance − 0.32 [m] | stairs_walls, both hands | ±(0–0.02) | ±(0.02–0.03) | ±(0–0.03) |
+| wall distance from the sagittal plane − 0.32 [m] | stairs_walls, both hands | ±(0–0.02) | ±(0.02–0.03) | ±(0–0.03) |
 | object offset [m] | pick_object, the reach target (3D ball) | 0–0.05 | 0.05–0.08 | 0–0.08 |
 
 Each magnitude is drawn uniformly in its band, with a random direction or sign (discs and balls are drawn
@@ -172,13 +172,15 @@ class TaskSampler:
         )
 
     def episode_task(self, rng: np.random.Generator, task: Any = None) -> Task:
-        """`task` when one is given (a `Task` of the family's structure, else `TaskStructureError`), or a sample."""
+        """`task` when one is given (a `Task` of the family's structure, else `TaskStructureError`; checked by
+        `validate_task` for the robot), or a sample."""
         if task is None:
             return self.sample(rng)
         if not isinstance(task, Task) or task.structure != self.structure:
             raise TaskStructureError(
                 f"the task must be a Task of the {self.family!r} family's structure {self.structure}"
             )
+        validate_task(task, self.robot)
         return task
 
     def _apart(self, task: Task) -> bool:

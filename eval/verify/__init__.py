@@ -213,6 +213,12 @@ def verify_solution(
     notes = []
     if ignore_collisions:
         notes.append(f"collisions switched off (diagnostic): {list(ignore_collisions)}")
+    for surface in surfaces:
+        if surface.clear_of:
+            notes.append(
+                f"{', '.join(surface.clear_of)}: on a slab that dips into the {surface.name}, their end "
+                f"effectors do not collide with the {surface.name}"
+            )
     if solution.friction_model != "inscribed":
         notes.append(f"friction model {solution.friction_model!r}: forces may lie outside Coulomb's cone")
     if not solution.success:

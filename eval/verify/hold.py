@@ -24,10 +24,13 @@ canonical tasks: with kp = 30 the quadrupeds hold (drift ≤ 1.1 mm, 0.3°, PD s
 over with a time constant of ≈ 0.3 s and single_support / pick_object fall within 1 s although the feed-forward
 is right (PD share 1-2 % at t = 0.1 s); kp = 300 still lets single_support sway by 1.5°. So a stiff PD holds
 a posture whatever a 10-20 % feed-forward error; the open-loop phase is what judges the feed-forward. The PD
-share of the applied torque, Σ|τ_pd| / Σ|τ_ff + τ_pd| over the final window, is a criterion too: it is
-symmetric (a feed-forward scaled by 1 ± δ leaves the PD about δ of the applied torque either way) and reads
-100 % without feed-forward. kd stays small because the damping is explicit: kd·dt/I must stay well below 2 for
-the lightest joint inertia (an arm's axial inertia ≈ 4e-4 kg·m²).
+share of the applied torque, Σ|τ_pd| / Σ|τ_ff + τ_pd| over the final window, is a criterion too: where the
+contacts cannot redistribute the error it is symmetric (a feed-forward scaled by 1 ± δ leaves the PD about δ of
+the applied torque either way; standing ×0.8 / ×1.2: 14.1 % / 13.6 %); on friction-limited multi-contact
+postures it is not (stairs_walls: 34.9 % / 7.1 %: more torque presses the hands harder on their walls, less
+torque needs friction they do not have). It reads 100 % without feed-forward. kd stays small because the
+damping is explicit: kd·dt/I must stay well below 2 for the lightest joint inertia (an arm's axial inertia
+≈ 4e-4 kg·m²).
 """
 
 from __future__ import annotations
@@ -227,6 +230,11 @@ def _simulation(
                 expected[n] = (li, scene_ids[s.name])
                 mu_used[n] = float(sol.limbs[n].friction) * friction_scale
                 pb.changeDynamics(body, li, lateralFriction=mu_used[n], physicsClientId=client)
+        for s in surfaces:  # a foot on a stone that dips into the ground does not collide with the ground
+            for n in s.clear_of:
+                pb.setCollisionFilterPair(
+                    body, scene_ids[s.name], link_index[end_link_name(robot.limbs[n])], -1, 0, physicsClientId=client
+                )
         for link, surf in ignore_collisions:  # diagnostic only: (robot link, surface name) pairs
             pb.setCollisionFilterPair(body, scene_ids[surf], link_index.get(link, -1), -1, 0, physicsClientId=client)
         yield _Sim(

@@ -27,7 +27,8 @@ class Thresholds:
             body weight (2 %); an unloaded contact may lift off, as the solution allows (its force is still
             compared by contact_force_error).
         pd_share: Σ|τ_pd| / Σ|τ_ff + τ_pd|, the PD's share of the applied joint torque over the final window
-            (15 %); symmetric in over- and under-estimates of the feed-forward.
+            (15 %); symmetric in over- and under-estimates of the feed-forward where the contacts cannot absorb
+            the error (see `eval.verify.hold`).
         open_loop_share: Σ|ê| / Σ|τ_ff| of the open-loop phase, ê the unbalanced joint torques [N·m] under the
             feed-forward alone (1 %; true optima read ≤ 0.63 %, a feed-forward off by 10 % ≥ 1.3 %).
         total_force_error: |Σ PyBullet contact forces − M g ẑ| / (M g) over the final window (5 %).

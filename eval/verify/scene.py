@@ -5,13 +5,15 @@ with Nz = +z is on the ground plane. Every other contact gets a slab `SLAB_THICK
 contains its target, with the contact's surface frame (rows Nx, Ny, Nz; Nz the outward normal) and in-plane
 half extents `SLAB_MARGIN` beyond the contact patches; contacts on one plane share a slab. A slab stops
 `NEIGHBOUR_CLEARANCE` short of the footprint of any contact on another surface (two feet on separately tilted
-stones, a hand beside a tilted foot), but always covers its own contacts' footprints at any yaw. So the
+stones, a hand beside a tilted foot), but always covers its own contacts' footprints: a single sole's slab
+turns with the sole (given the posture's foot frames), other slabs cover their soles at any yaw. So the
 `stairs_walls` left foot gets a step at z = 0.12 and the hands side walls at y = ±0.32.
 
 The ground plane is always there (it would only be left out if a target lay below z = 0), so that any limb or
-the torso touching the ground is seen. When no contact is on the ground and a tilted slab reaches below z = 0
-(a ramp through the origin), the ground is lowered to just below the slab's lowest corner, so that the ramp
-does not cut through it.
+the torso touching the ground is seen. When one foot stands on the ground and another on a stone tilted through
+z = 0, the stone's foot does not collide with the ground (`Surface.clear_of`; the report notes it). When no
+contact is on the ground and a tilted slab reaches below z = 0 (a ramp through the origin), the ground is
+lowered to just below the slab's lowest corner, so that the ramp does not cut through it.
 
 Friction: PyBullet multiplies the lateral friction coefficients of the two bodies in contact. Surfaces get 1.0
 and each contact's end-effector link gets μ·friction_scale, so each expected contact pair has exactly the
@@ -43,7 +45,8 @@ NEIGHBOUR_PLANE_DISTANCE = 0.05  # [m] contacts farther than this from a slab's 
 @dataclass(frozen=True)
 class Surface:
     """One static surface. Attributes: name; point on the top face [m]; frame rows Nx, Ny, Nz (world);
-    half extents along Nx, Ny [m] (inf for the ground plane); limbs in contact with it."""
+    half extents along Nx, Ny [m] (inf for the ground plane); limbs in contact with it; `clear_of`: limbs
+    whose end effector does not collide with it (they stand on a slab that dips into it)."""
 
     name: str
     kind: str  # "ground" or "slab"
@@ -51,6 +54,7 @@ class Surface:
     frame: tuple[tuple[float, float, float], ...]
     half_extents: tuple[float, float]
     limbs: tuple[str, ...]
+    clear_of: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, object]:
         return {
@@ -60,6 +64,7 @@ class Surface:
             "frame": [list(r) for r in self.frame],
             "half_extents": list(self.half_extents),
             "limbs": list(self.limbs),
+            "clear_of": list(self.clear_of),
         }
 
 
@@ -131,8 +136,9 @@ def scene_surfaces(sol: Solution, robot: RobotModel, foot_frames: dict[str, np.n
             if other in members:
                 continue
             corners = _footprint(robot, sol, other, foot_axes) - centre
-            if float(np.abs(corners @ frame[2]).min()) > NEIGHBOUR_PLANE_DISTANCE:
-                continue  # far from this slab's plane (a foot below a wall): no conflict
+            height = corners @ frame[2]
+            if height.min() > NEIGHBOUR_PLANE_DISTANCE or height.max() < -NEIGHBOUR_PLANE_DISTANCE:
+                continue  # wholly off this slab's plane (a foot below a wall): no conflict
             uv = corners @ frame[:2].T
             # separated along slab axis k when the neighbour's extent lies wholly beyond reach_k + pad
             gap = max(max(float(uv[:, k].min()), float(-uv[:, k].max())) - reach[k] for k in (0, 1))
@@ -154,10 +160,21 @@ def scene_surfaces(sol: Solution, robot: RobotModel, foot_frames: dict[str, np.n
         eye = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
         ground_z = 0.0
         dip = min((_lowest_corner(sl) for sl in slabs), default=0.0)
+        clear_of: tuple[str, ...] = ()
         if not ground_limbs and dip < 0.0:
             ground_z = dip - GROUND_CLEARANCE  # a ramp through z = 0: the ground lies just below the ramp
+        elif ground_limbs:  # a stone tilted through z = 0 beside a foot on the ground: its foot ignores the ground
+            clear_of = tuple(n for sl in slabs if _lowest_corner(sl) < GROUND_CLEARANCE for n in sl.limbs)
         out.append(
-            Surface("ground", "ground", (0.0, 0.0, ground_z), eye, (float("inf"), float("inf")), tuple(ground_limbs))
+            Surface(
+                "ground",
+                "ground",
+                (0.0, 0.0, ground_z),
+                eye,
+                (float("inf"), float("inf")),
+                tuple(ground_limbs),
+                clear_of,
+            )
         )
     return out + slabs
 

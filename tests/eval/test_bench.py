@@ -43,3 +43,14 @@ def test_bench_solve_keeps_its_columns(tmp_path):
     ]
     row = json.loads(out.read_text())["tasks"][0]
     assert row["ipopt_median_ms"] > 0 and row["median_iterations"] > 0
+
+
+def test_warm_summary_without_any_reference_solve() -> None:
+    """No random start succeeded: the rows say n = 0 and NaN instead of raising (np.percentile of nothing)."""
+    from eval.bench import WarmBench, format_warm_table
+
+    runs = {(s, i): [] for s in ("same", "+2 cm") for i in ("multipliers", "primal")}
+    rows = WarmBench("standing", "II", 3, 0, runs).summary()
+    assert [r["n"] for r in rows] == [0, 0, 0, 0]
+    assert all(r["median_iterations"] != r["median_iterations"] for r in rows)  # NaN
+    assert "standing" in format_warm_table(rows)

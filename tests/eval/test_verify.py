@@ -282,3 +282,22 @@ def test_feet_on_two_close_tilted_stones_get_disjoint_slabs() -> None:
         frame, centre = np.asarray(slabs[a]["frame"]), np.asarray(slabs[a]["point"])
         uv = np.abs(frame[:2] @ (sol.limbs[b].target - centre))
         assert np.any(uv > np.asarray(slabs[a]["half_extents"]) + 0.05), (a, uv, slabs[a]["half_extents"])
+
+
+def test_foot_on_the_ground_beside_a_stone_tilted_through_it() -> None:
+    """The ground plane cut through the tilted stone, and its foot stood on the ground's edge (fell, 8 criteria)."""
+    a = np.radians(5.0)
+    task = Task(
+        "mixed",
+        {
+            "rleg": contact((0.0, -0.08, 0.0), contact_type="patch"),
+            "lleg": contact((0.0, 0.08, 0.0), normal=(np.sin(a), 0.0, np.cos(a)), contact_type="patch"),
+        },
+    )
+    sol = PostureProblem(ROBOT, task, variant="III").solve(seed=0)
+    assert sol.success, sol.status
+    rep = verify_solution(sol)
+    assert rep.passed, rep.summary() + str([(c.name, c.detail) for c in rep.criteria if not c.passed])
+    ground = next(s for s in rep.scene if s["kind"] == "ground")
+    assert ground["limbs"] == ["rleg"] and ground["clear_of"] == ["lleg"]
+    assert any("lleg" in note for note in rep.notes)

@@ -63,3 +63,38 @@ def test_contact_without_normal_raises() -> None:
     v[OBSERVATION_LAYOUT[2][1]] = 0.0  # rleg.normal
     with pytest.raises(InvalidTaskError, match="unit normal"):
         decode_task(v)
+
+
+def test_each_block_holds_what_the_table_says() -> None:
+    task = canonical_task("stairs_walls")  # feet patches, hands points on the walls
+    v = encode_task(task)
+    block = {name: v[sl] for name, sl, _ in OBSERVATION_LAYOUT}
+    ref = np.mean([task.limbs[n].point for n in ("rleg", "lleg", "rarm", "larm")], axis=0)
+    np.testing.assert_allclose(block["reference"], ref / 0.95, atol=1e-6)
+    hand = task.limbs["rarm"]
+    np.testing.assert_allclose(block["rarm.mode"], [0, 0, 1])
+    np.testing.assert_allclose(block["rarm.target"], (hand.point - ref) / 0.95, atol=1e-6)
+    np.testing.assert_allclose(block["rarm.normal"], hand.frame[2], atol=1e-6)
+    np.testing.assert_allclose(block["rarm.tangent"], hand.frame[0], atol=1e-6)
+    assert block["rarm.friction"][0] == pytest.approx(hand.friction) and block["rarm.patch"][0] == 0.0
+    assert block["lleg.patch"][0] == 1.0
+    free = encode_task(canonical_task("standing"))
+    assert OBSERVATION_LAYOUT[2 * 6][0] == "rarm.mode"
+    np.testing.assert_allclose(free[OBSERVATION_LAYOUT[2 * 6][1]], [1, 0, 0])  # free
+
+
+def test_guess_round_trip_on_the_posture_blocks() -> None:
+    from mol_env.guess import action_to_guess, guess_layout, guess_to_action
+    from solvers import PostureProblem, coman
+
+    robot, task = coman(), canonical_task("quadruped_asym")
+    problem = PostureProblem(robot, task, variant="II")
+    sol = problem.solve(seed=0)
+    nlp, ref = problem.stages[0].nlp, enc.reference_point(task)
+    layout = guess_layout(nlp, forces=True)
+    x = action_to_guess(guess_to_action(sol.x, nlp, robot, ref, layout), nlp, robot, ref, layout)
+    V = nlp.variables
+    for name in ("b", "e1", "e2", "e3", "rleg.x1", "larm.x2", "rarm.F"):
+        # the solver's frame is orthonormal to its tolerance; Gram–Schmidt makes it exact
+        np.testing.assert_allclose(V.get(x, name), V.get(sol.x, name), atol=1e-6, err_msg=name)
+    assert not V.get(x, "rleg.t1").any()  # joint torques start at zero, as random starts do

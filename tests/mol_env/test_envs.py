@@ -6,6 +6,7 @@ import pickle
 import subprocess
 import sys
 import warnings
+from dataclasses import replace
 
 import gymnasium as gym
 import numpy as np
@@ -17,7 +18,7 @@ import mol_env
 from mol_env.encoding import layout_table
 from mol_env.posture import PostureEnv
 from mol_env.warm_start import WarmStartEnv
-from solvers import MolEnvError, canonical_task
+from solvers import InvalidTaskError, MolEnvError, Task, canonical_task
 
 IDS = (mol_env.WARM_START_ID, mol_env.POSTURE_ID)
 
@@ -184,3 +185,74 @@ def test_makeable_without_a_prior_import() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == f"({mol_env.OBS_SIZE},)"
+
+
+def test_warm_start_variant_i_guess_carries_knee_and_elbow_axes() -> None:
+    """A stage with joint limits needs y1 and z1: left at 0 they cost 72-198 iterations from the zero action."""
+    env = WarmStartEnv(family="standing", variant="I")
+    iterations = []
+    for seed in range(3):
+        env.reset(seed=seed)
+        x0 = env.decode_action(np.zeros(env.action_space.shape))
+        V = env.problem.stages[0].nlp.variables
+        for n in ("rleg", "larm"):
+            x1, y1, z1 = (V.get(x0, f"{n}.{k}") for k in ("x1", "y1", "z1"))
+            assert np.linalg.norm(y1) == pytest.approx(1.0) and abs(x1 @ y1) < 1e-12
+            np.testing.assert_allclose(z1, np.cross(x1, y1), atol=1e-12)
+        _, _, _, _, info = env.step(np.zeros(env.action_space.shape))
+        assert info["success"], info["status"]
+        iterations.append(info["iterations"])
+    assert np.median(iterations) < 60, iterations  # measured 26, 43, 51
+
+
+def test_posture_env_variant_i_keeps_the_knee_axes_orthonormal() -> None:
+    env = PostureEnv(family="single_support", variant="I")
+    env.reset(seed=1)
+    env.action_space.seed(1)
+    for _ in range(20):
+        env.step(env.action_space.sample())
+    V = env.nlp.variables
+    for n in ("rleg", "lleg", "rarm", "larm"):
+        x1, y1, z1 = (V.get(env.x, f"{n}.{k}") for k in ("x1", "y1", "z1"))
+        assert np.linalg.norm(x1) == pytest.approx(1.0) and np.linalg.norm(y1) == pytest.approx(1.0)
+        assert abs(x1 @ y1) < 1e-12
+        np.testing.assert_allclose(z1, np.cross(x1, y1), atol=1e-12)
+    with pytest.raises(MolEnvError, match="variant"):
+        PostureEnv(variant="III")
+
+
+def test_warm_start_env_random_steps_stay_finite_and_inf_raises() -> None:
+    env = gym.make(mol_env.WARM_START_ID, family="pick_object")
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    for _ in range(15):
+        obs, reward, terminated, _, info = env.step(env.action_space.sample())
+        assert env.observation_space.contains(obs) and terminated and np.isfinite(reward)
+        assert all(np.isfinite(v) for v in info.values() if isinstance(v, float))
+        env.reset()
+    with pytest.raises(ValueError, match="NaN or inf"):
+        env.step(np.full(env.action_space.shape, np.inf))
+
+
+def test_pickle_after_a_step_gives_the_same_next_step() -> None:
+    env = WarmStartEnv(family="quadruped_sym")
+    env.reset(seed=2)
+    env.step(np.zeros(33))  # builds the solver and the reference optimum
+    clone = pickle.loads(pickle.dumps(env))
+    assert clone._problem is None and clone._reference is None
+    a = env.reset(seed=7)[0], env.step(np.full(33, 0.1))[1:]
+    b = clone.reset(seed=7)[0], clone.step(np.full(33, 0.1))[1:]
+    assert _same(list(a), list(b))
+
+
+def test_a_task_beyond_the_observation_bounds_is_refused() -> None:
+    env = PostureEnv(family="standing")
+    far = Task(
+        "far",
+        {
+            n: replace(lt, target=tuple(np.add(lt.point, (12.0, 0.0, 0.0)))) if lt.mode != "free" else lt
+            for n, lt in canonical_task("standing").limbs.items()
+        },
+    )
+    with pytest.raises(InvalidTaskError, match="outside"):
+        env.reset(options={"task": far})

@@ -62,7 +62,7 @@ def test_samples_are_reproducible_and_keep_the_structure(family: str) -> None:
 @pytest.mark.parametrize("family", family_names())
 def test_held_out_ranges_are_disjoint_from_the_default(family: str) -> None:
     rng = np.random.default_rng(0)
-    for ranges, inside in (("default", True), ("held_out", False), ("wide", True)):
+    for ranges in ("default", "held_out", "wide"):
         bands = RANGES[ranges].to_dict()
         default = RANGES["default"].to_dict()
         for _ in range(20):
@@ -71,8 +71,20 @@ def test_held_out_ranges_are_disjoint_from_the_default(family: str) -> None:
                 assert all(lo - 1e-9 <= v <= hi + 1e-9 for v in values), (ranges, key, values)
                 if ranges == "held_out":
                     assert all(v >= default[key][1] - 1e-9 for v in values), (key, values)
-                elif ranges == "default":
-                    assert inside
+
+
+def test_wide_covers_default_and_held_out() -> None:
+    wide, default, held = (RANGES[r].to_dict() for r in ("wide", "default", "held_out"))
+    for key, (lo, hi) in wide.items():
+        assert lo <= default[key][0] and hi >= held[key][1] and held[key][0] == default[key][1], key
+
+
+def test_a_given_episode_task_is_checked() -> None:
+    sampler = TaskSampler("standing")
+    with pytest.raises(InvalidTaskError, match="apart"):
+        far = {**sampler.nominal.limbs, "lleg": replace(sampler.nominal.limbs["lleg"], target=(0.0, 3.0, 0.0))}
+        sampler.episode_task(np.random.default_rng(0), Task("far", far))
+    assert sampler.episode_task(np.random.default_rng(0), sampler.nominal) is sampler.nominal
 
 
 def test_stairs_family_moves_the_step_and_the_walls() -> None:
