@@ -45,6 +45,9 @@ bench: $(STAMP)
 	$(VENV)/bin/mol-env bench solve --variant III --trials 50 --json out/bench_III.json
 	$(VENV)/bin/mol-env bench warm --variant II --trials 50 --json out/bench_warm_II.json
 	$(VENV)/bin/mol-env bench warm --variant III --trials 50 --json out/bench_warm_III.json
+	$(VENV)/bin/mol-env bench verify --json out/bench_verify.json
+	$(VENV)/bin/mol-env bench families --n-tasks 100 --json out/bench_families.json
+	$(VENV)/bin/mol-env bench env --json out/bench_env.json
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache
