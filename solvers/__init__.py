@@ -22,7 +22,8 @@ _WHERE = {
         "OutputPathError",
         "TaskStructureError",
     ],
-    "nlp": ["ObjectiveWeights", "PostureNLP", "build_posture_nlp"],
+    "objective": ["ObjectiveWeights"],
+    "vector.nlp": ["PostureNLP", "build_posture_nlp"],
     "problem": ["PostureProblem", "problem_size", "solve_posture"],
     "robot": ["LIMB_NAMES", "JointRange", "Limb", "RobotModel", "Segment", "Torso", "coman"],
     "solution": ["LimbSolution", "Solution"],
@@ -87,8 +88,9 @@ if TYPE_CHECKING:
         OutputPathError,
         TaskStructureError,
     )
-    from solvers.nlp import ObjectiveWeights, PostureNLP, build_posture_nlp
+    from solvers.objective import ObjectiveWeights
     from solvers.problem import PostureProblem, problem_size, solve_posture
     from solvers.robot import LIMB_NAMES, JointRange, Limb, RobotModel, Segment, Torso, coman
     from solvers.solution import LimbSolution, Solution
     from solvers.tasks import LimbTask, Task, contact, reach, validate_task
+    from solvers.vector.nlp import PostureNLP, build_posture_nlp

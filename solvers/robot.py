@@ -28,6 +28,7 @@ from solvers.errors import InvalidRobotError
 LIMB_NAMES: tuple[str, ...] = ("rleg", "lleg", "rarm", "larm")
 ROBOT_SCHEMA = "mol_env.robot/1"
 GRAVITY = 9.81  # [m/s²]
+UP = np.array([0.0, 0.0, 1.0])  # world up (unit); gravity acts along -UP
 MIN_SURFACE_ANGLE = math.radians(20.0)  # coman(): lower segment vs contact surface [rad]
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import solvers.problem as problem_module
+import solvers.ipopt as ipopt_module
 from solvers import MolEnvError, PostureProblem, Solution, Task, canonical_task, canonical_task_names, contact
 from solvers.problem import nlp_layout
 
@@ -93,7 +93,7 @@ def test_variant_III_init_with_axes_starts_at_stage_I(robot, solutions):
 
 
 def test_failed_warm_start_falls_back_to_cold(robot, solutions, monkeypatch):
-    monkeypatch.setattr(problem_module, "WARM_IPOPT", {**problem_module.WARM_IPOPT, "max_iter": 0})
+    monkeypatch.setattr(ipopt_module, "WARM_IPOPT", {**ipopt_module.WARM_IPOPT, "max_iter": 0})
     task = canonical_task("quadruped_asym")
     problem = PostureProblem(robot, task, variant="II")
     sol = problem.solve(task=neighbour(task), init=solutions[("quadruped_asym", "II")])

@@ -1,0 +1,148 @@
+"""From the SI statics of a posture and the solver's record to a `Solution`, for every formulation.
+
+A formulation turns its solver vector into a `StaticState` (SI units, world frame) and its runner output into
+a `SolveRecord`; `assemble_solution` then derives everything a `Solution` carries from those and the robot and
+task alone: joint and CoM positions, segment data, contact data (CoP square, twist bound), joint torques by
+moment balance when the formulation has none, and joint angles when it has the middle-joint axis.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from solvers.contact_model import FrictionModel, cop_half_width, friction_factor, torsion_coefficient
+from solvers.kinematics import range_violations, root_and_middle_angles
+from solvers.objective import ObjectiveWeights
+from solvers.robot import LIMB_NAMES, UP, RobotModel
+from solvers.solution import LimbSolution, Solution
+from solvers.tasks import Task
+
+
+@dataclass(frozen=True)
+class LimbStatics:
+    """One limb in SI units, world frame.
+
+    x1, x2: unit vectors of the upper and lower segment (root → middle joint, middle joint → end);
+    force [N] and contact_torque [N·m] of the environment on the limb's end (zero without contact);
+    joint_torques [N·m], rows root and middle joint, parent on child, or None (then derived by moment balance);
+    middle_axis: the unit middle-joint axis y1, or None (no joint angles reported).
+    """
+
+    x1: np.ndarray
+    x2: np.ndarray
+    force: np.ndarray
+    contact_torque: np.ndarray
+    joint_torques: np.ndarray | None = None
+    middle_axis: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class StaticState:
+    """A posture with its forces: base b [m] (pelvis centre), torso frame (rows e1, e2, e3), limbs by name."""
+
+    base: np.ndarray
+    torso_frame: np.ndarray
+    limbs: dict[str, LimbStatics]
+
+
+@dataclass(frozen=True)
+class SolveRecord:
+    """What the solver says about a solve.
+
+    result: the last stage's runner output (`solvers.ipopt.call`; empty when nothing was solved);
+    stages: one summary per stage that ran (status, iterations, solve_time_s [s], success, start, ...);
+    x: the formulation's solver vector; nlp_layout: its named blocks (`solvers.ipopt.nlp_layout`).
+    """
+
+    variant: str
+    friction: FrictionModel
+    weights: ObjectiveWeights
+    x: np.ndarray
+    nlp_layout: dict[str, dict[str, list[int]]]
+    result: dict[str, Any] = field(default_factory=dict)
+    stages: list[dict[str, Any]] = field(default_factory=list)
+
+
+def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record: SolveRecord) -> Solution:
+    """The `Solution` (SI units, world frame) of `state` for `task`, with the solver metadata of `record`."""
+    base, E = state.base, state.torso_frame
+    gvec = -UP * robot.gravity
+    mu_scale = friction_factor(record.friction)
+    limbs: dict[str, LimbSolution] = {}
+    for n in LIMB_NAMES:
+        limb, lt, st = robot.limbs[n], task.limbs[n], state.limbs[n]
+        x1, x2, force, torque = st.x1, st.x2, st.force, st.contact_torque
+        root = base + E.T @ np.asarray(limb.root_offset)
+        mid = root + limb.upper.length * x1
+        end = mid + limb.lower.length * x2
+        c1 = root + limb.upper.com_ratio * limb.upper.length * x1
+        c2 = mid + limb.lower.com_ratio * limb.lower.length * x2
+        if st.joint_torques is not None:
+            jt = st.joint_torques
+        else:  # torques are not variables (Q_tau = 0): moment balance of the distal bodies
+            t2 = -(np.cross(c2 - mid, limb.lower.mass * gvec) + np.cross(end - mid, force) + torque)
+            t1 = -(
+                np.cross(c1 - root, limb.upper.mass * gvec)
+                + np.cross(c2 - root, limb.lower.mass * gvec)
+                + np.cross(end - root, force)
+                + torque
+            )
+            jt = np.stack([t1, t2])
+        ls = LimbSolution(
+            mode=lt.mode,
+            joints=np.stack([root, mid, end]),
+            segments=[
+                {"length": limb.upper.length, "mass": limb.upper.mass, "com": c1},
+                {"length": limb.lower.length, "mass": limb.lower.mass, "com": c2},
+            ],
+            force=force,
+            contact_torque=torque,
+            joint_torques=jt,
+            target=None if lt.target is None else lt.point,
+            surface_frame=lt.frame if lt.mode == "contact" else None,
+            friction=lt.friction,
+            contact_type=lt.contact_type,
+            patch_half_width=limb.patch_half_width if lt.contact_type == "patch" else 0.0,
+            cop_half_width=cop_half_width(limb) if lt.contact_type == "patch" else 0.0,
+            torsion_limit=(torsion_coefficient(limb, lt.friction * mu_scale) if lt.contact_type == "patch" else 0.0),
+        )
+        if st.middle_axis is not None:
+            ls.middle_axis = st.middle_axis
+            ls.joint_angles = root_and_middle_angles(E, x1, st.middle_axis, x2)
+            ls.range_violations = range_violations(ls.joint_angles, limb)
+        limbs[n] = ls
+    result, stages = record.result, record.stages
+    ok = all(s["success"] for s in stages) if stages else bool(result.get("success"))
+    status = result.get("status", "not_solved")
+    if len(stages) > 1 and not stages[0]["success"]:
+        status = f"stage II: {stages[0]['status']}"
+    return Solution(
+        status=status,
+        success=ok,
+        objective=float(result.get("objective", math.nan)),
+        iterations=sum(s["iterations"] for s in stages),
+        solve_time_s=sum(s["solve_time_s"] for s in stages),
+        variant=record.variant,
+        friction_model=record.friction,
+        weights=record.weights.to_dict(),
+        robot=robot.name,
+        task=task.name,
+        gravity=gvec,
+        base=base,
+        torso_frame=E,
+        torso_mass=robot.torso.mass,
+        torso_com=base + E.T @ np.asarray(robot.torso.com_offset),
+        limbs=limbs,
+        max_residual=float(result.get("max_residual", math.nan)),
+        residuals=result.get("residuals", {}),
+        stages=stages,
+        x=record.x.copy(),
+        start=stages[0]["start"] if stages else "random",
+        lam_g=result.get("lam_g"),
+        lam_x=result.get("lam_x"),
+        nlp_layout=record.nlp_layout,
+    )

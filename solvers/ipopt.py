@@ -1,0 +1,180 @@
+"""The IPOPT runner shared by every posture formulation: solver construction, cold and warm solves, results.
+
+It knows an NLP only by its layout (`NLPLayout`): the CasADi symbols and expressions w, p, f, g, the bounds
+lbx, ubx, lbg, ubg, and the named blocks of the variables and constraints. Units are the NLP's own
+(normalised for the posture models); times are seconds.
+
+* `build_stage(nlp, options)`: one IPOPT instance for an NLP (`expand`, IPOPT's own timing recorded);
+* `run_stage(stage, x0, p, lam, start)`: a cold solve, or when `lam` holds IPOPT's multipliers a warm solve on a
+  second instance with `WARM_IPOPT` (built on first use), falling back on the cold one if it fails;
+* `nlp_layout(nlp)`: the named blocks that decide whether a solution's multipliers fit an NLP.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, Generic, Protocol, TypeVar
+
+import casadi as ca
+import numpy as np
+
+from solvers.errors import MolEnvError
+from solvers.layout import BlockLayout
+
+RESIDUAL_TOL = 1e-5  # largest constraint violation [normalised units] for `success`
+DEFAULT_IPOPT: dict[str, Any] = {
+    "max_iter": 250,  # as the paper's SNOPT set-up
+    "tol": 1e-6,
+    "constr_viol_tol": 1e-6,
+    "acceptable_tol": 1e-5,
+    "acceptable_iter": 5,
+    "mu_strategy": "adaptive",
+    "min_refinement_steps": 0,  # measured: same iterations and optima, IPOPT time 0.93x (README, "Benchmark")
+    "print_level": 0,
+    "sb": "yes",
+}
+# Added to the options of the warm-start instance, used when an init carries IPOPT's multipliers: start at the
+# given primal-dual point and do not push it away from its active bounds (IPOPT's defaults would move it by up
+# to 1e-2 relative). mu_init only acts with the monotone strategy (IPOPT's documentation), so under the adaptive
+# strategy it is inert; the monotone strategy on the warm instance took 1-12 more iterations per neighbour.
+WARM_IPOPT: dict[str, Any] = {
+    "warm_start_init_point": "yes",
+    "mu_init": 1e-6,
+    "warm_start_bound_push": 1e-9,
+    "warm_start_bound_frac": 1e-9,
+    "warm_start_slack_bound_push": 1e-9,
+    "warm_start_slack_bound_frac": 1e-9,
+    "warm_start_mult_bound_push": 1e-9,
+}
+TIMING_KEYS = ("status", "iterations", "solve_time_s", "ipopt_time_s")  # what a failed warm attempt keeps
+
+
+class NLPLayout(Protocol):
+    """What the runner needs of an NLP: symbols, expressions, bounds and named blocks."""
+
+    w: ca.SX
+    p: ca.SX
+    f: ca.SX
+    g: ca.SX
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    variables: BlockLayout
+    constraints: BlockLayout
+
+    @property
+    def n_variables(self) -> int: ...
+
+    @property
+    def n_constraints(self) -> int: ...
+
+
+N = TypeVar("N", bound=NLPLayout)
+
+
+@dataclass
+class IpoptStage(Generic[N]):
+    """One NLP with its IPOPT instance; `options` is the caller's option dict (read again for the warm one)."""
+
+    nlp: N
+    options: dict[str, Any]
+    solver: ca.Function
+    warm_solver: ca.Function | None = None  # built on the first warm start, then kept
+
+
+def nlpsol(nlp: NLPLayout, ipopt: dict[str, Any]) -> ca.Function:
+    """An IPOPT instance for `nlp` (SX expanded, IPOPT's timing recorded, a failure is a status)."""
+    opts = {"expand": True, "print_time": False, "record_time": True, "error_on_fail": False, "ipopt": ipopt}
+    return ca.nlpsol("posture", "ipopt", {"x": nlp.w, "p": nlp.p, "f": nlp.f, "g": nlp.g}, opts)
+
+
+def build_stage(nlp: N, options: dict[str, Any]) -> IpoptStage[N]:
+    """The stage of `nlp` with its cold instance built now (IPOPT `options`, e.g. `DEFAULT_IPOPT`)."""
+    return IpoptStage(nlp, options, nlpsol(nlp, options))
+
+
+def warm_solver(stage: IpoptStage[Any]) -> ca.Function:
+    """The stage's second IPOPT instance, with `WARM_IPOPT` (built once, on first use; not an NLP build)."""
+    if stage.warm_solver is None:
+        stage.warm_solver = nlpsol(stage.nlp, {**stage.options, **WARM_IPOPT})
+    return stage.warm_solver
+
+
+def run_stage(
+    stage: IpoptStage[Any], x0: np.ndarray, p: np.ndarray, lam: dict[str, np.ndarray] | None, start: str
+) -> dict[str, Any]:
+    """One stage: the warm instance when `lam` is given, falling back on the cold one if it fails.
+
+    Returns the result of `call` with "start" ("warm", "warm_fallback" or the given `start`), and after a
+    fallback "warm_attempt" (the failed warm solve's `TIMING_KEYS`) with iterations and times summed.
+    """
+    if lam is None:
+        return call(stage.nlp, stage.solver, x0, p, {}) | {"start": start}
+    warm = call(stage.nlp, warm_solver(stage), x0, p, {"lam_g0": lam["lam_g"], "lam_x0": lam["lam_x"]})
+    if warm["success"]:
+        return warm | {"start": "warm"}
+    cold = call(stage.nlp, stage.solver, x0, p, {})
+    attempt = {key: warm[key] for key in TIMING_KEYS}
+    return cold | {
+        "start": "warm_fallback",
+        "warm_attempt": attempt,
+        "iterations": cold["iterations"] + warm["iterations"],
+        "solve_time_s": cold["solve_time_s"] + warm["solve_time_s"],
+        "ipopt_time_s": cold["ipopt_time_s"] + warm["ipopt_time_s"],
+    }
+
+
+def call(
+    nlp: NLPLayout, solver: ca.Function, x0: np.ndarray, p: np.ndarray, duals: dict[str, np.ndarray]
+) -> dict[str, Any]:
+    """One IPOPT call: x, status, success (IPOPT's and max residual ≤ `RESIDUAL_TOL` and x finite),
+    iterations, solve_time_s (wall, this process), ipopt_time_s (IPOPT's own), objective, max_residual,
+    residuals per constraint block, and the multipliers lam_g, lam_x."""
+    t0 = time.perf_counter()
+    r = solver(x0=x0, p=p, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, **duals)
+    dt = time.perf_counter() - t0
+    stats = solver.stats()
+    x = np.asarray(r["x"]).reshape(-1)
+    g = np.asarray(r["g"]).reshape(-1)
+    viol = np.maximum(np.maximum(nlp.lbg - g, g - nlp.ubg), 0.0)
+    residuals = {name: float(viol[sl].max()) for name, sl in nlp.constraints.blocks.items()}
+    max_res = float(viol.max()) if viol.size else 0.0
+    ok = bool(stats.get("success", False)) and max_res <= RESIDUAL_TOL and bool(np.all(np.isfinite(x)))
+    return {
+        "x": x,
+        "status": str(stats.get("return_status", "unknown")),
+        "success": ok,
+        "iterations": int(stats.get("iter_count", 0)),
+        "solve_time_s": dt,
+        "ipopt_time_s": float(stats.get("t_wall_total", math.nan)),
+        "objective": float(r["f"]),
+        "max_residual": max_res,
+        "residuals": residuals,
+        "lam_g": np.asarray(r["lam_g"]).reshape(-1),
+        "lam_x": np.asarray(r["lam_x"]).reshape(-1),
+    }
+
+
+def nlp_layout(nlp: NLPLayout) -> dict[str, dict[str, list[int]]]:
+    """The named variable and constraint blocks of `nlp`: a solution's multipliers fit a stage iff these match."""
+    return {"variables": nlp.variables.to_dict(), "constraints": nlp.constraints.to_dict()}
+
+
+def checked_multipliers(nlp: NLPLayout, multipliers: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    """`multipliers` ({"lam_g": ..., "lam_x": ...}) as flat arrays of `nlp`'s sizes, or a `MolEnvError`."""
+    out = {}
+    for key, n in (("lam_g", nlp.n_constraints), ("lam_x", nlp.n_variables)):
+        if not isinstance(multipliers, Mapping) or key not in multipliers:
+            raise MolEnvError("init_multipliers must be a mapping with 'lam_g' and 'lam_x'")
+        try:
+            a = np.asarray(multipliers[key], dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise MolEnvError(f"init_multipliers[{key!r}] must be numbers") from None
+        if a.size != n or not np.all(np.isfinite(a)):
+            raise MolEnvError(f"init_multipliers[{key!r}] must hold {n} finite numbers, got {a.size}")
+        out[key] = a
+    return out

@@ -1,0 +1,301 @@
+"""The vector-based posture NLP (paper Sec. III), built symbolically in CasADi SX.
+
+The contact model (friction, CoP, twist) is `solvers.contact_model`; the objective weights `solvers.objective`.
+
+Everything is normalised as in the paper: lengths by the body length H, masses by the total mass M,
+forces by the body weight M g and torques by M g H. Decision variables (blocks of the vector w):
+
+    b (3)                    base (pelvis centre) position
+    e1, e2, e3 (3 each)      torso frame (rows of R_world←torso transposed: e_i in world coordinates)
+    <limb>.x1, <limb>.x2     unit segment vectors
+    <limb>.F (3)             contact force of the environment on the robot, contact limbs only
+    <limb>.T (3)             contact torque along Nx, Ny, Nz (patch contacts only)
+    <limb>.t1, <limb>.t2     Cartesian joint torques, parent on child (only when the torque weight is > 0)
+    <limb>.y1, <limb>.z1     middle-joint axis and third axis of the upper-segment frame (joint limits only)
+
+Parameters p (blocks): <limb>.P target, <limb>.N surface frame rows (9), <limb>.mu friction.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from solvers.contact_model import FrictionModel, cop_half_width, friction_factor, torsion_coefficient
+from solvers.layout import BlockLayout
+from solvers.objective import ObjectiveWeights
+from solvers.robot import LIMB_NAMES, UP, RobotModel
+from solvers.tasks import Task
+
+UNIT_BLOCKS = ("e1", "e2", "e3", "x1", "x2", "y1", "z1")  # unit-vector blocks, no variable bounds
+
+
+@dataclass
+class PostureNLP:
+    """An inspectable NLP: symbols, expressions, bounds and named blocks, before any solver exists."""
+
+    w: ca.SX
+    p: ca.SX
+    f: ca.SX
+    g: ca.SX
+    lbg: np.ndarray
+    ubg: np.ndarray
+    lbx: np.ndarray
+    ubx: np.ndarray
+    variables: BlockLayout
+    parameters: BlockLayout
+    constraints: BlockLayout
+    joint_limits: bool
+    has_torques: bool
+    # expressions evaluated on solutions
+    extra: dict[str, ca.SX] = field(default_factory=dict)
+
+    @property
+    def n_variables(self) -> int:
+        return int(self.w.numel())
+
+    @property
+    def n_constraints(self) -> int:
+        return int(self.g.numel())
+
+
+class _G:
+    """Collects constraint blocks with bounds."""
+
+    def __init__(self) -> None:
+        self.exprs: list[ca.SX] = []
+        self.lb: list[float] = []
+        self.ub: list[float] = []
+        self.layout = BlockLayout()
+
+    def eq(self, name: str, e: ca.SX) -> None:
+        self._add(name, e, 0.0, 0.0)
+
+    def geq(self, name: str, e: ca.SX, lo: float = 0.0) -> None:
+        self._add(name, e, lo, math.inf)
+
+    def between(self, name: str, e: ca.SX, lo: float, hi: float) -> None:
+        self._add(name, e, lo, hi)
+
+    def _add(self, name: str, e: ca.SX, lo: float, hi: float) -> None:
+        e = ca.vec(e)
+        n = int(e.numel())
+        self.layout.add(name, n)
+        self.exprs.append(e)
+        self.lb += [lo] * n
+        self.ub += [hi] * n
+
+
+def _sector(S: ca.SX, C: ca.SX, lo: float, hi: float) -> ca.SX:
+    """Two expressions ≥ 0 that hold iff atan2(S, C) ∈ [lo, hi] (for hi - lo < π, C and S scaled alike)."""
+    return ca.vertcat(S * math.cos(lo) - C * math.sin(lo), C * math.sin(hi) - S * math.cos(hi))
+
+
+def build_posture_nlp(
+    robot: RobotModel,
+    task: Task,
+    *,
+    joint_limits: bool,
+    weights: ObjectiveWeights = ObjectiveWeights(),
+    friction: FrictionModel = "inscribed",
+    torque_limits: bool = False,
+) -> PostureNLP:
+    """Build the paper's vector-based NLP for the structure of `task` (its numbers become parameters)."""
+    H, M = robot.height, robot.total_mass
+    has_torques = weights.torque > 0 or torque_limits
+    V, P = BlockLayout(), BlockLayout()
+    limbs = [robot.limbs[n] for n in LIMB_NAMES]
+    modes = {n: task.limbs[n].mode for n in LIMB_NAMES}
+    ctype = {n: task.limbs[n].contact_type for n in LIMB_NAMES}
+
+    for name in ("b", "e1", "e2", "e3"):
+        V.add(name, 3)
+    for limb in limbs:
+        n = limb.name
+        V.add(f"{n}.x1", 3)
+        V.add(f"{n}.x2", 3)
+        if modes[n] == "contact":
+            V.add(f"{n}.F", 3)
+            if ctype[n] == "patch":
+                V.add(f"{n}.T", 3)
+        if has_torques:
+            V.add(f"{n}.t1", 3)
+            V.add(f"{n}.t2", 3)
+        if joint_limits:
+            V.add(f"{n}.y1", 3)
+            V.add(f"{n}.z1", 3)
+    for limb in limbs:
+        n = limb.name
+        if modes[n] != "free":
+            P.add(f"{n}.P", 3)
+        if modes[n] == "contact":
+            P.add(f"{n}.N", 9)
+            P.add(f"{n}.mu", 1)
+
+    w = ca.SX.sym("w", V.size)
+    p = ca.SX.sym("p", P.size)
+
+    def v(name: str) -> ca.SX:
+        return w[V[name]]
+
+    def par(name: str) -> ca.SX:
+        return p[P[name]]
+
+    b, e1, e2, e3 = v("b"), v("e1"), v("e2"), v("e3")
+    up = ca.DM(UP)
+    grav = -up  # normalised gravity acceleration direction; force of gravity on mass fraction m̂ is m̂·grav
+
+    G = _G()
+    G.eq("torso.unit", ca.vertcat(ca.dot(e1, e1) - 1, ca.dot(e2, e2) - 1, ca.dot(e1, e2)))
+    G.eq("torso.handed", e3 - ca.cross(e1, e2))
+
+    com_sum = (robot.torso.mass / M) * (b + _in_frame(np.divide(robot.torso.com_offset, H), e1, e2, e3))
+    force_sum = ca.SX.zeros(3)
+    moment_sum = ca.SX.zeros(3)
+    f_tau = ca.SX(0)
+    f_force = ca.SX(0)
+    f_beta = ca.SX(0)
+    mu_scale = friction_factor(friction)
+
+    for limb in limbs:
+        n = limb.name
+        x1, x2 = v(f"{n}.x1"), v(f"{n}.x2")
+        L1, L2 = limb.upper.length / H, limb.lower.length / H
+        m1, m2 = limb.upper.mass / M, limb.lower.mass / M
+        u1, u2 = limb.upper.com_ratio, limb.lower.com_ratio
+        root = b + _in_frame(np.divide(limb.root_offset, H), e1, e2, e3)
+        com_sum += m1 * (root + u1 * L1 * x1) + m2 * (root + L1 * x1 + u2 * L2 * x2)
+        G.eq(f"{n}.unit", ca.vertcat(ca.dot(x1, x1) - 1, ca.dot(x2, x2) - 1))
+
+        F = ca.SX.zeros(3)
+        T = ca.SX.zeros(3)
+        if modes[n] != "free":
+            target = par(f"{n}.P") / H
+            G.eq(f"{n}.task", root + L1 * x1 + L2 * x2 - target)  # eq. 10, linear
+        if modes[n] == "contact":
+            N = ca.reshape(par(f"{n}.N"), 3, 3).T  # rows Nx, Ny, Nz
+            nx, ny, nz = N[0, :].T, N[1, :].T, N[2, :].T
+            F = v(f"{n}.F")
+            fn = ca.dot(F, nz)
+            mu = par(f"{n}.mu") * mu_scale
+            G.geq(
+                f"{n}.friction",
+                ca.vertcat(
+                    fn,
+                    mu * fn - ca.dot(F, nx),
+                    mu * fn + ca.dot(F, nx),
+                    mu * fn - ca.dot(F, ny),
+                    mu * fn + ca.dot(F, ny),
+                ),
+            )  # eq. 14
+            if ctype[n] == "patch":
+                Tl = v(f"{n}.T")
+                T = Tl[0] * nx + Tl[1] * ny + Tl[2] * nz
+                half = cop_half_width(limb) / H  # CoP square inscribed in the sole at any yaw
+                twist = torsion_coefficient(limb, 1.0) / H * mu  # |T·Nz| <= this · fn
+                G.geq(
+                    f"{n}.cop", ca.vertcat(half * fn - Tl[0], half * fn + Tl[0], half * fn - Tl[1], half * fn + Tl[1])
+                )
+                G.geq(f"{n}.torsion", ca.vertcat(twist * fn - Tl[2], twist * fn + Tl[2]))
+            # eq. 15 with a margin: the lower segment leaves the surface at >= min_surface_angle
+            G.geq(f"{n}.in_front", -ca.dot(x2, nz), math.sin(limb.min_surface_angle))
+            force_sum += F
+            moment_sum += ca.cross(target, F) + T
+            sigma = 1.0 if limb.middle_joint_points == "backward" else -1.0
+            f_beta += sigma * ca.dot(x1 - x2, nx)
+        f_force += ca.sumsqr(F)
+
+        if has_torques:
+            t1, t2 = v(f"{n}.t1"), v(f"{n}.t2")
+            g1, g2 = m1 * grav, m2 * grav
+            # moment balance of everything distal to each joint (static eq. 6), torques parent → child
+            G.eq(f"{n}.t2", t2 + ca.cross(u2 * L2 * x2, g2) + ca.cross(L2 * x2, F) + T)
+            G.eq(
+                f"{n}.t1",
+                t1
+                + ca.cross(u1 * L1 * x1, g1)
+                + ca.cross(L1 * x1 + u2 * L2 * x2, g2)
+                + ca.cross(L1 * x1 + L2 * x2, F)
+                + T,
+            )
+            f_tau += ca.sumsqr(t1) + ca.sumsqr(t2)
+            if torque_limits:
+                lim2 = (limb.torque_limit / (robot.weight * H)) ** 2  # scaled to 1 so the tolerance is relative
+                G.between(f"{n}.torque_limit", ca.vertcat(ca.sumsqr(t1), ca.sumsqr(t2)) / lim2, -math.inf, 1.0)
+
+        if joint_limits:
+            y1, z1 = v(f"{n}.y1"), v(f"{n}.z1")
+            G.eq(f"{n}.frame", ca.vertcat(ca.dot(y1, y1) - 1, ca.dot(x1, y1), ca.dot(x2, y1)))
+            G.eq(f"{n}.frame_z", z1 - ca.cross(x1, y1))
+            G.between(f"{n}.root_roll", ca.dot(e2, x1), math.sin(limb.root_roll.lower), math.sin(limb.root_roll.upper))
+            G.geq(
+                f"{n}.root_pitch",
+                _sector(-ca.dot(e1, x1), -ca.dot(e3, x1), limb.root_pitch.lower, limb.root_pitch.upper),
+            )
+            G.geq(f"{n}.root_yaw", _sector(ca.dot(e2, z1), ca.dot(e2, y1), limb.root_yaw.lower, limb.root_yaw.upper))
+            G.geq(f"{n}.middle", _sector(-ca.dot(x2, z1), ca.dot(x1, x2), limb.middle.lower, limb.middle.upper))
+
+    com = com_sum  # masses are normalised: Σ m̂ = 1
+    G.eq("static.force", force_sum - up)  # eq. 12: Σ F = M g (upward), normalised
+    moment = moment_sum - ca.cross(com, up)
+    if len(task.contacts()) == 1 and ctype[task.contacts()[0]] == "point":
+        # One point contact: the force rows fix F = M g ẑ, so the vertical moment row reads 0 = 0; a redundant
+        # equality makes the Jacobian rank-deficient and IPOPT's restoration fail. (A patch has a torsional
+        # moment variable, so its row is a genuine constraint, also on a tilted surface.)
+        moment = moment[:2]
+    G.eq("static.moment", moment)
+
+    f = (
+        weights.torque * f_tau
+        + weights.force * f_force
+        + weights.linear * (-ca.dot(ca.DM(weights.alpha), b) + weights.beta * f_beta)
+    )
+
+    # Unit vectors (e1..e3, x1, x2, y1, z1) have no bounds: |v| = 1 already implies |v_i| <= 1, and a
+    # redundant bound that becomes active where a vector is axis-aligned (torso e2 = ±y, a hanging arm
+    # x = -z) has a gradient parallel to the unit-norm equality's, so LICQ fails and IPOPT crawls
+    # (README, "Benchmark"). Forces and torques keep a loose box that is never active.
+    lbx = np.full(V.size, -10.0)
+    ubx = np.full(V.size, 10.0)
+    for name, sl in V.blocks.items():
+        short = name.split(".")[-1]
+        if short in UNIT_BLOCKS:
+            lbx[sl], ubx[sl] = -math.inf, math.inf
+        elif short == "b":
+            lbx[sl], ubx[sl] = -50.0, 50.0
+    g = ca.vertcat(*G.exprs)
+    return PostureNLP(
+        w=w,
+        p=p,
+        f=f,
+        g=g,
+        lbg=np.array(G.lb),
+        ubg=np.array(G.ub),
+        lbx=lbx,
+        ubx=ubx,
+        variables=V,
+        parameters=P,
+        constraints=G.layout,
+        joint_limits=joint_limits,
+        has_torques=has_torques,
+        extra={"com": com},
+    )
+
+
+def _in_frame(offset: np.ndarray | tuple[float, float, float], e1: ca.SX, e2: ca.SX, e3: ca.SX) -> ca.SX:
+    return float(offset[0]) * e1 + float(offset[1]) * e2 + float(offset[2]) * e3
+
+
+def parameter_vector(nlp: PostureNLP, task: Task) -> np.ndarray:
+    """Numeric parameter vector of `task` for a problem built for its structure."""
+    pv = np.zeros(nlp.parameters.size)
+    for n, lt in task.limbs.items():
+        if f"{n}.P" in nlp.parameters:
+            nlp.parameters.put(pv, f"{n}.P", lt.point)
+        if f"{n}.N" in nlp.parameters:
+            nlp.parameters.put(pv, f"{n}.N", lt.frame.reshape(-1))
+            nlp.parameters.put(pv, f"{n}.mu", np.array([lt.friction]))
+    return pv
