@@ -1,0 +1,38 @@
+"""`mol-env`: one command line for the whole project.
+
+Exit codes: 0 success, 1 the solver (or verifier) reports failure, 2 bad input (one line on stderr,
+`error: ...`). Every input is checked before the work starts: task and solution files (strict, see
+`solvers.tasks` and `solvers.solution`) and every output path (`solvers.atomic.check_output_path`).
+
+The heavy modules (casadi, scipy, matplotlib, pybullet) are imported inside the commands that need them, so
+that `mol-env --help` stays fast.
+
+Commands live in one module per group: `eval.cli.info` (tasks, robot), `eval.cli.solve` (solve, plot, demo),
+`eval.cli.verify` (verify) and `eval.cli.bench` (bench ...); each is thin, the logic is in the library.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+import typer
+
+from eval.cli import bench, info, solve, verify  # noqa: F401  (registers the commands)
+from eval.cli.app import app
+from eval.cli.common import one_line
+from solvers.errors import MolEnvError
+
+__all__ = ["app", "main"]
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """The `mol-env` entry point; `argv` (without the program name) defaults to sys.argv[1:]."""
+    try:
+        app(args=None if argv is None else list(argv), prog_name="mol-env")
+    except MolEnvError as exc:
+        typer.echo(f"error: {one_line(str(exc))}", err=True)
+        sys.exit(2)
+    except OSError as exc:  # an output path that cannot be written, a folder given as a file, …
+        typer.echo(one_line(f"error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": ")), err=True)
+        sys.exit(2)

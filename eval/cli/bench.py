@@ -1,0 +1,219 @@
+"""`mol-env bench ...`: solve, warm-start, verifier, env and task-family benchmarks (logic in `eval.bench*`)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from eval.cli.app import bench_app
+from eval.cli.common import QF, Beta, QLin, QTau, check_output, fail, objective_weights, pct
+from solvers.atomic import write_text_atomic
+
+
+@bench_app.command("solve")
+def bench_solve(
+    variant: Annotated[str, typer.Option(help="I, II or III")] = "II",
+    trials: Annotated[int, typer.Option(min=1, help="random starts per task")] = 50,
+    task: Annotated[list[str] | None, typer.Option(help="tasks (default: all six)")] = None,
+    friction: Annotated[str, typer.Option(help="inscribed or paper")] = "inscribed",
+    json_out: Annotated[Path | None, typer.Option("--json", help="write results JSON here")] = None,
+    q_tau: QTau = 1.0,
+    q_f: QF = 0.0,
+    q_lin: QLin = 1.0,
+    beta: Beta = 0.01,
+) -> None:
+    """Per task: median/p90 solve time, median iterations, success rate, share reaching the best optimum."""
+    import numpy as np
+
+    from solvers import canonical_task, canonical_task_names, coman
+
+    check_output(json_out, "--json")
+    names = task or canonical_task_names()
+    for n in names:
+        canonical_task(n)  # an unknown name fails here, not after the first tasks' trials
+    weights = objective_weights(q_tau, q_f, q_lin, beta)
+    from eval.bench import bench_task, format_bench_table, machine_info
+
+    rows = [
+        bench_task(
+            coman(),
+            canonical_task(n),
+            variant,
+            trials,
+            friction=friction,  # type: ignore[arg-type]
+            weights=weights,
+        ).summary()
+        for n in names
+    ]
+    allt = np.array([r["median_ms"] for r in rows])
+    typer.echo(format_bench_table(rows))
+    typer.echo(f"median over tasks of the per-task medians: {np.median(allt):.1f} ms")
+    if json_out is not None:
+        write_text_atomic(
+            json_out,
+            json.dumps(
+                {
+                    "schema": "mol_env.bench_solve/1",
+                    "variant": variant,
+                    "trials": trials,
+                    "friction": friction,
+                    "weights": weights.to_dict(),
+                    "machine": machine_info(),
+                    "tasks": rows,
+                },
+                indent=2,
+            ),
+        )
+
+
+@bench_app.command("verify")
+def bench_verify(
+    task: Annotated[list[str] | None, typer.Option(help="tasks (default: all six)")] = None,
+    variant: Annotated[str, typer.Option(help="I, II or III")] = "III",
+    seed: Annotated[int, typer.Option(min=0, help="seed of the random start")] = 0,
+    json_out: Annotated[Path | None, typer.Option("--json", help="write results JSON here")] = None,
+) -> None:
+    """The hold test's detection threshold: the smallest |scale − 1| of the joint torques that fails."""
+    from solvers import PostureProblem, canonical_task, canonical_task_names, coman
+
+    check_output(json_out, "--json")
+    names = task or canonical_task_names()
+    for n in names:
+        canonical_task(n)  # an unknown name fails here, not after the first tasks' scans
+    from eval.verify.sensitivity import detection_threshold
+
+    rows = []
+    typer.echo(f"{'task':16s} {'×(1-δ) fails at':>16s} {'×(1+δ) fails at':>16s}  first failed criteria")
+    for name in names:
+        sol = PostureProblem(coman(), canonical_task(name), variant=variant).solve(seed=seed)  # type: ignore[arg-type]
+        if not sol.success:
+            fail(f"solver failed on {name}: {sol.status}", code=1)
+        res = detection_threshold(sol)
+        rows.append(res.to_dict())
+
+        def first(scale: float | None, trials: list = res.trials) -> str:
+            return ",".join(next((t["failed"] for t in trials if t["scale"] == scale), [])) or "-"
+
+        lo = None if res.under is None else 1 - res.under
+        hi = None if res.over is None else 1 + res.over
+        typer.echo(f"{name:16s} {pct(res.under):>16s} {pct(res.over):>16s}  {first(lo)} / {first(hi)}")
+    if json_out is not None:
+        write_text_atomic(
+            json_out,
+            json.dumps({"schema": "mol_env.bench_verify/1", "variant": variant, "seed": seed, "tasks": rows}, indent=2),
+        )
+
+
+@bench_app.command("warm")
+def bench_warm_cmd(
+    variant: Annotated[str, typer.Option(help="I, II or III")] = "II",
+    trials: Annotated[int, typer.Option(min=1, help="random-start optima per task, each re-solved")] = 50,
+    task: Annotated[list[str] | None, typer.Option(help="tasks (default: all six)")] = None,
+    friction: Annotated[str, typer.Option(help="inscribed or paper")] = "inscribed",
+    json_out: Annotated[Path | None, typer.Option("--json", help="write results JSON here")] = None,
+) -> None:
+    """Warm starts: re-solve the same task, and neighbours with one target moved 2 cm and 5 cm, from
+    random-start optima, with IPOPT's multipliers and from the primal point only."""
+    import numpy as np
+
+    from solvers import canonical_task, canonical_task_names, coman
+
+    check_output(json_out, "--json")
+    names = task or canonical_task_names()
+    for n in names:
+        canonical_task(n)  # an unknown name fails here, before any solve
+    from eval.bench import WARM_SCENARIOS, bench_warm, format_warm_table, machine_info
+
+    rows = [
+        row
+        for n in names
+        for row in bench_warm(
+            coman(),
+            canonical_task(n),
+            variant,
+            trials,  # type: ignore[arg-type]
+            friction=friction,
+        ).summary()
+    ]
+    typer.echo(format_warm_table(rows))
+    for scenario in WARM_SCENARIOS:
+        for init in ("multipliers", "primal"):
+            med = np.median([r["median_iterations"] for r in rows if r["scenario"] == scenario and r["init"] == init])
+            typer.echo(f"{scenario:>6s} {init:>11s}: median over tasks of the median iterations {med:.1f}")
+    if json_out is not None:
+        write_text_atomic(
+            json_out,
+            json.dumps(
+                {
+                    "schema": "mol_env.bench_warm/1",
+                    "variant": variant,
+                    "trials": trials,
+                    "friction": friction,
+                    "scenarios": WARM_SCENARIOS,
+                    "machine": machine_info(),
+                    "rows": rows,
+                },
+                indent=2,
+            ),
+        )
+
+
+@bench_app.command("env")
+def bench_env(
+    steps: Annotated[int, typer.Option(min=1, help="steps per measurement (WarmStart-v0: a tenth)")] = 2000,
+    family: Annotated[str, typer.Option(help="task family")] = "quadruped_sym",
+    json_out: Annotated[Path | None, typer.Option("--json", help="write results JSON here")] = None,
+) -> None:
+    """Steps per second of both envs, one env and an async vector env of 2 spawned workers."""
+    from solvers.sampling import family_names
+
+    check_output(json_out, "--json")
+    if family not in family_names():
+        fail(f"unknown family {family!r}; choose one of {family_names()}")
+    from eval.bench_env import env_steps_per_second
+    from mol_env import POSTURE_ID, WARM_START_ID
+
+    rows = []
+    for env_id, n in ((POSTURE_ID, steps), (WARM_START_ID, max(2, steps // 10))):
+        for workers in (1, 2):
+            r = env_steps_per_second(env_id, steps=n, workers=workers, family=family)
+            rows.append(r)
+            typer.echo(f"{env_id:22s} workers {workers}: {r['steps_per_second']:9.1f} steps/s ({r['steps']} steps)")
+    if json_out is not None:
+        write_text_atomic(json_out, json.dumps({"schema": "mol_env.bench_env/1", "rows": rows}, indent=2))
+
+
+@bench_app.command("families")
+def bench_families(
+    n_tasks: Annotated[int, typer.Option(min=1, help="sampled tasks per family and range setting")] = 100,
+    variant: Annotated[str, typer.Option(help="I, II or III")] = "II",
+    seed: Annotated[int, typer.Option(min=0)] = 0,
+    json_out: Annotated[Path | None, typer.Option("--json", help="write results JSON here")] = None,
+) -> None:
+    """The share of sampled family tasks the solver solves from one random start each."""
+    check_output(json_out, "--json")
+    if variant not in ("I", "II", "III"):
+        fail(f"--variant must be I, II or III, got {variant!r}")
+    from eval.bench_env import family_solve_rates
+
+    rows = []
+    for ranges in ("default", "wide", "held_out"):
+        rows += family_solve_rates(n_tasks=n_tasks, ranges=ranges, variant=variant, seed=seed)
+    typer.echo(f"{'family':16s} {'ranges':9s} {'solved':>9s} {'iters':>6s}  failures")
+    for r in rows:
+        typer.echo(
+            f"{r['family']:16s} {r['ranges']:9s} {r['solved']:4d}/{r['tasks']:<4d} "
+            f"{r['median_iterations']:6.0f}  {r['failures'] or ''}"
+        )
+    total = sum(r["solved"] for r in rows) / sum(r["tasks"] for r in rows)
+    typer.echo(f"solved overall: {total:.1%}")
+    if json_out is not None:
+        write_text_atomic(
+            json_out,
+            json.dumps(
+                {"schema": "mol_env.bench_families/1", "variant": variant, "seed": seed, "rows": rows}, indent=2
+            ),
+        )

@@ -1,0 +1,79 @@
+"""`mol-env verify`: the PyBullet hold test of a solution file or of solved canonical tasks."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from eval.cli.app import app
+from eval.cli.common import MAX_DURATION_S, check_output, fail
+from solvers.atomic import write_text_atomic
+
+
+@app.command()
+def verify(
+    task: Annotated[str | None, typer.Option(help="canonical task to solve and verify, or 'all'")] = None,
+    solution: Annotated[Path | None, typer.Option(help="solution JSON to verify")] = None,
+    variant: Annotated[str, typer.Option(help="variant used with --task")] = "III",
+    seed: Annotated[int, typer.Option(min=0, help="seed of the random start with --task")] = 0,
+    duration: Annotated[float, typer.Option(help="simulated time [s], at most 60")] = 2.0,
+    friction_scale: Annotated[float, typer.Option(help="scale the scene's friction (1 = the task's μ)")] = 1.0,
+    no_feedforward: Annotated[bool, typer.Option("--no-feedforward", help="PD only (a negative control)")] = False,
+    json_out: Annotated[Path | None, typer.Option("--json", help="write the report JSON here")] = None,
+    image: Annotated[Path | None, typer.Option(help="offscreen render (.png) of the final state")] = None,
+    gui: Annotated[bool, typer.Option(help="open PyBullet's GUI (needs a display)")] = False,
+) -> None:
+    """Check in PyBullet that a posture holds statically; exit 0 only when every criterion passes."""
+    import os
+
+    from solvers import PostureProblem, Solution, canonical_task, canonical_task_names, coman
+
+    if (task is None) == (solution is None):
+        fail("give exactly one of --task NAME|all or --solution FILE")
+    if gui and not os.environ.get("DISPLAY"):
+        fail("--gui needs a display (DISPLAY is not set); use --image for an offscreen render")
+    if not all(math.isfinite(x) and x > 0 for x in (duration, friction_scale)):
+        fail("--duration and --friction-scale must be finite and positive")
+    if duration > MAX_DURATION_S:
+        fail(
+            f"--duration {duration:g} s is longer than the {MAX_DURATION_S:g} s this hold test allows; "
+            "give a shorter one (the default is 2 s)"
+        )
+    names = [] if task is None else canonical_task_names() if task == "all" else [canonical_task(task).name]
+    check_output(json_out, "--json")
+    check_output(image, "--image", (".png",))
+    if image is not None and len(names) > 1:
+        for name in names:
+            check_output(image.with_name(f"{image.stem}_{name}{image.suffix}"), "--image")
+    if solution is not None:
+        sols = {"solution": Solution.from_json(solution)}
+    else:
+        sols = {}
+        for name in names:
+            sol = PostureProblem(coman(), canonical_task(name), variant=variant).solve(seed=seed)  # type: ignore[arg-type]
+            if not sol.success:
+                fail(f"solver failed on {name}: {sol.status}", code=1)
+            sols[name] = sol
+    from eval.verify import format_report_table, verify_solution
+
+    reports = {}
+    for name, sol in sols.items():
+        img = image
+        if image is not None and len(sols) > 1:
+            img = image.with_name(f"{image.stem}_{name}{image.suffix}")
+        reports[sol.task if name == "solution" else name] = verify_solution(
+            sol, duration_s=duration, feedforward=not no_feedforward, friction_scale=friction_scale, image=img, gui=gui
+        )
+    typer.echo(format_report_table(reports))
+    if json_out is not None:
+        payload = (
+            {k: r.to_dict() for k, r in reports.items()} if len(reports) > 1 else next(iter(reports.values())).to_dict()
+        )
+        write_text_atomic(json_out, json.dumps(payload, indent=2))
+    failed = {k: r.failed for k, r in reports.items() if not r.passed}
+    if failed:
+        fail("posture does not hold: " + "; ".join(f"{k}: {', '.join(v)}" for k, v in failed.items()), code=1)
