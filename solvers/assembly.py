@@ -55,7 +55,8 @@ class SolveRecord:
 
     result: the last stage's runner output (`solvers.ipopt.call`; empty when nothing was solved);
     stages: one summary per stage that ran (status, iterations, solve_time_s [s], success, start, ...);
-    x: the formulation's solver vector; nlp_layout: its named blocks (`solvers.ipopt.nlp_layout`).
+    x: the formulation's solver vector; nlp_layout: its named blocks (`solvers.ipopt.nlp_layout`);
+    model: the formulation's name (`solvers.solution.MODELS`).
     """
 
     variant: str
@@ -65,6 +66,7 @@ class SolveRecord:
     nlp_layout: dict[str, dict[str, list[int]]]
     result: dict[str, Any] = field(default_factory=dict)
     stages: list[dict[str, Any]] = field(default_factory=list)
+    model: str = "vector"
 
 
 def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record: SolveRecord) -> Solution:
@@ -145,4 +147,5 @@ def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record:
         lam_g=result.get("lam_g"),
         lam_x=result.get("lam_x"),
         nlp_layout=record.nlp_layout,
+        model=record.model,
     )

@@ -28,6 +28,7 @@ from solvers.errors import InvalidSolutionError, NoSolutionFound
 from solvers.robot import LIMB_NAMES
 
 SOLUTION_SCHEMA = "mol_env.solution/1"
+MODELS = ("vector", "joint")  # the formulations that write solutions
 MAX_ABS = 1e6  # largest magnitude of any number in a solution file ([m], [N], [N·m], [kg], [s], …)
 
 
@@ -174,6 +175,8 @@ class Solution:
             warm start; None when loaded from JSON without "warm_start".
         nlp_layout: {"variables": ..., "constraints": ...} block names → [start, stop] of the final stage's NLP;
             `x` and the multipliers are used for a warm start only by a stage with the same layout.
+        model: the formulation that solved it, one of `MODELS` ("vector", or "joint" for the joint-space
+            baseline); a file without the field is "vector".
     """
 
     status: str
@@ -200,6 +203,7 @@ class Solution:
     lam_g: np.ndarray | None = None
     lam_x: np.ndarray | None = None
     nlp_layout: dict[str, dict[str, list[int]]] | None = None
+    model: str = "vector"
 
     @property
     def total_mass(self) -> float:
@@ -238,6 +242,7 @@ class Solution:
             "objective": float(self.objective),
             "iterations": int(self.iterations),
             "solve_time_s": float(self.solve_time_s),
+            "model": self.model,
             "variant": self.variant,
             "friction_model": self.friction_model,
             "weights": self.weights,
@@ -338,6 +343,7 @@ class Solution:
             residuals=_numbers(data.get("residuals", {}), "residuals", max_abs=math.inf),
             stages=_objects(data.get("stages", []), "stages"),
             start=jsonio.string(data.get("start", "unknown"), "start", InvalidSolutionError),
+            model=_model(data.get("model", "vector")),
             **_warm_start_from_dict(data.get("warm_start")),
         )
 
@@ -426,3 +432,10 @@ def _json_default(o: Any) -> Any:
     if isinstance(o, np.ndarray):
         return o.tolist()
     raise TypeError(f"{type(o).__name__} is not JSON serialisable")
+
+
+def _model(value: Any) -> str:
+    model = jsonio.string(value, "model", InvalidSolutionError)
+    if model not in MODELS:
+        raise InvalidSolutionError(f"'model' must be one of {list(MODELS)}, got {jsonio.short(model)}")
+    return model
