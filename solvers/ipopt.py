@@ -50,6 +50,7 @@ WARM_IPOPT: dict[str, Any] = {
     "warm_start_mult_bound_push": 1e-9,
 }
 TIMING_KEYS = ("status", "iterations", "solve_time_s", "ipopt_time_s")  # what a failed warm attempt keeps
+SUMMARY_KEYS = (*TIMING_KEYS, "success", "max_residual", "objective", "start")  # a stage's entry in `stages`
 
 
 class NLPLayout(Protocol):
@@ -157,6 +158,16 @@ def call(
         "lam_g": np.asarray(r["lam_g"]).reshape(-1),
         "lam_x": np.asarray(r["lam_x"]).reshape(-1),
     }
+
+
+def stage_summary(result: dict[str, Any], joint_limits: bool) -> dict[str, Any]:
+    """A stage's entry in `Solution.stages`: `SUMMARY_KEYS` of `run_stage`'s result, "joint_limits", and the
+    failed warm attempt after a fallback."""
+    return (
+        {key: result[key] for key in SUMMARY_KEYS}
+        | {"joint_limits": joint_limits}
+        | ({"warm_attempt": result["warm_attempt"]} if "warm_attempt" in result else {})
+    )
 
 
 def nlp_layout(nlp: NLPLayout) -> dict[str, dict[str, list[int]]]:

@@ -40,6 +40,7 @@ from solvers.ipopt import (
     checked_multipliers,
     nlp_layout,
     run_stage,
+    stage_summary,
 )
 from solvers.objective import ObjectiveWeights, Variant
 from solvers.robot import RobotModel
@@ -162,23 +163,7 @@ class PostureProblem:
                 x, lam, start = vector_from_solution(stage.nlp, self.robot, prev), None, "cold"
             result = run_stage(stage, x, p, lam, start)
             x = result["x"]
-            stage_info.append(
-                {
-                    key: result[key]
-                    for key in (
-                        "status",
-                        "iterations",
-                        "solve_time_s",
-                        "ipopt_time_s",
-                        "success",
-                        "max_residual",
-                        "objective",
-                        "start",
-                    )
-                }
-                | {"joint_limits": stage.nlp.joint_limits}
-                | ({"warm_attempt": result["warm_attempt"]} if "warm_attempt" in result else {})
-            )
+            stage_info.append(stage_summary(result, stage.nlp.joint_limits))
             if not result["success"]:
                 break
         return self._solution(self.stages[k0 + len(stage_info) - 1].nlp, x, result, stage_info, task)

@@ -16,7 +16,7 @@ import numpy as np
 from solvers.assembly import SolveRecord, assemble_solution
 from solvers.contact_model import FrictionModel
 from solvers.errors import MolEnvError, TaskStructureError
-from solvers.ipopt import DEFAULT_IPOPT, IpoptStage, build_stage, nlp_layout, run_stage
+from solvers.ipopt import DEFAULT_IPOPT, IpoptStage, build_stage, nlp_layout, run_stage, stage_summary
 from solvers.joint.initial import random_joint_guess
 from solvers.joint.nlp import build_joint_nlp
 from solvers.joint.state import joint_state
@@ -25,8 +25,6 @@ from solvers.robot import RobotModel
 from solvers.solution import Solution
 from solvers.tasks import Task, validate_task
 from solvers.vector.nlp import PostureNLP, parameter_vector
-
-STAGE_KEYS = ("status", "iterations", "solve_time_s", "ipopt_time_s", "success", "max_residual", "objective", "start")
 
 
 class JointPostureProblem:
@@ -79,7 +77,6 @@ class JointPostureProblem:
             if x0.size != stage.nlp.n_variables or not np.all(np.isfinite(x0)):
                 raise MolEnvError(f"an initial vector must hold {stage.nlp.n_variables} finite numbers")
         result = run_stage(stage, x0, parameter_vector(stage.nlp, task), None, start)
-        info = {key: result[key] for key in STAGE_KEYS} | {"joint_limits": False}
         record = SolveRecord(
             variant=self.variant,
             friction=self.friction,
@@ -87,7 +84,7 @@ class JointPostureProblem:
             x=result["x"],
             nlp_layout=nlp_layout(stage.nlp),
             result=result,
-            stages=[info],
+            stages=[stage_summary(result, joint_limits=False)],
             model="joint",
         )
         return assemble_solution(self.robot, task, joint_state(stage.nlp, self.robot, task, result["x"]), record)

@@ -1,6 +1,8 @@
 """The vector-based posture NLP (paper Sec. III), built symbolically in CasADi SX.
 
-The contact model (friction, CoP, twist) is `solvers.contact_model`; the objective weights `solvers.objective`.
+The contact model (friction, CoP, twist) is `solvers.contact_model`, the objective weights `solvers.objective`;
+the task, contact, joint-moment and equilibrium terms are built by `solvers.statics_terms`, shared with the
+joint-space model.
 
 Everything is normalised as in the paper: lengths by the body length H, masses by the total mass M,
 forces by the body weight M g and torques by M g H. Decision variables (blocks of the vector w):
@@ -24,10 +26,11 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from solvers.contact_model import FrictionModel, cop_half_width, friction_factor, torsion_coefficient
+from solvers.contact_model import FrictionModel, friction_factor
 from solvers.layout import BlockLayout
 from solvers.objective import ObjectiveWeights
-from solvers.robot import LIMB_NAMES, UP, RobotModel
+from solvers.robot import LIMB_NAMES, RobotModel
+from solvers.statics_terms import Constraints, Sums, add_equilibrium, add_limb_terms, objective
 from solvers.tasks import Task
 
 UNIT_BLOCKS = ("e1", "e2", "e3", "x1", "x2", "y1", "z1")  # unit-vector blocks, no variable bounds
@@ -60,33 +63,6 @@ class PostureNLP:
     @property
     def n_constraints(self) -> int:
         return int(self.g.numel())
-
-
-class _G:
-    """Collects constraint blocks with bounds."""
-
-    def __init__(self) -> None:
-        self.exprs: list[ca.SX] = []
-        self.lb: list[float] = []
-        self.ub: list[float] = []
-        self.layout = BlockLayout()
-
-    def eq(self, name: str, e: ca.SX) -> None:
-        self._add(name, e, 0.0, 0.0)
-
-    def geq(self, name: str, e: ca.SX, lo: float = 0.0) -> None:
-        self._add(name, e, lo, math.inf)
-
-    def between(self, name: str, e: ca.SX, lo: float, hi: float) -> None:
-        self._add(name, e, lo, hi)
-
-    def _add(self, name: str, e: ca.SX, lo: float, hi: float) -> None:
-        e = ca.vec(e)
-        n = int(e.numel())
-        self.layout.add(name, n)
-        self.exprs.append(e)
-        self.lb += [lo] * n
-        self.ub += [hi] * n
 
 
 def _sector(S: ca.SX, C: ca.SX, lo: float, hi: float) -> ca.SX:
@@ -145,19 +121,13 @@ def build_posture_nlp(
         return p[P[name]]
 
     b, e1, e2, e3 = v("b"), v("e1"), v("e2"), v("e3")
-    up = ca.DM(UP)
-    grav = -up  # normalised gravity acceleration direction; force of gravity on mass fraction m̂ is m̂·grav
 
-    G = _G()
+    G = Constraints()
     G.eq("torso.unit", ca.vertcat(ca.dot(e1, e1) - 1, ca.dot(e2, e2) - 1, ca.dot(e1, e2)))
     G.eq("torso.handed", e3 - ca.cross(e1, e2))
 
     com_sum = (robot.torso.mass / M) * (b + _in_frame(np.divide(robot.torso.com_offset, H), e1, e2, e3))
-    force_sum = ca.SX.zeros(3)
-    moment_sum = ca.SX.zeros(3)
-    f_tau = ca.SX(0)
-    f_force = ca.SX(0)
-    f_beta = ca.SX(0)
+    sums = Sums()
     mu_scale = friction_factor(friction)
 
     for limb in limbs:
@@ -169,62 +139,21 @@ def build_posture_nlp(
         root = b + _in_frame(np.divide(limb.root_offset, H), e1, e2, e3)
         com_sum += m1 * (root + u1 * L1 * x1) + m2 * (root + L1 * x1 + u2 * L2 * x2)
         G.eq(f"{n}.unit", ca.vertcat(ca.dot(x1, x1) - 1, ca.dot(x2, x2) - 1))
-
-        F = ca.SX.zeros(3)
-        T = ca.SX.zeros(3)
-        if modes[n] != "free":
-            target = par(f"{n}.P") / H
-            G.eq(f"{n}.task", root + L1 * x1 + L2 * x2 - target)  # eq. 10, linear
-        if modes[n] == "contact":
-            N = ca.reshape(par(f"{n}.N"), 3, 3).T  # rows Nx, Ny, Nz
-            nx, ny, nz = N[0, :].T, N[1, :].T, N[2, :].T
-            F = v(f"{n}.F")
-            fn = ca.dot(F, nz)
-            mu = par(f"{n}.mu") * mu_scale
-            G.geq(
-                f"{n}.friction",
-                ca.vertcat(
-                    fn,
-                    mu * fn - ca.dot(F, nx),
-                    mu * fn + ca.dot(F, nx),
-                    mu * fn - ca.dot(F, ny),
-                    mu * fn + ca.dot(F, ny),
-                ),
-            )  # eq. 14
-            if ctype[n] == "patch":
-                Tl = v(f"{n}.T")
-                T = Tl[0] * nx + Tl[1] * ny + Tl[2] * nz
-                half = cop_half_width(limb) / H  # CoP square inscribed in the sole at any yaw
-                twist = torsion_coefficient(limb, 1.0) / H * mu  # |T·Nz| <= this · fn
-                G.geq(
-                    f"{n}.cop", ca.vertcat(half * fn - Tl[0], half * fn + Tl[0], half * fn - Tl[1], half * fn + Tl[1])
-                )
-                G.geq(f"{n}.torsion", ca.vertcat(twist * fn - Tl[2], twist * fn + Tl[2]))
-            # eq. 15 with a margin: the lower segment leaves the surface at >= min_surface_angle
-            G.geq(f"{n}.in_front", -ca.dot(x2, nz), math.sin(limb.min_surface_angle))
-            force_sum += F
-            moment_sum += ca.cross(target, F) + T
-            sigma = 1.0 if limb.middle_joint_points == "backward" else -1.0
-            f_beta += sigma * ca.dot(x1 - x2, nx)
-        f_force += ca.sumsqr(F)
-
-        if has_torques:
-            t1, t2 = v(f"{n}.t1"), v(f"{n}.t2")
-            g1, g2 = m1 * grav, m2 * grav
-            # moment balance of everything distal to each joint (static eq. 6), torques parent → child
-            G.eq(f"{n}.t2", t2 + ca.cross(u2 * L2 * x2, g2) + ca.cross(L2 * x2, F) + T)
-            G.eq(
-                f"{n}.t1",
-                t1
-                + ca.cross(u1 * L1 * x1, g1)
-                + ca.cross(L1 * x1 + u2 * L2 * x2, g2)
-                + ca.cross(L1 * x1 + L2 * x2, F)
-                + T,
-            )
-            f_tau += ca.sumsqr(t1) + ca.sumsqr(t2)
-            if torque_limits:
-                lim2 = (limb.torque_limit / (robot.weight * H)) ** 2  # scaled to 1 so the tolerance is relative
-                G.between(f"{n}.torque_limit", ca.vertcat(ca.sumsqr(t1), ca.sumsqr(t2)) / lim2, -math.inf, 1.0)
+        add_limb_terms(
+            G,
+            v,
+            par,
+            robot,
+            limb,
+            task,
+            root,
+            x1,
+            x2,
+            mu_scale=mu_scale,
+            has_torques=has_torques,
+            torque_limits=torque_limits,
+            sums=sums,
+        )
 
         if joint_limits:
             y1, z1 = v(f"{n}.y1"), v(f"{n}.z1")
@@ -239,20 +168,8 @@ def build_posture_nlp(
             G.geq(f"{n}.middle", _sector(-ca.dot(x2, z1), ca.dot(x1, x2), limb.middle.lower, limb.middle.upper))
 
     com = com_sum  # masses are normalised: Σ m̂ = 1
-    G.eq("static.force", force_sum - up)  # eq. 12: Σ F = M g (upward), normalised
-    moment = moment_sum - ca.cross(com, up)
-    if len(task.contacts()) == 1 and ctype[task.contacts()[0]] == "point":
-        # One point contact: the force rows fix F = M g ẑ, so the vertical moment row reads 0 = 0; a redundant
-        # equality makes the Jacobian rank-deficient and IPOPT's restoration fail. (A patch has a torsional
-        # moment variable, so its row is a genuine constraint, also on a tilted surface.)
-        moment = moment[:2]
-    G.eq("static.moment", moment)
-
-    f = (
-        weights.torque * f_tau
-        + weights.force * f_force
-        + weights.linear * (-ca.dot(ca.DM(weights.alpha), b) + weights.beta * f_beta)
-    )
+    add_equilibrium(G, task, com, sums)
+    f = objective(weights, b, sums)
 
     # Unit vectors (e1..e3, x1, x2, y1, z1) have no bounds: |v| = 1 already implies |v_i| <= 1, and a
     # redundant bound that becomes active where a vector is axis-aligned (torso e2 = ±y, a hanging arm

@@ -1,0 +1,159 @@
+"""CasADi terms shared by every posture formulation: constraint collection, the per-limb contact and
+joint-moment constraints, static equilibrium and the objective (paper eqs. 8/9, 10/11, 12-15).
+
+A formulation supplies, per limb, symbolic (normalised) root position and segment vectors x1, x2 — free
+variables in the vector model, functions of q in the joint-space model — and these functions add the same
+constraints in the same order to both. Normalisation: lengths by H, masses by M, forces by M g, torques by
+M g H.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import casadi as ca
+
+from solvers.contact_model import cop_half_width, torsion_coefficient
+from solvers.layout import BlockLayout
+from solvers.objective import ObjectiveWeights
+from solvers.robot import UP, Limb, RobotModel
+from solvers.tasks import Task
+
+
+class Constraints:
+    """Collects constraint blocks with bounds."""
+
+    def __init__(self) -> None:
+        self.exprs: list[ca.SX] = []
+        self.lb: list[float] = []
+        self.ub: list[float] = []
+        self.layout = BlockLayout()
+
+    def eq(self, name: str, e: ca.SX) -> None:
+        self._add(name, e, 0.0, 0.0)
+
+    def geq(self, name: str, e: ca.SX, lo: float = 0.0) -> None:
+        self._add(name, e, lo, math.inf)
+
+    def between(self, name: str, e: ca.SX, lo: float, hi: float) -> None:
+        self._add(name, e, lo, hi)
+
+    def _add(self, name: str, e: ca.SX, lo: float, hi: float) -> None:
+        e = ca.vec(e)
+        n = int(e.numel())
+        self.layout.add(name, n)
+        self.exprs.append(e)
+        self.lb += [lo] * n
+        self.ub += [hi] * n
+
+
+@dataclass
+class Sums:
+    """Running sums over the limbs: net contact force and moment, and the objective's three sums."""
+
+    force: ca.SX = field(default_factory=lambda: ca.SX.zeros(3))
+    moment: ca.SX = field(default_factory=lambda: ca.SX.zeros(3))
+    tau: ca.SX = field(default_factory=lambda: ca.SX(0))
+    force_sq: ca.SX = field(default_factory=lambda: ca.SX(0))
+    beta: ca.SX = field(default_factory=lambda: ca.SX(0))
+
+
+def add_limb_terms(
+    G: Constraints,
+    v: Callable[[str], ca.SX],
+    par: Callable[[str], ca.SX],
+    robot: RobotModel,
+    limb: Limb,
+    task: Task,
+    root: ca.SX,
+    x1: ca.SX,
+    x2: ca.SX,
+    *,
+    mu_scale: float,
+    has_torques: bool,
+    torque_limits: bool,
+    sums: Sums,
+) -> None:
+    """One limb's task (eq. 10/11), contact (eq. 14, CoP square, twist bound, eq. 15) and joint-moment
+    (eq. 6/13) constraints; `v` and `par` give the variable and parameter blocks by name."""
+    H, M = robot.height, robot.total_mass
+    n = limb.name
+    mode, ctype = task.limbs[n].mode, task.limbs[n].contact_type
+    L1, L2 = limb.upper.length / H, limb.lower.length / H
+    m1, m2 = limb.upper.mass / M, limb.lower.mass / M
+    u1, u2 = limb.upper.com_ratio, limb.lower.com_ratio
+    grav = -ca.DM(UP)  # normalised gravity acceleration direction; force of gravity on mass fraction m̂ is m̂·grav
+    F = ca.SX.zeros(3)
+    T = ca.SX.zeros(3)
+    if mode != "free":
+        target = par(f"{n}.P") / H
+        G.eq(f"{n}.task", root + L1 * x1 + L2 * x2 - target)  # eq. 10 (linear in the vector model)
+    if mode == "contact":
+        N = ca.reshape(par(f"{n}.N"), 3, 3).T  # rows Nx, Ny, Nz
+        nx, ny, nz = N[0, :].T, N[1, :].T, N[2, :].T
+        F = v(f"{n}.F")
+        fn = ca.dot(F, nz)
+        mu = par(f"{n}.mu") * mu_scale
+        G.geq(
+            f"{n}.friction",
+            ca.vertcat(
+                fn,
+                mu * fn - ca.dot(F, nx),
+                mu * fn + ca.dot(F, nx),
+                mu * fn - ca.dot(F, ny),
+                mu * fn + ca.dot(F, ny),
+            ),
+        )  # eq. 14
+        if ctype == "patch":
+            Tl = v(f"{n}.T")
+            T = Tl[0] * nx + Tl[1] * ny + Tl[2] * nz
+            half = cop_half_width(limb) / H  # CoP square inscribed in the sole at any yaw
+            twist = torsion_coefficient(limb, 1.0) / H * mu  # |T·Nz| <= this · fn
+            G.geq(f"{n}.cop", ca.vertcat(half * fn - Tl[0], half * fn + Tl[0], half * fn - Tl[1], half * fn + Tl[1]))
+            G.geq(f"{n}.torsion", ca.vertcat(twist * fn - Tl[2], twist * fn + Tl[2]))
+        # eq. 15 with a margin: the lower segment leaves the surface at >= min_surface_angle
+        G.geq(f"{n}.in_front", -ca.dot(x2, nz), math.sin(limb.min_surface_angle))
+        sums.force += F
+        sums.moment += ca.cross(target, F) + T
+        sigma = 1.0 if limb.middle_joint_points == "backward" else -1.0
+        sums.beta += sigma * ca.dot(x1 - x2, nx)
+    sums.force_sq += ca.sumsqr(F)
+
+    if has_torques:
+        t1, t2 = v(f"{n}.t1"), v(f"{n}.t2")
+        g1, g2 = m1 * grav, m2 * grav
+        # moment balance of everything distal to each joint (static eq. 6), torques parent → child
+        G.eq(f"{n}.t2", t2 + ca.cross(u2 * L2 * x2, g2) + ca.cross(L2 * x2, F) + T)
+        G.eq(
+            f"{n}.t1",
+            t1 + ca.cross(u1 * L1 * x1, g1) + ca.cross(L1 * x1 + u2 * L2 * x2, g2) + ca.cross(L1 * x1 + L2 * x2, F) + T,
+        )
+        sums.tau += ca.sumsqr(t1) + ca.sumsqr(t2)
+        if torque_limits:
+            lim2 = (limb.torque_limit / (robot.weight * H)) ** 2  # scaled to 1 so the tolerance is relative
+            G.between(f"{n}.torque_limit", ca.vertcat(ca.sumsqr(t1), ca.sumsqr(t2)) / lim2, -math.inf, 1.0)
+
+
+def add_equilibrium(G: Constraints, task: Task, com: ca.SX, sums: Sums) -> None:
+    """Static equilibrium of the whole robot (eq. 12), `com` normalised (masses sum to 1)."""
+    up = ca.DM(UP)
+    G.eq("static.force", sums.force - up)  # eq. 12: Σ F = M g (upward), normalised
+    moment = sums.moment - ca.cross(com, up)
+    contacts = task.contacts()
+    if len(contacts) == 1 and task.limbs[contacts[0]].contact_type == "point":
+        # One point contact: the force rows fix F = M g ẑ, so the vertical moment row reads 0 = 0; a redundant
+        # equality makes the Jacobian rank-deficient and IPOPT's restoration fail. (A patch has a torsional
+        # moment variable, so its row is a genuine constraint, also on a tilted surface.)
+        moment = moment[:2]
+    G.eq("static.moment", moment)
+
+
+def objective(weights: ObjectiveWeights, b: ca.SX, sums: Sums) -> ca.SX:
+    """Eq. 8 (eq. 9 with b = b(q)): Q_tau Σ|t|² + Q_F Σ|F|² + Q_lin (-αᵀb + β Σ σ (x1 - x2)ᵀ Nx)."""
+    return (
+        weights.torque * sums.tau
+        + weights.force * sums.force_sq
+        + weights.linear * (-ca.dot(ca.DM(weights.alpha), b) + weights.beta * sums.beta)
+    )
