@@ -83,7 +83,7 @@ def bench_verify(
     names = task or canonical_task_names()
     for n in names:
         canonical_task(n)  # an unknown name fails here, not after the first tasks' scans
-    from eval.verify.sensitivity import detection_threshold
+    from eval.verify.sensitivity import UnscaledSolutionFails, detection_threshold
 
     rows = []
     typer.echo(f"{'task':16s} {'×(1-δ) fails at':>16s} {'×(1+δ) fails at':>16s}  first failed criteria")
@@ -91,7 +91,10 @@ def bench_verify(
         sol = PostureProblem(coman(), canonical_task(name), variant=variant).solve(seed=seed)  # type: ignore[arg-type]
         if not sol.success:
             fail(f"solver failed on {name}: {sol.status}", code=1)
-        res = detection_threshold(sol)
+        try:
+            res = detection_threshold(sol)
+        except UnscaledSolutionFails as exc:  # a verifier failure (exit 1), not bad input
+            fail(str(exc), code=1)
         rows.append(res.to_dict())
 
         def first(scale: float | None, trials: list = res.trials) -> str:

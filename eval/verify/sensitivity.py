@@ -20,6 +20,19 @@ from solvers.errors import MolEnvError
 from solvers.robot import RobotModel
 from solvers.solution import Solution
 
+
+class UnscaledSolutionFails(MolEnvError):
+    """The solution fails the hold test before any scaling, so it has no detection threshold.
+
+    Attributes:
+        failed: the criteria the unscaled solution fails.
+    """
+
+    def __init__(self, message: str, failed: list[str]) -> None:
+        super().__init__(message)
+        self.failed = failed
+
+
 DEFAULT_DELTAS: tuple[float, ...] = (0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08, 0.09, 0.10, 0.15, 0.20)
 
 
@@ -62,7 +75,7 @@ def detection_threshold(
     """Scan δ in ascending order, per direction, until `verify_solution` fails; see the module docstring.
 
     `verify_kwargs` go to `verify_solution` (duration_s, thresholds, settings, ...). The unscaled solution is
-    checked first: a solution that does not pass raises `MolEnvError` (its threshold is meaningless).
+    checked first: a solution that does not pass raises `UnscaledSolutionFails` (its threshold is meaningless).
     """
     from eval.verify import verify_solution
 
@@ -84,9 +97,10 @@ def detection_threshold(
         return rep.passed
 
     if not run(1.0):
-        raise MolEnvError(
-            f"{solution.task}: the unscaled solution fails the hold test ({trials[0]['failed']}); "
-            "a detection threshold needs a solution that passes"
+        raise UnscaledSolutionFails(
+            f"{solution.task}: the unscaled solution fails the hold test ({', '.join(trials[0]['failed'])}); "
+            "a detection threshold needs a solution that passes",
+            trials[0]["failed"],
         )
     found: dict[int, float | None] = {}
     for sign in (-1, +1):

@@ -21,7 +21,7 @@ from eval.verify import (
     verify_solution,
     write_urdf,
 )
-from eval.verify.sensitivity import detection_threshold, scaled_feedforward
+from eval.verify.sensitivity import UnscaledSolutionFails, detection_threshold, scaled_feedforward
 from solvers import PostureProblem, Solution, Task, canonical_task, canonical_task_names, coman, contact
 from solvers.errors import InvalidSolutionError, MolEnvError
 
@@ -114,8 +114,9 @@ def test_detection_threshold_scans_both_directions(solutions: dict[str, Solution
     assert (res.under, res.over, res.both) == (0.1, 0.1, 0.1)
     assert [t["scale"] for t in res.trials] == [1.0, 0.9, 1.1]
     assert res.to_dict()["trials"][0]["passed"] is True
-    with pytest.raises(MolEnvError, match="unscaled solution fails"):
+    with pytest.raises(UnscaledSolutionFails, match="unscaled solution fails") as info:
         detection_threshold(scaled_feedforward(solutions["quadruped_sym"], 0.5), deltas=(0.1,), duration_s=0.05)
+    assert "open_loop" in info.value.failed
     with pytest.raises(MolEnvError, match="deltas"):
         detection_threshold(solutions["quadruped_sym"], deltas=(1.5,))
 
