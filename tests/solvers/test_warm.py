@@ -53,6 +53,18 @@ def test_solve_leaves_the_problem_unchanged(robot):
     assert again.objective == pytest.approx(before.objective, abs=1e-9) and again.iterations == before.iterations
 
 
+def test_a_warm_solve_leaves_the_problem_unchanged(robot, solutions):
+    """The warm instance is built on first use; afterwards cold solves repeat bit for bit."""
+    problem = PostureProblem(robot, canonical_task("standing"), variant="III")
+    before = problem.solve(seed=3)
+    warm = problem.solve(task=neighbour(canonical_task("standing")), init=solutions[("standing", "III")])
+    assert warm.start == "warm"
+    after = problem.solve(seed=3)
+    assert after.objective == before.objective and after.iterations == before.iterations
+    np.testing.assert_array_equal(after.x, before.x)
+    assert problem.task.name == "standing"
+
+
 def test_multipliers_survive_json_and_primal_only_is_cold(robot, solutions):
     task = canonical_task("stairs_walls")
     problem = PostureProblem(robot, task, variant="II")
