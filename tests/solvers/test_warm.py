@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import solvers.problem as problem_module
+import solvers.ipopt as ipopt_module
 from solvers import MolEnvError, PostureProblem, Solution, Task, canonical_task, canonical_task_names, contact
 from solvers.problem import nlp_layout
 
@@ -53,6 +53,18 @@ def test_solve_leaves_the_problem_unchanged(robot):
     assert again.objective == pytest.approx(before.objective, abs=1e-9) and again.iterations == before.iterations
 
 
+def test_a_warm_solve_leaves_the_problem_unchanged(robot, solutions):
+    """The warm instance is built on first use; afterwards cold solves repeat bit for bit."""
+    problem = PostureProblem(robot, canonical_task("standing"), variant="III")
+    before = problem.solve(seed=3)
+    warm = problem.solve(task=neighbour(canonical_task("standing")), init=solutions[("standing", "III")])
+    assert warm.start == "warm"
+    after = problem.solve(seed=3)
+    assert after.objective == before.objective and after.iterations == before.iterations
+    np.testing.assert_array_equal(after.x, before.x)
+    assert problem.task.name == "standing"
+
+
 def test_multipliers_survive_json_and_primal_only_is_cold(robot, solutions):
     task = canonical_task("stairs_walls")
     problem = PostureProblem(robot, task, variant="II")
@@ -93,7 +105,7 @@ def test_variant_III_init_with_axes_starts_at_stage_I(robot, solutions):
 
 
 def test_failed_warm_start_falls_back_to_cold(robot, solutions, monkeypatch):
-    monkeypatch.setattr(problem_module, "WARM_IPOPT", {**problem_module.WARM_IPOPT, "max_iter": 0})
+    monkeypatch.setattr(ipopt_module, "WARM_IPOPT", {**ipopt_module.WARM_IPOPT, "max_iter": 0})
     task = canonical_task("quadruped_asym")
     problem = PostureProblem(robot, task, variant="II")
     sol = problem.solve(task=neighbour(task), init=solutions[("quadruped_asym", "II")])
