@@ -204,6 +204,21 @@ def test_unexpected_worker_exception_is_reported_with_its_chunk():
         solve_chunk(chunks[0], [])
 
 
+def test_a_dead_worker_is_reported_and_the_run_resumes(reference, tmp_path):
+    import multiprocessing as mp
+
+    def kill_workers(k: int, results: list) -> None:  # after the first chunk: SIGKILL this run's pool workers
+        for child in mp.active_children():
+            os.kill(child.pid, signal.SIGKILL)
+
+    with pytest.raises(WorkerCrashError, match="a worker process died"):
+        solve_many(_jobs(), workers=2, chunk_size=1, out_dir=tmp_path, progress=False, on_chunk=kill_workers)
+    saved = sorted(p.name for p in tmp_path.glob("chunk-*.json"))
+    assert 1 <= len(saved) < 12
+    results = solve_many(_jobs(), backend="serial", chunk_size=1, out_dir=tmp_path, progress=False)
+    assert [_key(r) for r in results] == [_key(r) for r in reference]
+
+
 def test_ray_gives_the_same_results_as_process(reference):
     ray = pytest.importorskip("ray", reason='Ray is optional: pip install "mol_env[ray]"')
     # an existing Ray is used as it is (here a local one; on a cluster, ray.init(address=...) before the call)
