@@ -24,7 +24,8 @@ _WHERE = {
     ],
     "objective": ["ObjectiveWeights"],
     "vector.nlp": ["PostureNLP", "build_posture_nlp"],
-    "problem": ["PostureProblem", "problem_size", "solve_posture"],
+    "problem": ["PostureProblem", "make_problem", "problem_size", "solve_posture"],
+    "joint.problem": ["JointPostureProblem"],
     "robot": ["LIMB_NAMES", "JointRange", "Limb", "RobotModel", "Segment", "Torso", "coman"],
     "solution": ["LimbSolution", "Solution"],
     "tasks": ["LimbTask", "Task", "contact", "reach", "validate_task"],
@@ -36,6 +37,7 @@ __all__ = [
     "InvalidRobotError",
     "InvalidSolutionError",
     "InvalidTaskError",
+    "JointPostureProblem",
     "JointRange",
     "Limb",
     "LimbSolution",
@@ -57,6 +59,7 @@ __all__ = [
     "canonical_task_names",
     "coman",
     "contact",
+    "make_problem",
     "problem_size",
     "reach",
     "solve_posture",
@@ -88,8 +91,9 @@ if TYPE_CHECKING:
         OutputPathError,
         TaskStructureError,
     )
+    from solvers.joint.problem import JointPostureProblem
     from solvers.objective import ObjectiveWeights
-    from solvers.problem import PostureProblem, problem_size, solve_posture
+    from solvers.problem import PostureProblem, make_problem, problem_size, solve_posture
     from solvers.robot import LIMB_NAMES, JointRange, Limb, RobotModel, Segment, Torso, coman
     from solvers.solution import LimbSolution, Solution
     from solvers.tasks import LimbTask, Task, contact, reach, validate_task

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from solvers.assembly import SolveRecord, assemble_solution
+from solvers.assembly import SolveRecord, StaticState, assemble_solution
 from solvers.contact_model import FrictionModel
 from solvers.errors import InvalidTaskError, MolEnvError, TaskStructureError
 from solvers.ipopt import (
@@ -44,7 +44,7 @@ from solvers.ipopt import (
 )
 from solvers.objective import ObjectiveWeights, Variant
 from solvers.robot import RobotModel
-from solvers.solution import Solution
+from solvers.solution import MODELS, Solution
 from solvers.tasks import Task, validate_task
 from solvers.vector.initial import random_initial_guess, vector_from_solution
 from solvers.vector.nlp import PostureNLP, build_posture_nlp, parameter_vector
@@ -55,6 +55,7 @@ __all__ = [
     "RESIDUAL_TOL",
     "WARM_IPOPT",
     "PostureProblem",
+    "make_problem",
     "nlp_layout",
     "problem_size",
     "solve_posture",
@@ -107,7 +108,16 @@ class PostureProblem:
             self.stages.append(self._build(joint_limits=True))
 
     def _build(self, joint_limits: bool) -> IpoptStage[PostureNLP]:
-        nlp = build_posture_nlp(
+        nlp = self._build_nlp(joint_limits)
+        self.n_builds += 1
+        return build_stage(nlp, self.ipopt_options)
+
+    # -- the formulation: what a subclass with another parameterisation (solvers.joint) overrides ---------
+    model = "vector"  # `Solution.model` of this formulation's solutions
+
+    def _build_nlp(self, joint_limits: bool) -> PostureNLP:
+        """The NLP of one stage, with or without joint limits."""
+        return build_posture_nlp(
             self.robot,
             self.task,
             joint_limits=joint_limits,
@@ -115,8 +125,27 @@ class PostureProblem:
             friction=self.friction,
             torque_limits=self.torque_limits,
         )
-        self.n_builds += 1
-        return build_stage(nlp, self.ipopt_options)
+
+    def _random_start(self, nlp: PostureNLP, task: Task, rng: np.random.Generator) -> np.ndarray:
+        """A random start of `nlp` (`solvers.vector.initial`)."""
+        return random_initial_guess(nlp, self.robot, task, rng)
+
+    def _from_solution(self, nlp: PostureNLP, sol: Solution, staged: bool) -> np.ndarray:
+        """The vector of `nlp` holding `sol`'s posture and forces; `staged`: `sol` is the previous stage's result
+        within one variant III solve (its knee/elbow axes, if any, are not the joint-limited stage's)."""
+        return vector_from_solution(nlp, self.robot, sol)
+
+    def _starts_at_limits(self, sol: Solution) -> bool:
+        """Whether a `Solution` init of variant III starts directly at stage I: it has knee/elbow axes."""
+        return all(ls.middle_axis is not None for ls in sol.limbs.values())
+
+    def _layout_matches(self, sol: Solution, nlp: PostureNLP) -> bool:
+        """Whether `sol.x` and its multipliers are a point of `nlp` (same named blocks)."""
+        return sol.nlp_layout is not None and sol.nlp_layout == nlp_layout(nlp)
+
+    def _state(self, nlp: PostureNLP, task: Task, x: np.ndarray) -> StaticState:
+        """The SI statics of the vector `x` of `nlp`."""
+        return vector_state(nlp, self.robot, task, x)
 
     @property
     def nlp(self) -> PostureNLP:
@@ -160,7 +189,7 @@ class PostureProblem:
             stage = self.stages[k]
             if k > k0:
                 prev = self._solution(self.stages[k - 1].nlp, x, result, stage_info, task)
-                x, lam, start = vector_from_solution(stage.nlp, self.robot, prev), None, "cold"
+                x, lam, start = self._from_solution(stage.nlp, prev, staged=True), None, "cold"
             result = run_stage(stage, x, p, lam, start)
             x = result["x"]
             stage_info.append(stage_summary(result, stage.nlp.joint_limits))
@@ -189,15 +218,14 @@ class PostureProblem:
             if multipliers is not None:
                 raise MolEnvError("init_multipliers needs a flat-array init, not a random start")
             nlp = self.stages[0].nlp
-            return 0, random_initial_guess(nlp, self.robot, task, np.random.default_rng(seed)), None, "random"
+            return 0, self._random_start(nlp, task, np.random.default_rng(seed)), None, "random"
         if isinstance(init, Solution):
             if multipliers is not None:
                 raise MolEnvError("init_multipliers is for a flat-array init; a Solution carries its own")
-            has_axes = all(ls.middle_axis is not None for ls in init.limbs.values())
-            k = len(self.stages) - 1 if has_axes else 0
+            k = len(self.stages) - 1 if self._starts_at_limits(init) else 0
             nlp = self.stages[k].nlp
-            same = init.nlp_layout is not None and init.nlp_layout == nlp_layout(nlp)
-            x0 = init.x.copy() if same and init.x is not None else vector_from_solution(nlp, self.robot, init)
+            same = self._layout_matches(init, nlp)
+            x0 = init.x.copy() if same and init.x is not None else self._from_solution(nlp, init, staged=False)
             lam = (
                 {"lam_g": init.lam_g, "lam_x": init.lam_x}
                 if same and init.lam_g is not None and init.lam_x is not None
@@ -233,8 +261,9 @@ class PostureProblem:
             nlp_layout=nlp_layout(nlp),
             result=result,
             stages=stages,
+            model=self.model,
         )
-        return assemble_solution(self.robot, task, vector_state(nlp, self.robot, task, x), record)
+        return assemble_solution(self.robot, task, self._state(nlp, task, x), record)
 
 
 def problem_size(
@@ -255,10 +284,30 @@ def problem_size(
     return out
 
 
+def make_problem(
+    robot: RobotModel, task: Task, variant: Variant = "II", *, model: str = "vector", **kwargs: Any
+) -> PostureProblem:
+    """A posture problem of the formulation `model` ("vector": `PostureProblem`; "joint": the joint-space
+    baseline `solvers.joint.JointPostureProblem`), with `PostureProblem`'s arguments and `solve`."""
+    if model == "vector":
+        return PostureProblem(robot, task, variant, **kwargs)
+    if model == "joint":
+        from solvers.joint.problem import JointPostureProblem  # imports this module: not at the top
+
+        return JointPostureProblem(robot, task, variant, **kwargs)
+    raise MolEnvError(f"model must be one of {list(MODELS)}, got {model!r}")
+
+
 def solve_posture(
-    robot: RobotModel, task: Task, variant: Variant = "III", seed: int | None = 0, **kwargs: Any
+    robot: RobotModel,
+    task: Task,
+    variant: Variant = "III",
+    seed: int | None = 0,
+    *,
+    model: str = "vector",
+    **kwargs: Any,
 ) -> Solution:
-    """One-shot front door: build a `PostureProblem` and solve from a random start."""
+    """One-shot front door: build the problem of `model` (`make_problem`) and solve from a random start."""
     if not isinstance(task, Task):
         raise InvalidTaskError("task must be a solvers.Task; load JSON with Task.from_dict")
-    return PostureProblem(robot, task, variant, **kwargs).solve(seed=seed)
+    return make_problem(robot, task, variant, model=model, **kwargs).solve(seed=seed)
