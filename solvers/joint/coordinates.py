@@ -28,6 +28,7 @@ N_LIMB = 4
 N_Q = N_BASE + N_LIMB * len(LIMB_NAMES)  # 22
 BASE_EULER = "ZXY"  # scipy's intrinsic sequence of R = Rz(ψ)·Rx(φ)·Ry(θ)
 ROOT_EULER = "YXZ"  # scipy's intrinsic sequence of R_torso→limb = Ry(pitch)·Rx(roll)·Rz(yaw)
+JOINT_ORDER = ("root_pitch", "root_roll", "root_yaw", "middle")  # a limb's 4 angles in q (`Limb.ranges` keys)
 
 
 def _rx(a: Any, m: Any) -> Any:

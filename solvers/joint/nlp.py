@@ -16,8 +16,12 @@ is eq. 8 evaluated at b(q) and x(q), with the torque term on the same Cartesian 
 model, so that both models share one optimum. All of these terms are `solvers.statics_terms`, shared with the
 vector model. No unit-norm or frame constraints: q parameterises the posture.
 
-Not built yet: joint limits as simple bounds on q (variants I/III), and the 16 joint-axis torques τ (the
-projections of t1, t2 on the joint axes) as variables of their own.
+Joint limits (variants I/III) are simple bounds on the 16 joint angles of q: the robot's ranges
+(`robot.limbs[n].root_pitch/root_roll/root_yaw/middle`), the same ranges the vector model's variant I encodes as
+half-plane constraints on (sin, cos) pairs. The robot's ranges are narrower than π and the roll range lies in
+(−π/2, π/2) (`solvers.robot.validate_robot`), so both models admit the same set of postures. The base
+orientation stays unbounded. Not built yet: the 16 joint-axis torques τ (the projections of t1, t2 on the joint
+axes) as variables of their own.
 """
 
 from __future__ import annotations
@@ -28,14 +32,19 @@ import casadi as ca
 import numpy as np
 
 from solvers.contact_model import FrictionModel, friction_factor
-from solvers.errors import MolEnvError
-from solvers.joint.coordinates import N_BASE, N_LIMB, N_Q, limb_vectors, torso_rotation
+from solvers.joint.coordinates import JOINT_ORDER, N_BASE, N_LIMB, N_Q, limb_vectors, torso_rotation
 from solvers.layout import BlockLayout
 from solvers.objective import ObjectiveWeights
 from solvers.robot import LIMB_NAMES, RobotModel
 from solvers.statics_terms import Constraints, Sums, add_equilibrium, add_limb_terms, objective
 from solvers.tasks import Task
 from solvers.vector.nlp import PostureNLP
+
+
+def joint_bounds(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) [rad] of q[N_BASE:] (16 angles, `LIMB_NAMES` × `JOINT_ORDER`): the robot's joint ranges."""
+    ranges = [robot.limbs[n].ranges[j] for n in LIMB_NAMES for j in JOINT_ORDER]
+    return np.array([r.lower for r in ranges]), np.array([r.upper for r in ranges])
 
 
 def build_joint_nlp(
@@ -48,8 +57,6 @@ def build_joint_nlp(
     torque_limits: bool = False,
 ) -> PostureNLP:
     """Build the joint-space NLP for the structure of `task` (its numbers become parameters)."""
-    if joint_limits:
-        raise MolEnvError("the joint-space model has variant II only so far (no joint limits)")
     H, M = robot.height, robot.total_mass
     has_torques = weights.torque > 0 or torque_limits
     V, P = BlockLayout(), BlockLayout()
@@ -122,11 +129,15 @@ def build_joint_nlp(
 
     add_equilibrium(G, task, com, sums)
     f = objective(weights, b, sums)
-    # Angles are unbounded (variant II); forces and torques keep the vector model's loose box, b its ±50 H.
+    # Forces and torques keep the vector model's loose box, b its ±50 H; angles are unbounded in variant II and
+    # bounded by the joint ranges in variant I.
     lbx = np.full(V.size, -10.0)
     ubx = np.full(V.size, 10.0)
     lbx[V["q"]], ubx[V["q"]] = -math.inf, math.inf
     lbx[0:3], ubx[0:3] = -50.0, 50.0
+    if joint_limits:
+        lo, hi = joint_bounds(robot)
+        lbx[N_BASE:N_Q], ubx[N_BASE:N_Q] = lo, hi
     return PostureNLP(
         w=w,
         p=p,

@@ -1,90 +1,103 @@
-"""`JointPostureProblem`: the joint-space baseline with `PostureProblem`'s API (variant II so far).
+"""`JointPostureProblem`: the joint-space baseline with `PostureProblem`'s API, variants I, II and III.
 
-    problem = JointPostureProblem(coman(), canonical_task("standing"), variant="II")
+    problem = JointPostureProblem(coman(), canonical_task("standing"), variant="III")
     sol = problem.solve(seed=0)        # sol.model == "joint"; same Solution JSON as the vector model
 
-Same IPOPT runner and options (`solvers.ipopt`), parameters, contact model and `Solution` assembly as the
-vector model; the NLP is `solvers.joint.nlp`, random starts `solvers.joint.initial`.
+It is `PostureProblem` with the formulation swapped: the same stages (variant III = II, then I from II's
+posture), IPOPT runner and options (`solvers.ipopt`), parameters, contact model, starts ("random", a `Solution`
+of either model, a flat vector; warm with multipliers) and `Solution` assembly. Only the NLP (`solvers.joint.nlp`),
+the random starts and the solution → vector map (`solvers.joint.initial`) and the vector → statics map
+(`solvers.joint.state`) are the joint model's.
+
+Stage II → stage I of variant III: stage I starts from stage II's posture with the knee/elbow axes
+reconstructed as for the vector model (`solvers.kinematics.middle_axis`), its angles put into the ranges
+(`solvers.joint.initial.into_bounds`), the forces and torques of stage II, and IPOPT's default barrier start.
+
+Both stages have the same variables and constraints (only the bounds of q differ), so a flat-array init starts
+at the first stage; a `Solution` init of variant I/III starts variant III at stage I.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import replace
 
 import numpy as np
 
-from solvers.assembly import SolveRecord, assemble_solution
+from solvers.assembly import StaticState
 from solvers.contact_model import FrictionModel
-from solvers.errors import MolEnvError, TaskStructureError
-from solvers.ipopt import DEFAULT_IPOPT, IpoptStage, build_stage, nlp_layout, run_stage, stage_summary
-from solvers.joint.initial import random_joint_guess
+from solvers.joint.initial import joint_vector_from_solution, random_joint_guess
 from solvers.joint.nlp import build_joint_nlp
 from solvers.joint.state import joint_state
-from solvers.objective import ObjectiveWeights, Variant
+from solvers.objective import ObjectiveWeights
+from solvers.problem import PostureProblem
 from solvers.robot import RobotModel
 from solvers.solution import Solution
-from solvers.tasks import Task, validate_task
-from solvers.vector.nlp import PostureNLP, parameter_vector
+from solvers.tasks import Task
+from solvers.vector.nlp import PostureNLP
 
 
-class JointPostureProblem:
+class JointPostureProblem(PostureProblem):
     """A joint-space posture NLP for one (robot, task structure, variant, weights, friction model).
 
-    Arguments as `solvers.PostureProblem`; only variant "II" is built so far (`MolEnvError` otherwise).
+    Arguments as `solvers.PostureProblem` (variant "I", "II" or "III"); `solve` and `posture_solution` as
+    there, with solutions of `model` "joint".
     """
 
-    def __init__(
-        self,
-        robot: RobotModel,
-        task: Task,
-        variant: Variant = "II",
-        weights: ObjectiveWeights | None = None,
-        friction: FrictionModel = "inscribed",
-        torque_limits: bool = False,
-        ipopt_options: dict[str, Any] | None = None,
-    ) -> None:
-        if variant != "II":
-            raise MolEnvError(f"the joint-space model has variant 'II' only so far, got {variant!r}")
-        if friction not in ("inscribed", "paper"):
-            raise MolEnvError(f"friction must be 'inscribed' or 'paper', got {friction!r}")
-        validate_task(task, robot)
-        self.robot, self.task, self.variant = robot, task, variant
-        self.weights = weights or ObjectiveWeights()
-        self.friction: FrictionModel = friction
-        self.ipopt_options = {**DEFAULT_IPOPT, **(ipopt_options or {})}
-        nlp = build_joint_nlp(robot, task, weights=self.weights, friction=friction, torque_limits=torque_limits)
-        self.stages: list[IpoptStage[PostureNLP]] = [build_stage(nlp, self.ipopt_options)]
+    model = "joint"
 
-    @property
-    def nlp(self) -> PostureNLP:
-        return self.stages[-1].nlp
-
-    def solve(self, task: Task | None = None, init: str | np.ndarray = "random", seed: int | None = None) -> Solution:
-        """Solve for `task` (default: the task the problem was built with; same structure) from a random start
-        (`solvers.joint.initial`) or a flat normalised vector of this NLP. A failure is a status."""
-        if task is None:
-            task = self.task
-        elif task.structure != self.task.structure:
-            raise TaskStructureError(f"task {task.name!r} has another structure than {self.task.name!r}")
-        validate_task(task, self.robot)
-        stage = self.stages[0]
-        if isinstance(init, str):
-            if init != "random":
-                raise MolEnvError(f"init must be 'random' or a flat array, got {init!r}")
-            x0, start = random_joint_guess(stage.nlp, self.robot, task, np.random.default_rng(seed)), "random"
-        else:
-            x0, start = np.asarray(init, dtype=float).reshape(-1), "cold"
-            if x0.size != stage.nlp.n_variables or not np.all(np.isfinite(x0)):
-                raise MolEnvError(f"an initial vector must hold {stage.nlp.n_variables} finite numbers")
-        result = run_stage(stage, x0, parameter_vector(stage.nlp, task), None, start)
-        record = SolveRecord(
-            variant=self.variant,
-            friction=self.friction,
+    def _build_nlp(self, joint_limits: bool) -> PostureNLP:
+        return build_joint_nlp(
+            self.robot,
+            self.task,
+            joint_limits=joint_limits,
             weights=self.weights,
-            x=result["x"],
-            nlp_layout=nlp_layout(stage.nlp),
-            result=result,
-            stages=[stage_summary(result, joint_limits=False)],
-            model="joint",
+            friction=self.friction,
+            torque_limits=self.torque_limits,
         )
-        return assemble_solution(self.robot, task, joint_state(stage.nlp, self.robot, task, result["x"]), record)
+
+    def _random_start(self, nlp: PostureNLP, task: Task, rng: np.random.Generator) -> np.ndarray:
+        return random_joint_guess(nlp, self.robot, task, rng)
+
+    def _from_solution(self, nlp: PostureNLP, sol: Solution, staged: bool) -> np.ndarray:
+        return joint_vector_from_solution(nlp, self.robot, sol, keep_axes=not staged and _limited(sol))
+
+    def _starts_at_limits(self, sol: Solution) -> bool:
+        # a joint-space variant-II solution has axes too, but they are not those of a joint-limited solve
+        return super()._starts_at_limits(sol) and _limited(sol)
+
+    def _layout_matches(self, sol: Solution, nlp: PostureNLP) -> bool:
+        # both stages have one layout; a point of the unbounded stage is not one of the bounded stage
+        return super()._layout_matches(sol, nlp) and _limited(sol) == nlp.joint_limits
+
+    def _state(self, nlp: PostureNLP, task: Task, x: np.ndarray) -> StaticState:
+        return joint_state(nlp, self.robot, task, x)
+
+    def problem_size(self) -> dict[str, dict[str, int]]:
+        """N (variables) and M (constraints) of the joint-space NLP per variant, with and without torques."""
+        return joint_problem_size(self.robot, self.task, self.weights, self.friction)
+
+
+def _limited(sol: Solution) -> bool:
+    """Whether `sol` comes from a joint-limited stage (variant I, or stage I of variant III)."""
+    if sol.stages:
+        return bool(sol.stages[-1].get("joint_limits"))
+    return sol.variant != "II"
+
+
+def joint_problem_size(
+    robot: RobotModel, task: Task, weights: ObjectiveWeights | None = None, friction: FrictionModel = "inscribed"
+) -> dict[str, dict[str, int]]:
+    """N and M of the joint-space NLP for `task`'s structure, labelled as `solvers.problem.problem_size`.
+    Joint limits are bounds, so variants I and II have the same N and M."""
+    weights = weights or ObjectiveWeights()
+    no_tau = replace(weights, torque=0.0, force=max(weights.force, 1.0))
+    out = {}
+    for label, jl, w in (
+        ("I", True, weights),
+        ("II", False, weights),
+        ("I w/o torques", True, no_tau),
+        ("II w/o torques", False, no_tau),
+    ):
+        nlp = build_joint_nlp(robot, task, joint_limits=jl, weights=w, friction=friction)
+        out[label] = {"N": nlp.n_variables, "M": nlp.n_constraints}
+    return out
