@@ -62,6 +62,7 @@ def summary(name: str, variant: str, sols: dict[str, list[Solution]], tol: float
             "best": best[m],
             "at_best": sum(abs(s.objective - overall) <= tol for s in ok) / len(sols[m]),
             "objectives": sorted({round(s.objective, 5) for s in ok}),
+            "trial_objectives": [s.objective if s.success else None for s in sols[m]],
             "iterations_median": float(np.median(its)) if ok else math.nan,
             "iterations_p90": float(np.percentile(its, 90)) if ok else math.nan,
             "time_ms_median": float(np.median(ts)) if ok else math.nan,
@@ -94,9 +95,11 @@ def table(result: dict[str, Any]) -> str:
     for variant in sorted({r["variant"] for r in result["rows"]}):
         rows = [r for r in result["rows"] if r["variant"] == variant]
         med = np.median([r["time_ratio_median"] for r in rows])
+        p90 = np.median([r["time_ratio_p90"] for r in rows])
         its = np.median([r["iter_ratio_median"] for r in rows])
         lines.append(
-            f"\nvariant {variant}: median over tasks of the time ratio {med:.2f}, of the iteration ratio {its:.2f}"
+            f"\nvariant {variant}, median over the tasks of the ratios joint / vector: median time {med:.2f}, "
+            f"p90 time {p90:.2f}, median iterations {its:.2f}"
         )
     return "\n".join(lines)
 

@@ -16,7 +16,10 @@ Starts (`Solution.start`, and "start" in each entry of `Solution.stages`):
 
 A solve changes nothing in the problem object: one built problem serves many tasks of its structure.
 
-The NLP is the vector model's (`solvers.vector`); the IPOPT runner (`DEFAULT_IPOPT`, `WARM_IPOPT`,
+The formulation (NLP, random starts, solution → solver vector, solver vector → statics, `model`) sits behind a few
+methods (`_build_nlp`, `_random_start`, `_from_solution`, `_state`, ...) that the joint-space baseline
+`solvers.joint.JointPostureProblem` overrides; `make_problem(..., model="vector" | "joint")` picks one by name.
+Here the NLP is the vector model's (`solvers.vector`); the IPOPT runner (`DEFAULT_IPOPT`, `WARM_IPOPT`,
 `RESIDUAL_TOL`, re-exported here) is `solvers.ipopt`, and the `Solution` assembly `solvers.assembly`.
 """
 
