@@ -139,8 +139,9 @@ class PostureProblem:
         return vector_from_solution(nlp, self.robot, sol)
 
     def _starts_at_limits(self, sol: Solution) -> bool:
-        """Whether a `Solution` init of variant III starts directly at stage I: it has knee/elbow axes."""
-        return all(ls.middle_axis is not None for ls in sol.limbs.values())
+        """Whether a `Solution` init of variant III starts directly at stage I: it has knee/elbow axes from a
+        joint-limited stage (a joint-space variant-II solution has axes too, outside the ranges)."""
+        return all(ls.middle_axis is not None for ls in sol.limbs.values()) and from_joint_limits(sol)
 
     def _layout_matches(self, sol: Solution, nlp: PostureNLP) -> bool:
         """Whether `sol.x` and its multipliers are a point of `nlp` (same named blocks)."""
@@ -267,6 +268,14 @@ class PostureProblem:
             model=self.model,
         )
         return assemble_solution(self.robot, task, self._state(nlp, task, x), record)
+
+
+def from_joint_limits(sol: Solution) -> bool:
+    """Whether `sol` comes from a joint-limited stage (variant I, or stage I of variant III); without stages (an
+    unsolved posture), whether its variant has joint limits."""
+    if sol.stages:
+        return bool(sol.stages[-1].get("joint_limits"))
+    return sol.variant != "II"
 
 
 def problem_size(

@@ -29,7 +29,7 @@ from solvers.joint.initial import joint_vector_from_solution, random_joint_guess
 from solvers.joint.nlp import build_joint_nlp
 from solvers.joint.state import joint_state
 from solvers.objective import ObjectiveWeights
-from solvers.problem import PostureProblem
+from solvers.problem import PostureProblem, from_joint_limits
 from solvers.robot import RobotModel
 from solvers.solution import Solution
 from solvers.tasks import Task
@@ -59,15 +59,11 @@ class JointPostureProblem(PostureProblem):
         return random_joint_guess(nlp, self.robot, task, rng)
 
     def _from_solution(self, nlp: PostureNLP, sol: Solution, staged: bool) -> np.ndarray:
-        return joint_vector_from_solution(nlp, self.robot, sol, keep_axes=not staged and _limited(sol))
-
-    def _starts_at_limits(self, sol: Solution) -> bool:
-        # a joint-space variant-II solution has axes too, but they are not those of a joint-limited solve
-        return super()._starts_at_limits(sol) and _limited(sol)
+        return joint_vector_from_solution(nlp, self.robot, sol, keep_axes=not staged and from_joint_limits(sol))
 
     def _layout_matches(self, sol: Solution, nlp: PostureNLP) -> bool:
         # both stages have one layout; a point of the unbounded stage is not one of the bounded stage
-        return super()._layout_matches(sol, nlp) and _limited(sol) == nlp.joint_limits
+        return super()._layout_matches(sol, nlp) and from_joint_limits(sol) == nlp.joint_limits
 
     def _state(self, nlp: PostureNLP, task: Task, x: np.ndarray) -> StaticState:
         return joint_state(nlp, self.robot, task, x)
@@ -75,13 +71,6 @@ class JointPostureProblem(PostureProblem):
     def problem_size(self) -> dict[str, dict[str, int]]:
         """N (variables) and M (constraints) of the joint-space NLP per variant, with and without torques."""
         return joint_problem_size(self.robot, self.task, self.weights, self.friction)
-
-
-def _limited(sol: Solution) -> bool:
-    """Whether `sol` comes from a joint-limited stage (variant I, or stage I of variant III)."""
-    if sol.stages:
-        return bool(sol.stages[-1].get("joint_limits"))
-    return sol.variant != "II"
 
 
 def joint_problem_size(

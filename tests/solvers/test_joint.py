@@ -175,6 +175,8 @@ def test_variant_iii_resolves_warm_from_its_solution_at_stage_i(robot):
     ii = JointPostureProblem(robot, canonical_task("quadruped_asym"), variant="II").solve(seed=0)
     from_ii = problem.solve(init=ii)  # a variant-II solution has axes, but starts variant III at stage II
     assert [s["joint_limits"] for s in from_ii.stages] == [False, True] and from_ii.success
+    vector = PostureProblem(robot, canonical_task("quadruped_asym"), variant="III").solve(init=ii)
+    assert [s["joint_limits"] for s in vector.stages] == [False, True] and vector.success
 
 
 def test_make_problem_switches_models_by_name(robot):
