@@ -1,6 +1,7 @@
 """The joint-space model against the vector model, in one process, on the six canonical tasks (not the study).
 
     python -m eval.compare_models --trials 30 --variants II III --json out/compare_models.json
+    python -m eval.compare_models --trials 30 --no-torques     # Q_tau = 0, Q_F = 1
 
 Trial k solves random start k (seed k) of each model's own start distribution, alternating which model goes
 first, so that the load of a shared machine hits both alike. Same robot, tasks, weights, IPOPT options and
@@ -23,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from solvers import canonical_task, canonical_task_names, coman, make_problem
+from solvers import ObjectiveWeights, canonical_task, canonical_task_names, coman, make_problem
 from solvers.solution import Solution
 
 MODELS = ("vector", "joint")
@@ -34,13 +35,15 @@ def ipopt_time_s(sol: Solution) -> float:
     return float(sum(s.get("ipopt_time_s", math.nan) for s in sol.stages))
 
 
-def run(trials: int, variants: list[str], tasks: list[str], tol: float) -> dict[str, Any]:
+def run(trials: int, variants: list[str], tasks: list[str], tol: float, no_torques: bool = False) -> dict[str, Any]:
+    """Both models on `tasks` × `variants`, `trials` random starts each; `no_torques`: Q_tau = 0, Q_F = 1."""
     robot = coman()
-    out: dict[str, Any] = {"trials": trials, "tol": tol, "rows": []}
+    weights = ObjectiveWeights(torque=0.0, force=1.0) if no_torques else ObjectiveWeights()
+    out: dict[str, Any] = {"trials": trials, "tol": tol, "weights": weights.to_dict(), "rows": []}
     for variant in variants:
         for name in tasks:
             task = canonical_task(name)
-            problems = {m: make_problem(robot, task, variant, model=m) for m in MODELS}
+            problems = {m: make_problem(robot, task, variant, model=m, weights=weights) for m in MODELS}
             sols: dict[str, list[Solution]] = {m: [] for m in MODELS}
             for k in range(trials):
                 for m in MODELS if k % 2 == 0 else MODELS[::-1]:
@@ -110,9 +113,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--variants", nargs="+", default=["II", "III"], choices=["I", "II", "III"])
     ap.add_argument("--tasks", nargs="+", default=list(canonical_task_names()))
     ap.add_argument("--tol", type=float, default=1e-5, help="objective tolerance of 'at best' (normalised)")
+    ap.add_argument("--no-torques", action="store_true", help="Q_tau = 0, Q_F = 1 (the paper's 'w/o torques')")
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args(argv)
-    result = run(args.trials, args.variants, args.tasks, args.tol)
+    result = run(args.trials, args.variants, args.tasks, args.tol, args.no_torques)
     print(table(result))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
