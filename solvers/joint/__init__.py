@@ -2,7 +2,8 @@
 contact model, IPOPT runner and `Solution` JSON as the vector model (`solvers.vector`).
 
 * `solvers.joint.coordinates`: q ∈ R^22 and its forward kinematics (base orientation parameterisation);
-* `solvers.joint.nlp`: the NLP (`build_joint_nlp`);
-* `solvers.joint.initial`: random starts matched to the vector model's;
-* `solvers.joint.state`: a solver vector → SI statics; `solvers.joint.problem`: `JointPostureProblem`.
+* `solvers.joint.nlp`: the NLP (`build_joint_nlp`), joint limits as bounds on q (variants I/III);
+* `solvers.joint.initial`: random starts matched to the vector model's, a solution → q, starts put into the ranges;
+* `solvers.joint.state`: a solver vector → SI statics;
+* `solvers.joint.problem`: `JointPostureProblem` (variants I, II, III; `solvers.make_problem(..., model="joint")`).
 """
