@@ -35,6 +35,8 @@ class SolveJob:
         torque_limits: bound the joint torques by the robot's limits.
         ipopt_options: overrides of `solvers.problem.DEFAULT_IPOPT` (e.g. {"max_iter": 50}).
         robot: the robot model's name; only "coman" exists.
+        model: the formulation, "vector" (`PostureProblem`) or "joint" (the joint-space baseline); an `init`
+            is for the vector model only.
     """
 
     id: str | int
@@ -47,6 +49,7 @@ class SolveJob:
     torque_limits: bool = False
     ipopt_options: dict[str, Any] | None = None
     robot: str = "coman"
+    model: str = "vector"
 
     @classmethod
     def make(cls, id: str | int, task: Any, variant: str = "II", seed: int | None = None, **kwargs: Any) -> SolveJob:
@@ -80,6 +83,7 @@ class SolveJob:
 
         structure = (task or Task.from_dict(self.task)).structure
         parts = [
+            self.model,
             self.robot,
             structure,
             self.variant,
@@ -109,14 +113,16 @@ _PROBLEMS: dict[str, Any] = {}  # problem_key -> PostureProblem, one cache per w
 
 
 def _problem(job: SolveJob, task: Any) -> Any:
-    from solvers import PostureProblem, coman
+    from solvers import coman
+    from solvers.problem import make_problem
 
     key = job.problem_key(task)
     if key not in _PROBLEMS:
-        _PROBLEMS[key] = PostureProblem(
+        _PROBLEMS[key] = make_problem(
             coman(),
             task,
             job.variant,  # type: ignore[arg-type]
+            model=job.model,
             weights=None if job.weights is None else _weights(job.weights),
             friction=job.friction,  # type: ignore[arg-type]
             torque_limits=job.torque_limits,
@@ -249,6 +255,10 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
             raise bad(f"robot must be 'coman', got {job.robot!r}")
         if job.variant not in ("I", "II", "III"):
             raise bad(f"variant must be 'I', 'II' or 'III', got {job.variant!r}")
+        if job.model not in ("vector", "joint"):
+            raise bad(f"model must be 'vector' or 'joint', got {job.model!r}")
+        if job.model != "vector" and job.init is not None:
+            raise bad("an init vector is for the vector model only; give the joint model a seed")
         if job.friction not in ("inscribed", "paper"):
             raise bad(f"friction must be 'inscribed' or 'paper', got {job.friction!r}")
         task = tasks.get(id(job.task))

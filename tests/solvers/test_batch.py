@@ -231,3 +231,18 @@ def test_ray_gives_the_same_results_as_process(reference):
         ray.shutdown()
     assert [_key(r) for r in two] == [_key(r) for r in reference]
     assert [_key(r) for r in cluster] == [_key(r) for r in reference]
+
+
+def test_joint_model_jobs() -> None:
+    """A job names its formulation; the joint model solves the same task to the same best objective."""
+    task = canonical_task("quadruped_sym")
+    jobs = [SolveJob.make(f"{m}/{s}", task, "II", s, model=m) for m in ("vector", "joint") for s in (0, 1)]
+    results = {r["id"]: r for r in solve_many(jobs, backend="serial", chunk_size=2, progress=False, keep=["solution"])}
+    assert all(r["success"] for r in results.values())
+    assert Solution.from_dict(results["joint/0"]["solution"]).model == "joint"
+    best = {m: min(results[f"{m}/{s}"]["objective"] for s in (0, 1)) for m in ("vector", "joint")}
+    assert best["joint"] == pytest.approx(best["vector"], abs=1e-5)
+    with pytest.raises(InvalidJobError, match="model"):
+        solve_many([SolveJob.make("x", task, "II", 0, model="quaternion")], backend="serial", progress=False)
+    with pytest.raises(InvalidJobError, match="vector model only"):
+        solve_many([SolveJob.make("y", task, "II", init=[0.0] * 78, model="joint")], backend="serial", progress=False)
