@@ -18,7 +18,7 @@ import casadi as ca
 from solvers.contact_model import cop_half_width, torsion_coefficient
 from solvers.layout import BlockLayout
 from solvers.objective import ObjectiveWeights
-from solvers.robot import UP, Limb, RobotModel
+from solvers.robot import LIMB_NAMES, UP, Limb, RobotModel
 from solvers.tasks import Task
 
 
@@ -58,6 +58,20 @@ class Sums:
     tau: ca.SX = field(default_factory=lambda: ca.SX(0))
     force_sq: ca.SX = field(default_factory=lambda: ca.SX(0))
     beta: ca.SX = field(default_factory=lambda: ca.SX(0))
+
+
+def task_parameters(task: Task) -> BlockLayout:
+    """The parameter blocks of a task structure, shared by every formulation: per placed limb its target
+    `<limb>.P` (3), per contact its surface frame `<limb>.N` (9, rows Nx, Ny, Nz) and μ `<limb>.mu` (1)."""
+    P = BlockLayout()
+    for n in LIMB_NAMES:
+        lt = task.limbs[n]
+        if lt.mode != "free":
+            P.add(f"{n}.P", 3)
+        if lt.mode == "contact":
+            P.add(f"{n}.N", 9)
+            P.add(f"{n}.mu", 1)
+    return P
 
 
 def add_limb_terms(

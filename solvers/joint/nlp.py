@@ -36,7 +36,7 @@ from solvers.joint.coordinates import JOINT_ORDER, N_BASE, N_LIMB, N_Q, limb_vec
 from solvers.layout import BlockLayout
 from solvers.objective import ObjectiveWeights
 from solvers.robot import LIMB_NAMES, RobotModel
-from solvers.statics_terms import Constraints, Sums, add_equilibrium, add_limb_terms, objective
+from solvers.statics_terms import Constraints, Sums, add_equilibrium, add_limb_terms, objective, task_parameters
 from solvers.tasks import Task
 from solvers.vector.nlp import PostureNLP
 
@@ -59,7 +59,7 @@ def build_joint_nlp(
     """Build the joint-space NLP for the structure of `task` (its numbers become parameters)."""
     H, M = robot.height, robot.total_mass
     has_torques = weights.torque > 0 or torque_limits
-    V, P = BlockLayout(), BlockLayout()
+    V = BlockLayout()
     limbs = [robot.limbs[n] for n in LIMB_NAMES]
     modes = {n: task.limbs[n].mode for n in LIMB_NAMES}
     ctype = {n: task.limbs[n].contact_type for n in LIMB_NAMES}
@@ -74,13 +74,7 @@ def build_joint_nlp(
         if has_torques:
             V.add(f"{n}.t1", 3)
             V.add(f"{n}.t2", 3)
-    for limb in limbs:
-        n = limb.name
-        if modes[n] != "free":
-            P.add(f"{n}.P", 3)
-        if modes[n] == "contact":
-            P.add(f"{n}.N", 9)
-            P.add(f"{n}.mu", 1)
+    P = task_parameters(task)
 
     w = ca.SX.sym("w", V.size)
     p = ca.SX.sym("p", P.size)

@@ -30,7 +30,7 @@ from solvers.contact_model import FrictionModel, friction_factor
 from solvers.layout import BlockLayout
 from solvers.objective import ObjectiveWeights
 from solvers.robot import LIMB_NAMES, RobotModel
-from solvers.statics_terms import Constraints, Sums, add_equilibrium, add_limb_terms, objective
+from solvers.statics_terms import Constraints, Sums, add_equilibrium, add_limb_terms, objective, task_parameters
 from solvers.tasks import Task
 
 UNIT_BLOCKS = ("e1", "e2", "e3", "x1", "x2", "y1", "z1")  # unit-vector blocks, no variable bounds
@@ -82,7 +82,7 @@ def build_posture_nlp(
     """Build the paper's vector-based NLP for the structure of `task` (its numbers become parameters)."""
     H, M = robot.height, robot.total_mass
     has_torques = weights.torque > 0 or torque_limits
-    V, P = BlockLayout(), BlockLayout()
+    V = BlockLayout()
     limbs = [robot.limbs[n] for n in LIMB_NAMES]
     modes = {n: task.limbs[n].mode for n in LIMB_NAMES}
     ctype = {n: task.limbs[n].contact_type for n in LIMB_NAMES}
@@ -103,13 +103,7 @@ def build_posture_nlp(
         if joint_limits:
             V.add(f"{n}.y1", 3)
             V.add(f"{n}.z1", 3)
-    for limb in limbs:
-        n = limb.name
-        if modes[n] != "free":
-            P.add(f"{n}.P", 3)
-        if modes[n] == "contact":
-            P.add(f"{n}.N", 9)
-            P.add(f"{n}.mu", 1)
+    P = task_parameters(task)
 
     w = ca.SX.sym("w", V.size)
     p = ca.SX.sym("p", P.size)
