@@ -25,7 +25,7 @@ Here the NLP is the vector model's (`solvers.vector`); the IPOPT runner (`DEFAUL
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import replace
 from typing import Any
 
@@ -279,9 +279,14 @@ def from_joint_limits(sol: Solution) -> bool:
 
 
 def problem_size(
-    robot: RobotModel, task: Task, weights: ObjectiveWeights | None = None, friction: FrictionModel = "inscribed"
+    robot: RobotModel,
+    task: Task,
+    weights: ObjectiveWeights | None = None,
+    friction: FrictionModel = "inscribed",
+    build: Callable[..., Any] = build_posture_nlp,
 ) -> dict[str, dict[str, int]]:
-    """N and M per variant, with and without torque variables (paper Table I), for `task`'s structure."""
+    """N and M per variant, with and without torque variables (paper Table I), for `task`'s structure; `build`
+    is the formulation's NLP builder (default the vector model's)."""
     weights = weights or ObjectiveWeights()
     no_tau = replace(weights, torque=0.0, force=max(weights.force, 1.0))
     out = {}
@@ -291,7 +296,7 @@ def problem_size(
         ("I w/o torques", True, no_tau),
         ("II w/o torques", False, no_tau),
     ):
-        nlp = build_posture_nlp(robot, task, joint_limits=jl, weights=w, friction=friction)
+        nlp = build(robot, task, joint_limits=jl, weights=w, friction=friction)
         out[label] = {"N": nlp.n_variables, "M": nlp.n_constraints}
     return out
 

@@ -19,8 +19,6 @@ at the first stage; a `Solution` init of variant I/III starts variant III at sta
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 
 from solvers.assembly import StaticState
@@ -29,7 +27,7 @@ from solvers.joint.initial import joint_vector_from_solution, random_joint_guess
 from solvers.joint.nlp import build_joint_nlp
 from solvers.joint.state import joint_state
 from solvers.objective import ObjectiveWeights
-from solvers.problem import PostureProblem, from_joint_limits
+from solvers.problem import PostureProblem, from_joint_limits, problem_size
 from solvers.robot import RobotModel
 from solvers.solution import Solution
 from solvers.tasks import Task
@@ -78,15 +76,4 @@ def joint_problem_size(
 ) -> dict[str, dict[str, int]]:
     """N and M of the joint-space NLP for `task`'s structure, labelled as `solvers.problem.problem_size`.
     Joint limits are bounds, so variants I and II have the same N and M."""
-    weights = weights or ObjectiveWeights()
-    no_tau = replace(weights, torque=0.0, force=max(weights.force, 1.0))
-    out = {}
-    for label, jl, w in (
-        ("I", True, weights),
-        ("II", False, weights),
-        ("I w/o torques", True, no_tau),
-        ("II w/o torques", False, no_tau),
-    ):
-        nlp = build_joint_nlp(robot, task, joint_limits=jl, weights=w, friction=friction)
-        out[label] = {"N": nlp.n_variables, "M": nlp.n_constraints}
-    return out
+    return problem_size(robot, task, weights, friction, build=build_joint_nlp)
