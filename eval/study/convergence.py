@@ -39,16 +39,17 @@ STUDY_SCHEMA = "mol_env.study_convergence/1"
 def convergence_jobs(
     tasks: Sequence[str], models: Sequence[str], variants: Sequence[str], trials: int, seed0: int = 0
 ) -> list[SolveJob]:
-    """One random-start job per task, model, variant and seed; ids "model/variant/task/seed"."""
+    """One random-start job per task, model, variant and seed; ids "model/variant/task/seed" (interleaved)."""
     if trials < 1:
         raise MolEnvError(f"trials must be >= 1, got {trials}")
     dicts = {name: canonical_task(name).to_dict() for name in tasks}
+    # models and variants alternate job by job, so that a drift in the machine's load hits them alike
     return [
         SolveJob.make(f"{m}/{v}/{t}/{s}", dicts[t], v, s, model=m)
-        for m in models
-        for v in variants
         for t in tasks
         for s in range(seed0, seed0 + trials)
+        for v in variants
+        for m in models
     ]
 
 
