@@ -60,6 +60,20 @@ class Sums:
     beta: ca.SX = field(default_factory=lambda: ca.SX(0))
 
 
+def add_wrench_variables(V: BlockLayout, task: Task, limb: str, has_torques: bool) -> None:
+    """Append one limb's wrench blocks, shared by every formulation: its contact force `<limb>.F` (3, contacts),
+    contact torque `<limb>.T` (3, patches) and Cartesian joint moments `<limb>.t1`, `<limb>.t2` (3 each, when
+    torques are variables)."""
+    lt = task.limbs[limb]
+    if lt.mode == "contact":
+        V.add(f"{limb}.F", 3)
+        if lt.contact_type == "patch":
+            V.add(f"{limb}.T", 3)
+    if has_torques:
+        V.add(f"{limb}.t1", 3)
+        V.add(f"{limb}.t2", 3)
+
+
 def task_parameters(task: Task) -> BlockLayout:
     """The parameter blocks of a task structure, shared by every formulation: per placed limb its target
     `<limb>.P` (3), per contact its surface frame `<limb>.N` (9, rows Nx, Ny, Nz) and μ `<limb>.mu` (1)."""

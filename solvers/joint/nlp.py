@@ -36,7 +36,15 @@ from solvers.joint.coordinates import JOINT_ORDER, N_BASE, N_LIMB, N_Q, limb_vec
 from solvers.layout import BlockLayout
 from solvers.objective import ObjectiveWeights
 from solvers.robot import LIMB_NAMES, RobotModel
-from solvers.statics_terms import Constraints, Sums, add_equilibrium, add_limb_terms, objective, task_parameters
+from solvers.statics_terms import (
+    Constraints,
+    Sums,
+    add_equilibrium,
+    add_limb_terms,
+    add_wrench_variables,
+    objective,
+    task_parameters,
+)
 from solvers.tasks import Task
 from solvers.vector.nlp import PostureNLP
 
@@ -61,19 +69,11 @@ def build_joint_nlp(
     has_torques = weights.torque > 0 or torque_limits
     V = BlockLayout()
     limbs = [robot.limbs[n] for n in LIMB_NAMES]
-    modes = {n: task.limbs[n].mode for n in LIMB_NAMES}
-    ctype = {n: task.limbs[n].contact_type for n in LIMB_NAMES}
 
     V.add("q", N_Q)
     for limb in limbs:
         n = limb.name
-        if modes[n] == "contact":
-            V.add(f"{n}.F", 3)
-            if ctype[n] == "patch":
-                V.add(f"{n}.T", 3)
-        if has_torques:
-            V.add(f"{n}.t1", 3)
-            V.add(f"{n}.t2", 3)
+        add_wrench_variables(V, task, n, has_torques)
     P = task_parameters(task)
 
     w = ca.SX.sym("w", V.size)

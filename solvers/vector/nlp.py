@@ -30,7 +30,15 @@ from solvers.contact_model import FrictionModel, friction_factor
 from solvers.layout import BlockLayout
 from solvers.objective import ObjectiveWeights
 from solvers.robot import LIMB_NAMES, RobotModel
-from solvers.statics_terms import Constraints, Sums, add_equilibrium, add_limb_terms, objective, task_parameters
+from solvers.statics_terms import (
+    Constraints,
+    Sums,
+    add_equilibrium,
+    add_limb_terms,
+    add_wrench_variables,
+    objective,
+    task_parameters,
+)
 from solvers.tasks import Task
 
 UNIT_BLOCKS = ("e1", "e2", "e3", "x1", "x2", "y1", "z1")  # unit-vector blocks, no variable bounds
@@ -84,8 +92,6 @@ def build_posture_nlp(
     has_torques = weights.torque > 0 or torque_limits
     V = BlockLayout()
     limbs = [robot.limbs[n] for n in LIMB_NAMES]
-    modes = {n: task.limbs[n].mode for n in LIMB_NAMES}
-    ctype = {n: task.limbs[n].contact_type for n in LIMB_NAMES}
 
     for name in ("b", "e1", "e2", "e3"):
         V.add(name, 3)
@@ -93,13 +99,7 @@ def build_posture_nlp(
         n = limb.name
         V.add(f"{n}.x1", 3)
         V.add(f"{n}.x2", 3)
-        if modes[n] == "contact":
-            V.add(f"{n}.F", 3)
-            if ctype[n] == "patch":
-                V.add(f"{n}.T", 3)
-        if has_torques:
-            V.add(f"{n}.t1", 3)
-            V.add(f"{n}.t2", 3)
+        add_wrench_variables(V, task, n, has_torques)
         if joint_limits:
             V.add(f"{n}.y1", 3)
             V.add(f"{n}.z1", 3)
