@@ -37,6 +37,11 @@ class SolveJob:
         robot: the robot model's name; only "coman" exists.
         model: the formulation, "vector" (`PostureProblem`) or "joint" (the joint-space baseline); an `init`
             is for the vector model only.
+        init_lam_g, init_lam_x: IPOPT's multipliers for `init`'s stage (both or neither): a warm start.
+        guess_source: when set, `init` (with its multipliers) is a predicted start (`solvers.guesses`) from this
+            source ("learned", "knn", ...): if it fails, the random start of `seed` is solved (`fallback`), and
+            the result records the guess (`result_record`).
+        fallback: with `guess_source`, fall back on the random start of `seed` when the guess fails.
     """
 
     id: str | int
@@ -50,6 +55,10 @@ class SolveJob:
     ipopt_options: dict[str, Any] | None = None
     robot: str = "coman"
     model: str = "vector"
+    init_lam_g: list[float] | None = None
+    init_lam_x: list[float] | None = None
+    guess_source: str | None = None
+    fallback: bool = True
 
     @classmethod
     def make(cls, id: str | int, task: Any, variant: str = "II", seed: int | None = None, **kwargs: Any) -> SolveJob:
@@ -58,8 +67,9 @@ class SolveJob:
             task = task.to_dict()
         if hasattr(kwargs.get("weights"), "to_dict"):
             kwargs["weights"] = kwargs["weights"].to_dict()
-        if kwargs.get("init") is not None:
-            kwargs["init"] = [float(v) for v in np.asarray(kwargs["init"], dtype=float).reshape(-1)]
+        for key in ("init", "init_lam_g", "init_lam_x"):
+            if kwargs.get(key) is not None:
+                kwargs[key] = [float(v) for v in np.asarray(kwargs[key], dtype=float).reshape(-1)]
         return cls(id=id, task=task, variant=variant, seed=seed, **kwargs)
 
     def to_dict(self) -> dict[str, Any]:
@@ -155,6 +165,9 @@ def result_record(job: SolveJob, sol: Any, keep: Sequence[str] = ()) -> dict[str
     "solution" (`Solution.to_dict()`).
     """
     ipopt = [s["ipopt_time_s"] for s in sol.stages if "ipopt_time_s" in s]
+    if sol.guess is not None:  # every solve a predicted start ran (a failed guess before its fallback, ...)
+        total = sol.guess["total"]["ipopt_time_s"]
+        ipopt = [math.nan if total is None else total]
     rec: dict[str, Any] = {
         "id": job.id,
         "task": sol.task,
@@ -172,6 +185,8 @@ def result_record(job: SolveJob, sol: Any, keep: Sequence[str] = ()) -> dict[str
         "torso_frame": sol.torso_frame.tolist(),
         "joints": {n: limb.joints.tolist() for n, limb in sol.limbs.items()},
     }
+    if sol.guess is not None:
+        rec["guess"] = sol.guess
     if "x" in keep:
         rec["x"] = None if sol.x is None else sol.x.tolist()
     if "multipliers" in keep:
@@ -201,12 +216,28 @@ def solve_job(job: SolveJob, keep: Sequence[str] = (), task: Any = None) -> dict
 
     try:
         task = task or Task.from_dict(job.task)
-        init = "random" if job.init is None else np.asarray(job.init, dtype=float)
-        sol = _problem(job, task).solve(task=task, init=init, seed=job.seed)
+        from solvers.guesses import InitialGuess
+
+        problem = _problem(job, task)
+        if job.init is None:
+            sol = problem.solve(task=task, init="random", seed=job.seed)
+        elif job.guess_source is not None:
+            guess = InitialGuess(np.asarray(job.init, dtype=float), *_multipliers(job), source=job.guess_source)
+            sol = problem.solve(task=task, init=guess, seed=job.seed, fallback=job.fallback)
+        else:
+            lam = _multipliers(job)
+            init_multipliers = None if lam[0] is None else {"lam_g": lam[0], "lam_x": lam[1]}
+            sol = problem.solve(task=task, init=np.asarray(job.init), seed=job.seed, init_multipliers=init_multipliers)
     except MolEnvError as e:
         return {"id": job.id, "task": job.task.get("name"), "variant": job.variant, "seed": job.seed,
                 "status": f"error: {type(e).__name__}", "success": False, "error": str(e)}  # fmt: skip
     return result_record(job, sol, keep)
+
+
+def _multipliers(job: SolveJob) -> tuple[np.ndarray | None, np.ndarray | None]:
+    if job.init_lam_g is None:
+        return None, None
+    return np.asarray(job.init_lam_g, dtype=float), np.asarray(job.init_lam_x, dtype=float)
 
 
 def solve_chunk(job_dicts: list[dict[str, Any]], keep: Sequence[str]) -> list[dict[str, Any]]:
@@ -282,26 +313,40 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
             json.dumps([job.id, job.seed, job.weights, job.ipopt_options], allow_nan=False)
         except (TypeError, ValueError) as e:
             raise bad(f"is not JSON-able ({e})") from None
+        needs_seed = job.init is None or (job.guess_source is not None and job.fallback)
+        if needs_seed and (not isinstance(job.seed, int) or isinstance(job.seed, bool)):
+            what = "a random start" if job.init is None else "a guess with a random fallback"
+            raise bad(f"{what} needs an int seed (results must be reproducible)")
         if job.init is None:
-            if not isinstance(job.seed, int) or isinstance(job.seed, bool):
-                raise bad("a random start needs an int seed (results must be reproducible)")
+            if job.init_lam_g is not None or job.init_lam_x is not None or job.guess_source is not None:
+                raise bad("init_lam_g, init_lam_x and guess_source need an init vector")
             continue
+        if (job.init_lam_g is None) != (job.init_lam_x is None):
+            raise bad("give both init_lam_g and init_lam_x (a warm start), or neither")
         x0 = np.asarray(job.init, dtype=float).reshape(-1)
         key = job.problem_key(task)
         if key not in sizes:
             kw = {"weights": weights} if weights is not None else {}
             stages = {"I": [True], "II": [False], "III": [False, True]}[job.variant]
-            sizes[key] = [
+            nlps = [
                 build_posture_nlp(
                     robot, task, joint_limits=jl, friction=job.friction, torque_limits=job.torque_limits, **kw
-                ).n_variables  # type: ignore[arg-type]
+                )  # type: ignore[arg-type]
                 for jl in stages
             ]
-        if x0.size not in sizes[key] or not np.all(np.isfinite(x0)):
+            sizes[key] = [(nlp.n_variables, nlp.n_constraints) for nlp in nlps]
+        n_vars = [n for n, _ in sizes[key]]
+        if x0.size not in n_vars or not np.all(np.isfinite(x0)):
             raise bad(
-                f"init must hold the finite variables of a stage ({' or '.join(map(str, sizes[key]))} numbers), "
+                f"init must hold the finite variables of a stage ({' or '.join(map(str, n_vars))} numbers), "
                 f"got {x0.size}"
             )
+        if job.init_lam_g is not None:
+            n_g = sizes[key][n_vars.index(x0.size)][1]
+            for name, values, n in (("init_lam_g", job.init_lam_g, n_g), ("init_lam_x", job.init_lam_x, x0.size)):
+                lam = np.asarray(values, dtype=float).reshape(-1)
+                if lam.size != n or not np.all(np.isfinite(lam)):
+                    raise bad(f"{name} must hold {n} finite numbers for init's stage, got {lam.size}")
 
 
 def _ipopt_problem(options: Any, probed: dict[str, str | None]) -> str | None:

@@ -49,6 +49,7 @@ WARM_IPOPT: dict[str, Any] = {
     "warm_start_slack_bound_frac": 1e-9,
     "warm_start_mult_bound_push": 1e-9,
 }
+MERIT_PENALTY = 10.0  # weight of the violations in `merit` (as Posture-v0's default penalty)
 TIMING_KEYS = ("status", "iterations", "solve_time_s", "ipopt_time_s")  # what a failed warm attempt keeps
 SUMMARY_KEYS = (*TIMING_KEYS, "success", "max_residual", "objective", "start")  # a stage's entry in `stages`
 
@@ -85,6 +86,7 @@ class IpoptStage(Generic[N]):
     options: dict[str, Any]
     solver: ca.Function
     warm_solver: ca.Function | None = None  # built on the first warm start, then kept
+    fg: ca.Function | None = None  # (w, p) -> (f, g), built on the first `merit` call, then kept
 
 
 def nlpsol(nlp: NLPLayout, ipopt: dict[str, Any]) -> ca.Function:
@@ -103,6 +105,19 @@ def warm_solver(stage: IpoptStage[Any]) -> ca.Function:
     if stage.warm_solver is None:
         stage.warm_solver = nlpsol(stage.nlp, {**stage.options, **WARM_IPOPT})
     return stage.warm_solver
+
+
+def merit(stage: IpoptStage[Any], x: np.ndarray, p: np.ndarray, penalty: float = MERIT_PENALTY) -> float:
+    """The merit f(x) + penalty · (Σ constraint violations + Σ bound violations) of a point `x` of the stage
+    (normalised units): a cheap score (about 20 µs, no solve) to choose between candidate starts."""
+    if stage.fg is None:
+        stage.fg = ca.Function("merit", [stage.nlp.w, stage.nlp.p], [stage.nlp.f, stage.nlp.g])
+    nlp = stage.nlp
+    f, g = stage.fg(x, p)
+    g = np.asarray(g).reshape(-1)
+    viol = np.maximum(np.maximum(nlp.lbg - g, g - nlp.ubg), 0.0).sum()
+    viol += np.maximum(np.maximum(nlp.lbx - x, x - nlp.ubx), 0.0).sum()
+    return float(f) + penalty * float(viol)
 
 
 def run_stage(

@@ -25,7 +25,7 @@ Here the NLP is the vector model's (`solvers.vector`); the IPOPT runner (`DEFAUL
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -34,6 +34,7 @@ import numpy as np
 from solvers.assembly import SolveRecord, StaticState, assemble_solution
 from solvers.contact_model import FrictionModel
 from solvers.errors import InvalidTaskError, MolEnvError, TaskStructureError
+from solvers.guesses import GuessProvider, InitialGuess, Select, is_guess_like, solve_from_guesses
 from solvers.ipopt import (
     DEFAULT_IPOPT,
     RESIDUAL_TOL,
@@ -164,27 +165,42 @@ class PostureProblem:
     def solve(
         self,
         task: Task | None = None,
-        init: str | Solution | np.ndarray = "random",
+        init: str | Solution | np.ndarray | InitialGuess | Sequence[InitialGuess] | GuessProvider = "random",
         seed: int | None = None,
         init_multipliers: Mapping[str, Any] | None = None,
+        *,
+        select: Select = "merit",
+        fallback: bool = True,
     ) -> Solution:
         """Solve for `task` (default: the task the problem was built with) from `init`.
 
         Args:
             task: a task with the same structure; a different structure raises `TaskStructureError`. The
                 problem object is left unchanged (it keeps the task it was built with).
-            init: "random" (see `solvers.initial`), a previous `Solution`, or a flat normalised vector of a
+            init: "random" (see `solvers.initial`), a previous `Solution`, a flat normalised vector of a
                 stage's layout (stage II's, or for variants I/III stage I's, which has the knee/elbow axes).
                 A solution that carries multipliers (`lam_g`, `lam_x`) for the stage it starts is solved on
                 the warm path. For variant III, an init that has knee/elbow axes (a variant I or III solution,
                 or a vector of stage I's layout) starts directly at stage I, the stage with joint limits.
             seed: seed of the random start.
+                Predicted starts (`solvers.guesses`): an `InitialGuess`, a list of them, a provider with
+                `guesses(problem, task)`, or a registered provider's name ("learned", "knn": the shipped models);
+                see `select` and `fallback`, and `Solution.guess` for what was tried.
+            seed: seed of the random start (also of the fallback start of predicted starts).
             init_multipliers: {"lam_g": ..., "lam_x": ...} for a flat-array `init` (e.g. predicted), of the
                 sizes of that stage's constraints and variables; the solve then takes the warm path.
+            select: for predicted starts, "merit" (solve the candidate of lowest merit) or "all" (solve each,
+                keep the best).
+            fallback: for predicted starts, solve from a random start (with `seed`) when the predicted one
+                fails; the result's `start` is then "random_fallback" and its `status` says so.
         Returns:
             a `Solution`; a solver failure is reported in `status`/`success`, never raised.
         """
         task = self._checked(task)
+        if is_guess_like(init):
+            if init_multipliers is not None:
+                raise MolEnvError("init_multipliers is for a flat-array init; an InitialGuess carries its own")
+            return solve_from_guesses(self, task, init, seed, select=select, fallback=fallback)
         k0, x, lam, start = self._initial(init, seed, task, init_multipliers)
         p = parameter_vector(self.stages[0].nlp, task)  # the parameters do not depend on the stage
         stage_info: list[dict[str, Any]] = []
@@ -200,6 +216,10 @@ class PostureProblem:
             if not result["success"]:
                 break
         return self._solution(self.stages[k0 + len(stage_info) - 1].nlp, x, result, stage_info, task)
+
+    def parameters(self, task: Task | None = None, stage: int = 0) -> np.ndarray:
+        """The NLP parameter vector of `task` (default: the problem's task); the same for every stage."""
+        return parameter_vector(self.stages[stage].nlp, self._checked(task))
 
     def _checked(self, task: Task | None) -> Task:
         if task is None:
@@ -217,7 +237,7 @@ class PostureProblem:
     ) -> tuple[int, np.ndarray, dict[str, np.ndarray] | None, str]:
         """(first stage index, primal vector, multipliers or None, start label) for `init`."""
         if isinstance(init, str):
-            if init != "random":
+            if init != "random":  # other names are guess providers (`solvers.guesses`)
                 raise MolEnvError(f"init must be 'random', a Solution or a flat array, got {init!r}")
             if multipliers is not None:
                 raise MolEnvError("init_multipliers needs a flat-array init, not a random start")

@@ -169,14 +169,19 @@ class Solution:
         residuals: largest violation per constraint group (e.g. "static.moment").
         stages: per-stage status, iterations and time (two entries for variant III).
         x: the normalised decision vector (for warm starts), None when loaded from JSON without "warm_start".
-        start: how the solve started: "random", "cold" (a given point), "warm" (with multipliers) or
-            "warm_fallback" (the warm solve failed, the cold one ran); see `solvers.problem`.
+        start: how the solve started: "random", "cold" (a given point), "warm" (with multipliers),
+            "warm_fallback" (the warm solve failed, the cold one ran; see `solvers.problem`) or
+            "random_fallback" (a predicted start failed, a random one ran; see `solvers.guesses`).
         lam_g, lam_x: IPOPT's multipliers of the constraints and of the variable bounds (normalised), for a
             warm start; None when loaded from JSON without "warm_start".
         nlp_layout: {"variables": ..., "constraints": ...} block names → [start, stop] of the final stage's NLP;
             `x` and the multipliers are used for a warm start only by a stage with the same layout.
         model: the formulation that solved it, one of `MODELS` ("vector", or "joint" for the joint-space
             baseline); a file without the field is "vector".
+        guess: for a solve from predicted starts (`solvers.guesses`): source, candidates, the one selected,
+            their merits, predict_time_s [s], whether it fell back on a random start ("attempt": what the failed
+            start cost), and "total" (iterations, solve_time_s, ipopt_time_s [s] over every solve it ran);
+            None otherwise. With a fallback, `start` is "random_fallback".
     """
 
     status: str
@@ -204,6 +209,7 @@ class Solution:
     lam_x: np.ndarray | None = None
     nlp_layout: dict[str, dict[str, list[int]]] | None = None
     model: str = "vector"
+    guess: dict[str, Any] | None = None
 
     @property
     def total_mass(self) -> float:
@@ -260,6 +266,8 @@ class Solution:
             "stages": self.stages,
             "start": self.start,
         }
+        if self.guess is not None:
+            out["guess"] = self.guess
         if warm_start and self.x is not None and self.lam_g is not None and self.lam_x is not None:
             out["warm_start"] = {
                 "x": self.x.tolist(),
@@ -344,6 +352,7 @@ class Solution:
             stages=_objects(data.get("stages", []), "stages"),
             start=jsonio.string(data.get("start", "unknown"), "start", InvalidSolutionError),
             model=_model(data.get("model", "vector")),
+            guess=_object(data["guess"], "guess") if data.get("guess") is not None else None,
             **_warm_start_from_dict(data.get("warm_start")),
         )
 

@@ -1,0 +1,139 @@
+"""Predicted starts (`solvers.guesses`): selection by merit, solving every candidate, the random fallback, and
+the batch runner's guess jobs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from solvers import MolEnvError, PostureProblem, Solution, canonical_task
+from solvers.batch import SolveJob, check_jobs, solve_job
+from solvers.errors import InvalidJobError
+from solvers.guesses import GuessProvider, InitialGuess, named_provider
+from tests.solvers.test_warm import neighbour
+
+
+@pytest.fixture(scope="module")
+def standing(robot):
+    problem = PostureProblem(robot, canonical_task("standing"), variant="III")
+    return problem, problem.solve(seed=0)
+
+
+def optimum_guess(sol: Solution, source: str = "test") -> InitialGuess:
+    return InitialGuess(sol.x, sol.lam_g, sol.lam_x, source=source)
+
+
+def zeros_guess(problem: PostureProblem) -> InitialGuess:
+    """All-zero unit vectors: IPOPT reports the start infeasible within a few iterations."""
+    return InitialGuess(np.zeros(problem.stages[-1].nlp.n_variables), source="zeros")
+
+
+def test_a_good_guess_is_solved_warm_and_recorded(standing):
+    problem, sol = standing
+    out = problem.solve(task=neighbour(problem.task), init=optimum_guess(sol), seed=1)
+    assert out.success and out.start == "warm" and out.iterations <= 10
+    assert out.guess["source"] == "test" and out.guess["fallback"] is False
+    assert out.guess["total"]["iterations"] == out.iterations
+    again = Solution.from_json(out.to_json())
+    assert again.guess == out.guess
+
+
+def test_a_failed_guess_falls_back_on_the_random_start_and_counts_its_cost(standing):
+    problem, _ = standing
+    out = problem.solve(init=zeros_guess(problem), seed=0)
+    random = problem.solve(seed=0)
+    assert out.success and out.start == "random_fallback"
+    assert "random fallback: the zeros start ended with" in out.status
+    attempt = out.guess["attempt"]
+    assert attempt["status"] != "Solve_Succeeded" and attempt["iterations"] > 0
+    assert out.iterations == random.iterations + attempt["iterations"]
+    assert out.objective == pytest.approx(random.objective, abs=1e-9)
+
+
+def test_without_fallback_a_failed_guess_is_a_failed_status(standing):
+    problem, _ = standing
+    out = problem.solve(init=zeros_guess(problem), seed=0, fallback=False)
+    assert not out.success and out.start != "random_fallback" and out.guess["fallback"] is False
+
+
+def test_merit_selection_picks_the_optimum_over_a_bad_candidate(standing):
+    problem, sol = standing
+    out = problem.solve(init=[zeros_guess(problem), optimum_guess(sol)], seed=0)
+    assert out.guess["selected"] == 1 and out.guess["tried"] == [1] and out.iterations <= 1
+    m_zero, m_opt = out.guess["merits"]
+    assert m_opt < m_zero
+    assert out.guess["source"] == "test+zeros"
+
+
+def test_select_all_solves_every_candidate_and_keeps_the_best(standing):
+    problem, sol = standing
+    pair = [zeros_guess(problem), optimum_guess(sol)]
+    out = problem.solve(init=pair, seed=0, select="all")
+    single = problem.solve(init=pair[0], seed=0, fallback=False)
+    assert out.success and out.guess["tried"] == [1, 0] and out.guess["selected"] == 1
+    assert out.iterations == single.iterations + problem.solve(init=pair[1]).iterations
+
+
+def test_a_provider_object_is_asked_for_guesses(standing):
+    problem, sol = standing
+    calls = []
+
+    class Memory:
+        def guesses(self, problem, task):
+            calls.append(task.name)
+            return [optimum_guess(sol, "memory")]
+
+    assert isinstance(Memory(), GuessProvider)
+    out = problem.solve(init=Memory())
+    assert calls == ["standing"] and out.guess["source"] == "memory" and out.success
+
+
+def test_bad_guess_inputs_are_typed_errors(standing, robot):
+    problem, sol = standing
+    with pytest.raises(MolEnvError, match="not a known start"):
+        named_provider("no-such-provider", robot)
+    with pytest.raises(MolEnvError, match="not a known start"):
+        problem.solve(init="no-such-provider")
+    with pytest.raises(MolEnvError, match="an initial vector must hold"):
+        problem.solve(init=InitialGuess(np.zeros(5)))
+    with pytest.raises(MolEnvError, match="select must be"):
+        problem.solve(init=optimum_guess(sol), select="best")
+
+    class Empty:
+        def guesses(self, problem, task):
+            return []
+
+    with pytest.raises(MolEnvError, match="one or more InitialGuess"):
+        problem.solve(init=Empty())
+
+
+def test_guess_jobs_in_the_batch_runner(standing):
+    problem, sol = standing
+    task = problem.task.to_dict()
+    good = SolveJob.make("good", task, "III", 0, init=sol.x, init_lam_g=sol.lam_g, init_lam_x=sol.lam_x,
+                         guess_source="test")  # fmt: skip
+    bad = SolveJob.make("bad", task, "III", 0, init=np.zeros(sol.x.size), guess_source="zeros")
+    check_jobs([good, bad])
+    rec_good, rec_bad = solve_job(good), solve_job(bad)
+    assert rec_good["success"] and rec_good["start"] == "warm" and rec_good["guess"]["source"] == "test"
+    assert rec_bad["success"] and rec_bad["start"] == "random_fallback"
+    assert rec_bad["ipopt_time_s"] == pytest.approx(rec_bad["guess"]["total"]["ipopt_time_s"])
+    plain = SolveJob.make("plain", task, "III", init=sol.x, init_lam_g=sol.lam_g, init_lam_x=sol.lam_x)
+    assert solve_job(plain)["start"] == "warm"
+
+
+@pytest.mark.parametrize(
+    ("changes", "match"),
+    [
+        ({"init_lam_x": None}, "both init_lam_g and init_lam_x"),
+        ({"init_lam_g": [0.0] * 3}, "init_lam_g must hold"),
+        ({"seed": None}, "needs an int seed"),
+        ({"init": None}, "need an init vector"),
+    ],
+)
+def test_malformed_guess_jobs_are_refused(standing, changes, match):
+    problem, sol = standing
+    fields = {"seed": 0, "init": sol.x, "init_lam_g": sol.lam_g, "init_lam_x": sol.lam_x, "guess_source": "test"}
+    job = SolveJob.make("j", problem.task.to_dict(), "III", **(fields | changes))
+    with pytest.raises(InvalidJobError, match=match):
+        check_jobs([job])
