@@ -148,7 +148,7 @@ def solve_from_guesses(
     if select not in ("merit", "all"):
         raise MolEnvError(f"select must be 'merit' or 'all', got {select!r}")
     guesses, source, predict_s = candidates_of(init, problem, task)
-    merits = [_merit(problem, task, g) for g in guesses]
+    merits = [guess_merit(problem, task, g) for g in guesses]
     order = sorted(range(len(guesses)), key=lambda i: merits[i])
     tried = order[:1] if select == "merit" else order
     sols = [problem.solve(task=task, init=guesses[i].x, init_multipliers=guesses[i].multipliers) for i in tried]
@@ -173,7 +173,24 @@ def solve_from_guesses(
     return _with(rnd, info, _cost([*sols, rnd]), status, "random_fallback")
 
 
-def _merit(problem: PostureProblem, task: Task, guess: InitialGuess) -> float:
+def choose_guess(problem: PostureProblem, task: Task, init: Any) -> tuple[InitialGuess, dict[str, Any]]:
+    """The candidate of lowest merit among `init`'s (a guess-like init, see `candidates_of`) and
+    {"source", "candidates", "selected", "predict_time_s"}: what `solve` with select="merit" would solve, for a
+    caller that sends the chosen guess elsewhere (e.g. a `SolveJob` of the batch runner)."""
+    guesses, source, predict_s = candidates_of(init, problem, task)
+    t0 = time.perf_counter()
+    merits = [guess_merit(problem, task, g) for g in guesses]
+    best = int(np.argmin(merits))
+    select_s = time.perf_counter() - t0
+    return guesses[best], {
+        "source": source,
+        "candidates": len(guesses),
+        "selected": best,
+        "predict_time_s": predict_s + select_s,
+    }
+
+
+def guess_merit(problem: PostureProblem, task: Task, guess: InitialGuess) -> float:
     """The guess's merit at its stage, or +inf for a vector of no stage's size (checked again by `solve`)."""
     x = np.asarray(guess.x, dtype=float).reshape(-1)
     for k, stage in enumerate(problem.stages):

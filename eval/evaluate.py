@@ -1,0 +1,212 @@
+"""Learned and retrieved starts against the paper's random start, on tasks the models never saw.
+
+    summary = evaluate_methods({"random": None, "learned": LearnedGuesser.load(p), "knn": knn}, n_tasks=500,
+                               seed=7, workers=2, out_dir="out/evaluate")
+    summary["methods"]["learned"]["median_iterations"], summary["ranges"]["held_out"]["methods"]
+
+Tasks: for each range setting (default: the training ranges "default", and "held_out", whose every parameter
+lies outside them), `n_tasks` tasks spread round-robin over the six families, task i of family f drawn by
+`TaskSampler(f, ranges).sample(np.random.default_rng([seed, f's index, i]))` (a dataset drawn with the same seed
+and ranges would hold the same tasks: `seed` must differ from the training data's).
+
+Per task, every method solves variant III once with the project's standard IPOPT set-up (`DEFAULT_IPOPT`):
+
+* "random": the paper's random start, seed `10_000·j` (j the task's index over all range settings);
+* a guess provider (`solvers.guesses`): its candidates are scored by merit in this process (the time it takes,
+  prediction included, is `predict_time_s`), and the chosen one is solved, warm when it carries multipliers;
+  if it fails, the random start of the same seed is solved and both costs count (`start` "random_fallback").
+
+The best-known objective of a task is the best over every method and `reference_starts` more random starts
+(seeds 10_000·j + 1 …). Per method (and range setting, and family): success rate, best rate (objective within
+`BEST_TOL` of the best known), median and p90 of IPOPT's iterations and of IPOPT's own time [s] (all solves a
+method ran on the task), the speed-ups against random (ratios of the medians), the fallback rate, the median
+prediction time and, for `verify` tasks per method and range, the PyBullet hold rate of the final postures.
+All solves go through `solvers.batch.solve_many` (resumable with `out_dir`).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from eval.study.convergence import SAME_OBJECTIVE_TOL
+from solvers.batch import SolveJob, solve_many
+from solvers.errors import MolEnvError
+from solvers.guesses import GuessProvider, choose_guess
+from solvers.problem import PostureProblem
+from solvers.robot import coman
+from solvers.sampling import RANGE_SETTINGS, TaskSampler, family_names
+from solvers.tasks import Task
+
+EVALUATE_SCHEMA = "mol_env.evaluate/1"
+BEST_TOL = SAME_OBJECTIVE_TOL  # [normalised objective] objective − best known, for "reaches the best optimum"
+SEED_STRIDE = 10_000
+RECORD_KEYS = (
+    *("id", "method", "ranges", "family", "success", "objective", "iterations", "ipopt_time_s", "start"),
+    "predict_time_s",
+)
+METRIC_KEYS = ("success_rate", "best_rate", "median_iterations", "p90_iterations", "median_time_s", "p90_time_s")
+
+
+def evaluation_tasks(n_tasks: int, seed: int, ranges: str) -> list[tuple[str, int, Task]]:
+    """(family, index within the family, task) for `n_tasks` tasks of `ranges`, round-robin over the families."""
+    if n_tasks < 1:
+        raise MolEnvError(f"n_tasks must be >= 1, got {n_tasks}")
+    if ranges not in RANGE_SETTINGS:
+        raise MolEnvError(f"ranges must be one of {list(RANGE_SETTINGS)}, got {ranges!r}")
+    fams = family_names()
+    samplers = {f: TaskSampler(f, ranges) for f in fams}  # type: ignore[arg-type]
+    out = []
+    for j in range(n_tasks):
+        fi, i = j % len(fams), j // len(fams)
+        out.append((fams[fi], i, samplers[fams[fi]].sample(np.random.default_rng([seed, fi, i]))))
+    return out
+
+
+def _jobs(
+    tasks: Sequence[tuple[str, str, int, Task]],
+    methods: Mapping[str, GuessProvider | None],
+    problems: Mapping[str, PostureProblem],
+) -> tuple[list[SolveJob], dict[str, float]]:
+    """The methods' jobs, task by task (methods interleaved), and each guess job's prediction time [s]."""
+    jobs, predict = [], {}
+    for j, (ranges, fam, i, task) in enumerate(tasks):
+        d = task.to_dict()
+        for name, provider in methods.items():
+            jid = f"{ranges}/{fam}/{i}/{name}"
+            if provider is None:
+                jobs.append(SolveJob.make(jid, d, "III", SEED_STRIDE * j))
+                continue
+            guess, info = choose_guess(problems[fam], task, provider)
+            predict[jid] = info["predict_time_s"]
+            lam = {"init_lam_g": guess.lam_g, "init_lam_x": guess.lam_x}
+            jobs.append(SolveJob.make(jid, d, "III", SEED_STRIDE * j, init=guess.x, guess_source=name, **lam))
+    return jobs, predict
+
+
+def _stats(records: Sequence[Mapping[str, Any]], best: Mapping[str, float]) -> dict[str, Any]:
+    its = np.array([r["iterations"] for r in records], dtype=float)
+    tim = np.array([np.nan if r["ipopt_time_s"] is None else r["ipopt_time_s"] for r in records], dtype=float)
+    ok = [r for r in records if r["success"]]
+    reach = [r for r in ok if r["objective"] is not None and r["objective"] <= best[r["key"]] + BEST_TOL]
+    out = {
+        "tasks": len(records),
+        "success_rate": len(ok) / len(records),
+        "best_rate": len(reach) / len(records),
+        "median_iterations": float(np.median(its)),
+        "p90_iterations": float(np.percentile(its, 90)),
+        "median_time_s": float(np.nanmedian(tim)),
+        "p90_time_s": float(np.nanpercentile(tim, 90)),
+        "fallback_rate": float(np.mean([r.get("start") == "random_fallback" for r in records])),
+    }
+    if any("predict_time_s" in r for r in records):
+        out["median_predict_time_s"] = float(np.median([r.get("predict_time_s", 0.0) for r in records]))
+    return out
+
+
+def _summarise(records: Sequence[dict[str, Any]], methods: Sequence[str], best: Mapping[str, float]) -> dict:
+    """Per method: `_stats`, speed-ups against random, and per family."""
+    out: dict[str, Any] = {}
+    for m in methods:
+        mine = [r for r in records if r["method"] == m]
+        out[m] = _stats(mine, best) | {
+            "families": {f: _stats([r for r in mine if r["family"] == f], best) for f in family_names()}
+        }
+    if "random" in out:
+        base = out["random"]
+        for s in out.values():
+            s["iteration_speedup"] = base["median_iterations"] / max(s["median_iterations"], 1e-12)
+            s["time_speedup"] = base["median_time_s"] / max(s["median_time_s"], 1e-12)
+    return out
+
+
+def evaluate_methods(
+    methods: Mapping[str, GuessProvider | None],
+    n_tasks: int = 500,
+    seed: int = 7,
+    ranges: Sequence[str] = ("default", "held_out"),
+    reference_starts: int = 20,
+    verify: int = 20,
+    workers: int | None = None,
+    backend: str = "process",
+    out_dir: str | os.PathLike[str] | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Evaluate `methods` (name → provider, None for the random start) as the module docstring says; returns the
+    summary (schema `EVALUATE_SCHEMA`): "methods" for the first range setting (the headline table), "ranges"
+    for each, and the settings."""
+    if not methods:
+        raise MolEnvError("give at least one method")
+    if reference_starts < 0 or verify < 0:
+        raise MolEnvError("reference_starts and verify must be >= 0")
+    robot = coman()
+    problems = {f: PostureProblem(robot, TaskSampler(f).nominal, "III") for f in family_names()}
+    tasks = [(r, f, i, t) for r in ranges for f, i, t in evaluation_tasks(n_tasks, seed, r)]
+    jobs, predict = _jobs(tasks, methods, problems)
+    ref_jobs = [
+        SolveJob.make(f"{r}/{f}/{i}/ref{k}", t.to_dict(), "III", SEED_STRIDE * j + k)
+        for j, (r, f, i, t) in enumerate(tasks)
+        for k in range(1, reference_starts + 1)
+    ]
+    base = None if out_dir is None else Path(out_dir)
+    kw: dict[str, Any] = {"workers": workers, "backend": backend, "progress": progress}
+    results = solve_many(jobs, keep=("solution",), out_dir=None if base is None else base / "methods", **kw)
+    refs = solve_many(ref_jobs, out_dir=None if base is None else base / "reference", **kw) if ref_jobs else []
+    for rec in [*results, *refs]:
+        rng, fam, i, method = str(rec["id"]).split("/")
+        rec |= {"ranges": rng, "family": fam, "key": f"{rng}/{fam}/{i}", "method": method}
+        if rec["id"] in predict:
+            rec["predict_time_s"] = predict[rec["id"]]
+    best: dict[str, float] = {}
+    for rec in [*results, *refs]:
+        if rec["success"] and rec["objective"] is not None:
+            best[rec["key"]] = min(best.get(rec["key"], np.inf), rec["objective"])
+    for rec in results:
+        best.setdefault(rec["key"], np.inf)
+    by_range: dict[str, Any] = {}
+    for r in ranges:
+        mine = [rec for rec in results if rec["ranges"] == r]
+        by_range[r] = {"tasks": n_tasks, "methods": _summarise(mine, list(methods), best)}
+        if verify:
+            from eval.evaluate_verify import hold_rates
+
+            rates = hold_rates(mine, list(methods), verify, workers=workers, progress=progress)
+            for m, rate in rates.items():
+                by_range[r]["methods"][m] |= rate
+    return {
+        "schema": EVALUATE_SCHEMA,
+        "variant": "III",
+        "n_tasks": n_tasks,
+        "seed": seed,
+        "reference_starts": reference_starts,
+        "best_tol": BEST_TOL,
+        "methods": by_range[ranges[0]]["methods"],
+        "ranges": by_range,
+        "records": [{k: rec.get(k) for k in RECORD_KEYS} for rec in results],
+        "best_known": best,
+    }
+
+
+def format_evaluation(summary: Mapping[str, Any]) -> str:
+    """A plain-text table per range setting: one row per method."""
+    lines = []
+    for r, block in summary["ranges"].items():
+        lines.append(f"{r} ranges, {block['tasks']} tasks, variant III")
+        lines.append(
+            f"{'method':16s} {'success':>8s} {'best':>7s} {'med it':>7s} {'p90 it':>7s} {'med ms':>7s} {'p90 ms':>7s}"
+            f" {'it ×':>6s} {'time ×':>6s} {'fallback':>8s} {'hold':>6s}"
+        )
+        for m, s in block["methods"].items():
+            hold = f"{100 * s['hold_rate']:5.1f}%" if "hold_rate" in s else "     -"
+            lines.append(
+                f"{m:16s} {100 * s['success_rate']:7.1f}% {100 * s['best_rate']:6.1f}% {s['median_iterations']:7.1f}"
+                f" {s['p90_iterations']:7.1f} {1e3 * s['median_time_s']:7.1f} {1e3 * s['p90_time_s']:7.1f}"
+                f" {s.get('iteration_speedup', 1.0):6.2f} {s.get('time_speedup', 1.0):6.2f}"
+                f" {100 * s['fallback_rate']:7.1f}% {hold}"
+            )
+        lines.append("")
+    return "\n".join(lines)

@@ -1,0 +1,178 @@
+"""Guess providers (`solvers.guesses.GuessProvider`) from learned data: the network and nearest neighbours.
+
+    learned = LearnedGuesser.load("model/warmstart.pt")          # or LearnedGuesser(net)
+    knn = NearestNeighbourGuesser.from_arrays(arrays, k=1)      # memory of motion
+    sol = problem.solve(task=task, init=learned, seed=0)        # falls back on a random start if it fails
+
+Both predict, for a task of a known family, the final stage of variant III (the joint-limited stage: its
+vector and IPOPT's multipliers). On a problem whose stage has exactly that layout, a guess carries the
+multipliers (the warm path, `primal_only=False`); for another layout with the same posture blocks (e.g. the
+stage without joint limits of variant II) the vector is copied block by block and the guess is primal only.
+
+The family of a task is `task.extra["family"]` when the sampler set it, else the family whose canonical task
+has the task's structure (a family keeps its canonical task's structure); a task of no known structure is a
+`MolEnvError` that says to use `init="random"`.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from mol_env.encoding import encode_task
+from solvers.canonical import canonical_task
+from solvers.errors import MolEnvError
+from solvers.guesses import InitialGuess
+from solvers.ipopt import nlp_layout
+from solvers.layout import BlockLayout
+from solvers.problem import PostureProblem
+from solvers.sampling import family_names
+from solvers.tasks import Task
+from training.model import WarmStartNet
+from training.projection import project_vector
+from training.train import FamilyArrays
+
+_STRUCTURES: dict[Any, str] = {}
+
+
+def family_of(task: Task, known: Sequence[str]) -> str:
+    """The task family of `task` among `known` (see the module docstring)."""
+    fam = task.extra.get("family") if isinstance(task.extra, Mapping) else None
+    if fam in known:
+        return str(fam)
+    if not _STRUCTURES:
+        _STRUCTURES.update({canonical_task(f).structure: f for f in family_names()})
+    fam = _STRUCTURES.get(task.structure)
+    if fam is None or fam not in known:
+        raise MolEnvError(
+            f"task {task.name!r} has a structure of none of the families this model knows ({sorted(known)}); "
+            "solve it with init='random'"
+        )
+    return fam
+
+
+def _layout(d: Mapping[str, Any]) -> BlockLayout:
+    out = BlockLayout()
+    for name, (a, b) in sorted(d["variables"].items(), key=lambda kv: kv[1][0]):
+        out.add(name, b - a)
+    return out
+
+
+@dataclass(frozen=True)
+class _Target:
+    """Where a family's predictions go on a problem: a stage index, and whether its layout is the predicted one."""
+
+    stage: int
+    exact: bool
+    rows: np.ndarray | None  # for a block-by-block copy: the predicted entries of each of the stage's variables
+
+
+def _target(problem: PostureProblem, layout: Mapping[str, Any]) -> _Target:
+    for k, stage in enumerate(problem.stages):
+        if nlp_layout(stage.nlp) == layout:
+            return _Target(k, True, None)
+    src, dst = layout["variables"], problem.stages[0].nlp.variables
+    if all(name in src and src[name][1] - src[name][0] == sl.stop - sl.start for name, sl in dst.blocks.items()):
+        rows = np.concatenate([np.arange(*src[name]) for name in dst.blocks])
+        return _Target(0, False, rows)
+    raise MolEnvError(
+        "this problem's stages have a layout the model does not predict (another formulation or structure); "
+        "use init='random'"
+    )
+
+
+def _guesses(
+    problem: PostureProblem,
+    layout: Mapping[str, Any],
+    x: np.ndarray,
+    lam_g: np.ndarray | None,
+    lam_x: np.ndarray | None,
+    source: str,
+) -> list[InitialGuess]:
+    """InitialGuess objects for candidate rows x (K, n_x) (and multipliers) predicted in `layout`."""
+    target = _target(problem, layout)
+    x = project_vector(x, _layout(layout))
+    out = []
+    for k in range(x.shape[0]):
+        if target.exact:
+            warm = lam_g is not None and lam_x is not None
+            out.append(InitialGuess(x[k], lam_g[k] if warm else None, lam_x[k] if warm else None, source))
+        else:
+            out.append(InitialGuess(x[k][target.rows], source=source))
+    return out
+
+
+class LearnedGuesser:
+    """The warm-start network as a guess provider (K candidates per task; `primal_only` drops the multipliers)."""
+
+    source = "learned"
+
+    def __init__(self, net: WarmStartNet, primal_only: bool = False, meta: Mapping[str, Any] | None = None) -> None:
+        self.net, self.primal_only, self.meta = net.eval(), primal_only, dict(meta or {})
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str], primal_only: bool = False) -> LearnedGuesser:
+        from training.checkpoint import load_checkpoint
+
+        net, meta = load_checkpoint(path)
+        return cls(net, primal_only, meta)
+
+    @property
+    def families(self) -> list[str]:
+        return sorted(self.net.heads)
+
+    def predict(self, task: Task) -> tuple[str, np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """(family, x (K, n_x), lam_g (K, n_g) or None, lam_x (K, n_x) or None) for `task`, unprojected."""
+        fam = family_of(task, self.families)
+        with torch.no_grad():
+            y = self.net(torch.as_tensor(encode_task(task))[None, :], fam)
+        x, lam_g, lam_x = self.net.unpack(y, fam)
+        if self.primal_only or lam_g is None:
+            return fam, x[0], None, None
+        return fam, x[0], lam_g[0], lam_x[0]
+
+    def guesses(self, problem: PostureProblem, task: Task) -> list[InitialGuess]:
+        fam, x, lam_g, lam_x = self.predict(task)
+        return _guesses(problem, self.net.heads[fam].layout, x, lam_g, lam_x, self.source)
+
+
+class NearestNeighbourGuesser:
+    """Memory of motion: the stored optimum (vector and multipliers) of the `k` nearest training tasks, by
+    Euclidean distance between standardised task encodings within the task's family."""
+
+    source = "knn"
+
+    def __init__(self, memory: Mapping[str, FamilyArrays], k: int = 1, primal_only: bool = False) -> None:
+        if k < 1:
+            raise MolEnvError(f"k must be >= 1, got {k}")
+        if not memory or any(a.n == 0 for a in memory.values()):
+            raise MolEnvError("a nearest-neighbour memory needs at least one solved task per family")
+        self.memory, self.k, self.primal_only = dict(memory), k, primal_only
+        allenc = np.concatenate([a.encoding for a in self.memory.values()]).astype(float)
+        self.mean, self.std = allenc.mean(0), np.maximum(allenc.std(0), 1e-6)
+        self._keys = {f: (a.encoding - self.mean) / self.std for f, a in self.memory.items()}
+
+    @property
+    def families(self) -> list[str]:
+        return sorted(self.memory)
+
+    def neighbours(self, task: Task) -> tuple[str, np.ndarray]:
+        """(family, indices of the k nearest stored tasks, nearest first)."""
+        fam = family_of(task, self.families)
+        q = (encode_task(task).astype(float) - self.mean) / self.std
+        d = np.linalg.norm(self._keys[fam] - q, axis=1)
+        k = min(self.k, d.size)
+        idx = np.argpartition(d, k - 1)[:k]
+        return fam, idx[np.argsort(d[idx])]
+
+    def guesses(self, problem: PostureProblem, task: Task) -> list[InitialGuess]:
+        fam, idx = self.neighbours(task)
+        a = self.memory[fam]
+        lam_g = None if self.primal_only else a.lam_g[idx]
+        lam_x = None if self.primal_only else a.lam_x[idx]
+        return _guesses(problem, a.layout, a.x[idx], lam_g, lam_x, self.source)

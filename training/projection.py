@@ -1,0 +1,79 @@
+"""Make a predicted solver vector a valid posture: unit vectors re-projected, the torso frame orthonormalised.
+
+    x = project_vector(raw, nlp.variables)      # raw: (n,) or (batch, n) normalised solver vectors
+
+On the blocks of a stage's variable layout (`solvers.layout.BlockLayout`):
+
+* `e1`, `e2`, `e3` (the torso frame): Gram–Schmidt on the predicted e1 and e2, then e3 = e1 × e2;
+* `<limb>.x1`, `<limb>.x2` (segment directions): normalised;
+* `<limb>.y1` (the knee/elbow axis of a joint-limited stage): made orthogonal to x1 and normalised, and
+  `<limb>.z1` = x1 × y1 (the NLP's convention);
+* every other block (base position, forces, torques) is kept as predicted.
+
+A degenerate vector (norm < 1e-6) falls back to the default direction of `mol_env.guess` (upright torso,
+hanging segments, an axis orthogonal to x1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mol_env.guess import DEFAULT_E1, DEFAULT_E2, HANGING
+from solvers.layout import BlockLayout
+from solvers.robot import LIMB_NAMES
+
+DEGENERATE = 1e-6
+
+
+def _unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+    """Row-wise normalisation of (batch, 3) vectors; rows shorter than DEGENERATE become `fallback`."""
+    norm = np.linalg.norm(v, axis=1, keepdims=True)
+    out = v / np.maximum(norm, DEGENERATE)
+    bad = norm[:, 0] < DEGENERATE
+    out[bad] = fallback
+    return out
+
+
+def _orthogonal_unit(v: np.ndarray, to: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+    """The part of each row of `v` orthogonal to the unit rows of `to`, normalised; where it is degenerate,
+    `fallback` (or an axis) made orthogonal to `to` instead."""
+    w = v - to * np.sum(v * to, axis=1, keepdims=True)
+    bad = np.linalg.norm(w, axis=1) < DEGENERATE
+    if np.any(bad):
+        alt = np.where(np.abs(to[bad] @ fallback)[:, None] < 0.9, fallback, np.array([0.0, 0.0, 1.0]))
+        w[bad] = alt - to[bad] * np.sum(alt * to[bad], axis=1, keepdims=True)
+    return _unit(w, fallback)
+
+
+def project_vector(x: np.ndarray, variables: BlockLayout) -> np.ndarray:
+    """The projected copy of `x` ((n,) or (batch, n)) on `variables`' blocks (see the module docstring)."""
+    x = np.array(x, dtype=float)
+    flat = x.ndim == 1
+    xb = x[None, :] if flat else x
+    if xb.shape[1] != variables.size:
+        raise ValueError(f"a vector of this layout has {variables.size} numbers, got {xb.shape[1]}")
+
+    def get(name: str) -> np.ndarray:
+        return xb[:, variables[name]]
+
+    def put(name: str, v: np.ndarray) -> None:
+        xb[:, variables[name]] = v
+
+    if "e1" in variables:
+        e1 = _unit(get("e1"), DEFAULT_E1)
+        e2 = _orthogonal_unit(get("e2"), e1, DEFAULT_E2)
+        put("e1", e1)
+        put("e2", e2)
+        if "e3" in variables:
+            put("e3", np.cross(e1, e2))
+    for n in LIMB_NAMES:
+        for seg in ("x1", "x2"):
+            if f"{n}.{seg}" in variables:
+                put(f"{n}.{seg}", _unit(get(f"{n}.{seg}"), HANGING))
+        if f"{n}.y1" in variables:
+            x1 = get(f"{n}.x1")
+            y1 = _orthogonal_unit(get(f"{n}.y1"), x1, DEFAULT_E2)
+            put(f"{n}.y1", y1)
+            if f"{n}.z1" in variables:
+                put(f"{n}.z1", np.cross(x1, y1))
+    return xb[0] if flat else xb
