@@ -23,6 +23,7 @@ from typing import Any
 
 import torch
 
+from solvers.atomic import atomic_path
 from solvers.robot import RobotModel, coman
 from training.errors import CheckpointError, CheckpointMismatchError
 from training.model import HeadSpec, NetConfig, WarmStartNet
@@ -64,13 +65,8 @@ def save_checkpoint(
     state = {k: v.detach().cpu().clone() for k, v in net.state_dict().items()}
     payload = {"meta": meta, "state_dict": state, "content_sha256": _content_hash(meta, state)}
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
+    with atomic_path(path) as tmp:
         torch.save(payload, tmp)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
     return path
 
 

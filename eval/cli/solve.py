@@ -18,7 +18,13 @@ def solve(
     task: Annotated[str | None, typer.Option(help="canonical task name (see `mol-env tasks`)")] = None,
     task_file: Annotated[Path | None, typer.Option(help="task JSON file")] = None,
     variant: Annotated[str, typer.Option(help="I, II or III")] = "III",
-    seed: Annotated[int, typer.Option(min=0, help="seed of the random start")] = 0,
+    seed: Annotated[int, typer.Option(min=0, help="seed of the random start (and of the fallback start)")] = 0,
+    init: Annotated[
+        str, typer.Option(help="random (the paper's), learned (the network) or knn (nearest neighbour)")
+    ] = "random",
+    model: Annotated[
+        Path | None, typer.Option(help="model folder of `mol-env train` for --init learned/knn (default: shipped)")
+    ] = None,
     friction: Annotated[str, typer.Option(help="inscribed (physical) or paper (eq. 14)")] = "inscribed",
     json_out: Annotated[Path | None, typer.Option("--json", help="write the solution JSON here")] = None,
     plot: Annotated[Path | None, typer.Option(help="write a figure of the posture here (.png, .pdf or .svg)")] = None,
@@ -27,9 +33,16 @@ def solve(
     q_lin: QLin = 1.0,
     beta: Beta = 0.01,
 ) -> None:
-    """Solve one task from a random start."""
+    """Solve one task from a random start, or from a learned or retrieved one (which falls back on the random
+    start if it fails)."""
     from solvers import PostureProblem, coman
 
+    if init not in INITS:
+        fail(f"--init must be one of {', '.join(INITS)}, got {init!r}")
+    if model is not None and init == "random":
+        fail("--model is for --init learned or knn")
+    if model is not None and not model.is_dir():
+        fail(f"--model {model} is not a folder; give the --out folder of `mol-env train`")
     check_output(json_out, "--json")
     check_output(plot, "--plot", PLOT_FORMATS)
     t = load_task(task, task_file)
@@ -40,7 +53,7 @@ def solve(
         friction=friction,  # type: ignore[arg-type]
         weights=objective_weights(q_tau, q_f, q_lin, beta),
     )
-    sol = problem.solve(seed=seed)
+    sol = problem.solve(seed=seed, init=_provider(init, model))
     if json_out is not None:
         sol.to_json(json_out)
     if plot is not None:
@@ -49,10 +62,22 @@ def solve(
         plot_posture(sol, plot)
     typer.echo(
         f"{t.name}: {sol.status}, objective {sol.objective:.6f}, {sol.iterations} iterations, "
-        f"{sol.solve_time_s * 1e3:.1f} ms, max residual {sol.max_residual:.1e}"
+        f"{sol.solve_time_s * 1e3:.1f} ms, max residual {sol.max_residual:.1e}, {sol.start} start"
     )
     if not sol.success:
         fail(f"solver failed on {t.name}: {sol.status}", code=1)
+
+
+INITS = ("random", "learned", "knn")
+
+
+def _provider(init: str, model: Path | None) -> object:
+    """The `init` of `PostureProblem.solve`: "random", or the provider of a model folder (shipped by default)."""
+    if init == "random" or model is None:
+        return init  # "learned" and "knn" name the shipped models (solvers.guesses entry points)
+    from training.pretrained import knn_provider, learned_provider
+
+    return learned_provider(model_dir=model) if init == "learned" else knn_provider(model_dir=model)
 
 
 @app.command()

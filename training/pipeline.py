@@ -1,0 +1,87 @@
+"""Dataset → model folder: train the network, keep the nearest-neighbour memory, record how.
+
+    summary = train_model_folder(arrays, "model/", NetConfig(), TrainConfig(), dataset_meta=meta)
+
+Writes, each atomically: `warmstart.pt` (the network of the best validation epoch, `training.checkpoint`),
+`knn.npz` (every solved task, `training.memory`), `train.json` (configs, split sizes, best epoch and loss,
+wall time, the dataset's metadata and the loss history) and `loss.png` (training and validation loss per
+epoch).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from solvers.atomic import atomic_path, write_text_atomic
+from training.checkpoint import save_checkpoint
+from training.memory import save_memory
+from training.model import NetConfig
+from training.pretrained import MEMORY_FILE, NETWORK_FILE, TRAIN_FILE
+from training.train import FamilyArrays, TrainConfig, TrainResult, train_network
+from training.versions import package_versions
+
+TRAIN_SCHEMA = "mol_env.train/1"
+
+
+def train_model_folder(
+    arrays: Mapping[str, FamilyArrays],
+    out_dir: str | os.PathLike[str],
+    net_config: NetConfig | None = None,
+    train_config: TrainConfig | None = None,
+    dataset_meta: Mapping[str, Any] | None = None,
+    progress: bool = True,
+    tensorboard: str | None = None,
+) -> dict[str, Any]:
+    """Train on `arrays` and write the model folder `out_dir` (module docstring); returns train.json's content."""
+    net_config, train_config = net_config or NetConfig(), train_config or TrainConfig()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    result = train_network(arrays, net_config, train_config, progress=progress, tensorboard=tensorboard)
+    dataset = dict(dataset_meta or {})
+    save_checkpoint(out / NETWORK_FILE, result.net, train_config.to_dict(), extra={"dataset": dataset})
+    save_memory(out / MEMORY_FILE, arrays, extra={"dataset": dataset})
+    summary = {
+        "schema": TRAIN_SCHEMA,
+        "net_config": net_config.to_dict(),
+        "train_config": train_config.to_dict(),
+        "families": {f: a.n for f, a in arrays.items()},
+        "n_train": result.n_train,
+        "n_val": result.n_val,
+        "epochs_run": len(result.history),
+        "best_epoch": result.best_epoch,
+        "best_val_loss": result.best_val_loss,
+        "wall_time_s": result.wall_time_s,
+        "versions": package_versions(),
+        "dataset": dataset,
+        "history": result.history,
+    }
+    write_text_atomic(out / TRAIN_FILE, json.dumps(summary, indent=1))
+    plot_loss(result, out / "loss.png")
+    return summary
+
+
+def plot_loss(result: TrainResult, path: Path) -> Path:
+    """Training and validation loss per epoch (log scale), the kept epoch marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    epochs = [r["epoch"] for r in result.history]
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    ax.semilogy(epochs, [r["train_loss"] for r in result.history], label="training")
+    if any(r["val_loss"] == r["val_loss"] for r in result.history):  # not all NaN
+        ax.semilogy(epochs, [r["val_loss"] for r in result.history], label="validation")
+    ax.axvline(result.best_epoch, color="k", lw=0.8, ls="--", label=f"kept (epoch {result.best_epoch})")
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("loss (standardised MSE)")
+    ax.legend()
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=120)
+    plt.close(fig)
+    return path

@@ -1,0 +1,48 @@
+"""The shipped warm-start models for the default robot, and the named guess providers of `solvers.guesses`.
+
+    PostureProblem(...).solve(init="learned")      # the shipped network (entry point "learned")
+    PostureProblem(...).solve(init="knn")          # the shipped nearest-neighbour memory (entry point "knn")
+    learned_provider(coman(), model_dir="model/")  # a model folder written by `mol-env train`
+
+A model folder holds `warmstart.pt` (`training.checkpoint`), `knn.npz` (`training.memory`) and `train.json`
+(how it was trained). The shipped one is `training/pretrained/`, reproduced by `make train`.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from solvers.robot import RobotModel
+from training.errors import CheckpointError
+from training.guessers import LearnedGuesser, NearestNeighbourGuesser
+from training.memory import load_memory
+
+PRETRAINED_DIR = Path(__file__).with_name("pretrained")
+NETWORK_FILE, MEMORY_FILE, TRAIN_FILE = "warmstart.pt", "knn.npz", "train.json"
+
+
+def _file(model_dir: str | os.PathLike[str] | None, name: str) -> Path:
+    folder = PRETRAINED_DIR if model_dir is None else Path(model_dir)
+    path = folder / name
+    if not path.is_file():
+        hint = "`make train` rebuilds the shipped model" if model_dir is None else "`mol-env train --out DIR` writes it"
+        raise CheckpointError(f"{path} is missing; {hint}")
+    return path
+
+
+def learned_provider(
+    robot: RobotModel | None = None, model_dir: str | os.PathLike[str] | None = None, primal_only: bool = False
+) -> LearnedGuesser:
+    """The network of `model_dir` (default: the shipped one) as a guess provider."""
+    from training.checkpoint import load_checkpoint
+
+    net, meta = load_checkpoint(_file(model_dir, NETWORK_FILE), robot)
+    return LearnedGuesser(net, primal_only, meta)
+
+
+def knn_provider(
+    robot: RobotModel | None = None, model_dir: str | os.PathLike[str] | None = None, k: int = 1
+) -> NearestNeighbourGuesser:
+    """The nearest-neighbour memory of `model_dir` (default: the shipped one) as a guess provider."""
+    return NearestNeighbourGuesser(load_memory(_file(model_dir, MEMORY_FILE), robot), k=k)
