@@ -17,6 +17,8 @@ Frames and conventions (used everywhere in the project):
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Literal
@@ -246,6 +248,15 @@ def validate_robot(robot: RobotModel) -> None:
             raise InvalidRobotError(f"{name}: segment_radius must be >= 0 and min_surface_angle in [0, pi/2)")
         if limb.middle_joint_points not in ("forward", "backward"):
             raise InvalidRobotError(f"{name}.middle_joint_points must be 'forward' or 'backward'")
+
+
+def robot_fingerprint(robot: RobotModel) -> str:
+    """SHA-256 (hex) of the robot's physical parameters: `to_dict()` without its free-text `notes`, as canonical
+    JSON (sorted keys, floats as Python writes them). Equal fingerprints mean the same masses, lengths [m],
+    ranges [rad] and limits; a dataset or a checkpoint records it to refuse another robot."""
+    data = {k: v for k, v in robot.to_dict().items() if k != "notes"}
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def coman() -> RobotModel:

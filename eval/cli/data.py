@@ -1,0 +1,105 @@
+"""`mol-env data ...`: datasets of solved tasks for the learned warm-starter (logic in `training.dataset`)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from eval.cli.app import app
+from eval.cli.common import check_output, fail
+from solvers.atomic import write_text_atomic
+
+data_app = typer.Typer(no_args_is_help=True, help="Datasets of solved tasks: generate (resumable), info.")
+app.add_typer(data_app, name="data")
+
+BACKENDS = ("process", "serial", "ray")
+RANGES = ("default", "wide", "held_out")
+
+
+@data_app.command("generate")
+def generate(
+    out: Annotated[Path, typer.Option(help="dataset folder (a rerun of the same command resumes it)")],
+    family: Annotated[list[str] | None, typer.Option(help="'all' or family names (repeat, or a,b)")] = None,
+    n_tasks: Annotated[int, typer.Option(help="tasks per family")] = 10,
+    starts: Annotated[int, typer.Option(help="random starts per task (the best is kept)")] = 4,
+    ranges: Annotated[str, typer.Option(help="family ranges: default, wide or held_out")] = "default",
+    seed: Annotated[int, typer.Option(help="dataset seed (>= 0)")] = 0,
+    workers: Annotated[int | None, typer.Option(help="worker processes (default: all cores)")] = None,
+    backend: Annotated[str, typer.Option(help="process, serial or ray")] = "process",
+    chunk_size: Annotated[int, typer.Option(help="tasks per chunk (the unit of resumption)")] = 4,
+    keep_runs: Annotated[bool, typer.Option("--keep-runs", help="keep out/runs (every start) afterwards")] = False,
+    json_out: Annotated[Path | None, typer.Option("--json", help="write the summary JSON here")] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
+) -> None:
+    """Sample tasks per family, solve each from K random starts (variant III), keep the best; resumable."""
+    for name, value, low in (("--n-tasks", n_tasks, 1), ("--starts", starts, 1), ("--seed", seed, 0)):
+        if value < low:
+            fail(f"{name} must be >= {low}, got {value}")
+    if chunk_size < 1:
+        fail(f"--chunk-size must be >= 1, got {chunk_size}")
+    if workers is not None and workers < 1:
+        fail(f"--workers must be >= 1, got {workers}")
+    if backend not in BACKENDS:
+        fail(f"--backend must be process, serial or ray, got {backend!r}")
+    if ranges not in RANGES:
+        fail(f"--ranges must be default, wide or held_out, got {ranges!r}")
+    if out.exists() and not out.is_dir():
+        fail(f"--out {out} is a file; give a folder (it is created when missing)")
+    check_output(out / "metadata.json", "--out")
+    check_output(json_out, "--json")
+    from training.dataset import generate_dataset
+    from training.dataset_store import resolve_families
+
+    families = resolve_families(family or ["all"])  # an unknown family: exit 2 here, before any work
+    summary = generate_dataset(
+        out,
+        families=families,
+        n_tasks=n_tasks,
+        starts=starts,
+        ranges=ranges,
+        seed=seed,
+        workers=workers,
+        backend=backend,
+        chunk_size=chunk_size,
+        progress=not quiet,
+        keep_runs=keep_runs,
+    )
+    typer.echo(summary.format())
+    if json_out is not None:
+        write_text_atomic(json_out, json.dumps(summary.to_dict(), indent=2, allow_nan=False))
+
+
+@data_app.command("info")
+def info(
+    path: Annotated[Path, typer.Argument(help="a dataset folder")],
+    json_out: Annotated[Path | None, typer.Option("--json", help="write the per-family stats JSON here")] = None,
+) -> None:
+    """Validate a dataset (checksums, shapes, robot, encoding, NLP layouts) and print its per-family stats."""
+    check_output(json_out, "--json")
+    if not path.is_dir():
+        fail(f"{path} is not a folder; give the --out folder of `mol-env data generate`")
+    from training.dataset import load_dataset
+
+    ds = load_dataset(path)
+    from training.dataset_summary import format_stats
+
+    meta = ds.metadata
+    c = meta["config"]
+    typer.echo(
+        f"dataset {path}: {meta['schema']}, robot {meta['robot']['name']} ({meta['robot']['fingerprint'][:12]}…), "
+        f"encoding v{meta['encoding']['version']}, mol_env {meta['versions'].get('mol_env')}"
+    )
+    typer.echo(
+        f"variant {c['variant']}, {c['n_tasks']} tasks × {c['starts']} starts per family, ranges {c['ranges']}, "
+        f"seed {c['seed']}; all shards verified"
+    )
+    stats = ds.stats()
+    typer.echo(format_stats(stats))
+    counts = meta["counts"]
+    typer.echo(f"{counts['n_success']} of {counts['n_tasks']} tasks solved ({counts['n_solves']} solves)")
+    if json_out is not None:
+        doc = {"schema": "mol_env.dataset_info/1", "config": c, "counts": counts, "families": stats}
+        write_text_atomic(json_out, json.dumps(doc, indent=2, allow_nan=False))

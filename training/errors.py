@@ -1,0 +1,18 @@
+"""Errors of the training layer; every one derives from the project's single root `solvers.MolEnvError`."""
+
+from __future__ import annotations
+
+from solvers.errors import MolEnvError
+
+
+class DatasetError(MolEnvError):
+    """A dataset (`training.dataset`) cannot be generated or loaded; the message says what to do."""
+
+
+class CorruptDatasetError(DatasetError):
+    """A dataset file is missing, truncated, altered (its SHA-256 differs from the metadata's) or unreadable."""
+
+
+class DatasetMismatchError(DatasetError):
+    """A dataset does not fit this code (schema, robot, encoding version, NLP layout, array shapes) or a folder
+    holds another dataset than the one asked for."""
