@@ -52,18 +52,24 @@ RECORD_KEYS = (
 METRIC_KEYS = ("success_rate", "best_rate", "median_iterations", "p90_iterations", "median_time_s", "p90_time_s")
 
 
-def evaluation_tasks(n_tasks: int, seed: int, ranges: str) -> list[tuple[str, int, Task]]:
-    """(family, index within the family, task) for `n_tasks` tasks of `ranges`, round-robin over the families."""
+def evaluation_tasks(
+    n_tasks: int, seed: int, ranges: str, families: Sequence[str] | None = None
+) -> list[tuple[str, int, Task]]:
+    """(family, index within the family, task) for `n_tasks` tasks of `ranges`, round-robin over `families`
+    (default all six); a family's tasks do not depend on which other families are evaluated."""
     if n_tasks < 1:
         raise MolEnvError(f"n_tasks must be >= 1, got {n_tasks}")
     if ranges not in RANGE_SETTINGS:
         raise MolEnvError(f"ranges must be one of {list(RANGE_SETTINGS)}, got {ranges!r}")
-    fams = family_names()
+    every = family_names()
+    fams = list(families) if families is not None else every
+    if not fams or any(f not in every for f in fams):
+        raise MolEnvError(f"families must be among {every}, got {list(fams)}")
     samplers = {f: TaskSampler(f, ranges) for f in fams}  # type: ignore[arg-type]
     out = []
     for j in range(n_tasks):
-        fi, i = j % len(fams), j // len(fams)
-        out.append((fams[fi], i, samplers[fams[fi]].sample(np.random.default_rng([seed, fi, i]))))
+        f, i = fams[j % len(fams)], j // len(fams)
+        out.append((f, i, samplers[f].sample(np.random.default_rng([seed, every.index(f), i]))))
     return out
 
 
@@ -108,13 +114,15 @@ def _stats(records: Sequence[Mapping[str, Any]], best: Mapping[str, float]) -> d
     return out
 
 
-def _summarise(records: Sequence[dict[str, Any]], methods: Sequence[str], best: Mapping[str, float]) -> dict:
+def _summarise(
+    records: Sequence[dict[str, Any]], methods: Sequence[str], best: Mapping[str, float], families: Sequence[str]
+) -> dict:
     """Per method: `_stats`, speed-ups against random, and per family."""
     out: dict[str, Any] = {}
     for m in methods:
         mine = [r for r in records if r["method"] == m]
         out[m] = _stats(mine, best) | {
-            "families": {f: _stats([r for r in mine if r["family"] == f], best) for f in family_names()}
+            "families": {f: _stats(rows, best) for f in families if (rows := [r for r in mine if r["family"] == f])}
         }
     if "random" in out:
         base = out["random"]
@@ -129,6 +137,7 @@ def evaluate_methods(
     n_tasks: int = 500,
     seed: int = 7,
     ranges: Sequence[str] = ("default", "held_out"),
+    families: Sequence[str] | None = None,
     reference_starts: int = 20,
     verify: int = 20,
     workers: int | None = None,
@@ -144,8 +153,9 @@ def evaluate_methods(
     if reference_starts < 0 or verify < 0:
         raise MolEnvError("reference_starts and verify must be >= 0")
     robot = coman()
-    problems = {f: PostureProblem(robot, TaskSampler(f).nominal, "III") for f in family_names()}
-    tasks = [(r, f, i, t) for r in ranges for f, i, t in evaluation_tasks(n_tasks, seed, r)]
+    fams = list(families) if families is not None else family_names()
+    problems = {f: PostureProblem(robot, TaskSampler(f).nominal, "III") for f in fams}
+    tasks = [(r, f, i, t) for r in ranges for f, i, t in evaluation_tasks(n_tasks, seed, r, fams)]
     jobs, predict = _jobs(tasks, methods, problems)
     ref_jobs = [
         SolveJob.make(f"{r}/{f}/{i}/ref{k}", t.to_dict(), "III", SEED_STRIDE * j + k)
@@ -170,7 +180,7 @@ def evaluate_methods(
     by_range: dict[str, Any] = {}
     for r in ranges:
         mine = [rec for rec in results if rec["ranges"] == r]
-        by_range[r] = {"tasks": n_tasks, "methods": _summarise(mine, list(methods), best)}
+        by_range[r] = {"tasks": n_tasks, "methods": _summarise(mine, list(methods), best, fams)}
         if verify:
             from eval.evaluate_verify import hold_rates
 
@@ -181,6 +191,7 @@ def evaluate_methods(
         "schema": EVALUATE_SCHEMA,
         "variant": "III",
         "n_tasks": n_tasks,
+        "families": fams,
         "seed": seed,
         "reference_starts": reference_starts,
         "best_tol": BEST_TOL,

@@ -37,18 +37,19 @@ from training.model import WarmStartNet
 from training.projection import project_vector
 from training.train import FamilyArrays
 
-_STRUCTURES: dict[Any, str] = {}
+_STRUCTURES: dict[str, Any] = {}  # family -> its canonical task's structure
 
 
 def family_of(task: Task, known: Sequence[str]) -> str:
-    """The task family of `task` among `known` (see the module docstring)."""
+    """The task family of `task` among `known` (see the module docstring): its own family if known, else the
+    first known family of the same structure (e.g. quadruped_sym for a quadruped_asym task: same layout)."""
     fam = task.extra.get("family") if isinstance(task.extra, Mapping) else None
     if fam in known:
         return str(fam)
     if not _STRUCTURES:
-        _STRUCTURES.update({canonical_task(f).structure: f for f in family_names()})
-    fam = _STRUCTURES.get(task.structure)
-    if fam is None or fam not in known:
+        _STRUCTURES.update({f: canonical_task(f).structure for f in family_names()})
+    fam = next((f for f in family_names() if f in known and _STRUCTURES[f] == task.structure), None)
+    if fam is None:
         raise MolEnvError(
             f"task {task.name!r} has a structure of none of the families this model knows ({sorted(known)}); "
             "solve it with init='random'"

@@ -18,6 +18,8 @@ from typing import Any
 
 from solvers.atomic import atomic_path, write_text_atomic
 from training.checkpoint import save_checkpoint
+from training.dataset_store import Dataset
+from training.errors import DatasetError
 from training.memory import save_memory
 from training.model import NetConfig
 from training.pretrained import MEMORY_FILE, NETWORK_FILE, TRAIN_FILE
@@ -25,6 +27,25 @@ from training.train import FamilyArrays, TrainConfig, TrainResult, train_network
 from training.versions import package_versions
 
 TRAIN_SCHEMA = "mol_env.train/1"
+
+
+def arrays_from_dataset(dataset: Dataset) -> dict[str, FamilyArrays]:
+    """The successful tasks of each family of a loaded dataset (`training.dataset_store.load_dataset`), with the
+    layout of the stage their vectors belong to."""
+    out = {}
+    for f, d in dataset.successful().families.items():
+        if len(d) == 0:
+            raise DatasetError(f"family {f!r} of {dataset.path} has no solved task; generate more tasks")
+        layout = dataset.metadata["families"][f]["layout"]
+        out[f] = FamilyArrays(d["encoding"], d["x"], d["lam_g"], d["lam_x"], layout)
+    return out
+
+
+def dataset_summary(dataset: Dataset) -> dict[str, Any]:
+    """What a model records of its training data: the generation settings and per-family counts."""
+    meta = dataset.metadata
+    keep = ("schema", "config", "command", "counts", "seeds")
+    return {k: meta[k] for k in keep if k in meta} | {"path": str(dataset.path), "stats": dataset.stats()}
 
 
 def train_model_folder(

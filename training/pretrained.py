@@ -42,7 +42,10 @@ def learned_provider(
 
 
 def knn_provider(
-    robot: RobotModel | None = None, model_dir: str | os.PathLike[str] | None = None, k: int = 1
+    robot: RobotModel | None = None,
+    model_dir: str | os.PathLike[str] | None = None,
+    k: int = 1,
+    primal_only: bool = False,
 ) -> NearestNeighbourGuesser:
     """The nearest-neighbour memory of `model_dir` (default: the shipped one) as a guess provider."""
-    return NearestNeighbourGuesser(load_memory(_file(model_dir, MEMORY_FILE), robot), k=k)
+    return NearestNeighbourGuesser(load_memory(_file(model_dir, MEMORY_FILE), robot), k=k, primal_only=primal_only)

@@ -1,13 +1,11 @@
-"""What a saved artefact (dataset, checkpoint, policy) records about the code that made it."""
+"""What a saved artefact (dataset, checkpoint, memory, policy) records about the code that made it."""
 
 from __future__ import annotations
 
-import hashlib
-import json
-from dataclasses import asdict
 from importlib import metadata
 
 from solvers.robot import RobotModel
+from solvers.robot import robot_fingerprint as _fingerprint
 
 PACKAGES = ("mol_env", "numpy", "torch", "casadi", "gymnasium", "stable-baselines3")
 
@@ -24,14 +22,12 @@ def package_versions() -> dict[str, str | None]:
 
 
 def encoding_version() -> int:
-    """The version of the task encoding (`mol_env.encoding`)."""
-    from mol_env import encoding
+    """The version of the task encoding (`mol_env.encoding.ENCODING_VERSION`)."""
+    from mol_env.encoding import ENCODING_VERSION
 
-    return int(getattr(encoding, "ENCODING_VERSION", 1))
+    return ENCODING_VERSION
 
 
 def robot_fingerprint(robot: RobotModel) -> str:
-    """sha256 of the robot model's parameters (masses, lengths, limits, ...) as canonical JSON, notes excluded."""
-    d = asdict(robot)
-    d.pop("notes", None)
-    return hashlib.sha256(json.dumps(d, sort_keys=True, default=repr).encode()).hexdigest()
+    """`solvers.robot.robot_fingerprint`: sha256 of the robot's physical parameters."""
+    return _fingerprint(robot)

@@ -19,7 +19,7 @@ from collections.abc import Sequence
 
 import typer
 
-from eval.cli import bench, data, info, solve, study, verify  # noqa: F401  (registers the commands)
+from eval.cli import bench, data, evaluate, info, solve, study, train, verify  # noqa: F401  (registers the commands)
 from eval.cli.app import app
 from eval.cli.common import one_line
 from solvers.errors import MolEnvError

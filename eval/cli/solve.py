@@ -111,16 +111,22 @@ def demo(
     variant: Annotated[str, typer.Option(help="I, II or III")] = "III",
     seed: Annotated[int, typer.Option(min=0)] = 0,
     verify: Annotated[bool, typer.Option(help="also run the PyBullet hold test")] = True,
+    learned: Annotated[
+        bool, typer.Option(help="also solve from the shipped learned start, side by side with the random one")
+    ] = True,
 ) -> None:
-    """Solve the six canonical tasks and check them in PyBullet.
+    """Solve the six canonical tasks from random (and learned) starts and check them in PyBullet.
 
-    Writes OUT/postures.png, OUT/solutions/<task>.json and (with --verify) OUT/verify.json.
+    Writes OUT/postures.png, OUT/solutions/<task>.json (the learned start's with --learned),
+    OUT/learned_vs_random.png and OUT/demo.json (with --learned) and OUT/verify.json (with --verify).
     """
     from solvers import PostureProblem, canonical_task, canonical_task_names, coman
 
     if out.exists() and not out.is_dir():
         fail(f"--out {out} is a file; give a folder (it is created when missing)")
     targets = [out / "solutions" / f"{n}.json" for n in canonical_task_names()] + [out / "postures.png"]
+    if learned:
+        targets += [out / "demo.json", out / "learned_vs_random.png"]
     for path in targets + ([out / "verify.json"] if verify else []):
         if path.is_dir():
             fail(f"--out {out}: demo writes the file {path}, which is a folder; remove it or choose another --out")
@@ -129,14 +135,20 @@ def demo(
 
     sols = {}
     r = coman()
-    for name in canonical_task_names():
-        sol = PostureProblem(r, canonical_task(name), variant=variant).solve(seed=seed)  # type: ignore[arg-type]
+    if learned:
+        from eval.demo import solve_learned_vs_random
+
+        sols = solve_learned_vs_random(r, canonical_task_names(), variant, seed, out)
+    else:
+        for name in canonical_task_names():
+            sol = PostureProblem(r, canonical_task(name), variant=variant).solve(seed=seed)  # type: ignore[arg-type]
+            sols[name] = sol
+            typer.echo(
+                f"{name:16s} {sol.status:24s} objective {sol.objective:9.5f} {sol.iterations:4d} it "
+                f"{sol.solve_time_s * 1e3:7.1f} ms"
+            )
+    for name, sol in sols.items():
         sol.to_json(out / "solutions" / f"{name}.json")
-        sols[name] = sol
-        typer.echo(
-            f"{name:16s} {sol.status:24s} objective {sol.objective:9.5f} {sol.iterations:4d} it "
-            f"{sol.solve_time_s * 1e3:7.1f} ms"
-        )
     path = plot_postures(sols, out / "postures.png")
     typer.echo(f"wrote {path}")
     failed = [n for n, s in sols.items() if not s.success]

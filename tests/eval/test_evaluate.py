@@ -1,0 +1,86 @@
+"""`mol-env train`, `mol-env evaluate` and `mol-env solve --init` end to end on a tiny dataset (real solves,
+real training, real PyBullet), the evaluation JSON schema, and their input checks."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from eval.evaluate import EVALUATE_SCHEMA, METRIC_KEYS, evaluation_tasks
+from solvers.errors import MolEnvError
+from tests.eval.cli_run import assert_one_line_error, run_cli
+from training.dataset import generate_dataset
+
+FAMILIES = ["standing", "quadruped_sym"]
+
+
+@pytest.fixture(scope="module")
+def model_dir(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("learn")
+    generate_dataset(root / "data", families=FAMILIES, n_tasks=4, starts=1, backend="serial", progress=False)
+    res = run_cli("train", "--data", str(root / "data"), "--out", str(root / "model"), "--hidden", "32",
+                  "--epochs", "40", "--quiet")  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert "trained on" in res.stdout
+    for name in ("warmstart.pt", "knn.npz", "train.json", "loss.png"):
+        assert (root / "model" / name).is_file()
+    return root / "model"
+
+
+def test_evaluate_writes_the_documented_json(model_dir, tmp_path):
+    out = tmp_path / "eval.json"
+    res = run_cli("evaluate", "--model", str(model_dir), "--n-tasks", "2", "--seed", "5", "--ranges", "held_out",
+                  "--reference-starts", "1", "--verify", "1", "--backend", "serial", "--json", str(out),
+                  "--plots", str(tmp_path / "plots"), "--quiet")  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    summary = json.loads(out.read_text())
+    assert summary["schema"] == EVALUATE_SCHEMA and list(summary["ranges"]) == ["held_out"]
+    assert set(summary["methods"]) == {"random", "learned", "knn"}
+    for stats in summary["methods"].values():
+        assert set(METRIC_KEYS) <= set(stats) and 0 <= stats["success_rate"] <= 1
+        assert stats["hold_verified"] >= 0 and stats["families"]["standing"]["tasks"] == 1
+    assert summary["methods"]["random"]["time_speedup"] == pytest.approx(1.0)
+    assert (tmp_path / "plots" / "cdf_held_out.png").is_file()
+    assert "learned" in res.stdout and "held_out ranges" in res.stdout
+
+
+def test_solve_from_a_learned_or_retrieved_start(model_dir, tmp_path):
+    for init in ("learned", "knn"):
+        res = run_cli("solve", "--task", "standing", "--init", init, "--model", str(model_dir),
+                      "--json", str(tmp_path / f"{init}.json"))  # fmt: skip
+        assert res.returncode == 0, res.stderr
+        guess = json.loads((tmp_path / f"{init}.json").read_text())["guess"]
+        assert guess["source"] == init
+
+
+def test_the_evaluation_tasks_are_not_the_training_tasks():
+    a = evaluation_tasks(6, seed=7, ranges="default")
+    b = evaluation_tasks(6, seed=0, ranges="default")
+    assert [f for f, _, _ in a] == [f for f, _, _ in b]  # round-robin over the families
+    assert all(ta.to_dict() != tb.to_dict() for (_, _, ta), (_, _, tb) in zip(a, b, strict=True))
+    with pytest.raises(MolEnvError, match="ranges must be one of"):
+        evaluation_tasks(2, 0, "narrow")
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("train", "--data", "{d}/nothing", "--out", "{d}/m"), "nothing"),
+        (("train", "--data", "{d}", "--out", "{d}/m", "--hidden", "0,3"), "--hidden must be comma-separated"),
+        (("evaluate", "--model", "{d}/nothing"), "--model {d}/nothing is not a folder"),
+        (("evaluate", "--ranges", "narrow"), "--ranges must be among"),
+        (("evaluate", "--backend", "mpi"), "--backend must be one of"),
+        (("solve", "--task", "standing", "--init", "magic"), "--init must be one of random, learned, knn"),
+        (("solve", "--task", "standing", "--model", "{d}"), "--model is for --init learned or knn"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(tmp_path, args, message):
+    line = assert_one_line_error(run_cli(*(a.format(d=tmp_path) for a in args)))
+    assert message.format(d=tmp_path) in line
+
+
+def test_evaluate_refuses_the_training_seed(model_dir):
+    res = run_cli("evaluate", "--model", str(model_dir), "--seed", "0", "--ranges", "default")
+    assert "training dataset's seed" in assert_one_line_error(res)
