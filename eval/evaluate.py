@@ -87,8 +87,11 @@ def _jobs(
             if provider is None:
                 jobs.append(SolveJob.make(jid, d, "III", SEED_STRIDE * j))
                 continue
-            guess, info = choose_guess(problems[fam], task, provider)
+            guess, info = choose_guess(problems[fam], task, provider, seed=SEED_STRIDE * j)
             predict[jid] = info["predict_time_s"]
+            if guess is None:  # the default start had the better merit: the method solves it
+                jobs.append(SolveJob.make(jid, d, "III", SEED_STRIDE * j))
+                continue
             lam = {"init_lam_g": guess.lam_g, "init_lam_x": guess.lam_x}
             jobs.append(SolveJob.make(jid, d, "III", SEED_STRIDE * j, init=guess.x, guess_source=name, **lam))
     return jobs, predict

@@ -14,7 +14,9 @@ has the knee/elbow axes; for variant III the latter starts directly at the joint
 Choosing (`select`):
 
 * "merit" (default): the candidate with the lowest merit f + 10·(constraint and bound violations) at its start
-  point (`solvers.ipopt.merit`, about 20 µs each, no solve) is solved;
+  point (`solvers.ipopt.merit`, about 20 µs each, no solve) is solved; the default start (the random start of
+  `seed`) is in the set when `fallback` is on, so a prediction that looks worse than it is not solved at all
+  (`Solution.guess["selected"]` is then "default");
 * "all": every candidate is solved and the best successful result is kept (its iterations and times are the sum
   over all candidates: the cost of solving them one after another).
 
@@ -40,7 +42,7 @@ from typing import TYPE_CHECKING, Any, Literal, Protocol, runtime_checkable
 import numpy as np
 
 from solvers.errors import MolEnvError
-from solvers.ipopt import merit
+from solvers.ipopt import checked_multipliers, merit
 from solvers.tasks import Task
 
 if TYPE_CHECKING:
@@ -123,6 +125,16 @@ def candidates_of(init: Any, problem: PostureProblem, task: Task) -> tuple[list[
     dt = time.perf_counter() - t0
     if not out or not all(isinstance(g, InitialGuess) for g in out):
         raise MolEnvError("a guess provider must return one or more InitialGuess objects")
+    sizes = [st.nlp.n_variables for st in problem.stages]
+    for g in out:
+        x = np.asarray(g.x, dtype=float).reshape(-1)
+        if x.size not in sizes or not np.all(np.isfinite(x)):
+            raise MolEnvError(
+                f"an initial vector must hold the finite variables of a stage ({' or '.join(map(str, sizes))} "
+                f"numbers); the {g.source!r} guess has {x.size}"
+            )
+        if g.multipliers is not None:
+            checked_multipliers(problem.stages[sizes.index(x.size)].nlp, g.multipliers)
     sources = sorted({g.source for g in out})
     return out, "+".join(sources), dt
 
@@ -151,6 +163,13 @@ def solve_from_guesses(
     merits = [guess_merit(problem, task, g) for g in guesses]
     order = sorted(range(len(guesses)), key=lambda i: merits[i])
     tried = order[:1] if select == "merit" else order
+    default = default_merit(problem, task, seed) if fallback else math.inf
+    if select == "merit" and default < merits[order[0]]:  # the default start looks better: solve it instead
+        rnd = problem.solve(task=task, init=RANDOM_NAME, seed=seed)
+        info = {"source": source, "candidates": len(guesses), "selected": "default", "tried": [],
+                "merits": [float(m) for m in merits], "default_merit": default, "select": select,
+                "predict_time_s": predict_s, "fallback": False}  # fmt: skip
+        return _with(rnd, info, _cost([rnd]), rnd.status, rnd.start)
     sols = [problem.solve(task=task, init=guesses[i].x, init_multipliers=guesses[i].multipliers) for i in tried]
     ok = [k for k, s in enumerate(sols) if s.success]
     best = min(ok, key=lambda k: sols[k].objective) if ok else 0
@@ -160,6 +179,7 @@ def solve_from_guesses(
         "selected": tried[best],
         "tried": [int(i) for i in tried],
         "merits": [float(m) for m in merits],
+        "default_merit": default if math.isfinite(default) else None,
         "select": select,
         "predict_time_s": predict_s,
         "fallback": False,
@@ -173,21 +193,28 @@ def solve_from_guesses(
     return _with(rnd, info, _cost([*sols, rnd]), status, "random_fallback")
 
 
-def choose_guess(problem: PostureProblem, task: Task, init: Any) -> tuple[InitialGuess, dict[str, Any]]:
+def choose_guess(
+    problem: PostureProblem, task: Task, init: Any, seed: int | None = None
+) -> tuple[InitialGuess | None, dict[str, Any]]:
     """The candidate of lowest merit among `init`'s (a guess-like init, see `candidates_of`) and
     {"source", "candidates", "selected", "predict_time_s"}: what `solve` with select="merit" would solve, for a
-    caller that sends the chosen guess elsewhere (e.g. a `SolveJob` of the batch runner)."""
+    caller that sends the chosen guess elsewhere (e.g. a `SolveJob` of the batch runner). With `seed`, the
+    default random start of that seed is in the set: (None, info with selected "default") when it wins."""
     guesses, source, predict_s = candidates_of(init, problem, task)
     t0 = time.perf_counter()
     merits = [guess_merit(problem, task, g) for g in guesses]
     best = int(np.argmin(merits))
+    default = math.inf if seed is None else default_merit(problem, task, seed)
     select_s = time.perf_counter() - t0
-    return guesses[best], {
-        "source": source,
-        "candidates": len(guesses),
-        "selected": best,
-        "predict_time_s": predict_s + select_s,
-    }
+    info = {"source": source, "candidates": len(guesses), "predict_time_s": predict_s + select_s}
+    if default < merits[best]:
+        return None, info | {"selected": "default"}
+    return guesses[best], info | {"selected": best}
+
+
+def default_merit(problem: PostureProblem, task: Task, seed: int | None) -> float:
+    """The merit of the default start: the paper's random start of `seed` (the fallback)."""
+    return merit(problem.stages[0], problem.random_start(task, seed), problem.parameters(task))
 
 
 def guess_merit(problem: PostureProblem, task: Task, guess: InitialGuess) -> float:

@@ -217,6 +217,11 @@ class PostureProblem:
                 break
         return self._solution(self.stages[k0 + len(stage_info) - 1].nlp, x, result, stage_info, task)
 
+    def random_start(self, task: Task | None = None, seed: int | None = None) -> np.ndarray:
+        """The first stage's random start of `seed` for `task`: the vector `solve(init="random", seed=seed)`
+        starts from."""
+        return self._random_start(self.stages[0].nlp, self._checked(task), np.random.default_rng(seed))
+
     def parameters(self, task: Task | None = None, stage: int = 0) -> np.ndarray:
         """The NLP parameter vector of `task` (default: the problem's task); the same for every stage."""
         return parameter_vector(self.stages[stage].nlp, self._checked(task))

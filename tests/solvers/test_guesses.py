@@ -24,8 +24,16 @@ def optimum_guess(sol: Solution, source: str = "test") -> InitialGuess:
 
 
 def zeros_guess(problem: PostureProblem) -> InitialGuess:
-    """All-zero unit vectors: IPOPT reports the start infeasible within a few iterations."""
+    """All-zero unit vectors: a worse merit than the random start's."""
     return InitialGuess(np.zeros(problem.stages[-1].nlp.n_variables), source="zeros")
+
+
+def torso_zeroed(problem: PostureProblem, sol: Solution) -> InitialGuess:
+    """The optimum with a zero torso frame: a better merit than the random start's, but 30+ iterations away."""
+    x = sol.x.copy()
+    for e in ("e1", "e2", "e3"):
+        x[problem.stages[-1].nlp.variables[e]] = 0.0
+    return InitialGuess(x, source="torso0")
 
 
 def test_a_good_guess_is_solved_warm_and_recorded(standing):
@@ -38,22 +46,34 @@ def test_a_good_guess_is_solved_warm_and_recorded(standing):
     assert again.guess == out.guess
 
 
-def test_a_failed_guess_falls_back_on_the_random_start_and_counts_its_cost(standing):
+def test_a_guess_that_looks_worse_than_the_default_start_is_not_solved(standing):
     problem, _ = standing
     out = problem.solve(init=zeros_guess(problem), seed=0)
     random = problem.solve(seed=0)
-    assert out.success and out.start == "random_fallback"
-    assert "random fallback: the zeros start ended with" in out.status
+    assert out.guess["selected"] == "default" and out.guess["tried"] == [] and out.start == "random"
+    assert out.guess["default_merit"] < out.guess["merits"][0]
+    assert out.iterations == random.iterations and out.objective == random.objective
+
+
+def test_a_failed_guess_falls_back_on_the_random_start_and_counts_its_cost(robot, standing):
+    _, sol = standing
+    short = PostureProblem(robot, canonical_task("standing"), variant="III", ipopt_options={"max_iter": 5})
+    out = short.solve(init=torso_zeroed(short, sol), seed=0)
+    random = short.solve(seed=0)
+    assert out.start == "random_fallback" and out.guess["fallback"] is True and out.guess["selected"] == 0
+    assert "random fallback: the torso0 start ended with Maximum_Iterations_Exceeded" in out.status
     attempt = out.guess["attempt"]
-    assert attempt["status"] != "Solve_Succeeded" and attempt["iterations"] > 0
-    assert out.iterations == random.iterations + attempt["iterations"]
-    assert out.objective == pytest.approx(random.objective, abs=1e-9)
+    assert attempt["status"] == "Maximum_Iterations_Exceeded" and attempt["iterations"] == 5
+    assert out.iterations == random.iterations + 5 and out.success == random.success
+    assert out.guess["total"]["ipopt_time_s"] > random.stages[0]["ipopt_time_s"]
 
 
-def test_without_fallback_a_failed_guess_is_a_failed_status(standing):
-    problem, _ = standing
-    out = problem.solve(init=zeros_guess(problem), seed=0, fallback=False)
-    assert not out.success and out.start != "random_fallback" and out.guess["fallback"] is False
+def test_without_fallback_a_failed_guess_is_a_failed_status(robot, standing):
+    _, sol = standing
+    short = PostureProblem(robot, canonical_task("standing"), variant="III", ipopt_options={"max_iter": 5})
+    out = short.solve(init=torso_zeroed(short, sol), seed=0, fallback=False)
+    assert not out.success and out.start == "cold" and out.guess["fallback"] is False
+    assert out.guess["default_merit"] is None
 
 
 def test_merit_selection_picks_the_optimum_over_a_bad_candidate(standing):
@@ -69,7 +89,7 @@ def test_select_all_solves_every_candidate_and_keeps_the_best(standing):
     problem, sol = standing
     pair = [zeros_guess(problem), optimum_guess(sol)]
     out = problem.solve(init=pair, seed=0, select="all")
-    single = problem.solve(init=pair[0], seed=0, fallback=False)
+    single = problem.solve(init=pair[0], seed=0, fallback=False)  # the zeros start, solved: it converges
     assert out.success and out.guess["tried"] == [1, 0] and out.guess["selected"] == 1
     assert out.iterations == single.iterations + problem.solve(init=pair[1]).iterations
 
@@ -116,7 +136,7 @@ def test_guess_jobs_in_the_batch_runner(standing):
     check_jobs([good, bad])
     rec_good, rec_bad = solve_job(good), solve_job(bad)
     assert rec_good["success"] and rec_good["start"] == "warm" and rec_good["guess"]["source"] == "test"
-    assert rec_bad["success"] and rec_bad["start"] == "random_fallback"
+    assert rec_bad["success"] and rec_bad["start"] == "random" and rec_bad["guess"]["selected"] == "default"
     assert rec_bad["ipopt_time_s"] == pytest.approx(rec_bad["guess"]["total"]["ipopt_time_s"])
     plain = SolveJob.make("plain", task, "III", init=sol.x, init_lam_g=sol.lam_g, init_lam_x=sol.lam_x)
     assert solve_job(plain)["start"] == "warm"
