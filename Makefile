@@ -6,7 +6,7 @@ PIP    := $(PY) -m pip
 STAMP  := $(VENV)/.installed
 DEVSTAMP := $(VENV)/.installed-dev
 
-.PHONY: install dev demo test lint bench clean
+.PHONY: install dev demo test lint bench train evaluate clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -30,6 +30,18 @@ dev: $(DEVSTAMP)
 # Solves the six canonical tasks (variant III) and writes out/postures.png and out/solutions/*.json.
 demo: $(STAMP)
 	$(VENV)/bin/mol-env demo --out out
+
+# Reproduces the shipped warm-start model (training/pretrained/) from scratch: 2400 tasks solved from 4 random
+# starts each (resumable: rerun after an interruption), then the network and the kNN memory.
+TRAIN_DATA ?= data/train
+train: $(STAMP)
+	$(VENV)/bin/mol-env data generate --out $(TRAIN_DATA) --family all --n-tasks 400 --starts 4 --seed 0
+	$(VENV)/bin/mol-env train --data $(TRAIN_DATA) --out training/pretrained
+
+# The README's table: learned / kNN starts against random starts on 2 x 500 unseen tasks.
+evaluate: $(STAMP)
+	$(VENV)/bin/mol-env evaluate --n-tasks 500 --seed 7 --primal --out out/evaluate_runs \
+		--json out/evaluate.json --plots out/evaluate
 
 test: $(DEVSTAMP)
 	$(VENV)/bin/ruff check .

@@ -177,3 +177,20 @@ class NearestNeighbourGuesser:
         lam_g = None if self.primal_only else a.lam_g[idx]
         lam_x = None if self.primal_only else a.lam_x[idx]
         return _guesses(problem, a.layout, a.x[idx], lam_g, lam_x, self.source)
+
+
+class CombinedGuesser:
+    """The candidates of several providers together (e.g. the network's and the nearest neighbour's); the solve's
+    merit selection (`solvers.guesses`) picks among them, with the default start in the set."""
+
+    def __init__(self, *providers: Any, source: str | None = None) -> None:
+        if not providers:
+            raise MolEnvError("give at least one provider to combine")
+        self.providers = providers
+        self.source = source
+
+    def guesses(self, problem: PostureProblem, task: Task) -> list[InitialGuess]:
+        out = [g for p in self.providers for g in p.guesses(problem, task)]
+        if self.source is None:
+            return out
+        return [InitialGuess(g.x, g.lam_g, g.lam_x, self.source) for g in out]

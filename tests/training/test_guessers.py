@@ -60,3 +60,13 @@ def test_a_task_of_an_unknown_family_is_a_clear_error(learned, arrays):
         family_of(other, learned.families)
     with pytest.raises(MolEnvError, match="k must be"):
         NearestNeighbourGuesser(arrays, k=0)
+
+
+def test_combined_candidates_are_chosen_by_merit(problems, learned, arrays):
+    from training.guessers import CombinedGuesser
+
+    both = CombinedGuesser(learned, NearestNeighbourGuesser(arrays), source="learned+knn")
+    task = TaskSampler("standing").sample(np.random.default_rng([0, 0, 1]))  # a stored task: knn is exact
+    out = problems["standing"].solve(task=task, init=both, seed=0)
+    assert out.guess["candidates"] == 2 and out.guess["source"] == "learned+knn"
+    assert out.guess["selected"] == int(np.argmin(out.guess["merits"])) and out.success
