@@ -29,6 +29,7 @@ from solvers.errors import InvalidTaskError
 from solvers.robot import LIMB_NAMES, coman
 from solvers.tasks import FREE, LimbTask, Task, contact, reach
 
+ENCODING_VERSION = 1  # bumped whenever the layout or the meaning of an entry changes (datasets, checkpoints)
 MODES: tuple[str, ...] = ("free", "reach", "contact")
 LIMB_BLOCKS: tuple[tuple[str, int, str], ...] = (
     ("mode", 3, "one-hot: free, reach, contact"),

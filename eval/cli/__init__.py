@@ -8,7 +8,8 @@ The heavy modules (casadi, scipy, matplotlib, pybullet) are imported inside the 
 that `mol-env --help` stays fast.
 
 Commands live in one module per group: `eval.cli.info` (tasks, robot), `eval.cli.solve` (solve, plot, demo),
-`eval.cli.verify` (verify) and `eval.cli.bench` (bench ...); each is thin, the logic is in the library.
+`eval.cli.verify` (verify), `eval.cli.bench` (bench ...), `eval.cli.study` (study ...) and `eval.cli.train_rl`
+(train-rl); each is thin, the logic is in the library.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from collections.abc import Sequence
 
 import typer
 
-from eval.cli import bench, info, solve, study, verify  # noqa: F401  (registers the commands)
+from eval.cli import bench, info, solve, study, train_rl, verify  # noqa: F401  (registers the commands)
 from eval.cli.app import app
 from eval.cli.common import one_line
 from solvers.errors import MolEnvError

@@ -1,0 +1,93 @@
+"""`mol-env train-rl`: the RL warm-start baseline, an SB3 policy on WarmStart-v0 (logic in `training.rl`)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from eval.cli.app import app
+from eval.cli.common import fail
+from solvers.atomic import check_output_path, write_text_atomic
+
+ALGOS = ("ppo", "sac")
+
+
+@app.command("train-rl")
+def train_rl(
+    out: Annotated[Path, typer.Option(help="output folder: policy.zip, policy.json, curve.json, curve.png")],
+    timesteps: Annotated[int, typer.Option(min=1, help="environment steps (one solve each)")] = 4096,
+    algo: Annotated[str, typer.Option(help="ppo or sac")] = "ppo",
+    n_envs: Annotated[int, typer.Option(min=1, help="env worker processes (spawned when > 1)")] = 2,
+    seed: Annotated[int, typer.Option(min=0, help="seed of the policy, the envs and the BC tasks")] = 0,
+    bc: Annotated[bool, typer.Option(help="behaviour-clone the families' nominal optima first")] = False,
+    family: Annotated[list[str] | None, typer.Option(help="task families (default: all six)")] = None,
+    eval_tasks: Annotated[int, typer.Option(min=0, help="fixed eval tasks per family on the curve")] = 4,
+    compare: Annotated[
+        int, typer.Option(min=0, help="after training: fresh tasks per family, policy vs random (variant III)")
+    ] = 0,
+    tensorboard: Annotated[Path | None, typer.Option(help="TensorBoard log folder (needs tensorboard)")] = None,
+    progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
+) -> None:
+    """Train a PPO or SAC warm-start policy on mol_env/WarmStart-v0 (one policy for the chosen families)."""
+    from solvers.sampling import family_names
+
+    if algo not in ALGOS:
+        fail(f"--algo must be ppo or sac, got {algo!r}")
+    names = family or family_names()
+    if bad := [f for f in names if f not in (*family_names(), "all")]:
+        fail(f"--family {bad[0]!r} is not a task family; choose from {', '.join(family_names())} or all")
+    if "all" in names:
+        names = family_names()
+    if out.exists() and not out.is_dir():
+        fail(f"--out {out} is a file; give a folder")
+    check_output_path(out / "policy.zip", "--out")
+    if tensorboard is not None:
+        import importlib.util
+
+        if importlib.util.find_spec("tensorboard") is None:
+            fail("--tensorboard needs the tensorboard package (pip install tensorboard)")
+
+    from training.rl import RLSettings
+    from training.rl import train_rl as run
+
+    result = run(
+        out,
+        families=names,
+        total_timesteps=timesteps,
+        algo=algo,
+        seed=seed,
+        n_envs=n_envs,
+        bc_init="nominal" if bc else None,
+        progress=progress,
+        tensorboard=tensorboard,
+        settings=RLSettings(eval_tasks=eval_tasks),
+    )
+    ev = result.evaluations
+    typer.echo(
+        f"{algo.upper()} on {', '.join(result.families)}: {result.total_timesteps} steps in "
+        f"{result.learn_time_s:.0f} s ({result.steps_per_s:.1f} steps/s, setup {result.setup_time_s:.0f} s)"
+    )
+    if result.bc is not None:
+        typer.echo(f"behaviour cloning: MSE {result.bc.loss_before:.4f} -> {result.bc.loss_after:.4f}")
+    if result.curve:
+        first, last = result.curve[0], result.curve[-1]
+        typer.echo(f"train mean reward {first['mean_reward']:.3f} -> {last['mean_reward']:.3f}")
+    if len(ev) >= 2:
+        typer.echo(
+            f"eval (deterministic, {eval_tasks} fixed tasks per family): mean reward {ev[0]['mean_reward']:.3f} -> "
+            f"{ev[-1]['mean_reward']:.3f}, mean iterations {ev[0]['mean_iterations']:.1f} -> "
+            f"{ev[-1]['mean_iterations']:.1f}"
+        )
+    typer.echo(f"wrote {result.model_path}, {result.sidecar_path}, {result.curve_path}, {result.figure_path}")
+    if compare:
+        from training.rl import PolicyGuesser
+        from training.rl_eval import compare_starts, format_comparison
+
+        guesser = PolicyGuesser.load(out)
+        summary = compare_starts({"random": "random", "rl": guesser}, result.families, n_tasks=compare, seed=seed)
+        typer.echo(format_comparison(summary))
+        write_text_atomic(out / "compare.json", json.dumps(summary, indent=2))
+        typer.echo(f"wrote {out / 'compare.json'}")

@@ -1,0 +1,194 @@
+"""The training curve of the RL warm-start baseline: an SB3 callback, its JSON file and its figure.
+
+    cb = CurveCallback(curve_path, every=256, evaluator=FixedTaskEvaluator(families, kwargs, n_tasks=4))
+    model.learn(total_timesteps, callback=cb)
+    cb.points, cb.evaluations                      # also in curve_path (JSON, schema "mol_env.rl_curve/1")
+    plot_curve(curve_path_json_dict, "curve.png")
+
+Two series:
+
+* **train**: every `every` environment steps, the mean reward, success rate and mean IPOPT iterations of the
+  episodes just collected (one episode = one step of WarmStart-v0), by the exploring (stochastic) policy, on
+  fresh tasks; also per family, and the steps per second since the last point (wall time, training included);
+* **eval** (optional): the deterministic policy on the same fixed tasks (seeded, never trained on) at the start
+  and every `eval_every` steps, solved in the main process.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections import defaultdict
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from solvers.atomic import atomic_path, write_text_atomic
+
+CURVE_SCHEMA = "mol_env.rl_curve/1"
+EVAL_SEED = 1_000_003  # tasks of the fixed evaluation set: seeds EVAL_SEED + k, apart from training draws
+
+
+class FixedTaskEvaluator:
+    """The deterministic policy on `n_tasks` fixed tasks per family (WarmStart-v0's reward and info).
+
+    Args:
+        families: family names.
+        env_kwargs: keyword arguments of `WarmStartEnv` (as in training).
+        n_tasks: tasks per family (>= 1); task k of a family is `reset(seed=EVAL_SEED + k)`.
+    """
+
+    def __init__(self, families: Sequence[str], env_kwargs: dict[str, Any], n_tasks: int = 4) -> None:
+        from mol_env.warm_start import WarmStartEnv
+
+        self.families, self.n_tasks = list(families), n_tasks
+        self.envs = {f: WarmStartEnv(f, **env_kwargs) for f in self.families}
+
+    def __call__(self, predict: Any) -> dict[str, Any]:
+        """Mean reward, success rate and mean iterations of `predict(obs) -> action`, overall and per family."""
+        per_family: dict[str, dict[str, float]] = {}
+        rows: list[tuple[float, bool, int]] = []
+        for fam, env in self.envs.items():
+            fam_rows = []
+            for k in range(self.n_tasks):
+                obs, _ = env.reset(seed=EVAL_SEED + k)
+                _, reward, _, _, info = env.step(predict(obs))
+                fam_rows.append((float(reward), bool(info["success"]), int(info["iterations"])))
+            per_family[fam] = _summary(fam_rows)
+            rows += fam_rows
+        return {**_summary(rows), "families": per_family}
+
+
+def _summary(rows: Sequence[tuple[float, bool, int]]) -> dict[str, float]:
+    r, s, it = (np.array(c, dtype=float) for c in zip(*rows, strict=True))
+    return {"mean_reward": float(r.mean()), "success_rate": float(s.mean()), "mean_iterations": float(it.mean())}
+
+
+class CurveCallback(BaseCallback):
+    """Records the training curve (module docstring) and rewrites `path` (JSON, atomically) at every point.
+
+    Args:
+        path: the curve's JSON file.
+        every: environment steps (summed over the vector env) per training point (>= 1).
+        evaluator: a `FixedTaskEvaluator`, or None for the train series only.
+        eval_every: environment steps between evaluations (at the start, then at each multiple, then at the end).
+        meta: extra keys of the JSON document (config, families, ...).
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        every: int,
+        evaluator: FixedTaskEvaluator | None = None,
+        eval_every: int = 2048,
+        meta: dict[str, Any] | None = None,
+    ) -> None:
+        super().__init__(verbose=0)
+        self.path, self.every = Path(path), max(1, int(every))
+        self.evaluator, self.eval_every = evaluator, max(1, int(eval_every))
+        self.meta = dict(meta or {})
+        self.points: list[dict[str, Any]] = []
+        self.evaluations: list[dict[str, Any]] = []
+        self._rows: list[tuple[float, bool, int]] = []
+        self._by_family: dict[str, list[float]] = defaultdict(list)
+        self._last_point_steps = 0
+        self._next_eval = 0
+        self._t_start = self._t_last = time.perf_counter()
+
+    def _predict(self, obs: np.ndarray) -> np.ndarray:
+        action, _ = self.model.predict(obs, deterministic=True)
+        return action
+
+    def _evaluate(self) -> None:
+        if self.evaluator is None:
+            return
+        t0 = time.perf_counter()
+        result = self.evaluator(self._predict)
+        self.evaluations.append(
+            {"timesteps": int(self.num_timesteps), "eval_time_s": time.perf_counter() - t0, **result}
+        )
+        self._next_eval = self.num_timesteps + self.eval_every
+        self._t_last += time.perf_counter() - t0  # the steps/s of the train series exclude evaluations
+
+    def _on_training_start(self) -> None:
+        self._t_start = self._t_last = time.perf_counter()
+        self._last_point_steps = self.num_timesteps
+        self._evaluate()
+        self._write()
+
+    def _on_step(self) -> bool:
+        for reward, info in zip(self.locals["rewards"], self.locals["infos"], strict=True):
+            if "iterations" not in info:  # not a WarmStart-v0 step
+                continue
+            self._rows.append((float(reward), bool(info["success"]), int(info["iterations"])))
+            self._by_family[str(info.get("family", info.get("task", "?")))].append(float(reward))
+        if self.num_timesteps - self._last_point_steps >= self.every:
+            self._flush()
+        if self.evaluator is not None and self.num_timesteps >= self._next_eval:
+            self._evaluate()
+            self._write()
+        return True
+
+    def _flush(self) -> None:
+        if not self._rows:
+            return
+        now = time.perf_counter()
+        steps = self.num_timesteps - self._last_point_steps
+        point = {
+            "timesteps": int(self.num_timesteps),
+            "episodes": len(self._rows),
+            **_summary(self._rows),
+            "family_mean_reward": {f: float(np.mean(v)) for f, v in sorted(self._by_family.items())},
+            "steps_per_s": steps / max(now - self._t_last, 1e-9),
+            "wall_time_s": now - self._t_start,
+        }
+        self.points.append(point)
+        self._rows, self._by_family = [], defaultdict(list)
+        self._last_point_steps, self._t_last = self.num_timesteps, now
+        self._write()
+
+    def _on_training_end(self) -> None:
+        self._flush()
+        if self.evaluator is not None and (
+            not self.evaluations or self.evaluations[-1]["timesteps"] < self.num_timesteps
+        ):
+            self._evaluate()
+        self._write()
+
+    def document(self) -> dict[str, Any]:
+        """The curve as a JSON-able dict (schema `CURVE_SCHEMA`)."""
+        return {"schema": CURVE_SCHEMA, **self.meta, "train": self.points, "eval": self.evaluations}
+
+    def _write(self) -> None:
+        write_text_atomic(self.path, json.dumps(self.document(), indent=2))
+
+
+def plot_curve(curve: dict[str, Any], path: str | Path) -> None:
+    """The training curve as a figure (PNG, matplotlib Agg): reward, success rate and mean iterations against
+    environment steps, train series (stochastic policy, fresh tasks) and eval series (deterministic, fixed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    keys = (("mean_reward", "mean reward"), ("success_rate", "success rate"), ("mean_iterations", "mean iterations"))
+    for ax, (key, label) in zip(axes, keys, strict=True):
+        for series, style, name in ((curve["train"], "-", "train (stochastic)"), (curve["eval"], "o-", "eval")):
+            if series:
+                ax.plot([p["timesteps"] for p in series], [p[key] for p in series], style, label=name, ms=4)
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    title = f"{curve.get('algo', '').upper()} on WarmStart-v0: {', '.join(curve.get('families', []))}"
+    if curve.get("bc"):
+        title += " (behaviour-cloned start)"
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
