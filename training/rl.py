@@ -61,6 +61,7 @@ class RLSettings:
         bc_tasks (per family), bc_epochs, bc_learning_rate: behaviour cloning.
         eval_tasks (per family; 0 = no eval series), eval_every [env steps]: the fixed-task evaluation.
         curve_every: env steps per train point (0 = one PPO rollout, n_steps·n_envs; 256 for SAC).
+        time_limit_s: stop the RL loop after this wall time [s] (0 = none); the policy so far is saved.
     """
 
     variant: str = "II"
@@ -81,6 +82,7 @@ class RLSettings:
     eval_tasks: int = 4
     eval_every: int = 2048
     curve_every: int = 0
+    time_limit_s: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -96,8 +98,8 @@ class RLSettings:
         positive = ("reference_starts", "batch_size", "n_steps", "n_epochs", "buffer_size", "bc_tasks", "eval_every")
         if bad := [k for k in positive if getattr(self, k) < 1]:
             raise RLConfigError(f"{bad[0]} must be >= 1, got {getattr(self, bad[0])}")
-        if self.eval_tasks < 0 or self.curve_every < 0 or self.bc_epochs < 0 or self.learning_starts < 0:
-            raise RLConfigError("eval_tasks, curve_every, bc_epochs and learning_starts must be >= 0")
+        if min(self.eval_tasks, self.curve_every, self.bc_epochs, self.learning_starts, self.time_limit_s) < 0:
+            raise RLConfigError("eval_tasks, curve_every, bc_epochs, learning_starts and time_limit_s must be >= 0")
         if not (self.learning_rate > 0 and self.bc_learning_rate > 0) or not self.net_arch:
             raise RLConfigError("learning rates must be > 0 and net_arch must have at least one layer")
 
@@ -121,6 +123,7 @@ class RLResult:
     curve: list[dict[str, Any]]
     evaluations: list[dict[str, Any]]
     bc: BCStats | None = None
+    stopped_early: bool = False
     model: Any = field(default=None, repr=False)
 
 
@@ -216,7 +219,7 @@ def train_rl(
             )
             meta["bc"] = bc_stats.to_dict()
         every = settings.curve_every or (settings.n_steps * n_envs if algo == "ppo" else 256)
-        callback = CurveCallback(out / CURVE_FILE, every, evaluator, settings.eval_every, meta)
+        callback = CurveCallback(out / CURVE_FILE, every, evaluator, settings.eval_every, meta, settings.time_limit_s)
         setup = time.perf_counter() - t0
         t1 = time.perf_counter()
         model.learn(total_timesteps=int(total_timesteps), callback=callback, progress_bar=progress)
@@ -243,6 +246,7 @@ def train_rl(
         curve=callback.points,
         evaluations=callback.evaluations,
         bc=bc_stats,
+        stopped_early=callback.stopped_early,
         model=model,
     )
 

@@ -76,6 +76,8 @@ class CurveCallback(BaseCallback):
         evaluator: a `FixedTaskEvaluator`, or None for the train series only.
         eval_every: environment steps between evaluations (at the start, then at each multiple, then at the end).
         meta: extra keys of the JSON document (config, families, ...).
+        time_limit_s: stop training after this wall time [s] from the start of learning (0 = no limit); the
+            curve's "stopped_early" then says so.
     """
 
     def __init__(
@@ -85,8 +87,10 @@ class CurveCallback(BaseCallback):
         evaluator: FixedTaskEvaluator | None = None,
         eval_every: int = 2048,
         meta: dict[str, Any] | None = None,
+        time_limit_s: float = 0.0,
     ) -> None:
         super().__init__(verbose=0)
+        self.time_limit_s, self.stopped_early = float(time_limit_s), False
         self.path, self.every = Path(path), max(1, int(every))
         self.evaluator, self.eval_every = evaluator, max(1, int(eval_every))
         self.meta = dict(meta or {})
@@ -130,6 +134,9 @@ class CurveCallback(BaseCallback):
         if self.evaluator is not None and self.num_timesteps >= self._next_eval:
             self._evaluate()
             self._write()
+        if self.time_limit_s > 0 and time.perf_counter() - self._t_start > self.time_limit_s:
+            self.stopped_early = True
+            return False
         return True
 
     def _flush(self) -> None:
@@ -160,7 +167,13 @@ class CurveCallback(BaseCallback):
 
     def document(self) -> dict[str, Any]:
         """The curve as a JSON-able dict (schema `CURVE_SCHEMA`)."""
-        return {"schema": CURVE_SCHEMA, **self.meta, "train": self.points, "eval": self.evaluations}
+        return {
+            "schema": CURVE_SCHEMA,
+            **self.meta,
+            "stopped_early": self.stopped_early,
+            "train": self.points,
+            "eval": self.evaluations,
+        }
 
     def _write(self) -> None:
         write_text_atomic(self.path, json.dumps(self.document(), indent=2))

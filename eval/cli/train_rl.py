@@ -28,6 +28,7 @@ def train_rl(
     compare: Annotated[
         int, typer.Option(min=0, help="after training: fresh tasks per family, policy vs random (variant III)")
     ] = 0,
+    max_minutes: Annotated[float, typer.Option(min=0, help="stop the RL loop after this wall time (0 = none)")] = 0,
     tensorboard: Annotated[Path | None, typer.Option(help="TensorBoard log folder (needs tensorboard)")] = None,
     progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
 ) -> None:
@@ -63,9 +64,11 @@ def train_rl(
         bc_init="nominal" if bc else None,
         progress=progress,
         tensorboard=tensorboard,
-        settings=RLSettings(eval_tasks=eval_tasks),
+        settings=RLSettings(eval_tasks=eval_tasks, time_limit_s=60 * max_minutes),
     )
     ev = result.evaluations
+    if result.stopped_early:
+        typer.echo(f"stopped after {max_minutes:g} min (--max-minutes), the policy so far is saved")
     typer.echo(
         f"{algo.upper()} on {', '.join(result.families)}: {result.total_timesteps} steps in "
         f"{result.learn_time_s:.0f} s ({result.steps_per_s:.1f} steps/s, setup {result.setup_time_s:.0f} s)"

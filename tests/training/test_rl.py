@@ -225,3 +225,11 @@ def test_cli_bad_input_is_one_line_exit_2(tmp_path, args, message):
     (tmp_path / "f").write_text("")
     res = run_cli("train-rl", "--out", str(tmp_path / "f"))
     assert res.returncode == 2 and "is a file; give a folder" in res.stderr
+
+
+def test_time_limit_stops_early_and_keeps_the_policy(tmp_path):
+    settings = dataclasses.replace(TINY, eval_tasks=0, time_limit_s=1e-9)
+    result = train_rl(tmp_path, [FAMILY], 10_000, n_envs=1, progress=False, settings=settings)
+    assert result.stopped_early and result.total_timesteps < 64
+    assert json.loads(result.curve_path.read_text())["stopped_early"] is True
+    assert PolicyGuesser.load(tmp_path).sidecar["config"]["settings"]["time_limit_s"] == 1e-9
