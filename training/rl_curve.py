@@ -139,8 +139,10 @@ class CurveCallback(BaseCallback):
             return False
         return True
 
-    def _flush(self) -> None:
-        if not self._rows:
+    def _flush(self, final: bool = False) -> None:
+        """Close the current window as a train point (a last window of under a quarter of `every` steps, the
+        tail of a run stopped mid-rollout, is dropped)."""
+        if not self._rows or (final and self.num_timesteps - self._last_point_steps < self.every / 4):
             return
         now = time.perf_counter()
         steps = self.num_timesteps - self._last_point_steps
@@ -158,7 +160,7 @@ class CurveCallback(BaseCallback):
         self._write()
 
     def _on_training_end(self) -> None:
-        self._flush()
+        self._flush(final=True)
         if self.evaluator is not None and (
             not self.evaluations or self.evaluations[-1]["timesteps"] < self.num_timesteps
         ):
@@ -193,6 +195,8 @@ def plot_curve(curve: dict[str, Any], path: str | Path) -> None:
         for series, style, name in ((curve["train"], "-", "train (stochastic)"), (curve["eval"], "o-", "eval")):
             if series:
                 ax.plot([p["timesteps"] for p in series], [p[key] for p in series], style, label=name, ms=4)
+        if key == "success_rate":
+            ax.set_ylim(0.0, 1.02)
         ax.set_xlabel("environment steps")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)

@@ -123,8 +123,12 @@ def read_sidecar(model_dir: str | Path, robot_name: str | None = None, check_ver
         raise PolicyMismatchError(f"{zip_path} is missing: give the folder that `mol-env train-rl --out` wrote")
     side = read_json(side_path, "policy sidecar", PolicyMismatchError)
     need = ("schema", "algo", "families", "robot", "config", "encoding_version", "observation_size", "action_size")
-    if not isinstance(side, dict) or (missing := [k for k in (*need, "versions", "policy_sha256") if k not in side]):
-        raise PolicyMismatchError(f"policy sidecar {side_path} is malformed (missing {missing if side else 'all'})")
+    if not isinstance(side, dict):
+        raise PolicyMismatchError(f"policy sidecar {side_path} is malformed (not a JSON object)")
+    if missing := [k for k in (*need, "versions", "policy_sha256") if k not in side]:
+        raise PolicyMismatchError(f"policy sidecar {side_path} is malformed (missing {', '.join(missing)})")
+    if not isinstance(side["versions"], dict) or not isinstance(side["config"], dict):
+        raise PolicyMismatchError(f"policy sidecar {side_path} is malformed (versions and config must be objects)")
     expected = {
         "schema": SIDECAR_SCHEMA,
         "encoding_version": ENCODING_VERSION,

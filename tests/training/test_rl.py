@@ -87,6 +87,8 @@ def test_guesser_refuses_another_robot(trained):
         ("schema", "other/1", "schema is 'other/1'"),
         ("policy_sha256", "0" * 64, "SHA-256 differs"),
         ("versions", {"torch": "0.1"}, "other package versions: mol_env None"),
+        ("versions", [], "versions and config must be objects"),
+        ("action_size", 45, "action_size is 45, this code needs 33"),
     ],
 )
 def test_tampered_sidecar_is_refused(trained, tmp_path, key, value, message):
@@ -104,6 +106,12 @@ def test_missing_or_broken_files_are_refused(trained, tmp_path):
     shutil.copytree(trained[0], d)
     (d / "policy.zip").write_bytes((d / "policy.zip").read_bytes() + b"x")
     with pytest.raises(PolicyMismatchError, match="SHA-256 differs"):
+        load_policy(d)
+    (d / SIDECAR_FILE).write_text("[]")
+    with pytest.raises(PolicyMismatchError, match="not a JSON object"):
+        load_policy(d)
+    (d / SIDECAR_FILE).write_text('{"schema": "mol_env.rl_policy/1"}')
+    with pytest.raises(PolicyMismatchError, match="missing algo, families"):
         load_policy(d)
     (d / SIDECAR_FILE).write_text("{not json")
     with pytest.raises(PolicyMismatchError, match="not valid JSON"):
