@@ -200,7 +200,8 @@ def plot_curve(curve: dict[str, Any], path: str | Path) -> None:
         ax.set_xlabel("environment steps")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
+    if curve["train"] or curve["eval"]:
+        axes[0].legend(fontsize=8)
     title = f"{curve.get('algo', '').upper()} on WarmStart-v0: {', '.join(curve.get('families', []))}"
     if curve.get("bc"):
         title += " (behaviour-cloned start)"
