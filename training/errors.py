@@ -24,3 +24,16 @@ class CheckpointError(MolEnvError):
 
 class CheckpointMismatchError(CheckpointError):
     """An intact checkpoint made for another robot, task encoding or solver layout."""
+
+
+class RLError(MolEnvError):
+    """The RL baseline (`training.rl`) cannot train or load; the message says what to do."""
+
+
+class RLConfigError(RLError, ValueError):
+    """A training setting is invalid (unknown family or algorithm, a non-positive budget, a missing package)."""
+
+
+class PolicyMismatchError(RLError):
+    """A saved policy does not fit this code or this problem: its sidecar is missing, malformed or altered, or its
+    schema, encoding version, robot, spaces or package versions differ from what is loading it."""

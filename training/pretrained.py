@@ -2,16 +2,19 @@
 
     PostureProblem(...).solve(init="learned")      # the shipped network (entry point "learned")
     PostureProblem(...).solve(init="knn")          # the shipped nearest-neighbour memory (entry point "knn")
+    PostureProblem(...).solve(init="rl")           # the shipped SB3 policy (entry point "rl")
     learned_provider(coman(), model_dir="model/")  # a model folder written by `mol-env train`
 
-A model folder holds `warmstart.pt` (`training.checkpoint`), `knn.npz` (`training.memory`) and `train.json`
-(how it was trained). The shipped one is `training/pretrained/`, reproduced by `make train`.
+A model folder holds `warmstart.pt` (`training.checkpoint`), `knn.npz` (`training.memory`), `train.json`
+(how it was trained) and optionally `rl/` (`mol-env train-rl`). The shipped one is `training/pretrained/`,
+reproduced by `make train` (and `make train-rl` for `rl/`).
 """
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 from solvers.robot import RobotModel
 from training.errors import CheckpointError
@@ -20,6 +23,7 @@ from training.memory import load_memory
 
 PRETRAINED_DIR = Path(__file__).with_name("pretrained")
 NETWORK_FILE, MEMORY_FILE, TRAIN_FILE = "warmstart.pt", "knn.npz", "train.json"
+RL_DIR = "rl"  # the SB3 policy of `mol-env train-rl` (policy.zip, policy.json), inside a model folder
 
 
 def _file(model_dir: str | os.PathLike[str] | None, name: str) -> Path:
@@ -49,3 +53,11 @@ def knn_provider(
 ) -> NearestNeighbourGuesser:
     """The nearest-neighbour memory of `model_dir` (default: the shipped one) as a guess provider."""
     return NearestNeighbourGuesser(load_memory(_file(model_dir, MEMORY_FILE), robot), k=k, primal_only=primal_only)
+
+
+def rl_provider(robot: RobotModel | None = None, model_dir: str | os.PathLike[str] | None = None) -> Any:
+    """The SB3 warm-start policy in `model_dir/rl` (default: the shipped one) as a guess provider."""
+    from training.rl import PolicyGuesser
+
+    _file(model_dir, f"{RL_DIR}/policy.zip")
+    return PolicyGuesser.load((PRETRAINED_DIR if model_dir is None else Path(model_dir)) / RL_DIR, robot)

@@ -264,15 +264,18 @@ class PolicyGuesser:
         sidecar: its sidecar (for the robot's name; None skips the robot check).
     """
 
-    def __init__(self, model: Any, sidecar: dict[str, Any] | None = None) -> None:
-        self.model, self.sidecar = model, sidecar or {}
+    def __init__(self, model: Any, sidecar: dict[str, Any] | None = None, stage: int = 0) -> None:
+        self.model, self.sidecar, self.stage = model, sidecar or {}, stage
 
     @classmethod
-    def load(cls, model_dir: str | Path, robot: RobotModel | None = None, check_versions: bool = True) -> PolicyGuesser:
+    def load(
+        cls, model_dir: str | Path, robot: RobotModel | None = None, check_versions: bool = True, stage: int = 0
+    ) -> PolicyGuesser:
         """The policy saved in `model_dir`, checked against `robot` (default `coman()`) and this code
-        (`training.rl_io.read_sidecar`; `PolicyMismatchError` on a mismatch); nothing is unpickled."""
+        (`training.rl_io.read_sidecar`; `PolicyMismatchError` on a mismatch); nothing is unpickled. `stage`: the
+        stage its actions are decoded for (0 the first; -1 the last, which skips stage II of variant III)."""
         model, side = load_policy(model_dir, (robot or coman()).name, check_versions)
-        return cls(model, side)
+        return cls(model, side, stage)
 
     def action(self, task: Task, robot: RobotModel | None = None) -> np.ndarray:
         """The policy's deterministic action (33 numbers in [-1, 1]) for `task`."""
@@ -290,11 +293,12 @@ class PolicyGuesser:
             )
         if getattr(problem, "model", "vector") != "vector":
             raise PolicyMismatchError("the RL policy proposes vector-model starts; the problem uses another model")
-        return [action_guess(problem, task, self.action(task, robot), "rl")]
+        return [action_guess(problem, task, self.action(task, robot), "rl", self.stage)]
 
 
-def action_guess(problem: PostureProblem, task: Task, action: np.ndarray, source: str) -> InitialGuess:
-    """The `InitialGuess` of a posture-only WarmStart-v0 `action` for `task` on `problem`'s first stage."""
-    nlp = problem.stages[0].nlp
+def action_guess(problem: PostureProblem, task: Task, action: np.ndarray, source: str, stage: int = 0) -> InitialGuess:
+    """The `InitialGuess` of a posture-only WarmStart-v0 `action` for `task` on `problem`'s stage `stage` (0:
+    the first; -1: the last, for variant III the joint-limited stage, which then skips stage II)."""
+    nlp = problem.stages[stage].nlp
     x = action_to_guess(np.asarray(action, dtype=float), nlp, problem.robot, reference_point(task), guess_layout(nlp))
     return InitialGuess(x, source=source)

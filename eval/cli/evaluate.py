@@ -20,7 +20,10 @@ RANGES = ("default", "wide", "held_out")
 @app.command()
 def evaluate(
     model: Annotated[Path | None, typer.Option(help="model folder of `mol-env train` (default: shipped)")] = None,
-    rl_model: Annotated[Path | None, typer.Option(help="policy folder of `mol-env train-rl` (adds 'rl')")] = None,
+    rl_model: Annotated[
+        Path | None, typer.Option(help="policy folder of `mol-env train-rl` (default: MODEL/rl when it exists)")
+    ] = None,
+    rl: Annotated[bool, typer.Option(help="include the RL policy baseline")] = True,
     n_tasks: Annotated[int, typer.Option(min=1, help="tasks per range setting, spread over the six families")] = 500,
     seed: Annotated[int, typer.Option(min=0, help="task seed; must differ from the training dataset's")] = 7,
     ranges: Annotated[list[str] | None, typer.Option(help="range settings (default: default and held_out)")] = None,
@@ -61,10 +64,13 @@ def evaluate(
     if primal:
         methods["learned_primal"] = learned_provider(model_dir=model, primal_only=True)
         methods["knn_primal"] = knn_provider(model_dir=model, primal_only=True)
-    if rl_model is not None:
-        from training.rl import load_policy_guesser
+    from training.pretrained import PRETRAINED_DIR, RL_DIR
 
-        methods["rl"] = load_policy_guesser(rl_model)
+    rl_dir = rl_model or (PRETRAINED_DIR if model is None else model) / RL_DIR
+    if rl and (rl_model is not None or (rl_dir / "policy.zip").is_file()):
+        from training.rl import PolicyGuesser
+
+        methods["rl"] = PolicyGuesser.load(rl_dir)
     families = family or learned.families
     if bad := [f for f in families if f not in learned.families]:
         fail(f"--family {bad}: the model knows only {learned.families}")

@@ -20,7 +20,7 @@ def solve(
     variant: Annotated[str, typer.Option(help="I, II or III")] = "III",
     seed: Annotated[int, typer.Option(min=0, help="seed of the random start (and of the fallback start)")] = 0,
     init: Annotated[
-        str, typer.Option(help="random (the paper's), learned (the network) or knn (nearest neighbour)")
+        str, typer.Option(help="random (the paper's), learned (the network), knn (nearest neighbour) or rl (policy)")
     ] = "random",
     model: Annotated[
         Path | None, typer.Option(help="model folder of `mol-env train` for --init learned/knn (default: shipped)")
@@ -40,7 +40,7 @@ def solve(
     if init not in INITS:
         fail(f"--init must be one of {', '.join(INITS)}, got {init!r}")
     if model is not None and init == "random":
-        fail("--model is for --init learned or knn")
+        fail("--model is for --init learned, knn or rl")
     if model is not None and not model.is_dir():
         fail(f"--model {model} is not a folder; give the --out folder of `mol-env train`")
     check_output(json_out, "--json")
@@ -68,16 +68,16 @@ def solve(
         fail(f"solver failed on {t.name}: {sol.status}", code=1)
 
 
-INITS = ("random", "learned", "knn")
+INITS = ("random", "learned", "knn", "rl")
 
 
 def _provider(init: str, model: Path | None) -> object:
     """The `init` of `PostureProblem.solve`: "random", or the provider of a model folder (shipped by default)."""
     if init == "random" or model is None:
         return init  # "learned" and "knn" name the shipped models (solvers.guesses entry points)
-    from training.pretrained import knn_provider, learned_provider
+    from training.pretrained import knn_provider, learned_provider, rl_provider
 
-    return learned_provider(model_dir=model) if init == "learned" else knn_provider(model_dir=model)
+    return {"learned": learned_provider, "knn": knn_provider, "rl": rl_provider}[init](model_dir=model)
 
 
 @app.command()

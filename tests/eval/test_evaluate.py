@@ -72,8 +72,8 @@ def test_the_evaluation_tasks_are_not_the_training_tasks():
         (("evaluate", "--model", "{d}/nothing"), "--model {d}/nothing is not a folder"),
         (("evaluate", "--ranges", "narrow"), "--ranges must be among"),
         (("evaluate", "--backend", "mpi"), "--backend must be one of"),
-        (("solve", "--task", "standing", "--init", "magic"), "--init must be one of random, learned, knn"),
-        (("solve", "--task", "standing", "--model", "{d}"), "--model is for --init learned or knn"),
+        (("solve", "--task", "standing", "--init", "magic"), "--init must be one of random, learned, knn, rl"),
+        (("solve", "--task", "standing", "--model", "{d}"), "--model is for --init learned, knn or rl"),
     ],
 )
 def test_bad_input_exits_2_with_one_line(tmp_path, args, message):
