@@ -36,7 +36,7 @@ class SolveJob:
         ipopt_options: overrides of `solvers.problem.DEFAULT_IPOPT` (e.g. {"max_iter": 50}).
         robot: the robot model's name; only "coman" exists.
         model: the formulation, "vector" (`PostureProblem`) or "joint" (the joint-space baseline); an `init`
-            is for the vector model only.
+            is a vector of that model's NLP.
     """
 
     id: str | int
@@ -257,8 +257,6 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
             raise bad(f"variant must be 'I', 'II' or 'III', got {job.variant!r}")
         if job.model not in ("vector", "joint"):
             raise bad(f"model must be 'vector' or 'joint', got {job.model!r}")
-        if job.model != "vector" and job.init is not None:
-            raise bad("an init vector is for the vector model only; give the joint model a seed")
         if job.friction not in ("inscribed", "paper"):
             raise bad(f"friction must be 'inscribed' or 'paper', got {job.friction!r}")
         task = tasks.get(id(job.task))
@@ -291,8 +289,9 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
         if key not in sizes:
             kw = {"weights": weights} if weights is not None else {}
             stages = {"I": [True], "II": [False], "III": [False, True]}[job.variant]
+            build = build_posture_nlp if job.model == "vector" else _joint_builder()
             sizes[key] = [
-                build_posture_nlp(
+                build(
                     robot, task, joint_limits=jl, friction=job.friction, torque_limits=job.torque_limits, **kw
                 ).n_variables  # type: ignore[arg-type]
                 for jl in stages
@@ -302,6 +301,13 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
                 f"init must hold the finite variables of a stage ({' or '.join(map(str, sizes[key]))} numbers), "
                 f"got {x0.size}"
             )
+
+
+def _joint_builder() -> Any:
+    """The joint-space NLP builder (imported on demand: `solvers.joint` imports `solvers.problem`)."""
+    from solvers.joint.nlp import build_joint_nlp
+
+    return build_joint_nlp
 
 
 def _ipopt_problem(options: Any, probed: dict[str, str | None]) -> str | None:

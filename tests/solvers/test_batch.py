@@ -244,5 +244,22 @@ def test_joint_model_jobs() -> None:
     assert best["joint"] == pytest.approx(best["vector"], abs=1e-5)
     with pytest.raises(InvalidJobError, match="model"):
         solve_many([SolveJob.make("x", task, "II", 0, model="quaternion")], backend="serial", progress=False)
-    with pytest.raises(InvalidJobError, match="vector model only"):
+    with pytest.raises(InvalidJobError, match=r"init must hold .*\(64 numbers\), got 78"):  # the vector model's size
         solve_many([SolveJob.make("y", task, "II", init=[0.0] * 78, model="joint")], backend="serial", progress=False)
+
+
+def test_joint_model_init_vectors() -> None:
+    """An init of the joint model is a vector of its NLP (64 numbers here, both stages); it solves from there."""
+    task = canonical_task("quadruped_sym")
+    first = solve_many([SolveJob.make("j", task, "III", 0, model="joint")], backend="serial", progress=False, keep=["x"])
+    x = first[0]["x"]
+    assert len(x) == 64 and first[0]["success"]
+    again = solve_many(
+        [SolveJob.make("j0", task, "III", init=x, model="joint"), SolveJob.make("v0", task, "II", 0)],
+        backend="serial",
+        progress=False,
+    )
+    assert again[0]["success"] and again[0]["start"] == "cold"
+    assert again[0]["objective"] == pytest.approx(first[0]["objective"], abs=1e-6)
+    with pytest.raises(InvalidJobError, match=r"\(64 numbers\), got 63"):
+        solve_many([SolveJob.make("j1", task, "I", init=x[:-1], model="joint")], backend="serial", progress=False)
