@@ -251,7 +251,8 @@ def test_joint_model_jobs() -> None:
 def test_joint_model_init_vectors() -> None:
     """An init of the joint model is a vector of its NLP (64 numbers here, both stages); it solves from there."""
     task = canonical_task("quadruped_sym")
-    first = solve_many([SolveJob.make("j", task, "III", 0, model="joint")], backend="serial", progress=False, keep=["x"])
+    job = SolveJob.make("j", task, "III", 0, model="joint")
+    first = solve_many([job], backend="serial", progress=False, keep=["x"])
     x = first[0]["x"]
     assert len(x) == 64 and first[0]["success"]
     again = solve_many(
