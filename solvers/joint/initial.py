@@ -32,6 +32,7 @@ from solvers.kinematics import root_and_middle_angles, solution_middle_axis
 from solvers.robot import LIMB_NAMES, RobotModel
 from solvers.solution import Solution
 from solvers.tasks import Task
+from solvers.vector.initial import base_box
 from solvers.vector.nlp import PostureNLP
 
 
@@ -61,9 +62,7 @@ def random_joint_guess(nlp: PostureNLP, robot: RobotModel, task: Task, rng: np.r
     H = robot.height
     V = nlp.variables
     x = np.zeros(V.size)
-    pts = np.array([task.limbs[n].point for n in LIMB_NAMES if task.limbs[n].mode != "free"])
-    lo = pts.min(axis=0) - np.array([H / 2, H / 2, 0.0])
-    hi = pts.max(axis=0) + np.array([H / 2, H / 2, H])
+    lo, hi = base_box(robot, task)
     base = rng.uniform(lo, hi) / H
     R = Rotation.random(random_state=rng).as_matrix()
     limbs = {}

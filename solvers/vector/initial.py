@@ -27,15 +27,20 @@ def _unit(rng: np.random.Generator) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
+def base_box(robot: RobotModel, task: Task) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) corners [m] of the box random starts draw the base from: the task's targets, widened by
+    H/2 in x and y, and from the lowest target up to the highest target + H in z (H = body length)."""
+    H = robot.height
+    pts = np.array([task.limbs[n].point for n in LIMB_NAMES if task.limbs[n].mode != "free"])
+    return pts.min(axis=0) - np.array([H / 2, H / 2, 0.0]), pts.max(axis=0) + np.array([H / 2, H / 2, H])
+
+
 def random_initial_guess(nlp: PostureNLP, robot: RobotModel, task: Task, rng: np.random.Generator) -> np.ndarray:
     """A random start (distribution in the module docstring), normalised."""
-    H = robot.height
     V = nlp.variables
     x = np.zeros(V.size)
-    pts = np.array([task.limbs[n].point for n in LIMB_NAMES if task.limbs[n].mode != "free"])
-    lo = pts.min(axis=0) - np.array([H / 2, H / 2, 0.0])
-    hi = pts.max(axis=0) + np.array([H / 2, H / 2, H])
-    V.put(x, "b", rng.uniform(lo, hi) / H)
+    lo, hi = base_box(robot, task)
+    V.put(x, "b", rng.uniform(lo, hi) / robot.height)
     R = Rotation.random(random_state=rng).as_matrix()
     for i in range(3):
         V.put(x, f"e{i + 1}", R[:, i])
