@@ -78,3 +78,8 @@ class CorruptChunkError(BatchError):
 
 class WorkerCrashError(BatchError):
     """A worker of a parallel run died or raised an unexpected exception; finished chunks are kept on disk."""
+
+
+class StudyInputError(MolEnvError, ValueError):
+    """A saved study result (`eval.study`) is missing, unreadable or of another kind than expected; the message
+    names the command that produces it."""

@@ -15,12 +15,18 @@ model, run through `solvers.batch.solve_many`):
 * median and p90 of IPOPT's own wall time [s] (`t_wall_total`, which parallel workers do not distort) and the
   median iterations.
 
+Each row also names `lowest_objective` and `best_seed` (the row's own lowest objective and the start that
+reached it, to re-solve it) and `distinct_objectives` (how many distinct optima, 1e-5 apart, the successful
+starts reached). `trial_row` is the summary of one group of trials; the perturbation and objective studies
+reuse it. `summary_from_chunks` re-summarises a finished run's output folder without solving.
+
 `ratios` holds, per variant and task, the joint / vector ratio of the median times and iterations when both
 models ran.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -29,7 +35,9 @@ import numpy as np
 
 from solvers import canonical_task
 from solvers.batch import SolveJob, solve_many
-from solvers.errors import MolEnvError
+from solvers.batch_store import CHUNK_SCHEMA, MANIFEST_SCHEMA
+from solvers.errors import MolEnvError, StudyInputError
+from solvers.jsonio import read_json
 
 SAME_OBJECTIVE_TOL = 1e-5  # [normalised objective units]
 UNIQUE_STD = 1e-3  # [m] paper Sec. IV-A, here on joint positions
@@ -53,18 +61,58 @@ def convergence_jobs(
     ]
 
 
-def _posture(record: dict[str, Any]) -> np.ndarray:
+def posture_vector(record: dict[str, Any]) -> np.ndarray:
+    """The SI joint positions [m] of a result record (every limb's root, middle and end joint), flat."""
     return np.concatenate([np.asarray(record["joints"][n], dtype=float).reshape(-1) for n in sorted(record["joints"])])
+
+
+def distinct_objectives(values: Sequence[float], tol: float = SAME_OBJECTIVE_TOL) -> int:
+    """How many distinct values `values` holds, values within `tol` of their sorted neighbour counting as one."""
+    v = np.sort(np.asarray(values, dtype=float))
+    return int(v.size and 1 + np.count_nonzero(np.diff(v) > tol))
+
+
+def trial_row(records: Sequence[dict[str, Any]], best: float) -> dict[str, Any]:
+    """The summary of one group of trials (one task, model or configuration, variant): the keys of the module
+    docstring, plus `best_objective` (= `best`, the reference for `best_rate`), `lowest_objective` and `best_seed`
+    (this group's lowest successful objective and the seed that reached it; None without success) and
+    `distinct_objectives` (among its successes)."""
+    rs = list(records)
+    ok = [r for r in rs if r["success"]]
+    times = [r["ipopt_time_s"] if r["ipopt_time_s"] is not None else r["solve_time_s"] for r in rs]
+    std = float(np.max(np.std(np.stack([posture_vector(r) for r in ok]), axis=0))) if len(ok) > 1 else None
+    lowest = min(ok, key=lambda r: (r["objective"], r["seed"]), default=None)
+    return {
+        "trials": len(rs),
+        "success_rate": len(ok) / len(rs) if rs else None,
+        "best_objective": None if not np.isfinite(best) else float(best),
+        "best_rate": sum(abs(r["objective"] - best) <= SAME_OBJECTIVE_TOL for r in ok) / len(rs) if rs else None,
+        "max_std": std,
+        "unique": bool(std is not None and std < UNIQUE_STD),
+        "median_time_s": float(np.median(times)) if times else None,
+        "p90_time_s": float(np.percentile(times, 90)) if times else None,
+        "median_iterations": float(np.median([r["iterations"] for r in rs])) if rs else None,
+        "best_seed": None if lowest is None else lowest["seed"],
+        "lowest_objective": None if lowest is None else float(lowest["objective"]),
+        "distinct_objectives": distinct_objectives([r["objective"] for r in ok]),
+    }
+
+
+def group_records(records: Sequence[dict[str, Any]]) -> dict[tuple[str, str, str], list[dict[str, Any]]]:
+    """Records of ids "group/variant/task/trial" keyed by (group, variant, task), in record order."""
+    by_key: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
+    for r in records:
+        m, v, t, _ = str(r["id"]).split("/")
+        by_key.setdefault((m, v, t), []).append(r)
+    return by_key
 
 
 def summarise(
     records: Sequence[dict[str, Any]], models: Sequence[str], variants: Sequence[str], tasks: Sequence[str]
 ) -> dict[str, Any]:
-    """The study's JSON (see the module docstring) from `solve_many` records of `convergence_jobs`."""
-    by_key: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
-    for r in records:
-        m, v, t, _ = str(r["id"]).split("/")
-        by_key.setdefault((m, v, t), []).append(r)
+    """The study's JSON (see the module docstring) from `solve_many` records of `convergence_jobs` (or of any
+    jobs with ids "model/variant/task/trial" whose models share their optima)."""
+    by_key = group_records(records)
     best = {
         (v, t): min(
             (r["objective"] for m in models for r in by_key.get((m, v, t), []) if r["success"]), default=float("nan")
@@ -72,30 +120,18 @@ def summarise(
         for v in variants
         for t in tasks
     }
-    runs = []
-    for m in models:
-        for v in variants:
-            rows = {}
-            for t in tasks:
-                rs = by_key.get((m, v, t), [])
-                ok = [r for r in rs if r["success"]]
-                times = [r["ipopt_time_s"] if r["ipopt_time_s"] is not None else r["solve_time_s"] for r in rs]
-                std = float(np.max(np.std(np.stack([_posture(r) for r in ok]), axis=0))) if len(ok) > 1 else None
-                b = best[(v, t)]
-                rows[t] = {
-                    "trials": len(rs),
-                    "success_rate": len(ok) / len(rs) if rs else None,
-                    "best_objective": None if not np.isfinite(b) else float(b),
-                    "best_rate": sum(abs(r["objective"] - b) <= SAME_OBJECTIVE_TOL for r in ok) / len(rs)
-                    if rs
-                    else None,
-                    "max_std": std,
-                    "unique": bool(std is not None and std < UNIQUE_STD),
-                    "median_time_s": float(np.median(times)) if times else None,
-                    "p90_time_s": float(np.percentile(times, 90)) if times else None,
-                    "median_iterations": float(np.median([r["iterations"] for r in rs])) if rs else None,
-                }
-            runs.append({"model": m, "variant": v, "tasks": rows})
+    runs = [
+        {"model": m, "variant": v, "tasks": {t: trial_row(by_key.get((m, v, t), []), best[(v, t)]) for t in tasks}}
+        for m in models
+        for v in variants
+    ]
+    return {"schema": STUDY_SCHEMA, "runs": runs, "ratios": model_ratios(runs, models, variants, tasks)}
+
+
+def model_ratios(
+    runs: Sequence[dict[str, Any]], models: Sequence[str], variants: Sequence[str], tasks: Sequence[str]
+) -> dict[str, dict[str, dict[str, float]]]:
+    """Per variant and task, the joint / vector ratio of the median IPOPT times and iterations (when both ran)."""
     ratios: dict[str, dict[str, dict[str, float]]] = {}
     table = {(run["model"], run["variant"]): run["tasks"] for run in runs}
     if "vector" in models and "joint" in models:
@@ -108,7 +144,58 @@ def summarise(
                         "time": a["median_time_s"] / b["median_time_s"],
                         "iterations": a["median_iterations"] / max(b["median_iterations"], 1.0),
                     }
-    return {"schema": STUDY_SCHEMA, "runs": runs, "ratios": ratios}
+    return ratios
+
+
+def records_from_chunks(folder: str | Path) -> list[dict[str, Any]]:
+    """Every result record of a finished `solve_many` output folder (its manifest and chunk files), in job order.
+
+    Raises:
+        StudyInputError: no manifest, a chunk missing (the run did not finish: rerun its command with the same
+            `--out` to complete it) or a file that is not a chunk of this run.
+    """
+    folder = Path(folder)
+    manifest_path = folder / "manifest.json"
+    if not manifest_path.is_file():
+        raise StudyInputError(f"{folder} has no manifest.json: it is not an output folder of solve_many (--out)")
+    manifest = read_json(manifest_path, "batch manifest", StudyInputError)
+    if manifest.get("schema") != MANIFEST_SCHEMA:
+        raise StudyInputError(f"{manifest_path} is not a {MANIFEST_SCHEMA} manifest")
+    records: list[dict[str, Any]] = []
+    for k in range(int(manifest["n_chunks"])):
+        path = folder / f"chunk-{k:05d}.json"
+        if not path.is_file():
+            raise StudyInputError(
+                f"{path} is missing: the run in {folder} did not finish; rerun its command with the same --out"
+            )
+        chunk = read_json(path, "batch chunk", StudyInputError)
+        if chunk.get("schema") != CHUNK_SCHEMA or chunk.get("chunk") != k:
+            raise StudyInputError(f"{path} is not chunk {k} of a {CHUNK_SCHEMA} run")
+        records.extend(chunk["results"])
+    if len(records) != manifest["n_jobs"]:
+        raise StudyInputError(f"{folder}: {len(records)} results for {manifest['n_jobs']} jobs")
+    return records
+
+
+def summary_from_chunks(folder: str | Path) -> dict[str, Any]:
+    """The convergence summary of a finished run's output folder (`--out`), without solving; models, variants,
+    tasks and seeds are read from the record ids "model/variant/task/seed"."""
+    records = records_from_chunks(folder)
+    keys = group_records(records)
+    models = list(dict.fromkeys(m for m, _, _ in keys))
+    variants = list(dict.fromkeys(v for _, v, _ in keys))
+    tasks = list(dict.fromkeys(t for _, _, t in keys))
+    seeds = sorted({int(r["seed"]) for r in records})
+    out = summarise(records, models, variants, tasks)
+    out["settings"] = {
+        "trials": len(seeds),
+        "seed0": seeds[0],
+        "models": models,
+        "variants": variants,
+        "tasks": tasks,
+        "from_chunks": str(folder),
+    }
+    return out
 
 
 def run_convergence(
@@ -125,7 +212,9 @@ def run_convergence(
 ) -> dict[str, Any]:
     """Run the study (resumable with `out_dir`, see `solvers.batch`) and return its summary."""
     jobs = convergence_jobs(tasks, models, variants, trials, seed0)
+    t0 = time.perf_counter()
     records = solve_many(jobs, workers=workers, backend=backend, out_dir=out_dir, progress=progress)  # type: ignore[arg-type]
+    wall = time.perf_counter() - t0
     out = summarise(records, models, variants, tasks)
     out["settings"] = {
         "trials": trials,
@@ -135,6 +224,7 @@ def run_convergence(
         "tasks": list(tasks),
         "backend": backend,
         "workers": workers,
+        "wall_time_s": wall,  # of solve_many, including chunks read back from out_dir
     }
     return out
 

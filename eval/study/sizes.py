@@ -13,6 +13,7 @@ from solvers.joint.problem import joint_problem_size
 from solvers.problem import problem_size
 from solvers.tasks import Task
 
+SIZES_SCHEMA = "mol_env.study_sizes/1"
 PAPER_TABLE_I: dict[str, dict[str, tuple[int, int]]] = {
     "joint": {"I": (50, 58), "II": (50, 58), "I w/o torques": (34, 42), "II w/o torques": (34, 42)},
     "vector": {"I": (93, 117), "II": (69, 77), "I w/o torques": (69, 93), "II w/o torques": (45, 53)},
@@ -38,6 +39,11 @@ def table_i() -> list[dict[str, Any]]:
         for m, rows in PAPER_TABLE_I.items()
         for v, (pn, pm) in rows.items()
     ]
+
+
+def sizes_summary() -> dict[str, Any]:
+    """The JSON of `mol-env study sizes --json`: {schema, rows} (rows of `table_i`)."""
+    return {"schema": SIZES_SCHEMA, "rows": table_i()}
 
 
 def format_table_i(rows: list[dict[str, Any]]) -> str:
