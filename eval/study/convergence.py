@@ -26,6 +26,7 @@ models ran.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -67,9 +68,13 @@ def posture_vector(record: dict[str, Any]) -> np.ndarray:
 
 
 def distinct_objectives(values: Sequence[float], tol: float = SAME_OBJECTIVE_TOL) -> int:
-    """How many distinct values `values` holds, values within `tol` of their sorted neighbour counting as one."""
-    v = np.sort(np.asarray(values, dtype=float))
-    return int(v.size and 1 + np.count_nonzero(np.diff(v) > tol))
+    """How many distinct values `values` holds: sorted, each group starts at its lowest value and holds the values
+    within `tol` of it (so that a spread of values does not chain into one group)."""
+    count, start = 0, -np.inf
+    for v in np.sort(np.asarray(values, dtype=float)):
+        if v - start > tol:
+            count, start = count + 1, v
+    return count
 
 
 def trial_row(records: Sequence[dict[str, Any]], best: float) -> dict[str, Any]:
@@ -212,7 +217,7 @@ def run_convergence(
 ) -> dict[str, Any]:
     """Run the study (resumable with `out_dir`, see `solvers.batch`) and return its summary."""
     jobs = convergence_jobs(tasks, models, variants, trials, seed0)
-    t0 = time.perf_counter()
+    load0, t0 = os.getloadavg()[0], time.perf_counter()
     records = solve_many(jobs, workers=workers, backend=backend, out_dir=out_dir, progress=progress)  # type: ignore[arg-type]
     wall = time.perf_counter() - t0
     out = summarise(records, models, variants, tasks)
@@ -225,6 +230,7 @@ def run_convergence(
         "backend": backend,
         "workers": workers,
         "wall_time_s": wall,  # of solve_many, including chunks read back from out_dir
+        "load_average": [load0, os.getloadavg()[0]],  # 1-min load of the machine before / after
     }
     return out
 

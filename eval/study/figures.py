@@ -51,7 +51,7 @@ def solutions_of(
 def plot_grid(rows: Sequence[Sequence[Panel]], path: str | os.PathLike[str], suptitle: str = "") -> Path:
     """A grid of stick figures, one list of (title, solution) panels per row, to a PNG (atomically)."""
     ncols = max(len(r) for r in rows)
-    height = PANEL_IN * len(rows) + 0.5  # [inch], with room for the title
+    height = PANEL_IN * len(rows) + 0.8  # [inch], with room for the title
     fig = plt.figure(figsize=(PANEL_IN * ncols, height), dpi=DPI)
     for i, row in enumerate(rows):
         for j, (title, sol) in enumerate(row):
@@ -63,7 +63,7 @@ def plot_grid(rows: Sequence[Sequence[Panel]], path: str | os.PathLike[str], sup
                 axis.label.set_visible(False)
     if suptitle:
         fig.suptitle(suptitle, fontsize=10)
-    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=1 - 0.5 / height, wspace=0.05, hspace=0.15)
+    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=1 - 0.8 / height, wspace=0.05, hspace=0.15)
     return save_palette_png(fig, path)
 
 

@@ -25,6 +25,7 @@ variant and task.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -119,7 +120,7 @@ def run_objective(
 ) -> dict[str, Any]:
     """Run the study (resumable with `out_dir`, see `solvers.batch`) and return its summary."""
     jobs = objective_jobs(tasks, configs, variants, trials, seed0)
-    t0 = time.perf_counter()
+    load0, t0 = os.getloadavg()[0], time.perf_counter()
     records = solve_many(jobs, workers=workers, backend=backend, out_dir=out_dir, progress=progress)  # type: ignore[arg-type]
     wall = time.perf_counter() - t0
     out = summarise_objective(records, configs, variants, tasks)
@@ -133,6 +134,7 @@ def run_objective(
         "backend": backend,
         "workers": workers,
         "wall_time_s": wall,  # of solve_many, including chunks read back from out_dir
+        "load_average": [load0, os.getloadavg()[0]],  # 1-min load of the machine before / after
     }
     return out
 

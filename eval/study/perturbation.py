@@ -30,6 +30,7 @@ here, uniqueness on the SI joint positions, IPOPT time, iterations, distinct opt
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -188,7 +189,7 @@ def run_perturbation(
     """Run the study (resumable with `out_dir`, see `solvers.batch`) and return its summary: the convergence
     study's keys (`eval.study.convergence`) with schema `PERTURBATION_SCHEMA` and the settings."""
     jobs = perturbation_jobs(tasks, models, variants, trials, nominal_seed=nominal_seed, scale=scale)
-    t0 = time.perf_counter()
+    load0, t0 = os.getloadavg()[0], time.perf_counter()
     records = solve_many(jobs, workers=workers, backend=backend, out_dir=out_dir, progress=progress)  # type: ignore[arg-type]
     wall = time.perf_counter() - t0
     out = summarise(records, models, variants, tasks)
@@ -207,5 +208,6 @@ def run_perturbation(
         "backend": backend,
         "workers": workers,
         "wall_time_s": wall,  # of solve_many, including chunks read back from out_dir
+        "load_average": [load0, os.getloadavg()[0]],  # 1-min load of the machine before / after
     }
     return out

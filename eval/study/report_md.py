@@ -56,10 +56,11 @@ def median_over_tasks(rows: dict[str, Any], field: str) -> float | None:
 
 def _unique_count(rows: dict[str, Any]) -> str:
     n = sum(bool(r["unique"]) for r in rows.values())
+    one = sum(r.get("distinct_objectives") == 1 for r in rows.values())
     rates = [r["best_rate"] for r in rows.values() if r["best_rate"] is not None]
     lo, hi = (f"{min(rates) * 100:.0f}", f"{max(rates) * 100:.0f}") if rates else ("-", "-")
     span = f"{lo} %" if lo == hi else f"{lo}–{hi} %"
-    return f"unique on {n} of {len(rows)} tasks (best rate {span})"
+    return f"unique on {n} of {len(rows)} tasks, one optimum (objective) on {one} (best rate {span})"
 
 
 def _ratio_span(ratios: dict[str, dict[str, float]]) -> str:
@@ -105,11 +106,17 @@ def claims(
                 ]
             )
     o = runs_by(obj, "config")
-    if ("C", "II") in o:
+    if ("C", "II") in o and obj.get("relative_time", {}).get("C", {}).get("II"):
+        rel = float(np.median(list(obj["relative_time"]["C"]["II"].values())))
+        vec = median_over_tasks(c[("vector", "II")], "median_time_s") if ("vector", "II") in c else None
+        paper = PAPER_MS["vector II w/o torques"]
         rows.append(
             [
-                f"time, variant II without torques (Q_τ = 0, Q_F = 1): {PAPER_MS['vector II w/o torques']:.0f} ms",
-                f"{ms(median_over_tasks(o[('C', 'II')], 'median_time_s'))} ms (configuration C)",
+                f"time, variant II without torques (Q_τ = 0, Q_F = 1): {paper:.0f} ms, "
+                f"{paper / PAPER_MS['vector II']:.2f}× variant II's {PAPER_MS['vector II']:.0f} ms",
+                f"configuration C: {rel:.2f}× configuration A in the same run (median over tasks)"
+                + ("" if vec is None else f", i.e. {1e3 * rel * vec:.1f} ms at the convergence study's {ms(vec)} ms")
+                + f"; {ms(median_over_tasks(o[('C', 'II')], 'median_time_s'))} ms as measured in the objective run",
             ]
         )
     p = runs_by(pert)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from eval.cli import main
-from eval.study.convergence import STUDY_SCHEMA, convergence_jobs, run_convergence
+from eval.study.convergence import STUDY_SCHEMA, convergence_jobs, distinct_objectives, run_convergence
 from eval.study.sizes import PAPER_TABLE_I, table_i
 from solvers import MolEnvError
 
@@ -55,3 +55,10 @@ def test_bad_study_input() -> None:
     with pytest.raises(SystemExit) as exc:
         main(["study", "convergence", "--trials", "1", "--model", "quaternion"])
     assert exc.value.code == 2
+
+
+def test_distinct_objectives_do_not_chain() -> None:
+    assert distinct_objectives([]) == 0 and distinct_objectives([-0.45]) == 1
+    assert distinct_objectives([-0.45, -0.45 + 4e-6, -0.3, -0.3]) == 2
+    spread = [-0.45 + k * 6e-6 for k in range(10)]  # neighbours 6e-6 apart, 5.4e-5 end to end
+    assert distinct_objectives(spread) == 5
