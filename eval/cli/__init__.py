@@ -8,7 +8,8 @@ The heavy modules (casadi, scipy, matplotlib, pybullet) are imported inside the 
 that `mol-env --help` stays fast.
 
 Commands live in one module per group: `eval.cli.info` (tasks, robot), `eval.cli.solve` (solve, plot, demo),
-`eval.cli.verify` (verify) and `eval.cli.bench` (bench ...); each is thin, the logic is in the library.
+`eval.cli.verify` (verify), `eval.cli.bench` (bench ...) and `eval.cli.study` (study ...); each is thin, the logic
+is in the library.
 """
 
 from __future__ import annotations
