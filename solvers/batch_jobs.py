@@ -328,9 +328,7 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
             stages = {"I": [True], "II": [False], "III": [False, True]}[job.variant]
             build = build_posture_nlp if job.model == "vector" else _joint_builder()
             nlps = [
-                build(
-                    robot, task, joint_limits=jl, friction=job.friction, torque_limits=job.torque_limits, **kw
-                )  # type: ignore[arg-type]
+                build(robot, task, joint_limits=jl, friction=job.friction, torque_limits=job.torque_limits, **kw)  # type: ignore[arg-type]
                 for jl in stages
             ]
             sizes[key] = [(nlp.n_variables, nlp.n_constraints) for nlp in nlps]
