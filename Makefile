@@ -6,7 +6,7 @@ PIP    := $(PY) -m pip
 STAMP  := $(VENV)/.installed
 DEVSTAMP := $(VENV)/.installed-dev
 
-.PHONY: install dev demo test lint bench train evaluate clean
+.PHONY: install dev demo test lint bench train train-rl evaluate clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -38,7 +38,11 @@ train: $(STAMP)
 	$(VENV)/bin/mol-env data generate --out $(TRAIN_DATA) --family all --n-tasks 400 --starts 4 --seed 0
 	$(VENV)/bin/mol-env train --data $(TRAIN_DATA) --out training/pretrained
 
-# The README's table: learned / kNN starts against random starts on 2 x 500 unseen tasks.
+# The shipped SB3 baseline (training/pretrained/rl/): PPO with behaviour cloning, a fixed step budget.
+train-rl: $(STAMP)
+	$(VENV)/bin/mol-env train-rl --out training/pretrained/rl --timesteps 16384 --n-envs 2 --seed 0 --bc
+
+# The README's table: learned / kNN / RL starts against random starts on 2 x 500 unseen tasks.
 evaluate: $(STAMP)
 	$(VENV)/bin/mol-env evaluate --n-tasks 500 --seed 7 --primal --out out/evaluate_runs \
 		--json out/evaluate.json --plots out/evaluate
