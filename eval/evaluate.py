@@ -102,6 +102,7 @@ def _stats(records: Sequence[Mapping[str, Any]], best: Mapping[str, float]) -> d
     tim = np.array([np.nan if r["ipopt_time_s"] is None else r["ipopt_time_s"] for r in records], dtype=float)
     ok = [r for r in records if r["success"]]
     reach = [r for r in ok if r["objective"] is not None and r["objective"] <= best[r["key"]] + BEST_TOL]
+    with_predict = tim + np.array([r.get("predict_time_s") or 0.0 for r in records], dtype=float)
     out = {
         "tasks": len(records),
         "success_rate": len(ok) / len(records),
@@ -110,10 +111,11 @@ def _stats(records: Sequence[Mapping[str, Any]], best: Mapping[str, float]) -> d
         "p90_iterations": float(np.percentile(its, 90)),
         "median_time_s": float(np.nanmedian(tim)),
         "p90_time_s": float(np.nanpercentile(tim, 90)),
+        "median_time_with_predict_s": float(np.nanmedian(with_predict)),
         "fallback_rate": float(np.mean([r.get("start") == "random_fallback" for r in records])),
     }
-    if any("predict_time_s" in r for r in records):
-        out["median_predict_time_s"] = float(np.median([r.get("predict_time_s", 0.0) for r in records]))
+    if any(r.get("predict_time_s") is not None for r in records):
+        out["median_predict_time_s"] = float(np.median([r.get("predict_time_s") or 0.0 for r in records]))
     return out
 
 
@@ -132,6 +134,24 @@ def _summarise(
         for s in out.values():
             s["iteration_speedup"] = base["median_iterations"] / max(s["median_iterations"], 1e-12)
             s["time_speedup"] = base["median_time_s"] / max(s["median_time_s"], 1e-12)
+            s["time_speedup_with_predict"] = base["median_time_s"] / max(s["median_time_with_predict_s"], 1e-12)
+    return out
+
+
+def resummarise(summary: Mapping[str, Any]) -> dict[str, Any]:
+    """`summary` with its per-method statistics computed again from its records and best-known objectives
+    (e.g. after a change of the statistics); the PyBullet hold fields are kept."""
+    out = dict(summary)
+    records = [dict(r) | {"key": r["id"].rsplit("/", 1)[0]} for r in summary["records"]]
+    ranges = {}
+    for r, block in summary["ranges"].items():
+        mine = [x for x in records if x["ranges"] == r]
+        stats = _summarise(mine, list(block["methods"]), summary["best_known"], summary["families"])
+        for m, old in block["methods"].items():
+            stats[m] |= {k: v for k, v in old.items() if k.startswith("hold_")}
+        ranges[r] = dict(block) | {"methods": stats}
+    out["ranges"] = ranges
+    out["methods"] = ranges[next(iter(ranges))]["methods"]
     return out
 
 
@@ -212,7 +232,7 @@ def format_evaluation(summary: Mapping[str, Any]) -> str:
         lines.append(f"{r} ranges, {block['tasks']} tasks, variant III")
         lines.append(
             f"{'method':16s} {'success':>8s} {'best':>7s} {'med it':>7s} {'p90 it':>7s} {'med ms':>7s} {'p90 ms':>7s}"
-            f" {'it ×':>6s} {'time ×':>6s} {'fallback':>8s} {'hold':>6s}"
+            f" {'it ×':>6s} {'time ×':>6s} {'+pred ×':>7s} {'fallback':>8s} {'hold':>6s}"
         )
         for m, s in block["methods"].items():
             hold = f"{100 * s['hold_rate']:5.1f}%" if "hold_rate" in s else "     -"
@@ -220,6 +240,7 @@ def format_evaluation(summary: Mapping[str, Any]) -> str:
                 f"{m:16s} {100 * s['success_rate']:7.1f}% {100 * s['best_rate']:6.1f}% {s['median_iterations']:7.1f}"
                 f" {s['p90_iterations']:7.1f} {1e3 * s['median_time_s']:7.1f} {1e3 * s['p90_time_s']:7.1f}"
                 f" {s.get('iteration_speedup', 1.0):6.2f} {s.get('time_speedup', 1.0):6.2f}"
+                f" {s.get('time_speedup_with_predict', 1.0):7.2f}"
                 f" {100 * s['fallback_rate']:7.1f}% {hold}"
             )
         lines.append("")

@@ -163,6 +163,24 @@ def _crash(what: str, k: int, chunks: list[list[dict[str, Any]]], n_done: int, e
     )
 
 
+PARENT_POLL_S = 1.0  # [s] how often a worker checks that the process that started it is alive
+
+
+def watch_parent(parent: int) -> None:
+    """Worker initializer: a daemon thread that ends this worker when its parent process is gone (killed, even
+    with SIGKILL), so that no orphaned worker goes on solving, and burning a core, after an interrupted run."""
+    import threading
+    import time
+
+    def watch() -> None:
+        while True:
+            time.sleep(PARENT_POLL_S)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="watch-parent", daemon=True).start()
+
+
 def _run_process(
     chunks: list[list[dict[str, Any]]], todo: list[int], keep: list[str], workers: int | None, finish: Finish
 ) -> None:
@@ -171,7 +189,12 @@ def _run_process(
     from concurrent.futures.process import BrokenProcessPool
 
     with _pinned_threads():  # the pool spawns its processes on submit, inside this block
-        pool = ProcessPoolExecutor(max_workers=min(workers or 1, len(todo)), mp_context=mp.get_context("spawn"))
+        pool = ProcessPoolExecutor(
+            max_workers=min(workers or 1, len(todo)),
+            mp_context=mp.get_context("spawn"),
+            initializer=watch_parent,
+            initargs=(os.getpid(),),
+        )
         futures = {pool.submit(solve_chunk, chunks[k], keep): k for k in todo}
     n_done = 0
     try:

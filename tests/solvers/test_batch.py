@@ -90,6 +90,43 @@ def test_resume_after_kill_9_loses_and_duplicates_nothing(reference, tmp_path):
     assert not list(out.glob(".chunk-*"))  # no temporary file left
 
 
+def test_workers_end_when_their_parent_is_killed(tmp_path):
+    """SIGKILL of the parent alone (not its process group): the pool's workers notice and exit, instead of
+    solving on as orphans."""
+    pids = tmp_path / "workers.txt"
+    script = (
+        f"import os, sys, time; sys.path.insert(0, {str(ROOT)!r})\n"
+        "from tests.solvers.test_batch import _jobs\n"
+        "from solvers.batch import solve_many\n"
+        "def note(k, r):\n"
+        "    import multiprocessing as mp\n"
+        f"    open({str(pids)!r}, 'w').write(' '.join(str(c.pid) for c in mp.active_children()))\n"
+        "    time.sleep(60)\n"
+        "if __name__ == '__main__':\n"
+        "    solve_many(_jobs(), workers=2, chunk_size=1, progress=False, on_chunk=note)\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script], cwd=ROOT)
+    deadline = time.monotonic() + 60
+    while not (pids.exists() and pids.read_text().strip()) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    workers = [int(p) for p in pids.read_text().split()]
+    assert workers, "the child never reported its workers"
+    proc.kill()
+    proc.wait()
+
+    def alive(pid: int) -> bool:
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                return f.read().split()[2] != "Z"
+        except FileNotFoundError:
+            return False
+
+    deadline = time.monotonic() + 10
+    while any(alive(p) for p in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(alive(p) for p in workers), "orphaned workers are still running"
+
+
 def test_rerun_skips_finished_and_refuses_another_job_list(tmp_path):
     jobs = _jobs(trials=1)
     first = solve_many(jobs, backend="serial", chunk_size=4, out_dir=tmp_path, progress=False)
