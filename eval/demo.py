@@ -27,9 +27,7 @@ DEMO_SCHEMA = "mol_env.demo/1"
 
 def ipopt_time(sol: Solution) -> float:
     """IPOPT's own wall time [s] of every solve behind `sol` (a predicted start's fallback included)."""
-    if sol.guess is not None and sol.guess["total"]["ipopt_time_s"] is not None:
-        return float(sol.guess["total"]["ipopt_time_s"])
-    return float(sum(st.get("ipopt_time_s", np.nan) for st in sol.stages))
+    return sol.ipopt_time_s
 
 
 def _row(sol: Solution) -> dict[str, Any]:

@@ -19,8 +19,10 @@ Per task, every method solves variant III once with the project's standard IPOPT
 The best-known objective of a task is the best over every method and `reference_starts` more random starts
 (seeds 10_000·j + 1 …). Per method (and range setting, and family): success rate, best rate (objective within
 `BEST_TOL` of the best known), median and p90 of IPOPT's iterations and of IPOPT's own time [s] (all solves a
-method ran on the task), the speed-ups against random (ratios of the medians), the fallback rate, the median
-prediction time and, for `verify` tasks per method and range, the PyBullet hold rate of the final postures.
+method ran on the task), the speed-ups against random (ratios of the medians; "+pred" adds the prediction time
+to the method's), the fallback rate, the default rate (how often a guess method ran the default start because
+its guess had the worse merit), the median and p90 prediction time and, for `verify` tasks per method and range,
+the PyBullet hold rate of the final postures.
 All solves go through `solvers.batch.solve_many` (resumable with `out_dir`).
 """
 
@@ -50,6 +52,12 @@ RECORD_KEYS = (
     "predict_time_s",
 )
 METRIC_KEYS = ("success_rate", "best_rate", "median_iterations", "p90_iterations", "median_time_s", "p90_time_s")
+
+
+def training_config(provider: Any) -> dict[str, Any]:
+    """The dataset config (seed, ranges, ...) a provider was trained on, when it records one (`meta`)."""
+    meta = getattr(provider, "meta", None) or {}
+    return dict(meta.get("extra", {}).get("dataset", {}).get("config", {}))
 
 
 def evaluation_tasks(
@@ -98,8 +106,8 @@ def _jobs(
 
 
 def _stats(records: Sequence[Mapping[str, Any]], best: Mapping[str, float]) -> dict[str, Any]:
-    its = np.array([r["iterations"] for r in records], dtype=float)
-    tim = np.array([np.nan if r["ipopt_time_s"] is None else r["ipopt_time_s"] for r in records], dtype=float)
+    its = np.array([r.get("iterations", np.nan) for r in records], dtype=float)  # an error record has none
+    tim = np.array([np.nan if r.get("ipopt_time_s") is None else r["ipopt_time_s"] for r in records], dtype=float)
     ok = [r for r in records if r["success"]]
     reach = [r for r in ok if r["objective"] is not None and r["objective"] <= best[r["key"]] + BEST_TOL]
     with_predict = tim + np.array([r.get("predict_time_s") or 0.0 for r in records], dtype=float)
@@ -107,15 +115,20 @@ def _stats(records: Sequence[Mapping[str, Any]], best: Mapping[str, float]) -> d
         "tasks": len(records),
         "success_rate": len(ok) / len(records),
         "best_rate": len(reach) / len(records),
-        "median_iterations": float(np.median(its)),
-        "p90_iterations": float(np.percentile(its, 90)),
+        "median_iterations": float(np.nanmedian(its)),
+        "p90_iterations": float(np.nanpercentile(its, 90)),
         "median_time_s": float(np.nanmedian(tim)),
         "p90_time_s": float(np.nanpercentile(tim, 90)),
         "median_time_with_predict_s": float(np.nanmedian(with_predict)),
         "fallback_rate": float(np.mean([r.get("start") == "random_fallback" for r in records])),
+        "errors": sum(1 for r in records if str(r.get("status", "")).startswith("error")),
     }
+    if any(r.get("predict_time_s") is not None for r in records):  # a guess method: how often it ran the default
+        out["default_rate"] = float(np.mean([r.get("start") == "random" for r in records]))
     if any(r.get("predict_time_s") is not None for r in records):
-        out["median_predict_time_s"] = float(np.median([r.get("predict_time_s") or 0.0 for r in records]))
+        pred = [r.get("predict_time_s") or 0.0 for r in records]
+        out["median_predict_time_s"] = float(np.median(pred))
+        out["p90_predict_time_s"] = float(np.percentile(pred, 90))
     return out
 
 
@@ -175,6 +188,13 @@ def evaluate_methods(
         raise MolEnvError("give at least one method")
     if reference_starts < 0 or verify < 0:
         raise MolEnvError("reference_starts and verify must be >= 0")
+    for name, provider in methods.items():
+        trained = training_config(provider)
+        if trained.get("seed") == seed and trained.get("ranges") in ranges:
+            raise MolEnvError(
+                f"seed {seed} is the seed of {name!r}'s training dataset: its {trained['ranges']} tasks would be "
+                "training tasks; evaluate with another seed"
+            )
     robot = coman()
     fams = list(families) if families is not None else family_names()
     problems = {f: PostureProblem(robot, TaskSampler(f).nominal, "III") for f in fams}
@@ -232,7 +252,7 @@ def format_evaluation(summary: Mapping[str, Any]) -> str:
         lines.append(f"{r} ranges, {block['tasks']} tasks, variant III")
         lines.append(
             f"{'method':16s} {'success':>8s} {'best':>7s} {'med it':>7s} {'p90 it':>7s} {'med ms':>7s} {'p90 ms':>7s}"
-            f" {'it ×':>6s} {'time ×':>6s} {'+pred ×':>7s} {'fallback':>8s} {'hold':>6s}"
+            f" {'it ×':>6s} {'time ×':>6s} {'+pred ×':>7s} {'fallback':>8s} {'default':>7s} {'hold':>6s}"
         )
         for m, s in block["methods"].items():
             hold = f"{100 * s['hold_rate']:5.1f}%" if "hold_rate" in s else "     -"
@@ -241,7 +261,7 @@ def format_evaluation(summary: Mapping[str, Any]) -> str:
                 f" {s['p90_iterations']:7.1f} {1e3 * s['median_time_s']:7.1f} {1e3 * s['p90_time_s']:7.1f}"
                 f" {s.get('iteration_speedup', 1.0):6.2f} {s.get('time_speedup', 1.0):6.2f}"
                 f" {s.get('time_speedup_with_predict', 1.0):7.2f}"
-                f" {100 * s['fallback_rate']:7.1f}% {hold}"
+                f" {100 * s['fallback_rate']:7.1f}% {100 * s.get('default_rate', 0.0):6.1f}% {hold}"
             )
         lines.append("")
     return "\n".join(lines)

@@ -45,7 +45,7 @@ def plot_evaluation(summary: Mapping[str, Any], folder: str | os.PathLike[str]) 
         axes[0].set_xlabel("IPOPT iterations (variant III, all stages)")
         axes[1].set_xlabel("IPOPT time [ms]")
         for ax in axes:
-            ax.set_xscale("log")
+            ax.set_xscale("symlog", linthresh=1.0)  # a 0-iteration solve (an exact kNN hit) stays on the plot
             ax.set_ylabel("share of tasks")
             ax.grid(alpha=0.3)
         axes[0].legend()

@@ -164,10 +164,7 @@ def result_record(job: SolveJob, sol: Any, keep: Sequence[str] = ()) -> dict[str
     With `keep`: "x" (the final stage's normalised solver vector), "multipliers" ("lam_g", "lam_x"),
     "solution" (`Solution.to_dict()`).
     """
-    ipopt = [s["ipopt_time_s"] for s in sol.stages if "ipopt_time_s" in s]
-    if sol.guess is not None:  # every solve a predicted start ran (a failed guess before its fallback, ...)
-        total = sol.guess["total"]["ipopt_time_s"]
-        ipopt = [math.nan if total is None else total]
+    ipopt = [sol.ipopt_time_s] if sol.stages or sol.guess is not None else []  # with a guess's failed attempts
     rec: dict[str, Any] = {
         "id": job.id,
         "task": sol.task,

@@ -18,7 +18,13 @@ Choosing (`select`):
   `seed`) is in the set when `fallback` is on, so a prediction that looks worse than it is not solved at all
   (`Solution.guess["selected"]` is then "default");
 * "all": every candidate is solved and the best successful result is kept (its iterations and times are the sum
-  over all candidates: the cost of solving them one after another).
+  over all candidates: the cost of solving them one after another); the default start is then only the
+  fallback, so the result is never worse in success than it, but may be in objective.
+
+Merits are compared on the first stage's variables, where the default start lives: a candidate of variant III's
+joint-limited stage is read there by block names. `predict_time_s` counts the provider's prediction and the
+merit selection; a named provider's loading (once per process) is not in it. Without a seed the default start
+is drawn once, with a fresh seed, for both its merit and its solve.
 
 Fallback: if the chosen candidate (or every candidate with "all") fails, the default start, the paper's random
 start with `seed`, is solved, the result's `start` is "random_fallback", its `status` says which start failed,
@@ -86,7 +92,7 @@ class GuessProvider(Protocol):
         ...
 
 
-_PROVIDERS: dict[str, GuessProvider] = {}  # name -> provider, loaded once per process
+_PROVIDERS: dict[tuple[str, str], GuessProvider] = {}  # (name, robot fingerprint) -> provider, once per process
 
 
 def registered_providers() -> list[str]:
@@ -96,7 +102,10 @@ def registered_providers() -> list[str]:
 
 def named_provider(name: str, robot: RobotModel) -> GuessProvider:
     """The provider registered as `name` (see the module docstring), loaded on first use in this process."""
-    if name not in _PROVIDERS:
+    from solvers.robot import robot_fingerprint
+
+    key = (name, robot_fingerprint(robot))
+    if key not in _PROVIDERS:
         found = [ep for ep in entry_points(group=PROVIDER_GROUP) if ep.name == name]
         if not found:
             names = [RANDOM_NAME, *registered_providers()]
@@ -106,16 +115,16 @@ def named_provider(name: str, robot: RobotModel) -> GuessProvider:
                 f"'learned' is missing)"
             )
         factory: Callable[[RobotModel], GuessProvider] = found[0].load()
-        _PROVIDERS[name] = factory(robot)
-    return _PROVIDERS[name]
+        _PROVIDERS[key] = factory(robot)
+    return _PROVIDERS[key]
 
 
 def candidates_of(init: Any, problem: PostureProblem, task: Task) -> tuple[list[InitialGuess], str, float]:
     """(candidates, source, seconds spent predicting) for a guess-like `init`: an `InitialGuess`, a sequence
     of them, a provider, or a provider's name."""
-    t0 = time.perf_counter()
-    if isinstance(init, str):
+    if isinstance(init, str):  # loaded once per process, not part of the prediction's time
         init = named_provider(init, problem.robot)
+    t0 = time.perf_counter()
     if isinstance(init, InitialGuess):
         out = [init]
     elif isinstance(init, GuessProvider):
@@ -160,10 +169,14 @@ def solve_from_guesses(
     if select not in ("merit", "all"):
         raise MolEnvError(f"select must be 'merit' or 'all', got {select!r}")
     guesses, source, predict_s = candidates_of(init, problem, task)
+    t0 = time.perf_counter()
     merits = [guess_merit(problem, task, g) for g in guesses]
     order = sorted(range(len(guesses)), key=lambda i: merits[i])
     tried = order[:1] if select == "merit" else order
+    if seed is None:  # one draw for both the default's merit and its solve
+        seed = int(np.random.SeedSequence().generate_state(1)[0] >> 1)
     default = default_merit(problem, task, seed) if fallback else math.inf
+    predict_s += time.perf_counter() - t0  # the prediction and its merit selection, as `choose_guess` counts
     if select == "merit" and default < merits[order[0]]:  # the default start looks better: solve it instead
         rnd = problem.solve(task=task, init=RANDOM_NAME, seed=seed)
         info = {"source": source, "candidates": len(guesses), "selected": "default", "tried": [],
@@ -204,7 +217,7 @@ def choose_guess(
     t0 = time.perf_counter()
     merits = [guess_merit(problem, task, g) for g in guesses]
     best = int(np.argmin(merits))
-    default = math.inf if seed is None else default_merit(problem, task, seed)
+    default = math.inf if seed is None else default_merit(problem, task, seed)  # no seed: no default in the set
     select_s = time.perf_counter() - t0
     info = {"source": source, "candidates": len(guesses), "predict_time_s": predict_s + select_s}
     if default < merits[best]:
@@ -218,11 +231,22 @@ def default_merit(problem: PostureProblem, task: Task, seed: int | None) -> floa
 
 
 def guess_merit(problem: PostureProblem, task: Task, guess: InitialGuess) -> float:
-    """The guess's merit at its stage, or +inf for a vector of no stage's size (checked again by `solve`)."""
+    """The guess's merit, scored like the default start on the first stage: a vector of a later stage (variant
+    III's joint-limited one) is read there by block names, so that its extra variables and constraints (the
+    knee/elbow axes, the joint limits) do not count against it. +inf for a vector of no stage's size."""
     x = np.asarray(guess.x, dtype=float).reshape(-1)
-    for k, stage in enumerate(problem.stages):
-        if stage.nlp.n_variables == x.size and np.all(np.isfinite(x)):
-            return merit(stage, x, problem.parameters(task, k))
+    first = problem.stages[0].nlp.variables
+    for stage in problem.stages:
+        src = stage.nlp.variables
+        if src.size != x.size or not np.all(np.isfinite(x)):
+            continue
+        if src.blocks != first.blocks and all(
+            n in src and src[n].stop - src[n].start == sl.stop - sl.start for n, sl in first.blocks.items()
+        ):
+            x = np.concatenate([x[src[n]] for n in first.blocks])
+        elif src.blocks != first.blocks:  # no common reading: its own stage
+            return merit(stage, x, problem.parameters(task))
+        return merit(problem.stages[0], x, problem.parameters(task))
     return math.inf
 
 

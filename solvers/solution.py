@@ -212,6 +212,14 @@ class Solution:
     guess: dict[str, Any] | None = None
 
     @property
+    def ipopt_time_s(self) -> float:
+        """IPOPT's own wall time [s] of every solve behind this solution: its stages, plus for predicted starts
+        the failed attempts (`guess["total"]`); NaN when IPOPT did not report it."""
+        if self.guess is not None and self.guess.get("total", {}).get("ipopt_time_s") is not None:
+            return float(self.guess["total"]["ipopt_time_s"])
+        return float(sum(st.get("ipopt_time_s", math.nan) for st in self.stages))
+
+    @property
     def total_mass(self) -> float:
         return self.torso_mass + sum(s["mass"] for limb in self.limbs.values() for s in limb.segments)
 

@@ -26,6 +26,7 @@ import torch
 from solvers.atomic import atomic_path
 from solvers.robot import RobotModel, coman
 from training.errors import CheckpointError, CheckpointMismatchError
+from training.memory import check_layouts
 from training.model import HeadSpec, NetConfig, WarmStartNet
 from training.versions import encoding_version, package_versions, robot_fingerprint
 
@@ -90,7 +91,13 @@ def load_checkpoint(
         raise CheckpointError(f"{path} is not a mol_env warm-start checkpoint (no meta/state_dict/content_sha256)")
     meta, state = payload["meta"], payload["state_dict"]
     if not isinstance(meta, dict) or meta.get("schema") != CHECKPOINT_SCHEMA:
-        raise CheckpointError(f"{path}: schema {meta.get('schema')!r} is not {CHECKPOINT_SCHEMA!r}")
+        schema = meta.get("schema") if isinstance(meta, dict) else None
+        raise CheckpointError(f"{path}: schema {schema!r} is not {CHECKPOINT_SCHEMA!r}")
+    if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
+        raise CheckpointError(f"{path}: its state_dict is not a mapping of tensors")
+    missing = {"robot", "robot_fingerprint", "encoding_version", "heads", "net_config"} - set(meta)
+    if missing:
+        raise CheckpointError(f"{path}: its metadata lacks {sorted(missing)}")
     if _content_hash(meta, state) != payload["content_sha256"]:
         raise CheckpointError(f"{path} was modified after it was saved (content hash mismatch); retrain or restore it")
     if meta["robot"] != robot.name or meta["robot_fingerprint"] != robot_fingerprint(robot):
@@ -103,6 +110,7 @@ def load_checkpoint(
             f"{path} uses task encoding version {meta['encoding_version']}, this code has {encoding_version()}; "
             "retrain it (`mol-env train`)"
         )
+    check_layouts(path, {f: h["layout"] for f, h in meta["heads"].items()})
     heads = {f: HeadSpec(int(h["n_x"]), int(h["n_g"]), h["layout"]) for f, h in meta["heads"].items()}
     net = WarmStartNet(NetConfig.from_dict(meta["net_config"]), heads)
     try:

@@ -40,21 +40,35 @@ from training.train import FamilyArrays
 _STRUCTURES: dict[str, Any] = {}  # family -> its canonical task's structure
 
 
-def family_of(task: Task, known: Sequence[str]) -> str:
-    """The task family of `task` among `known` (see the module docstring): its own family if known, else the
-    first known family of the same structure (e.g. quadruped_sym for a quadruped_asym task: same layout)."""
-    fam = task.extra.get("family") if isinstance(task.extra, Mapping) else None
-    if fam in known:
-        return str(fam)
+def _structure(family: str) -> Any:
     if not _STRUCTURES:
         _STRUCTURES.update({f: canonical_task(f).structure for f in family_names()})
-    fam = next((f for f in family_names() if f in known and _STRUCTURES[f] == task.structure), None)
-    if fam is None:
+    return _STRUCTURES[family]
+
+
+def families_of(task: Task, known: Sequence[str]) -> list[str]:
+    """The families among `known` whose heads (or memories) serve `task`, best first: the task's own family when
+    it is known (`task.extra["family"]` from the sampler, or a task name "<family>" / "<family>~<ranges>" of the
+    same structure, e.g. a canonical task), else every known family of the task's structure (quadruped_sym,
+    quadruped_asym and stairs_walls share one: the caller lets the merit choose)."""
+    fam = task.extra.get("family") if isinstance(task.extra, Mapping) else None
+    if fam in known and _structure(str(fam)) == task.structure:
+        return [str(fam)]
+    named = task.name.split("~", 1)[0]
+    if named in known and _structure(named) == task.structure:
+        return [named]
+    same = [f for f in family_names() if f in known and _structure(f) == task.structure]
+    if not same:
         raise MolEnvError(
             f"task {task.name!r} has a structure of none of the families this model knows ({sorted(known)}); "
             "solve it with init='random'"
         )
-    return fam
+    return same
+
+
+def family_of(task: Task, known: Sequence[str]) -> str:
+    """The first of `families_of(task, known)`."""
+    return families_of(task, known)[0]
 
 
 def _layout(d: Mapping[str, Any]) -> BlockLayout:
@@ -128,18 +142,27 @@ class LearnedGuesser:
         return sorted(self.net.heads)
 
     def predict(self, task: Task) -> tuple[str, np.ndarray, np.ndarray | None, np.ndarray | None]:
-        """(family, x (K, n_x), lam_g (K, n_g) or None, lam_x (K, n_x) or None) for `task`, unprojected."""
+        """(family, x (K, n_x), lam_g (K, n_g) or None, lam_x (K, n_x) or None) for `task`, unprojected, from the
+        head of `family_of(task)`."""
         fam = family_of(task, self.families)
+        return (fam, *self._predict(task, fam))
+
+    def guesses(self, problem: PostureProblem, task: Task) -> list[InitialGuess]:
+        """The K candidates of the task's family's head (of every head of its structure when its family is not
+        known, `families_of`)."""
+        out = []
+        for fam in families_of(task, self.families):
+            x, lam_g, lam_x = self._predict(task, fam)
+            out += _guesses(problem, self.net.heads[fam].layout, x, lam_g, lam_x, self.source)
+        return out
+
+    def _predict(self, task: Task, fam: str) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         with torch.no_grad():
             y = self.net(torch.as_tensor(encode_task(task))[None, :], fam)
         x, lam_g, lam_x = self.net.unpack(y, fam)
         if self.primal_only or lam_g is None:
-            return fam, x[0], None, None
-        return fam, x[0], lam_g[0], lam_x[0]
-
-    def guesses(self, problem: PostureProblem, task: Task) -> list[InitialGuess]:
-        fam, x, lam_g, lam_x = self.predict(task)
-        return _guesses(problem, self.net.heads[fam].layout, x, lam_g, lam_x, self.source)
+            return x[0], None, None
+        return x[0], lam_g[0], lam_x[0]
 
 
 class NearestNeighbourGuesser:
@@ -148,12 +171,18 @@ class NearestNeighbourGuesser:
 
     source = "knn"
 
-    def __init__(self, memory: Mapping[str, FamilyArrays], k: int = 1, primal_only: bool = False) -> None:
+    def __init__(
+        self,
+        memory: Mapping[str, FamilyArrays],
+        k: int = 1,
+        primal_only: bool = False,
+        meta: Mapping[str, Any] | None = None,
+    ) -> None:
         if k < 1:
             raise MolEnvError(f"k must be >= 1, got {k}")
         if not memory or any(a.n == 0 for a in memory.values()):
             raise MolEnvError("a nearest-neighbour memory needs at least one solved task per family")
-        self.memory, self.k, self.primal_only = dict(memory), k, primal_only
+        self.memory, self.k, self.primal_only, self.meta = dict(memory), k, primal_only, dict(meta or {})
         allenc = np.concatenate([a.encoding for a in self.memory.values()]).astype(float)
         self.mean, self.std = allenc.mean(0), np.maximum(allenc.std(0), 1e-6)
         self._keys = {f: (a.encoding - self.mean) / self.std for f, a in self.memory.items()}
@@ -162,9 +191,10 @@ class NearestNeighbourGuesser:
     def families(self) -> list[str]:
         return sorted(self.memory)
 
-    def neighbours(self, task: Task) -> tuple[str, np.ndarray]:
-        """(family, indices of the k nearest stored tasks, nearest first)."""
-        fam = family_of(task, self.families)
+    def neighbours(self, task: Task, family: str | None = None) -> tuple[str, np.ndarray]:
+        """(family, indices of the k nearest stored tasks of `family` (default `family_of(task)`), nearest
+        first)."""
+        fam = family or family_of(task, self.families)
         q = (encode_task(task).astype(float) - self.mean) / self.std
         d = np.linalg.norm(self._keys[fam] - q, axis=1)
         k = min(self.k, d.size)
@@ -172,11 +202,16 @@ class NearestNeighbourGuesser:
         return fam, idx[np.argsort(d[idx])]
 
     def guesses(self, problem: PostureProblem, task: Task) -> list[InitialGuess]:
-        fam, idx = self.neighbours(task)
-        a = self.memory[fam]
-        lam_g = None if self.primal_only else a.lam_g[idx]
-        lam_x = None if self.primal_only else a.lam_x[idx]
-        return _guesses(problem, a.layout, a.x[idx], lam_g, lam_x, self.source)
+        """The k nearest stored optima of the task's family (of every family of its structure when its family is
+        not known, `families_of`)."""
+        out = []
+        for fam in families_of(task, self.families):
+            _, idx = self.neighbours(task, fam)
+            a = self.memory[fam]
+            lam_g = None if self.primal_only else a.lam_g[idx]
+            lam_x = None if self.primal_only else a.lam_x[idx]
+            out += _guesses(problem, a.layout, a.x[idx], lam_g, lam_x, self.source)
+        return out
 
 
 class CombinedGuesser:

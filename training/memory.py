@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from mol_env.encoding import OBS_SIZE
 from solvers.atomic import atomic_path
 from solvers.robot import RobotModel, coman
 from training.errors import CheckpointError, CheckpointMismatchError
@@ -56,6 +57,14 @@ def save_memory(
 
 
 def load_memory(path: str | os.PathLike[str], robot: RobotModel | None = None) -> dict[str, FamilyArrays]:
+    """The per-family arrays of a memory file (`read_memory` without the metadata)."""
+    return read_memory(path, robot)[0]
+
+
+def read_memory(
+    path: str | os.PathLike[str], robot: RobotModel | None = None
+) -> tuple[dict[str, FamilyArrays], dict[str, Any]]:
+    """(per-family arrays, metadata) of a memory file, checked against `robot` and this code (module docstring)."""
     robot = robot or coman()
     path = Path(path)
     if not path.is_file():
@@ -68,6 +77,9 @@ def load_memory(path: str | os.PathLike[str], robot: RobotModel | None = None) -
         raise CheckpointError(f"{path} is not a readable memory file ({type(e).__name__}: {e}); retrain it") from None
     if not isinstance(meta, dict) or meta.get("schema") != MEMORY_SCHEMA:
         raise CheckpointError(f"{path}: not a {MEMORY_SCHEMA} file")
+    missing = {"robot", "robot_fingerprint", "encoding_version", "layouts", "counts"} - set(meta)
+    if missing or not isinstance(meta["layouts"], dict) or not isinstance(meta["counts"], dict):
+        raise CheckpointError(f"{path}: its metadata lacks {sorted(missing) or 'well-formed layouts/counts'}")
     if meta["robot"] != robot.name or meta["robot_fingerprint"] != robot_fingerprint(robot):
         raise CheckpointMismatchError(f"{path} was built for another robot model; retrain (`mol-env train`)")
     if meta["encoding_version"] != encoding_version():
@@ -75,6 +87,7 @@ def load_memory(path: str | os.PathLike[str], robot: RobotModel | None = None) -
             f"{path} uses task encoding version {meta['encoding_version']}, this code has {encoding_version()}; "
             "retrain (`mol-env train`)"
         )
+    check_layouts(path, meta["layouts"])
     out = {}
     for f, layout in meta["layouts"].items():
         try:
@@ -84,8 +97,24 @@ def load_memory(path: str | os.PathLike[str], robot: RobotModel | None = None) -
         n_x = max(stop for _, stop in layout["variables"].values())
         n_g = max(stop for _, stop in layout["constraints"].values())
         shapes = [a.encoding.shape[1:], a.x.shape[1:], a.lam_g.shape[1:], a.lam_x.shape[1:]]
-        rows = {a.encoding.shape[0], a.x.shape[0], a.lam_g.shape[0], a.lam_x.shape[0]}
-        if shapes != [(a.encoding.shape[1],), (n_x,), (n_g,), (n_x,)] or rows != {meta["counts"][f]}:
+        rows = {v.shape[0] if v.ndim else -1 for v in (a.encoding, a.x, a.lam_g, a.lam_x)}
+        if shapes != [(OBS_SIZE,), (n_x,), (n_g,), (n_x,)] or rows != {meta["counts"].get(f)}:
             raise CheckpointError(f"{path}: the arrays of family {f!r} do not match its layout or count")
         out[f] = a
-    return out
+    return out, meta
+
+
+def check_layouts(path: Path, layouts: Mapping[str, Any]) -> None:
+    """Refuse (`CheckpointMismatchError`) stored solver layouts that differ from this code's: each family's
+    final-stage NLP layout, built now for its nominal task (`training.dataset_store.family_layout`)."""
+    from solvers.sampling import family_names
+    from training.dataset_store import family_layout
+
+    for f, layout in layouts.items():
+        if f not in family_names():
+            raise CheckpointMismatchError(f"{path}: unknown family {f!r}; retrain (`mol-env train`)")
+        if layout != family_layout(f)[0]:
+            raise CheckpointMismatchError(
+                f"{path}: the solver layout of family {f!r} is not this code's (the NLP changed since it was "
+                "trained); regenerate the dataset and retrain (`make train`)"
+            )

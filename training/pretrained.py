@@ -19,7 +19,7 @@ from typing import Any
 from solvers.robot import RobotModel
 from training.errors import CheckpointError
 from training.guessers import LearnedGuesser, NearestNeighbourGuesser
-from training.memory import load_memory
+from training.memory import read_memory
 
 PRETRAINED_DIR = Path(__file__).with_name("pretrained")
 NETWORK_FILE, MEMORY_FILE, TRAIN_FILE = "warmstart.pt", "knn.npz", "train.json"
@@ -52,7 +52,8 @@ def knn_provider(
     primal_only: bool = False,
 ) -> NearestNeighbourGuesser:
     """The nearest-neighbour memory of `model_dir` (default: the shipped one) as a guess provider."""
-    return NearestNeighbourGuesser(load_memory(_file(model_dir, MEMORY_FILE), robot), k=k, primal_only=primal_only)
+    memory, meta = read_memory(_file(model_dir, MEMORY_FILE), robot)
+    return NearestNeighbourGuesser(memory, k=k, primal_only=primal_only, meta=meta)
 
 
 def rl_provider(robot: RobotModel | None = None, model_dir: str | os.PathLike[str] | None = None) -> Any:

@@ -57,9 +57,6 @@ def evaluate(
 
     torch.set_num_threads(1)
     learned = learned_provider(model_dir=model)
-    trained = learned.meta.get("extra", {}).get("dataset", {}).get("config", {})
-    if trained.get("seed") == seed and trained.get("ranges") in settings:
-        fail(f"--seed {seed} is the training dataset's seed: its {trained['ranges']} tasks would be training tasks")
     methods: dict[str, object] = {"random": None, "learned": learned, "knn": knn_provider(model_dir=model)}
     if primal:
         methods["learned_primal"] = learned_provider(model_dir=model, primal_only=True)

@@ -55,11 +55,18 @@ def test_solve_from_a_learned_or_retrieved_start(model_dir, tmp_path):
         assert guess["source"] == init
 
 
-def test_the_evaluation_tasks_are_not_the_training_tasks():
-    a = evaluation_tasks(6, seed=7, ranges="default")
-    b = evaluation_tasks(6, seed=0, ranges="default")
-    assert [f for f, _, _ in a] == [f for f, _, _ in b]  # round-robin over the families
-    assert all(ta.to_dict() != tb.to_dict() for (_, _, ta), (_, _, tb) in zip(a, b, strict=True))
+def test_the_evaluation_tasks_follow_the_datasets_convention_and_differ_from_training_tasks():
+    from mol_env.encoding import encode_task
+    from solvers.sampling import TaskSampler, family_names
+    from training.dataset import task_rng
+
+    fams = family_names()
+    training = {f: [TaskSampler(f).sample(task_rng(0, fams.index(f), i)) for i in range(2)] for f in fams}
+    same_seed = evaluation_tasks(12, seed=0, ranges="default")  # the dataset's own seed: its tasks exactly
+    assert [(f, i) for f, i, _ in same_seed] == [(f, i) for i in range(2) for f in fams]  # round-robin
+    assert all(t.to_dict() == training[f][i].to_dict() for f, i, t in same_seed)
+    seen = {encode_task(t).tobytes() for ts in training.values() for t in ts}
+    assert not any(encode_task(t).tobytes() in seen for _, _, t in evaluation_tasks(12, seed=7, ranges="default"))
     with pytest.raises(MolEnvError, match="ranges must be one of"):
         evaluation_tasks(2, 0, "narrow")
 
@@ -83,4 +90,4 @@ def test_bad_input_exits_2_with_one_line(tmp_path, args, message):
 
 def test_evaluate_refuses_the_training_seed(model_dir):
     res = run_cli("evaluate", "--model", str(model_dir), "--seed", "0", "--ranges", "default")
-    assert "training dataset's seed" in assert_one_line_error(res)
+    assert "the seed of 'learned''s training dataset" in assert_one_line_error(res)

@@ -36,12 +36,16 @@ def test_knn_returns_the_stored_optimum_of_a_training_task(problems, arrays):
 
 
 @pytest.mark.parametrize("family", ["standing", "quadruped_sym"])
-def test_learned_starts_are_never_worse_in_success_than_random(problems, learned, family):
+def test_learned_starts_are_used_and_never_worse_in_success_than_random(problems, learned, family):
+    used, fewer = 0, 0
     for k, task in enumerate(fresh_tasks(family, 3)):
         rnd = problems[family].solve(task=task, seed=k)
         out = problems[family].solve(task=task, init=learned, seed=k)
         assert out.success >= rnd.success, (out.status, rnd.status)
-        assert out.guess["source"] == "learned" and out.start in ("warm", "warm_fallback", "random_fallback")
+        assert out.guess["source"] == "learned"
+        used += out.guess["selected"] != "default" and out.start != "random_fallback" and out.success
+        fewer += out.iterations < rnd.iterations
+    assert used >= 2 and fewer >= 2  # the prediction itself solved, in fewer iterations, on most tasks
 
 
 def test_primal_only_guesses_and_a_stage_without_joint_limits(learned, arrays):
@@ -70,3 +74,16 @@ def test_combined_candidates_are_chosen_by_merit(problems, learned, arrays):
     out = problems["standing"].solve(task=task, init=both, seed=0)
     assert out.guess["candidates"] == 2 and out.guess["source"] == "learned+knn"
     assert out.guess["selected"] == int(np.argmin(out.guess["merits"])) and out.success
+
+
+def test_each_canonical_task_gets_its_own_familys_head():
+    from solvers import canonical_task, canonical_task_names
+    from solvers.sampling import family_names
+    from training.guessers import families_of
+
+    for name in canonical_task_names():  # quadruped_sym, quadruped_asym and stairs_walls share one structure
+        assert families_of(canonical_task(name), family_names()) == [name]
+    task = canonical_task("stairs_walls")
+    other = type(task)("unnamed", task.limbs)  # no family, no family name: every head of the structure
+    assert families_of(other, family_names()) == ["quadruped_sym", "quadruped_asym", "stairs_walls"]
+    assert families_of(other, ["stairs_walls", "standing"]) == ["stairs_walls"]

@@ -108,3 +108,14 @@ def test_bad_network_settings_are_typed_errors():
 
 def test_layouts_in_the_fixture_are_the_final_stage(problems, arrays):
     assert arrays["standing"].layout == nlp_layout(problems["standing"].stages[-1].nlp)
+
+
+def test_a_checkpoint_of_another_solver_layout_is_refused(arrays, tmp_path):
+    from training.model import HeadSpec, WarmStartNet
+
+    good = arrays["standing"].layout
+    stale = {"variables": dict(list(good["variables"].items())[:-1]), "constraints": good["constraints"]}
+    net = WarmStartNet(TINY, {"standing": HeadSpec(3, 2, stale)})
+    path = save_checkpoint(tmp_path / "stale.pt", net)
+    with pytest.raises(CheckpointMismatchError, match="solver layout of family 'standing'"):
+        load_checkpoint(path)
