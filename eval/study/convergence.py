@@ -203,6 +203,27 @@ def summary_from_chunks(folder: str | Path) -> dict[str, Any]:
     return out
 
 
+def run_study_jobs(
+    jobs: Sequence[SolveJob],
+    workers: int | None,
+    backend: str,
+    out_dir: str | Path | None,
+    progress: bool,
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """The studies' common run: `solve_many` on `jobs` (resumable with `out_dir`), and the settings it adds:
+    backend, workers, wall time [s] (including chunks read back from out_dir) and the machine's 1-min load
+    average before / after."""
+    load0, t0 = os.getloadavg()[0], time.perf_counter()
+    records = solve_many(jobs, workers=workers, backend=backend, out_dir=out_dir, progress=progress)  # type: ignore[arg-type]
+    run = {
+        "backend": backend,
+        "workers": workers,
+        "wall_time_s": time.perf_counter() - t0,
+        "load_average": [load0, os.getloadavg()[0]],
+    }
+    return records, run
+
+
 def run_convergence(
     tasks: Sequence[str],
     *,
@@ -217,9 +238,7 @@ def run_convergence(
 ) -> dict[str, Any]:
     """Run the study (resumable with `out_dir`, see `solvers.batch`) and return its summary."""
     jobs = convergence_jobs(tasks, models, variants, trials, seed0)
-    load0, t0 = os.getloadavg()[0], time.perf_counter()
-    records = solve_many(jobs, workers=workers, backend=backend, out_dir=out_dir, progress=progress)  # type: ignore[arg-type]
-    wall = time.perf_counter() - t0
+    records, run = run_study_jobs(jobs, workers, backend, out_dir, progress)
     out = summarise(records, models, variants, tasks)
     out["settings"] = {
         "trials": trials,
@@ -227,10 +246,7 @@ def run_convergence(
         "models": list(models),
         "variants": list(variants),
         "tasks": list(tasks),
-        "backend": backend,
-        "workers": workers,
-        "wall_time_s": wall,  # of solve_many, including chunks read back from out_dir
-        "load_average": [load0, os.getloadavg()[0]],  # 1-min load of the machine before / after
+        **run,
     }
     return out
 

@@ -25,17 +25,15 @@ variant and task.
 
 from __future__ import annotations
 
-import os
-import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from eval.study.convergence import group_records, trial_row
+from eval.study.convergence import group_records, run_study_jobs, trial_row
 from solvers import canonical_task
-from solvers.batch import SolveJob, solve_many
+from solvers.batch import SolveJob
 from solvers.errors import MolEnvError
 from solvers.objective import ObjectiveWeights
 
@@ -120,9 +118,7 @@ def run_objective(
 ) -> dict[str, Any]:
     """Run the study (resumable with `out_dir`, see `solvers.batch`) and return its summary."""
     jobs = objective_jobs(tasks, configs, variants, trials, seed0)
-    load0, t0 = os.getloadavg()[0], time.perf_counter()
-    records = solve_many(jobs, workers=workers, backend=backend, out_dir=out_dir, progress=progress)  # type: ignore[arg-type]
-    wall = time.perf_counter() - t0
+    records, run = run_study_jobs(jobs, workers, backend, out_dir, progress)
     out = summarise_objective(records, configs, variants, tasks)
     out["settings"] = {
         "trials": trials,
@@ -131,10 +127,7 @@ def run_objective(
         "variants": list(variants),
         "tasks": list(tasks),
         "model": "vector",
-        "backend": backend,
-        "workers": workers,
-        "wall_time_s": wall,  # of solve_many, including chunks read back from out_dir
-        "load_average": [load0, os.getloadavg()[0]],  # 1-min load of the machine before / after
+        **run,
     }
     return out
 

@@ -30,8 +30,6 @@ here, uniqueness on the SI joint positions, IPOPT time, iterations, distinct opt
 
 from __future__ import annotations
 
-import os
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,9 +37,9 @@ from typing import Any
 
 import numpy as np
 
-from eval.study.convergence import summarise
+from eval.study.convergence import run_study_jobs, summarise
 from solvers import canonical_task, coman
-from solvers.batch import SolveJob, solve_many
+from solvers.batch import SolveJob
 from solvers.errors import MolEnvError
 from solvers.joint.coordinates import coordinates_from_vectors
 from solvers.joint.initial import into_bounds
@@ -189,9 +187,7 @@ def run_perturbation(
     """Run the study (resumable with `out_dir`, see `solvers.batch`) and return its summary: the convergence
     study's keys (`eval.study.convergence`) with schema `PERTURBATION_SCHEMA` and the settings."""
     jobs = perturbation_jobs(tasks, models, variants, trials, nominal_seed=nominal_seed, scale=scale)
-    load0, t0 = os.getloadavg()[0], time.perf_counter()
-    records = solve_many(jobs, workers=workers, backend=backend, out_dir=out_dir, progress=progress)  # type: ignore[arg-type]
-    wall = time.perf_counter() - t0
+    records, run = run_study_jobs(jobs, workers, backend, out_dir, progress)
     out = summarise(records, models, variants, tasks)
     out["schema"] = PERTURBATION_SCHEMA
     out["settings"] = {
@@ -205,9 +201,6 @@ def run_perturbation(
         "models": list(models),
         "variants": list(variants),
         "tasks": list(tasks),
-        "backend": backend,
-        "workers": workers,
-        "wall_time_s": wall,  # of solve_many, including chunks read back from out_dir
-        "load_average": [load0, os.getloadavg()[0]],  # 1-min load of the machine before / after
+        **run,
     }
     return out
