@@ -182,15 +182,14 @@ class PostureProblem:
                 A solution that carries multipliers (`lam_g`, `lam_x`) for the stage it starts is solved on
                 the warm path. For variant III, an init that has knee/elbow axes (a variant I or III solution,
                 or a vector of stage I's layout) starts directly at stage I, the stage with joint limits.
-            seed: seed of the random start.
                 Predicted starts (`solvers.guesses`): an `InitialGuess`, a list of them, a provider with
-                `guesses(problem, task)`, or a registered provider's name ("learned", "knn": the shipped models);
-                see `select` and `fallback`, and `Solution.guess` for what was tried.
+                `guesses(problem, task)`, or a registered provider's name ("learned", "knn", "rl": the shipped
+                models); see `select` and `fallback`, and `Solution.guess` for what was tried.
             seed: seed of the random start (also of the fallback start of predicted starts).
             init_multipliers: {"lam_g": ..., "lam_x": ...} for a flat-array `init` (e.g. predicted), of the
                 sizes of that stage's constraints and variables; the solve then takes the warm path.
-            select: for predicted starts, "merit" (solve the candidate of lowest merit) or "all" (solve each,
-                keep the best).
+            select: for predicted starts, "merit" (solve the candidate of lowest merit, the default start
+                included) or "all" (solve each candidate, keep the best).
             fallback: for predicted starts, solve from a random start (with `seed`) when the predicted one
                 fails; the result's `start` is then "random_fallback" and its `status` says so.
         Returns:
