@@ -1,0 +1,30 @@
+"""The shipped models (training/pretrained/) load and serve `init="learned" | "knn" | "rl"` out of the box."""
+
+from __future__ import annotations
+
+import pytest
+
+from solvers import PostureProblem, canonical_task, coman
+from solvers.guesses import registered_providers
+from training.pretrained import PRETRAINED_DIR, knn_provider, learned_provider
+
+
+def test_the_shipped_files_are_small_and_registered():
+    sizes = {p.name: p.stat().st_size for p in PRETRAINED_DIR.rglob("*") if p.is_file()}
+    assert {"warmstart.pt", "knn.npz", "train.json", "policy.zip", "policy.json"} <= set(sizes)
+    assert sum(sizes.values()) < 8e6  # a few MB in all
+    assert {"learned", "knn", "rl"} <= set(registered_providers())  # the package's entry points
+
+
+def test_the_shipped_network_and_memory_know_all_six_families():
+    assert len(learned_provider().families) == 6 and len(knn_provider().families) == 6
+
+
+@pytest.mark.parametrize("init", ["learned", "knn", "rl"])
+def test_named_starts_solve_a_canonical_task(init):
+    problem = PostureProblem(coman(), canonical_task("stairs_walls"), variant="III")
+    sol = problem.solve(init=init, seed=0)
+    random = problem.solve(seed=0)
+    assert sol.success and sol.guess["source"] == init and sol.start != "random_fallback"
+    if init != "rl":  # the network and the memory carry multipliers: the warm path, few iterations
+        assert sol.start == "warm" and sol.iterations < random.iterations / 3
