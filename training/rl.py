@@ -38,7 +38,7 @@ from solvers.problem import PostureProblem
 from solvers.robot import RobotModel, coman
 from solvers.sampling import RANGE_SETTINGS
 from solvers.tasks import Task
-from training.rl_bc import BCStats, NominalTeacher, Teacher, behaviour_clone, teacher_pairs
+from training.rl_bc import BCStats, NetworkTeacher, NominalTeacher, Teacher, behaviour_clone, teacher_pairs
 from training.rl_curve import CurveCallback, FixedTaskEvaluator, plot_curve
 from training.rl_env import checked_families, make_vec_env
 from training.rl_errors import PolicyMismatchError, RLConfigError
@@ -135,11 +135,13 @@ def _teacher(bc_init: str | Teacher | None, families: list[str], robot: RobotMod
     if bc_init is None:
         return None
     if isinstance(bc_init, str):
-        if bc_init != "nominal":
-            raise RLConfigError(f"bc_init must be None, 'nominal' or a callable teacher(task), got {bc_init!r}")
-        return NominalTeacher(families, robot)
+        if bc_init not in ("nominal", "learned"):
+            raise RLConfigError(
+                f"bc_init must be None, 'nominal', 'learned' or a callable teacher(task), got {bc_init!r}"
+            )
+        return NominalTeacher(families, robot) if bc_init == "nominal" else NetworkTeacher(robot=robot)
     if not callable(bc_init):
-        raise RLConfigError("bc_init must be None, 'nominal' or a callable teacher(task) -> action")
+        raise RLConfigError("bc_init must be None, 'nominal', 'learned' or a callable teacher(task) -> action")
     return bc_init
 
 

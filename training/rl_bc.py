@@ -76,6 +76,31 @@ class NominalTeacher:
         return self.actions[fam].copy()
 
 
+class NetworkTeacher:
+    """`teacher(task)`: the supervised warm-start network's posture for the task (`training.guessers`), as the
+    posture-only WarmStart-v0 action (`mol_env.guess.guess_to_action` on its stage-II reading).
+
+    Args:
+        learned: a `LearnedGuesser` (default: the shipped network, `training.pretrained.learned_provider`).
+        robot: the robot (default `coman()`).
+    """
+
+    def __init__(self, learned: Any = None, robot: RobotModel | None = None) -> None:
+        from training.pretrained import learned_provider
+
+        self.robot = robot or coman()
+        self.learned = learned if learned is not None else learned_provider(self.robot)
+        self._problems: dict[Any, PostureProblem] = {}  # task structure -> variant-II problem (its layout)
+
+    def __call__(self, task: Task) -> np.ndarray:
+        problem = self._problems.get(task.structure)
+        if problem is None:
+            problem = self._problems.setdefault(task.structure, PostureProblem(self.robot, task, variant="II"))
+        nlp = problem.stages[0].nlp
+        x = self.learned.guesses(problem, task)[0].x  # the posture blocks, copied into stage II's layout
+        return guess_to_action(x, nlp, self.robot, reference_point(task), guess_layout(nlp)).astype(np.float32)
+
+
 def teacher_pairs(
     teacher: Teacher, families: Sequence[str], n_tasks: int, seed: int, robot: RobotModel | None = None
 ) -> tuple[np.ndarray, np.ndarray]:

@@ -22,7 +22,10 @@ def train_rl(
     algo: Annotated[str, typer.Option(help="ppo or sac")] = "ppo",
     n_envs: Annotated[int, typer.Option(min=1, help="env worker processes (spawned when > 1)")] = 2,
     seed: Annotated[int, typer.Option(min=0, help="seed of the policy, the envs and the BC tasks")] = 0,
-    bc: Annotated[bool, typer.Option(help="behaviour-clone the families' nominal optima first")] = False,
+    bc: Annotated[bool, typer.Option(help="behaviour-clone a teacher first (--bc-teacher)")] = False,
+    bc_teacher: Annotated[
+        str, typer.Option(help="nominal (each family's nominal optimum) or learned (the shipped network)")
+    ] = "nominal",
     family: Annotated[list[str] | None, typer.Option(help="task families (default: all six)")] = None,
     eval_tasks: Annotated[int, typer.Option(min=0, help="fixed eval tasks per family on the curve")] = 4,
     compare: Annotated[
@@ -37,6 +40,8 @@ def train_rl(
 
     if algo not in ALGOS:
         fail(f"--algo must be ppo or sac, got {algo!r}")
+    if bc_teacher not in ("nominal", "learned"):
+        fail(f"--bc-teacher must be nominal or learned, got {bc_teacher!r}")
     names = family or family_names()
     if bad := [f for f in names if f not in (*family_names(), "all")]:
         fail(f"--family {bad[0]!r} is not a task family; choose from {', '.join(family_names())} or all")
@@ -61,7 +66,7 @@ def train_rl(
         algo=algo,
         seed=seed,
         n_envs=n_envs,
-        bc_init="nominal" if bc else None,
+        bc_init=bc_teacher if bc else None,
         progress=progress,
         tensorboard=tensorboard,
         settings=RLSettings(eval_tasks=eval_tasks, time_limit_s=60 * max_minutes),

@@ -241,3 +241,26 @@ def test_time_limit_stops_early_and_keeps_the_policy(tmp_path):
     assert result.stopped_early and result.total_timesteps < 64
     assert json.loads(result.curve_path.read_text())["stopped_early"] is True
     assert PolicyGuesser.load(tmp_path).sidecar["config"]["settings"]["time_limit_s"] == 1e-9
+
+
+def test_the_network_teacher_gives_the_networks_posture_as_an_action():
+    import numpy as np
+
+    from mol_env.encoding import reference_point
+    from mol_env.guess import action_to_guess, guess_layout
+    from solvers import PostureProblem, coman
+    from solvers.sampling import TaskSampler
+    from training.pretrained import learned_provider
+    from training.rl_bc import NetworkTeacher
+
+    task = TaskSampler("standing").sample(np.random.default_rng(3))
+    teacher = NetworkTeacher()
+    action = teacher(task)
+    assert action.shape == (33,) and np.all(np.abs(action) <= 1.0)
+    problem = PostureProblem(coman(), task, variant="II")
+    nlp = problem.stages[0].nlp
+    decoded = action_to_guess(action, nlp, coman(), reference_point(task), guess_layout(nlp))
+    guess = learned_provider().guesses(problem, task)[0].x
+    V = nlp.variables
+    for block in ("rleg.x1", "lleg.x2", "e1", "b"):  # the posture survives the action round trip
+        np.testing.assert_allclose(V.get(decoded, block), V.get(guess, block), atol=1e-6)
