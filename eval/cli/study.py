@@ -50,6 +50,13 @@ def _models(model: list[str] | None) -> list[str]:
 app.add_typer(study_app, name="study")
 
 
+def _emit(table: str, summary: object, json_out: Path | None) -> None:
+    """Print a study's table and write its summary JSON (atomically) when asked."""
+    typer.echo(table)
+    if json_out is not None:
+        write_text_atomic(json_out, json.dumps(summary, indent=2))
+
+
 @study_app.command("convergence")
 def convergence(
     trials: Annotated[int, typer.Option(min=1, help="random starts per task, model and variant")] = 1000,
@@ -76,9 +83,7 @@ def convergence(
         summary = run_convergence(
             names, models=models, variants=variants, trials=trials, workers=workers, backend=backend, out_dir=out
         )
-    typer.echo(format_convergence(summary))
-    if json_out is not None:
-        write_text_atomic(json_out, json.dumps(summary, indent=2))
+    _emit(format_convergence(summary), summary, json_out)
 
 
 @study_app.command("perturbation")
@@ -112,9 +117,7 @@ def perturbation(
         backend=backend,
         out_dir=out,
     )
-    typer.echo(format_convergence(summary))
-    if json_out is not None:
-        write_text_atomic(json_out, json.dumps(summary, indent=2))
+    _emit(format_convergence(summary), summary, json_out)
 
 
 @study_app.command("objective")
@@ -139,9 +142,7 @@ def objective(
     summary = run_objective(
         names, configs=configs, variants=variants, trials=trials, workers=workers, backend=backend, out_dir=out
     )
-    typer.echo(format_objective(summary))
-    if json_out is not None:
-        write_text_atomic(json_out, json.dumps(summary, indent=2))
+    _emit(format_objective(summary), summary, json_out)
 
 
 @study_app.command("hold")
@@ -160,9 +161,7 @@ def hold(
 
     summary = read_json(convergence, "convergence summary", StudyInputError)
     result = hold_study(summary, variant, workers=workers, backend=backend)
-    typer.echo(format_hold(result))
-    if json_out is not None:
-        write_text_atomic(json_out, json.dumps(result, indent=2))
+    _emit(format_hold(result), result, json_out)
 
 
 @study_app.command("report")
@@ -188,6 +187,4 @@ def sizes(json_out: Annotated[Path | None, typer.Option("--json", help="write th
     from eval.study.sizes import format_table_i, sizes_summary
 
     summary = sizes_summary()
-    typer.echo(format_table_i(summary["rows"]))
-    if json_out is not None:
-        write_text_atomic(json_out, json.dumps(summary, indent=2))
+    _emit(format_table_i(summary["rows"]), summary, json_out)
