@@ -213,6 +213,7 @@ def choose_guess(
     {"source", "candidates", "selected", "predict_time_s"}: what `solve` with select="merit" would solve, for a
     caller that sends the chosen guess elsewhere (e.g. a `SolveJob` of the batch runner). With `seed`, the
     default random start of that seed is in the set: (None, info with selected "default") when it wins."""
+    task = problem.check_task(task)
     guesses, source, predict_s = candidates_of(init, problem, task)
     t0 = time.perf_counter()
     merits = [guess_merit(problem, task, g) for g in guesses]
@@ -227,7 +228,8 @@ def choose_guess(
 
 def default_merit(problem: PostureProblem, task: Task, seed: int | None) -> float:
     """The merit of the default start: the paper's random start of `seed` (the fallback)."""
-    return merit(problem.stages[0], problem.random_start(task, seed), problem.parameters(task))
+    x0 = problem.random_start(task, seed, checked=True)
+    return merit(problem.stages[0], x0, problem.parameters(task, checked=True))
 
 
 def guess_merit(problem: PostureProblem, task: Task, guess: InitialGuess) -> float:
@@ -245,8 +247,8 @@ def guess_merit(problem: PostureProblem, task: Task, guess: InitialGuess) -> flo
         ):
             x = np.concatenate([x[src[n]] for n in first.blocks])
         elif src.blocks != first.blocks:  # no common reading: its own stage
-            return merit(stage, x, problem.parameters(task))
-        return merit(problem.stages[0], x, problem.parameters(task))
+            return merit(stage, x, problem.parameters(task, checked=True))
+        return merit(problem.stages[0], x, problem.parameters(task, checked=True))
     return math.inf
 
 

@@ -216,14 +216,22 @@ class PostureProblem:
                 break
         return self._solution(self.stages[k0 + len(stage_info) - 1].nlp, x, result, stage_info, task)
 
-    def random_start(self, task: Task | None = None, seed: int | None = None) -> np.ndarray:
+    def random_start(self, task: Task | None = None, seed: int | None = None, *, checked: bool = False) -> np.ndarray:
         """The first stage's random start of `seed` for `task`: the vector `solve(init="random", seed=seed)`
-        starts from."""
-        return self._random_start(self.stages[0].nlp, self._checked(task), np.random.default_rng(seed))
+        starts from. `checked`: `task` is known to fit this problem (skips `validate_task`)."""
+        task = task if checked and task is not None else self._checked(task)
+        return self._random_start(self.stages[0].nlp, task, np.random.default_rng(seed))
 
-    def parameters(self, task: Task | None = None, stage: int = 0) -> np.ndarray:
-        """The NLP parameter vector of `task` (default: the problem's task); the same for every stage."""
-        return parameter_vector(self.stages[stage].nlp, self._checked(task))
+    def parameters(self, task: Task | None = None, stage: int = 0, *, checked: bool = False) -> np.ndarray:
+        """The NLP parameter vector of `task` (default: the problem's task); the same for every stage.
+        `checked`: `task` is known to fit this problem (skips `validate_task`)."""
+        task = task if checked and task is not None else self._checked(task)
+        return parameter_vector(self.stages[stage].nlp, task)
+
+    def check_task(self, task: Task | None) -> Task:
+        """`task` (default: the problem's) checked against this problem's structure and robot:
+        `TaskStructureError` for another structure, `InvalidTaskError` for an invalid task."""
+        return self._checked(task)
 
     def _checked(self, task: Task | None) -> Task:
         if task is None:

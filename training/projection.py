@@ -25,9 +25,17 @@ from solvers.robot import LIMB_NAMES
 DEGENERATE = 1e-6
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise a × b of (batch, 3) arrays (np.cross costs ~70 µs a call here)."""
+    x = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    y = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    z = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return np.stack([x, y, z], axis=1)
+
+
 def _unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     """Row-wise normalisation of (batch, 3) vectors; rows shorter than DEGENERATE become `fallback`."""
-    norm = np.linalg.norm(v, axis=1, keepdims=True)
+    norm = np.sqrt(np.einsum("ij,ij->i", v, v))[:, None]
     out = v / np.maximum(norm, DEGENERATE)
     bad = norm[:, 0] < DEGENERATE
     out[bad] = fallback
@@ -38,7 +46,7 @@ def _orthogonal_unit(v: np.ndarray, to: np.ndarray, fallback: np.ndarray) -> np.
     """The part of each row of `v` orthogonal to the unit rows of `to`, normalised; where it is degenerate,
     `fallback` (or an axis) made orthogonal to `to` instead."""
     w = v - to * np.sum(v * to, axis=1, keepdims=True)
-    bad = np.linalg.norm(w, axis=1) < DEGENERATE
+    bad = np.sqrt(np.einsum("ij,ij->i", w, w)) < DEGENERATE
     if np.any(bad):
         alt = np.where(np.abs(to[bad] @ fallback)[:, None] < 0.9, fallback, np.array([0.0, 0.0, 1.0]))
         w[bad] = alt - to[bad] * np.sum(alt * to[bad], axis=1, keepdims=True)
@@ -65,7 +73,7 @@ def project_vector(x: np.ndarray, variables: BlockLayout) -> np.ndarray:
         put("e1", e1)
         put("e2", e2)
         if "e3" in variables:
-            put("e3", np.cross(e1, e2))
+            put("e3", _cross(e1, e2))
     for n in LIMB_NAMES:
         for seg in ("x1", "x2"):
             if f"{n}.{seg}" in variables:
@@ -75,5 +83,5 @@ def project_vector(x: np.ndarray, variables: BlockLayout) -> np.ndarray:
             y1 = _orthogonal_unit(get(f"{n}.y1"), x1, DEFAULT_E2)
             put(f"{n}.y1", y1)
             if f"{n}.z1" in variables:
-                put(f"{n}.z1", np.cross(x1, y1))
+                put(f"{n}.z1", _cross(x1, y1))
     return xb[0] if flat else xb
