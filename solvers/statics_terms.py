@@ -88,6 +88,16 @@ def task_parameters(task: Task) -> BlockLayout:
     return P
 
 
+def limb_mass_moment(robot: RobotModel, limb: Limb, root: ca.SX, x1: ca.SX, x2: ca.SX) -> ca.SX:
+    """m̂1 · c1 + m̂2 · c2, the limb's share of the CoM (normalised: lengths by H, masses by M), from its root
+    joint and segment directions x1, x2; the same in both formulations."""
+    H, M = robot.height, robot.total_mass
+    L1, L2 = limb.upper.length / H, limb.lower.length / H
+    m1, m2 = limb.upper.mass / M, limb.lower.mass / M
+    u1, u2 = limb.upper.com_ratio, limb.lower.com_ratio
+    return m1 * (root + u1 * L1 * x1) + m2 * (root + L1 * x1 + u2 * L2 * x2)
+
+
 def add_limb_terms(
     G: Constraints,
     v: Callable[[str], ca.SX],

@@ -42,6 +42,7 @@ from solvers.statics_terms import (
     add_equilibrium,
     add_limb_terms,
     add_wrench_variables,
+    limb_mass_moment,
     objective,
     task_parameters,
 )
@@ -99,12 +100,9 @@ def build_joint_nlp(
     for k, limb in enumerate(limbs):
         angles = q[N_BASE + N_LIMB * k : N_BASE + N_LIMB * (k + 1)]
         x1, x2, _ = limb_vectors(R, angles)
-        L1, L2 = limb.upper.length / H, limb.lower.length / H
-        m1, m2 = limb.upper.mass / M, limb.lower.mass / M
-        u1, u2 = limb.upper.com_ratio, limb.lower.com_ratio
         off = np.divide(limb.root_offset, H)
         root = b + off[0] * e1 + off[1] * e2 + off[2] * e3
-        com += m1 * (root + u1 * L1 * x1) + m2 * (root + L1 * x1 + u2 * L2 * x2)
+        com += limb_mass_moment(robot, limb, root, x1, x2)
         add_limb_terms(
             G,
             v,

@@ -36,6 +36,7 @@ from solvers.statics_terms import (
     add_equilibrium,
     add_limb_terms,
     add_wrench_variables,
+    limb_mass_moment,
     objective,
     task_parameters,
 )
@@ -127,11 +128,8 @@ def build_posture_nlp(
     for limb in limbs:
         n = limb.name
         x1, x2 = v(f"{n}.x1"), v(f"{n}.x2")
-        L1, L2 = limb.upper.length / H, limb.lower.length / H
-        m1, m2 = limb.upper.mass / M, limb.lower.mass / M
-        u1, u2 = limb.upper.com_ratio, limb.lower.com_ratio
         root = b + _in_frame(np.divide(limb.root_offset, H), e1, e2, e3)
-        com_sum += m1 * (root + u1 * L1 * x1) + m2 * (root + L1 * x1 + u2 * L2 * x2)
+        com_sum += limb_mass_moment(robot, limb, root, x1, x2)
         G.eq(f"{n}.unit", ca.vertcat(ca.dot(x1, x1) - 1, ca.dot(x2, x2) - 1))
         add_limb_terms(
             G,
