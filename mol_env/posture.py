@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-import casadi as ca
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
@@ -14,6 +13,7 @@ from mol_env.guess import HANGING, orthonormal_torso
 from mol_env.reference import OBS_BOUND, FamilyReference
 from solvers.errors import MolEnvError
 from solvers.initial import random_initial_guess
+from solvers.ipopt import violations
 from solvers.nlp import PostureNLP, Variant, parameter_vector
 from solvers.problem import PostureProblem
 from solvers.robot import LIMB_NAMES, RobotModel, coman
@@ -123,7 +123,6 @@ class PostureEnv(gym.Env):
         self.render_mode = render_mode
         self._problem: PostureProblem | None = None
         self._reference: FamilyReference | None = None
-        self._merit: ca.Function | None = None
         self._segments: np.ndarray | None = None
         self.task: Task | None = None
         self.x = np.zeros(0)
@@ -133,7 +132,7 @@ class PostureEnv(gym.Env):
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (n + OBS_SIZE,), np.float32)
 
     def __getstate__(self) -> dict[str, Any]:  # CasADi objects are rebuilt in each process
-        return {**self.__dict__, "_problem": None, "_reference": None, "_merit": None, "_segments": None}
+        return {**self.__dict__, "_problem": None, "_reference": None, "_segments": None}
 
     @property
     def problem(self) -> PostureProblem:
@@ -153,18 +152,7 @@ class PostureEnv(gym.Env):
         return self.problem.stages[0].nlp
 
     def _evaluate(self, x: np.ndarray) -> dict[str, float]:
-        if self._merit is None:
-            nlp = self.nlp
-            self._merit = ca.Function("merit", [nlp.w, nlp.p], [nlp.f, nlp.g])
-        nlp = self.nlp
-        f, g = self._merit(x, self._p)
-        f, g = float(f), np.asarray(g).reshape(-1)
-        viol = np.concatenate(
-            [
-                np.maximum(np.maximum(nlp.lbg - g, g - nlp.ubg), 0.0),
-                np.maximum(np.maximum(nlp.lbx - x, x - nlp.ubx), 0.0),
-            ]
-        )
+        f, viol = violations(self.problem.stages[0], x, self._p)
         total = float(viol.sum())
         return {
             "objective": f,

@@ -107,17 +107,25 @@ def warm_solver(stage: IpoptStage[Any]) -> ca.Function:
     return stage.warm_solver
 
 
-def merit(stage: IpoptStage[Any], x: np.ndarray, p: np.ndarray, penalty: float = MERIT_PENALTY) -> float:
-    """The merit f(x) + penalty · (Σ constraint violations + Σ bound violations) of a point `x` of the stage
-    (normalised units): a cheap score (about 20 µs, no solve) to choose between candidate starts."""
+def violations(stage: IpoptStage[Any], x: np.ndarray, p: np.ndarray) -> tuple[float, np.ndarray]:
+    """(f(x), the constraint violations then the bound violations, each ≥ 0) at a point `x` of the stage
+    (normalised units), without a solve; the function of f and g is built on first use, then kept."""
     if stage.fg is None:
         stage.fg = ca.Function("merit", [stage.nlp.w, stage.nlp.p], [stage.nlp.f, stage.nlp.g])
     nlp = stage.nlp
     f, g = stage.fg(x, p)
     g = np.asarray(g).reshape(-1)
-    viol = np.maximum(np.maximum(nlp.lbg - g, g - nlp.ubg), 0.0).sum()
-    viol += np.maximum(np.maximum(nlp.lbx - x, x - nlp.ubx), 0.0).sum()
-    return float(f) + penalty * float(viol)
+    viol = np.concatenate(
+        [np.maximum(np.maximum(nlp.lbg - g, g - nlp.ubg), 0.0), np.maximum(np.maximum(nlp.lbx - x, x - nlp.ubx), 0.0)]
+    )
+    return float(f), viol
+
+
+def merit(stage: IpoptStage[Any], x: np.ndarray, p: np.ndarray, penalty: float = MERIT_PENALTY) -> float:
+    """The merit f(x) + penalty · (Σ constraint violations + Σ bound violations) of a point `x` of the stage
+    (normalised units): a cheap score (about 20 µs, no solve) to choose between candidate starts."""
+    f, viol = violations(stage, x, p)
+    return f + penalty * float(viol.sum())
 
 
 def run_stage(
