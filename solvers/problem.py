@@ -118,10 +118,11 @@ class PostureProblem:
 
     # -- the formulation: what a subclass with another parameterisation (solvers.joint) overrides ---------
     model = "vector"  # `Solution.model` of this formulation's solutions
+    nlp_builder: Callable[..., PostureNLP] = staticmethod(build_posture_nlp)  # the formulation's NLP builder
 
     def _build_nlp(self, joint_limits: bool) -> PostureNLP:
         """The NLP of one stage, with or without joint limits."""
-        return build_posture_nlp(
+        return self.nlp_builder(
             self.robot,
             self.task,
             joint_limits=joint_limits,
@@ -159,7 +160,7 @@ class PostureProblem:
 
     def problem_size(self) -> dict[str, dict[str, int]]:
         """N (variables) and M (constraints) of each variant for this task structure (cf. paper Table I)."""
-        return problem_size(self.robot, self.task, self.weights, self.friction)
+        return problem_size(self.robot, self.task, self.weights, self.friction, build=self.nlp_builder)
 
     # -- solving ------------------------------------------------------------------------------------
     def solve(

@@ -42,16 +42,7 @@ class JointPostureProblem(PostureProblem):
     """
 
     model = "joint"
-
-    def _build_nlp(self, joint_limits: bool) -> PostureNLP:
-        return build_joint_nlp(
-            self.robot,
-            self.task,
-            joint_limits=joint_limits,
-            weights=self.weights,
-            friction=self.friction,
-            torque_limits=self.torque_limits,
-        )
+    nlp_builder = staticmethod(build_joint_nlp)
 
     def _random_start(self, nlp: PostureNLP, task: Task, rng: np.random.Generator) -> np.ndarray:
         return random_joint_guess(nlp, self.robot, task, rng)
@@ -65,10 +56,6 @@ class JointPostureProblem(PostureProblem):
 
     def _state(self, nlp: PostureNLP, task: Task, x: np.ndarray) -> StaticState:
         return joint_state(nlp, self.robot, task, x)
-
-    def problem_size(self) -> dict[str, dict[str, int]]:
-        """N (variables) and M (constraints) of the joint-space NLP per variant, with and without torques."""
-        return joint_problem_size(self.robot, self.task, self.weights, self.friction)
 
 
 def joint_problem_size(
