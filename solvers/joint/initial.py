@@ -32,7 +32,7 @@ from solvers.kinematics import root_and_middle_angles, solution_middle_axis
 from solvers.robot import LIMB_NAMES, RobotModel
 from solvers.solution import Solution
 from solvers.tasks import Task
-from solvers.vector.initial import base_box
+from solvers.vector.initial import base_box, put_limb_wrenches
 from solvers.vector.nlp import PostureNLP
 
 
@@ -86,7 +86,7 @@ def joint_vector_from_solution(nlp: PostureNLP, robot: RobotModel, sol: Solution
     leaves the ranges least), so that stage I of variant III starts both models from the same posture. The
     middle angle is that of x2's projection on the plane ⟂ y1. Angles are put into the bounds (`into_bounds`).
     """
-    H, W = robot.height, robot.weight
+    H = robot.height
     V = nlp.variables
     x = np.zeros(V.size)
     E = sol.torso_frame
@@ -97,12 +97,6 @@ def joint_vector_from_solution(nlp: PostureNLP, robot: RobotModel, sol: Solution
         y1 = solution_middle_axis(E, x1, x2, robot.limbs[n], ls.middle_axis if keep_axes else None)
         angles = root_and_middle_angles(E, x1, y1, x2)
         q += [angles[j] for j in JOINT_ORDER]
-        if f"{n}.F" in V:
-            V.put(x, f"{n}.F", ls.force / W)
-        if f"{n}.T" in V and ls.surface_frame is not None:
-            V.put(x, f"{n}.T", ls.surface_frame @ ls.contact_torque / (W * H))
-        if f"{n}.t1" in V:
-            V.put(x, f"{n}.t1", ls.joint_torques[0] / (W * H))
-            V.put(x, f"{n}.t2", ls.joint_torques[1] / (W * H))
+        put_limb_wrenches(nlp, x, n, ls, robot)
     V.put(x, "q", np.array(q))
     return into_bounds(nlp, x)

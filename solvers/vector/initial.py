@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation
 
 from solvers.kinematics import solution_middle_axis
 from solvers.robot import LIMB_NAMES, RobotModel
-from solvers.solution import Solution
+from solvers.solution import LimbSolution, Solution
 from solvers.tasks import Task
 from solvers.vector.nlp import PostureNLP
 
@@ -57,13 +57,26 @@ def random_initial_guess(nlp: PostureNLP, robot: RobotModel, task: Task, rng: np
     return x
 
 
+def put_limb_wrenches(nlp: PostureNLP, x: np.ndarray, name: str, ls: LimbSolution, robot: RobotModel) -> None:
+    """Write limb `name`'s contact force, contact torque (in its surface frame) and joint moments from a solution
+    into `x`, normalised by the weight W [N] and W·H [N·m], where `nlp` has those blocks (either formulation)."""
+    V, H, W = nlp.variables, robot.height, robot.weight
+    if f"{name}.F" in V:
+        V.put(x, f"{name}.F", ls.force / W)
+    if f"{name}.T" in V and ls.surface_frame is not None:
+        V.put(x, f"{name}.T", ls.surface_frame @ ls.contact_torque / (W * H))
+    if f"{name}.t1" in V:
+        V.put(x, f"{name}.t1", ls.joint_torques[0] / (W * H))
+        V.put(x, f"{name}.t2", ls.joint_torques[1] / (W * H))
+
+
 def vector_from_solution(nlp: PostureNLP, robot: RobotModel, sol: Solution) -> np.ndarray:
     """Normalised decision vector of `nlp` holding the posture, forces and torques of `sol`.
 
     Blocks `sol` lacks are derived: torques from statics are taken from the solution's joint torques,
     the middle-joint axis from `solvers.kinematics.middle_axis` when `sol` has none (variant II).
     """
-    H, W = robot.height, robot.weight
+    H = robot.height
     V = nlp.variables
     x = np.zeros(V.size)
     V.put(x, "b", sol.base / H)
@@ -74,13 +87,7 @@ def vector_from_solution(nlp: PostureNLP, robot: RobotModel, sol: Solution) -> n
         x1, x2 = ls.directions
         V.put(x, f"{n}.x1", x1)
         V.put(x, f"{n}.x2", x2)
-        if f"{n}.F" in V:
-            V.put(x, f"{n}.F", ls.force / W)
-        if f"{n}.T" in V and ls.surface_frame is not None:
-            V.put(x, f"{n}.T", ls.surface_frame @ ls.contact_torque / (W * H))
-        if f"{n}.t1" in V:
-            V.put(x, f"{n}.t1", ls.joint_torques[0] / (W * H))
-            V.put(x, f"{n}.t2", ls.joint_torques[1] / (W * H))
+        put_limb_wrenches(nlp, x, n, ls, robot)
         if f"{n}.y1" in V:
             y1 = solution_middle_axis(sol.torso_frame, x1, x2, robot.limbs[n], ls.middle_axis)
             V.put(x, f"{n}.y1", y1)
