@@ -25,18 +25,13 @@ from solvers.solution import Solution
 DEMO_SCHEMA = "mol_env.demo/1"
 
 
-def ipopt_time(sol: Solution) -> float:
-    """IPOPT's own wall time [s] of every solve behind `sol` (a predicted start's fallback included)."""
-    return sol.ipopt_time_s
-
-
 def _row(sol: Solution) -> dict[str, Any]:
     return {
         "status": sol.status,
         "success": bool(sol.success),
         "objective": float(sol.objective),
         "iterations": int(sol.iterations),
-        "ipopt_time_s": ipopt_time(sol),
+        "ipopt_time_s": sol.ipopt_time_s,
         "start": sol.start,
     }
 
@@ -55,8 +50,8 @@ def solve_learned_vs_random(
         same = rnd.success and lrn.success and abs(rnd.objective - lrn.objective) < 1e-5
         rows[name] = {"random": _row(rnd), "learned": _row(lrn), "same_optimum": bool(same)}
         typer.echo(
-            f"{name:16s} {rnd.iterations:5d} it {1e3 * ipopt_time(rnd):7.1f} ms {'ok' if rnd.success else 'FAIL':>4s}"
-            f"   {lrn.iterations:5d} it {1e3 * ipopt_time(lrn):7.1f} ms {'ok' if lrn.success else 'FAIL':>4s}"
+            f"{name:16s} {rnd.iterations:5d} it {1e3 * rnd.ipopt_time_s:7.1f} ms {'ok' if rnd.success else 'FAIL':>4s}"
+            f"   {lrn.iterations:5d} it {1e3 * lrn.ipopt_time_s:7.1f} ms {'ok' if lrn.success else 'FAIL':>4s}"
             f"   {'yes' if same else 'no'}  ({lrn.start})"
         )
     totals = {k: sum(r[k]["iterations"] for r in rows.values()) for k in ("random", "learned")}

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from importlib import metadata
 
-from solvers.robot import RobotModel
-from solvers.robot import robot_fingerprint as _fingerprint
+from solvers.robot import robot_fingerprint
+
+__all__ = ["PACKAGES", "encoding_version", "package_versions", "robot_fingerprint"]
 
 PACKAGES = ("mol_env", "numpy", "torch", "casadi", "gymnasium", "stable-baselines3")
 
@@ -26,8 +27,3 @@ def encoding_version() -> int:
     from mol_env.encoding import ENCODING_VERSION
 
     return ENCODING_VERSION
-
-
-def robot_fingerprint(robot: RobotModel) -> str:
-    """`solvers.robot.robot_fingerprint`: sha256 of the robot's physical parameters."""
-    return _fingerprint(robot)
