@@ -151,23 +151,6 @@ def _summarise(
     return out
 
 
-def resummarise(summary: Mapping[str, Any]) -> dict[str, Any]:
-    """`summary` with its per-method statistics computed again from its records and best-known objectives
-    (e.g. after a change of the statistics); the PyBullet hold fields are kept."""
-    out = dict(summary)
-    records = [dict(r) | {"key": r["id"].rsplit("/", 1)[0]} for r in summary["records"]]
-    ranges = {}
-    for r, block in summary["ranges"].items():
-        mine = [x for x in records if x["ranges"] == r]
-        stats = _summarise(mine, list(block["methods"]), summary["best_known"], summary["families"])
-        for m, old in block["methods"].items():
-            stats[m] |= {k: v for k, v in old.items() if k.startswith("hold_")}
-        ranges[r] = dict(block) | {"methods": stats}
-    out["ranges"] = ranges
-    out["methods"] = ranges[next(iter(ranges))]["methods"]
-    return out
-
-
 def evaluate_methods(
     methods: Mapping[str, GuessProvider | None],
     n_tasks: int = 500,
