@@ -15,7 +15,8 @@ import numpy as np
 from tqdm import tqdm
 
 from solvers import PostureProblem, RobotModel, Solution, Task, contact, reach
-from solvers.nlp import FrictionModel, ObjectiveWeights, Variant
+from solvers.nlp.contact_model import FrictionModel
+from solvers.nlp.objective import ObjectiveWeights, Variant
 
 SAME_OBJECTIVE_TOL = 1e-5  # [normalised objective units]
 UNIQUE_STD = 1e-3  # paper Sec. IV-A

@@ -12,7 +12,7 @@ import numpy as np
 from tqdm import tqdm
 
 from solvers import PostureProblem, coman
-from solvers.sampling import TaskSampler, family_names
+from solvers.tasks.sampling import TaskSampler, family_names
 
 
 def env_steps_per_second(

@@ -19,7 +19,7 @@ import typer
 
 from solvers import PostureProblem, canonical_task
 from solvers.atomic import atomic_path, write_text_atomic
-from solvers.robot import RobotModel
+from solvers.robots.model import RobotModel
 from solvers.solution import Solution
 
 DEMO_SCHEMA = "mol_env.demo/1"

@@ -12,7 +12,7 @@ and ranges would hold the same tasks: `seed` must differ from the training data'
 Per task, every method solves variant III once with the project's standard IPOPT set-up (`DEFAULT_IPOPT`):
 
 * "random": the paper's random start, seed `10_000·j` (j the task's index over all range settings);
-* a guess provider (`solvers.guesses`): its candidates are scored by merit in this process (the time it takes,
+* a guess provider (`solvers.starts`): its candidates are scored by merit in this process (the time it takes,
   prediction included, is `predict_time_s`), and the chosen one is solved, warm when it carries multipliers;
   if it fails, the random start of the same seed is solved and both costs count (`start` "random_fallback").
 
@@ -38,11 +38,11 @@ import numpy as np
 from eval.study.convergence import SAME_OBJECTIVE_TOL
 from solvers.batch import SolveJob, solve_many
 from solvers.errors import MolEnvError
-from solvers.guesses import GuessProvider, choose_guess
 from solvers.problem import PostureProblem
-from solvers.robot import coman
-from solvers.sampling import RANGE_SETTINGS, TaskSampler, family_names
-from solvers.tasks import Task
+from solvers.robots.model import coman
+from solvers.starts import GuessProvider, choose_guess
+from solvers.tasks.sampling import RANGE_SETTINGS, TaskSampler, family_names
+from solvers.tasks.task import Task
 
 EVALUATE_SCHEMA = "mol_env.evaluate/1"
 BEST_TOL = SAME_OBJECTIVE_TOL  # [normalised objective] objective − best known, for "reaches the best optimum"

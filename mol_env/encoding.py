@@ -26,8 +26,8 @@ from typing import Any
 import numpy as np
 
 from solvers.errors import InvalidTaskError
-from solvers.robot import LIMB_NAMES, coman
-from solvers.tasks import FREE, LimbTask, Task, contact, reach
+from solvers.robots.model import LIMB_NAMES, coman
+from solvers.tasks.task import FREE, LimbTask, Task, contact, reach
 
 ENCODING_VERSION = 1  # bumped whenever the layout or the meaning of an entry changes (datasets, checkpoints)
 MODES: tuple[str, ...] = ("free", "reach", "contact")

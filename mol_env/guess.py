@@ -12,7 +12,7 @@ point (`mol_env.encoding.reference_point`), d a block's default direction:
 | `<limb>.F` | 3 per contact | F = a·M g, the contact force in body weights (with `forces=True` only) |
 
 The zero action is the upright torso at H/2 above r with every segment hanging. For a stage with joint limits
-(variant I) the knee/elbow axis y1 and z1 = x1 × y1 follow from the posture (`solvers.kinematics.middle_axis`).
+(variant I) the knee/elbow axis y1 and z1 = x1 × y1 follow from the posture (`solvers.robots.kinematics.middle_axis`).
 Every other variable (contact torques, joint torques, forces when `forces=False`) starts at 0, as the random
 starts do. A degenerate vector
 (norm < 1e-6) falls back to its default direction. `guess_to_action` is the inverse on the posture blocks.
@@ -23,10 +23,10 @@ from __future__ import annotations
 import numpy as np
 
 from solvers.errors import MolEnvError
-from solvers.kinematics import solution_middle_axis
-from solvers.layout import BlockLayout
-from solvers.nlp import PostureNLP
-from solvers.robot import LIMB_NAMES, RobotModel
+from solvers.nlp.base import PostureNLP
+from solvers.nlp.layout import BlockLayout
+from solvers.robots.kinematics import solution_middle_axis
+from solvers.robots.model import LIMB_NAMES, RobotModel
 
 DEFAULT_E1 = np.array([1.0, 0.0, 0.0])
 DEFAULT_E2 = np.array([0.0, 1.0, 0.0])

@@ -12,14 +12,15 @@ from mol_env.encoding import OBS_SIZE, bounded_encoding
 from mol_env.guess import HANGING, orthonormal_torso
 from mol_env.reference import OBS_BOUND, FamilyReference
 from solvers.errors import MolEnvError
-from solvers.initial import random_initial_guess
 from solvers.ipopt import violations
-from solvers.nlp import PostureNLP, Variant, parameter_vector
+from solvers.nlp.base import PostureNLP, parameter_vector
+from solvers.nlp.objective import Variant
 from solvers.problem import PostureProblem
-from solvers.robot import LIMB_NAMES, RobotModel, coman
-from solvers.sampling import RangeSetting, TaskSampler
+from solvers.robots.model import LIMB_NAMES, RobotModel, coman
 from solvers.solution import Solution
-from solvers.tasks import Task
+from solvers.tasks.sampling import RangeSetting, TaskSampler
+from solvers.tasks.task import Task
+from solvers.vector.initial import random_initial_guess
 
 POSTURE_BLOCKS = ("b", "e1", "e2", "e3")
 
@@ -28,10 +29,10 @@ class PostureEnv(gym.Env):
     """The posture optimisation itself as an environment: the state is the solver's iterate.
 
     ## Description
-    Each episode draws a task from a task family (`solvers.sampling.TaskSampler`) and a random start of the
-    vector-based NLP (variant II, or I with joint limits; `solvers.initial.random_initial_guess`). Each step adds a
-    bounded increment to every decision variable, projects the segment vectors back onto the unit sphere, the
-    torso frame onto the orthonormal frames (and, in variant I, the knee/elbow axis y1 onto x1's normal plane,
+    Each episode draws a task from a task family (`solvers.tasks.sampling.TaskSampler`) and a random start of the
+    vector-based NLP (variant II, or I with joint limits; `solvers.vector.initial.random_initial_guess`). Each step
+    adds a bounded increment to every decision variable, projects the segment vectors back onto the unit sphere,
+    the torso frame onto the orthonormal frames (and, in variant I, the knee/elbow axis y1 onto x1's normal plane,
     with z1 = x1 × y1), and pays the decrease of the merit function objective + penalty × constraint
     violation, evaluated with the CasADi expressions the solver itself uses. No IPOPT call is made per step.
 

@@ -12,9 +12,9 @@ reference optimum from here, so "best known" means the same thing in both.
 from __future__ import annotations
 
 from solvers.problem import PostureProblem
-from solvers.sampling import TaskSampler
 from solvers.solution import Solution
-from solvers.tasks import Task
+from solvers.tasks.sampling import TaskSampler
+from solvers.tasks.task import Task
 
 OBS_BOUND = 10.0  # every observation entry lies in [-OBS_BOUND, OBS_BOUND]
 

@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-from solvers.robot import LIMB_NAMES
+from solvers.robots.model import LIMB_NAMES
 from solvers.solution import Solution
 
 LIMB_COLORS = {"rleg": "tab:red", "lleg": "tab:blue", "rarm": "tab:orange", "larm": "tab:cyan"}

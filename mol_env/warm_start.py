@@ -12,19 +12,19 @@ from mol_env.encoding import OBS_SIZE, bounded_encoding, reference_point
 from mol_env.guess import action_to_guess, guess_layout
 from mol_env.reference import OBS_BOUND, FamilyReference
 from solvers.errors import MolEnvError
-from solvers.nlp import Variant
+from solvers.nlp.objective import Variant
 from solvers.problem import PostureProblem
-from solvers.robot import RobotModel, coman
-from solvers.sampling import RangeSetting, TaskSampler
+from solvers.robots.model import RobotModel, coman
 from solvers.solution import Solution
-from solvers.tasks import Task
+from solvers.tasks.sampling import RangeSetting, TaskSampler
+from solvers.tasks.task import Task
 
 
 class WarmStartEnv(gym.Env):
     """The warm-start problem as a one-step episode: see a task, propose an initial guess, get the solve's cost.
 
     ## Description
-    Each episode draws a task from a task family (`solvers.sampling.TaskSampler`: random contact points,
+    Each episode draws a task from a task family (`solvers.tasks.sampling.TaskSampler`: random contact points,
     surface tilts, frame yaws, μ, stair and wall geometry around one of the six canonical tasks). The agent
     answers with a normalised initial guess; the vector-based solver (`solvers.PostureProblem`, IPOPT) runs from
     it, and the reward is the solve's success, minus its cost (IPOPT iterations, optionally wall time) and its

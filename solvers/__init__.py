@@ -12,7 +12,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 _WHERE = {
-    "canonical": ["canonical_task", "canonical_task_names"],
+    "tasks.canonical": ["canonical_task", "canonical_task_names"],
     "errors": [
         "InvalidRobotError",
         "InvalidSolutionError",
@@ -22,13 +22,13 @@ _WHERE = {
         "OutputPathError",
         "TaskStructureError",
     ],
-    "objective": ["ObjectiveWeights"],
+    "nlp.objective": ["ObjectiveWeights"],
     "vector.nlp": ["PostureNLP", "build_posture_nlp"],
     "problem": ["PostureProblem", "make_problem", "problem_size", "solve_posture"],
     "joint.problem": ["JointPostureProblem"],
-    "robot": ["LIMB_NAMES", "JointRange", "Limb", "RobotModel", "Segment", "Torso", "coman"],
+    "robots.model": ["LIMB_NAMES", "JointRange", "Limb", "RobotModel", "Segment", "Torso", "coman"],
     "solution": ["LimbSolution", "Solution"],
-    "tasks": ["LimbTask", "Task", "contact", "reach", "validate_task"],
+    "tasks.task": ["LimbTask", "Task", "contact", "reach", "validate_task"],
 }
 _MODULE_OF = {name: module for module, names in _WHERE.items() for name in names}
 
@@ -81,7 +81,6 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:
-    from solvers.canonical import canonical_task, canonical_task_names
     from solvers.errors import (
         InvalidRobotError,
         InvalidSolutionError,
@@ -92,9 +91,10 @@ if TYPE_CHECKING:
         TaskStructureError,
     )
     from solvers.joint.problem import JointPostureProblem
-    from solvers.objective import ObjectiveWeights
+    from solvers.nlp.objective import ObjectiveWeights
     from solvers.problem import PostureProblem, make_problem, problem_size, solve_posture
-    from solvers.robot import LIMB_NAMES, JointRange, Limb, RobotModel, Segment, Torso, coman
+    from solvers.robots.model import LIMB_NAMES, JointRange, Limb, RobotModel, Segment, Torso, coman
     from solvers.solution import LimbSolution, Solution
-    from solvers.tasks import LimbTask, Task, contact, reach, validate_task
+    from solvers.tasks.canonical import canonical_task, canonical_task_names
+    from solvers.tasks.task import LimbTask, Task, contact, reach, validate_task
     from solvers.vector.nlp import PostureNLP, build_posture_nlp

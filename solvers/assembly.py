@@ -14,12 +14,12 @@ from typing import Any
 
 import numpy as np
 
-from solvers.contact_model import FrictionModel, cop_half_width, friction_factor, torsion_coefficient
-from solvers.kinematics import range_violations, root_and_middle_angles
-from solvers.objective import ObjectiveWeights
-from solvers.robot import LIMB_NAMES, UP, RobotModel
+from solvers.nlp.contact_model import FrictionModel, cop_half_width, friction_factor, torsion_coefficient
+from solvers.nlp.objective import ObjectiveWeights
+from solvers.robots.kinematics import range_violations, root_and_middle_angles
+from solvers.robots.model import LIMB_NAMES, UP, RobotModel
 from solvers.solution import LimbSolution, Solution
-from solvers.tasks import Task
+from solvers.tasks.task import Task
 
 
 @dataclass(frozen=True)
@@ -50,13 +50,29 @@ class StaticState:
 
 
 @dataclass(frozen=True)
+class Outcome:
+    """Which run of a solve is its result (`kept`), and what its `Solution` says beyond that run, over every run
+    (`solvers.starts.StartPlan.outcome`): the guess record, status, start label, iterations and time [s]; None
+    keeps the run's own."""
+
+    kept: int
+    guess: dict[str, Any] | None = None
+    status: str | None = None
+    start: str | None = None
+    iterations: int | None = None
+    solve_time_s: float | None = None
+
+
+@dataclass(frozen=True)
 class SolveRecord:
     """What the solver says about a solve.
 
     result: the last stage's runner output (`solvers.ipopt.call`; empty when nothing was solved);
     stages: one summary per stage that ran (status, iterations, solve_time_s [s], success, start, ...);
     x: the formulation's solver vector; nlp_layout: its named blocks (`solvers.ipopt.nlp_layout`);
-    model: the formulation's name (`solvers.solution.MODELS`).
+    model: the formulation's name (`solvers.solution.MODELS`);
+    outcome: for a solve of several runs (`solvers.starts.StartPlan.outcome`), what the `Solution` says beyond
+        the kept run: `guess`, and the status, start label, iterations and time over every run; None otherwise.
     """
 
     variant: str
@@ -67,6 +83,7 @@ class SolveRecord:
     result: dict[str, Any] = field(default_factory=dict)
     stages: list[dict[str, Any]] = field(default_factory=list)
     model: str = "vector"
+    outcome: Outcome | None = None
 
 
 def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record: SolveRecord) -> Solution:
@@ -117,17 +134,17 @@ def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record:
             ls.joint_angles = root_and_middle_angles(E, x1, st.middle_axis, x2)
             ls.range_violations = range_violations(ls.joint_angles, limb)
         limbs[n] = ls
-    result, stages = record.result, record.stages
+    result, stages, outcome = record.result, record.stages, record.outcome or Outcome(0)
     ok = all(s["success"] for s in stages) if stages else bool(result.get("success"))
     status = result.get("status", "not_solved")
     if len(stages) > 1 and not stages[0]["success"]:
         status = f"stage II: {stages[0]['status']}"
     return Solution(
-        status=status,
+        status=status if outcome.status is None else outcome.status,
         success=ok,
         objective=float(result.get("objective", math.nan)),
-        iterations=sum(s["iterations"] for s in stages),
-        solve_time_s=sum(s["solve_time_s"] for s in stages),
+        iterations=sum(s["iterations"] for s in stages) if outcome.iterations is None else outcome.iterations,
+        solve_time_s=sum(s["solve_time_s"] for s in stages) if outcome.solve_time_s is None else outcome.solve_time_s,
         variant=record.variant,
         friction_model=record.friction,
         weights=record.weights.to_dict(),
@@ -143,9 +160,10 @@ def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record:
         residuals=result.get("residuals", {}),
         stages=stages,
         x=record.x.copy(),
-        start=stages[0]["start"] if stages else "random",
+        start=outcome.start or (stages[0]["start"] if stages else "random"),
         lam_g=result.get("lam_g"),
         lam_x=result.get("lam_x"),
         nlp_layout=record.nlp_layout,
         model=record.model,
+        guess=outcome.guess,
     )

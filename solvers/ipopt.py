@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from solvers.errors import MolEnvError
-from solvers.layout import BlockLayout
+from solvers.nlp.layout import BlockLayout
 
 RESIDUAL_TOL = 1e-5  # largest constraint violation [normalised units] for `success`
 DEFAULT_IPOPT: dict[str, Any] = {

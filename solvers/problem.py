@@ -6,56 +6,57 @@
 
 Variants (paper Sec. III-A.4): "I" with joint limits, "II" without, "III" = II then I warm-started from II.
 
-Starts (`Solution.start`, and "start" in each entry of `Solution.stages`):
+A solve runs in three steps, each in one place:
 
-* "random": the paper's random start (`solvers.initial`);
-* "cold": a given primal point (a solution without multipliers, or a flat array) with IPOPT's default barrier
-  start; also stage I of variant III, which starts from stage II's posture;
-* "warm": a primal point with IPOPT's multipliers, solved by a second IPOPT instance with `WARM_IPOPT`;
-* "warm_fallback": the warm solve failed and the cold solve from the same point ran after it.
+1. the starts: `solvers.starts.plan_starts` turns `init` into the starts to solve (a random start, a given point,
+   a warm start, predicted candidates with a fallback) and later says which run is the result;
+2. the stages: from each start the problem runs its stages (`solvers.ipopt.run_stage`); stage I of variant III
+   starts from stage II's posture with IPOPT's default barrier start;
+3. the result: the kept run becomes one `Solution` (`solvers.assembly.assemble_solution`), built once.
 
-A solve changes nothing in the problem object: one built problem serves many tasks of its structure.
+The formulation (`model`): "vector" (the paper's free unit vectors, `solvers.vector`) or "joint" (the joint-space
+baseline, `solvers.joint`); both are a `solvers.nlp.formulation.Formulation` on the shared NLP base
+`solvers.nlp.base`.
 
-The formulation (NLP, random starts, solution → solver vector, solver vector → statics, `model`) sits behind a few
-methods (`_build_nlp`, `_random_start`, `_from_solution`, `_state`, ...) that the joint-space baseline
-`solvers.joint.JointPostureProblem` overrides; `make_problem(..., model="vector" | "joint")` picks one by name.
-Here the NLP is the vector model's (`solvers.vector`); the IPOPT runner (`DEFAULT_IPOPT`, `WARM_IPOPT`,
-`RESIDUAL_TOL`, re-exported here) is `solvers.ipopt`, and the `Solution` assembly `solvers.assembly`.
+A solve leaves the problem's task, options and NLPs as they were: one built problem serves many tasks of its
+structure. What a stage builds on first use (the IPOPT instance for warm starts, the merit function) is a cache
+of the stage (`solvers.ipopt.IpoptStage`), the same for every later solve.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import replace
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
-from solvers.assembly import SolveRecord, StaticState, assemble_solution
-from solvers.contact_model import FrictionModel
+from solvers.assembly import Outcome, SolveRecord, assemble_solution
 from solvers.errors import InvalidTaskError, MolEnvError, TaskStructureError
-from solvers.guesses import GuessProvider, InitialGuess, Select, is_guess_like, solve_from_guesses
 from solvers.ipopt import (
     DEFAULT_IPOPT,
     RESIDUAL_TOL,
     WARM_IPOPT,
     IpoptStage,
     build_stage,
-    checked_multipliers,
     nlp_layout,
     run_stage,
     stage_summary,
 )
-from solvers.objective import ObjectiveWeights, Variant
-from solvers.robot import RobotModel
-from solvers.solution import MODELS, Solution
-from solvers.tasks import Task, validate_task
-from solvers.vector.initial import random_initial_guess, vector_from_solution
-from solvers.vector.nlp import PostureNLP, build_posture_nlp, parameter_vector
-from solvers.vector.state import vector_state
+from solvers.joint.formulation import JOINT
+from solvers.nlp.base import PostureNLP, parameter_vector
+from solvers.nlp.contact_model import FrictionModel
+from solvers.nlp.formulation import Formulation
+from solvers.nlp.objective import ObjectiveWeights, Variant
+from solvers.robots.model import RobotModel
+from solvers.solution import Solution
+from solvers.starts import GuessProvider, InitialGuess, Select, Start, plan_starts, random_start
+from solvers.tasks.task import Task, validate_task
+from solvers.vector.formulation import VECTOR
 
 __all__ = [
     "DEFAULT_IPOPT",
+    "FORMULATIONS",
     "RESIDUAL_TOL",
     "WARM_IPOPT",
     "PostureProblem",
@@ -64,14 +65,40 @@ __all__ = [
     "problem_size",
     "solve_posture",
 ]
+FORMULATIONS: dict[str, Formulation] = {f.name: f for f in (VECTOR, JOINT)}
 # The second stage of variant III starts from the first stage's posture with IPOPT's default barrier start:
 # measured over 30 random starts per task, IPOPT's warm-start options (mu_init 1e-4, warm_start_init_point)
 # saved a few iterations but split stairs_walls and single_support between two optima and made pick_object
 # fail twice; the default start reached one optimum on both with no failure.
 
 
+@dataclass(frozen=True)
+class Run:
+    """The stages run from one start: the last stage's NLP index, vector, runner output and the stage summaries."""
+
+    stage: int
+    x: np.ndarray
+    result: dict[str, Any]
+    stages: list[dict[str, Any]]
+
+    @property
+    def success(self) -> bool:
+        return all(s["success"] for s in self.stages)
+
+    @property
+    def status(self) -> str:
+        """IPOPT's status of the last stage, or of stage II when that failed within variant III."""
+        if len(self.stages) > 1 and not self.stages[0]["success"]:
+            return f"stage II: {self.stages[0]['status']}"
+        return str(self.result.get("status", "not_solved"))
+
+    @property
+    def objective(self) -> float:
+        return float(self.result.get("objective", np.nan))
+
+
 class PostureProblem:
-    """A posture NLP for one (robot, task structure, variant, weights, friction model).
+    """A posture NLP for one (robot, task structure, variant, weights, friction model, formulation).
 
     Args:
         robot: the robot model.
@@ -82,6 +109,7 @@ class PostureProblem:
             "paper" (eq. 14 as written: ≤ μ·fn per axis, corners outside the cone).
         torque_limits: bound |t| ≤ the robot's torque limit at every joint.
         ipopt_options: overrides of `DEFAULT_IPOPT`.
+        model: the formulation, "vector" (default) or "joint" (`FORMULATIONS`).
     """
 
     def __init__(
@@ -93,13 +121,17 @@ class PostureProblem:
         friction: FrictionModel = "inscribed",
         torque_limits: bool = False,
         ipopt_options: dict[str, Any] | None = None,
+        model: str = "vector",
     ) -> None:
         if variant not in ("I", "II", "III"):
             raise MolEnvError(f"variant must be 'I', 'II' or 'III', got {variant!r}")
         if friction not in ("inscribed", "paper"):
             raise MolEnvError(f"friction must be 'inscribed' or 'paper', got {friction!r}")
+        if model not in FORMULATIONS:
+            raise MolEnvError(f"model must be one of {list(FORMULATIONS)}, got {model!r}")
         validate_task(task, robot)
         self.robot, self.task, self.variant = robot, task, variant
+        self.formulation = FORMULATIONS[model]
         self.weights = weights or ObjectiveWeights()
         self.friction: FrictionModel = friction
         self.torque_limits = torque_limits
@@ -112,17 +144,7 @@ class PostureProblem:
             self.stages.append(self._build(joint_limits=True))
 
     def _build(self, joint_limits: bool) -> IpoptStage[PostureNLP]:
-        nlp = self._build_nlp(joint_limits)
-        self.n_builds += 1
-        return build_stage(nlp, self.ipopt_options)
-
-    # -- the formulation: what a subclass with another parameterisation (solvers.joint) overrides ---------
-    model = "vector"  # `Solution.model` of this formulation's solutions
-    nlp_builder: Callable[..., PostureNLP] = staticmethod(build_posture_nlp)  # the formulation's NLP builder
-
-    def _build_nlp(self, joint_limits: bool) -> PostureNLP:
-        """The NLP of one stage, with or without joint limits."""
-        return self.nlp_builder(
+        nlp = self.formulation.build_nlp(
             self.robot,
             self.task,
             joint_limits=joint_limits,
@@ -130,28 +152,13 @@ class PostureProblem:
             friction=self.friction,
             torque_limits=self.torque_limits,
         )
+        self.n_builds += 1
+        return build_stage(nlp, self.ipopt_options)
 
-    def _random_start(self, nlp: PostureNLP, task: Task, rng: np.random.Generator) -> np.ndarray:
-        """A random start of `nlp` (`solvers.vector.initial`)."""
-        return random_initial_guess(nlp, self.robot, task, rng)
-
-    def _from_solution(self, nlp: PostureNLP, sol: Solution, staged: bool) -> np.ndarray:
-        """The vector of `nlp` holding `sol`'s posture and forces; `staged`: `sol` is the previous stage's result
-        within one variant III solve (its knee/elbow axes, if any, are not the joint-limited stage's)."""
-        return vector_from_solution(nlp, self.robot, sol)
-
-    def _starts_at_limits(self, sol: Solution) -> bool:
-        """Whether a `Solution` init of variant III starts directly at stage I: it has knee/elbow axes from a
-        joint-limited stage (a joint-space variant-II solution has axes too, outside the ranges)."""
-        return all(ls.middle_axis is not None for ls in sol.limbs.values()) and from_joint_limits(sol)
-
-    def _layout_matches(self, sol: Solution, nlp: PostureNLP) -> bool:
-        """Whether `sol.x` and its multipliers are a point of `nlp` (same named blocks)."""
-        return sol.nlp_layout is not None and sol.nlp_layout == nlp_layout(nlp)
-
-    def _state(self, nlp: PostureNLP, task: Task, x: np.ndarray) -> StaticState:
-        """The SI statics of the vector `x` of `nlp`."""
-        return vector_state(nlp, self.robot, task, x)
+    @property
+    def model(self) -> str:
+        """`Solution.model` of this problem's solutions: the formulation's name."""
+        return self.formulation.name
 
     @property
     def nlp(self) -> PostureNLP:
@@ -160,7 +167,7 @@ class PostureProblem:
 
     def problem_size(self) -> dict[str, dict[str, int]]:
         """N (variables) and M (constraints) of each variant for this task structure (cf. paper Table I)."""
-        return problem_size(self.robot, self.task, self.weights, self.friction, build=self.nlp_builder)
+        return problem_size(self.robot, self.task, self.weights, self.friction, model=self.model)
 
     # -- solving ------------------------------------------------------------------------------------
     def solve(
@@ -178,14 +185,15 @@ class PostureProblem:
         Args:
             task: a task with the same structure; a different structure raises `TaskStructureError`. The
                 problem object is left unchanged (it keeps the task it was built with).
-            init: "random" (see `solvers.initial`), a previous `Solution`, a flat normalised vector of a
-                stage's layout (stage II's, or for variants I/III stage I's, which has the knee/elbow axes).
-                A solution that carries multipliers (`lam_g`, `lam_x`) for the stage it starts is solved on
-                the warm path. For variant III, an init that has knee/elbow axes (a variant I or III solution,
-                or a vector of stage I's layout) starts directly at stage I, the stage with joint limits.
-                Predicted starts (`solvers.guesses`): an `InitialGuess`, a list of them, a provider with
-                `guesses(problem, task)`, or a registered provider's name ("learned", "knn", "rl": the shipped
-                models); see `select` and `fallback`, and `Solution.guess` for what was tried.
+            init: "random" (the paper's random start: `solvers.vector.initial`, `solvers.joint.initial`), a
+                previous `Solution`, a flat normalised vector of a stage's layout (stage II's, or for variants
+                I/III stage I's, which has the knee/elbow axes). A solution that carries multipliers (`lam_g`,
+                `lam_x`) for the stage it starts is solved on the warm path. For variant III, an init that has
+                knee/elbow axes (a variant I or III solution, or a vector of stage I's layout) starts directly at
+                stage I, the stage with joint limits. Predicted starts (`solvers.starts`): an `InitialGuess`, a
+                list of them, a provider with `guesses(problem, task)`, or a registered provider's name
+                ("learned", "knn", "rl": the shipped models); see `select` and `fallback`, and `Solution.guess`
+                for what was tried.
             seed: seed of the random start (also of the fallback start of predicted starts).
             init_multipliers: {"lam_g": ..., "lam_x": ...} for a flat-array `init` (e.g. predicted), of the
                 sizes of that stage's constraints and variables; the solve then takes the warm path.
@@ -197,31 +205,38 @@ class PostureProblem:
             a `Solution`; a solver failure is reported in `status`/`success`, never raised.
         """
         task = self._checked(task)
-        if is_guess_like(init):
-            if init_multipliers is not None:
-                raise MolEnvError("init_multipliers is for a flat-array init; an InitialGuess carries its own")
-            return solve_from_guesses(self, task, init, seed, select=select, fallback=fallback)
-        k0, x, lam, start = self._initial(init, seed, task, init_multipliers)
         p = parameter_vector(self.stages[0].nlp, task)  # the parameters do not depend on the stage
-        stage_info: list[dict[str, Any]] = []
+        plan = plan_starts(self, task, p, init, seed, init_multipliers, select=select, fallback=fallback)
+        runs = [self._run(start, task, p) for start in plan.attempts]
+        if plan.needs_fallback(runs):
+            assert plan.fallback is not None
+            runs.append(self._run(plan.fallback, task, p))
+        outcome = plan.outcome(runs)
+        return self._solution(runs[outcome.kept], task, outcome)
+
+    def _run(self, start: Start, task: Task, p: np.ndarray) -> Run:
+        """The stages from `start` on; stage I of variant III starts from stage II's posture."""
+        x, lam, label = start.x, start.multipliers, start.label
+        summaries: list[dict[str, Any]] = []
         result: dict[str, Any] = {}
-        for k in range(k0, len(self.stages)):
+        k = start.stage
+        for k in range(start.stage, len(self.stages)):
             stage = self.stages[k]
-            if k > k0:
-                prev = self._solution(self.stages[k - 1].nlp, x, result, stage_info, task)
-                x, lam, start = self._from_solution(stage.nlp, prev, staged=True), None, "cold"
-            result = run_stage(stage, x, p, lam, start)
+            if k > start.stage:
+                prev = self._solution(Run(k - 1, x, result, summaries), task)
+                x, lam, label = self.formulation.from_solution(stage.nlp, self.robot, prev, True), None, "cold"
+            result = run_stage(stage, x, p, lam, label)
             x = result["x"]
-            stage_info.append(stage_summary(result, stage.nlp.joint_limits))
+            summaries.append(stage_summary(result, stage.nlp.joint_limits))
             if not result["success"]:
                 break
-        return self._solution(self.stages[k0 + len(stage_info) - 1].nlp, x, result, stage_info, task)
+        return Run(k, x, result, summaries)
 
     def random_start(self, task: Task | None = None, seed: int | None = None, *, checked: bool = False) -> np.ndarray:
         """The first stage's random start of `seed` for `task`: the vector `solve(init="random", seed=seed)`
         starts from. `checked`: `task` is known to fit this problem (skips `validate_task`)."""
         task = task if checked and task is not None else self._checked(task)
-        return self._random_start(self.stages[0].nlp, task, np.random.default_rng(seed))
+        return random_start(self, task, seed).x
 
     def parameters(self, task: Task | None = None, stage: int = 0, *, checked: bool = False) -> np.ndarray:
         """The NLP parameter vector of `task` (default: the problem's task); the same for every stage.
@@ -245,70 +260,26 @@ class PostureProblem:
         validate_task(task, self.robot)
         return task
 
-    def _initial(
-        self, init: str | Solution | np.ndarray, seed: int | None, task: Task, multipliers: Mapping[str, Any] | None
-    ) -> tuple[int, np.ndarray, dict[str, np.ndarray] | None, str]:
-        """(first stage index, primal vector, multipliers or None, start label) for `init`."""
-        if isinstance(init, str):
-            if init != "random":  # other names are guess providers (`solvers.guesses`)
-                raise MolEnvError(f"init must be 'random', a Solution or a flat array, got {init!r}")
-            if multipliers is not None:
-                raise MolEnvError("init_multipliers needs a flat-array init, not a random start")
-            nlp = self.stages[0].nlp
-            return 0, self._random_start(nlp, task, np.random.default_rng(seed)), None, "random"
-        if isinstance(init, Solution):
-            if multipliers is not None:
-                raise MolEnvError("init_multipliers is for a flat-array init; a Solution carries its own")
-            k = len(self.stages) - 1 if self._starts_at_limits(init) else 0
-            nlp = self.stages[k].nlp
-            same = self._layout_matches(init, nlp)
-            x0 = init.x.copy() if same and init.x is not None else self._from_solution(nlp, init, staged=False)
-            lam = (
-                {"lam_g": init.lam_g, "lam_x": init.lam_x}
-                if same and init.lam_g is not None and init.lam_x is not None
-                else None
-            )
-            return k, x0, lam, "warm" if lam else "cold"
-        x0 = np.asarray(init, dtype=float).reshape(-1)
-        sizes = [s.nlp.n_variables for s in self.stages]
-        if x0.size not in sizes or not np.all(np.isfinite(x0)):
-            raise MolEnvError(
-                f"an initial vector must hold the finite variables of a stage "
-                f"({' or '.join(map(str, sizes))} numbers), got shape {x0.shape}"
-            )
-        k = sizes.index(x0.size)
-        if multipliers is None:
-            return k, x0, None, "cold"
-        return k, x0, checked_multipliers(self.stages[k].nlp, multipliers), "warm"
-
     def posture_solution(self, x: np.ndarray, task: Task | None = None) -> Solution:
         """The posture, forces and torques of a first-stage vector `x` as an unsolved `Solution`
         (status "not_solved", success False): for drawing an iterate."""
-        return self._solution(self.stages[0].nlp, np.asarray(x, dtype=float), {}, [], self._checked(task))
+        return self._solution(Run(0, np.asarray(x, dtype=float), {}, []), self._checked(task))
 
     # -- results ------------------------------------------------------------------------------------
-    def _solution(
-        self, nlp: PostureNLP, x: np.ndarray, result: dict[str, Any], stages: list[dict[str, Any]], task: Task
-    ) -> Solution:
+    def _solution(self, run: Run, task: Task, outcome: Outcome | None = None) -> Solution:
+        nlp = self.stages[run.stage].nlp
         record = SolveRecord(
             variant=self.variant,
             friction=self.friction,
             weights=self.weights,
-            x=x,
+            x=run.x,
             nlp_layout=nlp_layout(nlp),
-            result=result,
-            stages=stages,
+            result=run.result,
+            stages=run.stages,
             model=self.model,
+            outcome=outcome,
         )
-        return assemble_solution(self.robot, task, self._state(nlp, task, x), record)
-
-
-def from_joint_limits(sol: Solution) -> bool:
-    """Whether `sol` comes from a joint-limited stage (variant I, or stage I of variant III); without stages (an
-    unsolved posture), whether its variant has joint limits."""
-    if sol.stages:
-        return bool(sol.stages[-1].get("joint_limits"))
-    return sol.variant != "II"
+        return assemble_solution(self.robot, task, self.formulation.state(nlp, self.robot, task, run.x), record)
 
 
 def problem_size(
@@ -316,10 +287,12 @@ def problem_size(
     task: Task,
     weights: ObjectiveWeights | None = None,
     friction: FrictionModel = "inscribed",
-    build: Callable[..., Any] = build_posture_nlp,
+    *,
+    model: str = "vector",
 ) -> dict[str, dict[str, int]]:
-    """N and M per variant, with and without torque variables (paper Table I), for `task`'s structure; `build`
-    is the formulation's NLP builder (default the vector model's)."""
+    """N and M per variant, with and without torque variables (paper Table I), for `task`'s structure and the
+    formulation `model` (in the joint model limits are bounds, so variants I and II have the same N and M)."""
+    build = FORMULATIONS[model].build_nlp
     weights = weights or ObjectiveWeights()
     no_tau = replace(weights, torque=0.0, force=max(weights.force, 1.0))
     out = {}
@@ -337,15 +310,9 @@ def problem_size(
 def make_problem(
     robot: RobotModel, task: Task, variant: Variant = "II", *, model: str = "vector", **kwargs: Any
 ) -> PostureProblem:
-    """A posture problem of the formulation `model` ("vector": `PostureProblem`; "joint": the joint-space
-    baseline `solvers.joint.JointPostureProblem`), with `PostureProblem`'s arguments and `solve`."""
-    if model == "vector":
-        return PostureProblem(robot, task, variant, **kwargs)
-    if model == "joint":
-        from solvers.joint.problem import JointPostureProblem  # imports this module: not at the top
-
-        return JointPostureProblem(robot, task, variant, **kwargs)
-    raise MolEnvError(f"model must be one of {list(MODELS)}, got {model!r}")
+    """A posture problem of the formulation `model` ("vector" or "joint", `FORMULATIONS`), with
+    `PostureProblem`'s arguments and `solve`."""
+    return PostureProblem(robot, task, variant, model=model, **kwargs)
 
 
 def solve_posture(

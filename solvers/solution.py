@@ -25,7 +25,7 @@ import numpy as np
 from solvers import jsonio
 from solvers.atomic import write_text_atomic
 from solvers.errors import InvalidSolutionError, NoSolutionFound
-from solvers.robot import LIMB_NAMES
+from solvers.robots.model import LIMB_NAMES
 
 SOLUTION_SCHEMA = "mol_env.solution/1"
 MODELS = ("vector", "joint")  # the formulations that write solutions
@@ -171,14 +171,14 @@ class Solution:
         x: the normalised decision vector (for warm starts), None when loaded from JSON without "warm_start".
         start: how the solve started: "random", "cold" (a given point), "warm" (with multipliers),
             "warm_fallback" (the warm solve failed, the cold one ran; see `solvers.problem`) or
-            "random_fallback" (a predicted start failed, a random one ran; see `solvers.guesses`).
+            "random_fallback" (a predicted start failed, a random one ran; see `solvers.starts`).
         lam_g, lam_x: IPOPT's multipliers of the constraints and of the variable bounds (normalised), for a
             warm start; None when loaded from JSON without "warm_start".
         nlp_layout: {"variables": ..., "constraints": ...} block names → [start, stop] of the final stage's NLP;
             `x` and the multipliers are used for a warm start only by a stage with the same layout.
         model: the formulation that solved it, one of `MODELS` ("vector", or "joint" for the joint-space
             baseline); a file without the field is "vector".
-        guess: for a solve from predicted starts (`solvers.guesses`): source, candidates, the one selected,
+        guess: for a solve from predicted starts (`solvers.starts`): source, candidates, the one selected,
             their merits, predict_time_s [s], whether it fell back on a random start ("attempt": what the failed
             start cost), and "total" (iterations, solve_time_s, ipopt_time_s [s] over every solve it ran);
             None otherwise. With a fallback, `start` is "random_fallback".

@@ -24,7 +24,7 @@ from typing import Any
 import torch
 
 from solvers.atomic import atomic_path
-from solvers.robot import RobotModel, coman
+from solvers.robots.model import RobotModel, coman
 from training.errors import CheckpointError, CheckpointMismatchError
 from training.memory import check_layouts
 from training.model import HeadSpec, NetConfig, WarmStartNet

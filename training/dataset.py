@@ -4,7 +4,7 @@
     data = load_dataset("data/")                  # validated; data["standing"]["x"], data.metadata
     ok = data.successful()["standing"]            # only the tasks some start solved
 
-Task i of family f (f's index in `solvers.sampling.family_names()`, so a subset of families draws the same
+Task i of family f (f's index in `solvers.tasks.sampling.family_names()`, so a subset of families draws the same
 tasks) is `TaskSampler(f, ranges).sample(np.random.default_rng([seed, f_index, i]))`: it depends on neither
 `n_tasks` nor the worker count. Each task is solved in variant III from `starts` random starts; start k's seed
 is `start_seed(seed, f_index, i, k)` (a 63-bit hash, distinct per (task, k)). Every solve goes through
@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from solvers.errors import BatchMismatchError
-from solvers.robot import LIMB_NAMES
+from solvers.robots.model import LIMB_NAMES
 from training.dataset_store import (
     DATASET_SCHEMA,
     METADATA_FILE,
@@ -76,7 +76,7 @@ def start_seed(seed: int, family_index: int, i: int, k: int) -> int:
 
 def generate_command(config: dict[str, Any], out: str | Path) -> str:
     """The `mol-env data generate` command line of `config` into `out`."""
-    from solvers.sampling import family_names
+    from solvers.tasks.sampling import family_names
 
     fams = "all" if config["families"] == family_names() else ",".join(config["families"])
     return (
@@ -100,7 +100,7 @@ def _versions() -> dict[str, str]:
 
 # -- generation -----------------------------------------------------------------------------------------------
 def _check_args(n_tasks: int, starts: int, seed: int, ranges: str, chunk_size: int, backend: str) -> None:
-    from solvers.sampling import RANGE_SETTINGS
+    from solvers.tasks.sampling import RANGE_SETTINGS
 
     for name, v, low in (
         ("n_tasks", n_tasks, 1),
@@ -218,8 +218,8 @@ def _metadata(
 ) -> dict[str, Any]:
     """The metadata of a finished dataset (without its "times" and "runs")."""
     from solvers.ipopt import DEFAULT_IPOPT, RESIDUAL_TOL
-    from solvers.objective import ObjectiveWeights
-    from solvers.sampling import RANGES
+    from solvers.nlp.objective import ObjectiveWeights
+    from solvers.tasks.sampling import RANGES
 
     return {
         "schema": DATASET_SCHEMA,
@@ -270,7 +270,7 @@ def generate_dataset(
 
     Args:
         families: "all" or family names (a list, or one comma-separated string).
-        ranges: the family ranges, "default", "wide" or "held_out" (`solvers.sampling`).
+        ranges: the family ranges, "default", "wide" or "held_out" (`solvers.tasks.sampling`).
         seed: the dataset's seed (>= 0); tasks and starts derive from it (`task_rng`, `start_seed`).
         workers, backend: of `solve_many` ("process" by default, with all cores; "serial"; "ray").
         chunk_size: tasks per chunk (the unit of work and of resumption), each with its K starts.
@@ -281,7 +281,7 @@ def generate_dataset(
         BatchMismatchError: `out_dir/runs` holds an unfinished generation of another command.
     """
     from solvers.batch import SolveJob, solve_many
-    from solvers.sampling import TaskSampler, family_names
+    from solvers.tasks.sampling import TaskSampler, family_names
 
     t0 = time.perf_counter()
     names = resolve_families(families)

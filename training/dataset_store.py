@@ -287,7 +287,7 @@ class Dataset:
 
 def resolve_families(families: str | Sequence[str]) -> list[str]:
     """The family names, in `family_names()` order; "all" (alone or in the list) means all six."""
-    from solvers.sampling import family_names
+    from solvers.tasks.sampling import family_names
 
     names = [families] if isinstance(families, str) else list(families)
     names = [n.strip() for item in names for n in str(item).split(",") if n.strip()]
@@ -315,7 +315,7 @@ def family_layout(family: str) -> tuple[dict[str, Any], dict[str, int]]:
 def current_code() -> dict[str, Any]:
     """The robot and encoding of this code, as recorded in (and compared with) a dataset's metadata."""
     from mol_env.encoding import ENCODING_VERSION, OBS_SIZE
-    from solvers.robot import coman, robot_fingerprint
+    from solvers.robots.model import coman, robot_fingerprint
 
     robot = coman()
     return {

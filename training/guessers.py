@@ -1,4 +1,4 @@
-"""Guess providers (`solvers.guesses.GuessProvider`) from learned data: the network and nearest neighbours.
+"""Guess providers (`solvers.starts.GuessProvider`) from learned data: the network and nearest neighbours.
 
     learned = LearnedGuesser.load("model/warmstart.pt")          # or LearnedGuesser(net)
     knn = NearestNeighbourGuesser.from_arrays(arrays, k=1)      # memory of motion
@@ -25,14 +25,14 @@ import numpy as np
 import torch
 
 from mol_env.encoding import encode_task
-from solvers.canonical import canonical_task
 from solvers.errors import MolEnvError
-from solvers.guesses import InitialGuess
 from solvers.ipopt import nlp_layout
-from solvers.layout import BlockLayout
+from solvers.nlp.layout import BlockLayout
 from solvers.problem import PostureProblem
-from solvers.sampling import family_names
-from solvers.tasks import Task
+from solvers.starts import InitialGuess
+from solvers.tasks.canonical import canonical_task
+from solvers.tasks.sampling import family_names
+from solvers.tasks.task import Task
 from training.model import WarmStartNet
 from training.projection import project_vector
 from training.train import FamilyArrays
@@ -216,7 +216,7 @@ class NearestNeighbourGuesser:
 
 class CombinedGuesser:
     """The candidates of several providers together (e.g. the network's and the nearest neighbour's); the solve's
-    merit selection (`solvers.guesses`) picks among them, with the default start in the set."""
+    merit selection (`solvers.starts`) picks among them, with the default start in the set."""
 
     def __init__(self, *providers: Any, source: str | None = None) -> None:
         if not providers:

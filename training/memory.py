@@ -22,7 +22,7 @@ import numpy as np
 
 from mol_env.encoding import OBS_SIZE
 from solvers.atomic import atomic_path
-from solvers.robot import RobotModel, coman
+from solvers.robots.model import RobotModel, coman
 from training.errors import CheckpointError, CheckpointMismatchError
 from training.train import FamilyArrays
 from training.versions import encoding_version, robot_fingerprint
@@ -107,7 +107,7 @@ def read_memory(
 def check_layouts(path: Path, layouts: Mapping[str, Any]) -> None:
     """Refuse (`CheckpointMismatchError`) stored solver layouts that differ from this code's: each family's
     final-stage NLP layout, built now for its nominal task (`training.dataset_store.family_layout`)."""
-    from solvers.sampling import family_names
+    from solvers.tasks.sampling import family_names
     from training.dataset_store import family_layout
 
     for f, layout in layouts.items():

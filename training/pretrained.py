@@ -1,4 +1,4 @@
-"""The shipped warm-start models for the default robot, and the named guess providers of `solvers.guesses`.
+"""The shipped warm-start models for the default robot, and the named guess providers of `solvers.starts`.
 
     PostureProblem(...).solve(init="learned")      # the shipped network (entry point "learned")
     PostureProblem(...).solve(init="knn")          # the shipped nearest-neighbour memory (entry point "knn")
@@ -16,7 +16,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from solvers.robot import RobotModel
+from solvers.robots.model import RobotModel
 from training.errors import CheckpointError
 from training.guessers import LearnedGuesser, NearestNeighbourGuesser
 from training.memory import read_memory

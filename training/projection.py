@@ -2,7 +2,7 @@
 
     x = project_vector(raw, nlp.variables)      # raw: (n,) or (batch, n) normalised solver vectors
 
-On the blocks of a stage's variable layout (`solvers.layout.BlockLayout`):
+On the blocks of a stage's variable layout (`solvers.nlp.layout.BlockLayout`):
 
 * `e1`, `e2`, `e3` (the torso frame): Gram–Schmidt on the predicted e1 and e2, then e3 = e1 × e2;
 * `<limb>.x1`, `<limb>.x2` (segment directions): normalised;
@@ -19,8 +19,8 @@ from __future__ import annotations
 import numpy as np
 
 from mol_env.guess import DEFAULT_E1, DEFAULT_E2, HANGING
-from solvers.layout import BlockLayout
-from solvers.robot import LIMB_NAMES
+from solvers.nlp.layout import BlockLayout
+from solvers.robots.model import LIMB_NAMES
 
 DEGENERATE = 1e-6
 

@@ -3,7 +3,7 @@
     result = train_rl("model_rl/", families=["standing"], total_timesteps=4096, n_envs=2, bc_init="nominal")
     result.curve[-1], result.steps_per_s          # also model_rl/curve.json and model_rl/curve.png
     guesser = PolicyGuesser.load("model_rl/")     # checks the sidecar (training.rl_io)
-    sol = problem.solve(task=task, init=guesser, seed=0)   # solvers.guesses: random fallback on failure
+    sol = problem.solve(task=task, init=guesser, seed=0)   # solvers.starts: random fallback on failure
 
 One policy on a mixture of families (`training.rl_env.FamilyMixtureEnv`): all six share WarmStart-v0's
 spaces with the posture-only action (59 → 33), and the one-hot limb modes of the observation tell them apart.
@@ -33,11 +33,11 @@ from mol_env.encoding import bounded_encoding, reference_point
 from mol_env.guess import action_to_guess, guess_layout
 from mol_env.reference import OBS_BOUND
 from solvers.atomic import check_output_path
-from solvers.guesses import InitialGuess
 from solvers.problem import PostureProblem
-from solvers.robot import RobotModel, coman
-from solvers.sampling import RANGE_SETTINGS
-from solvers.tasks import Task
+from solvers.robots.model import RobotModel, coman
+from solvers.starts import InitialGuess
+from solvers.tasks.sampling import RANGE_SETTINGS
+from solvers.tasks.task import Task
 from training.rl_bc import BCStats, NetworkTeacher, NominalTeacher, Teacher, behaviour_clone, teacher_pairs
 from training.rl_curve import CurveCallback, FixedTaskEvaluator, plot_curve
 from training.rl_env import checked_families, make_vec_env
@@ -254,7 +254,7 @@ def train_rl(
 
 
 class PolicyGuesser:
-    """A trained policy as a `solvers.guesses.GuessProvider`: `problem.solve(task=task, init=guesser)`.
+    """A trained policy as a `solvers.starts.GuessProvider`: `problem.solve(task=task, init=guesser)`.
 
     `guesses(problem, task)` encodes `task` as WarmStart-v0 observes it, runs the policy deterministically and
     decodes the action (`mol_env.guess.action_to_guess`) for the problem's first stage: stage II for variants II

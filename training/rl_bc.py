@@ -23,9 +23,9 @@ from mol_env.encoding import bounded_encoding, reference_point
 from mol_env.guess import guess_layout, guess_to_action
 from mol_env.reference import OBS_BOUND, FamilyReference
 from solvers.problem import PostureProblem
-from solvers.robot import RobotModel, coman
-from solvers.sampling import TaskSampler
-from solvers.tasks import Task
+from solvers.robots.model import RobotModel, coman
+from solvers.tasks.sampling import TaskSampler
+from solvers.tasks.task import Task
 from training.rl_env import POSTURE_ACTION_SIZE
 from training.rl_errors import RLConfigError
 

@@ -19,12 +19,12 @@ from typing import Any
 
 import numpy as np
 
-from solvers.guesses import GuessProvider
 from solvers.problem import PostureProblem
-from solvers.robot import RobotModel, coman
-from solvers.sampling import TaskSampler
+from solvers.robots.model import RobotModel, coman
 from solvers.solution import Solution
-from solvers.tasks import Task
+from solvers.starts import GuessProvider
+from solvers.tasks.sampling import TaskSampler
+from solvers.tasks.task import Task
 from training.rl import action_guess
 
 COMPARE_SEED = 3_000_017

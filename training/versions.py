@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from importlib import metadata
 
-from solvers.robot import robot_fingerprint
+from solvers.robots.model import robot_fingerprint
 
 __all__ = ["PACKAGES", "encoding_version", "package_versions", "robot_fingerprint"]
 

@@ -2,7 +2,7 @@
 
 Exit codes: 0 success, 1 the solver (or verifier) reports failure, 2 bad input (one line on stderr,
 `error: ...`). Every input is checked before the work starts: task and solution files (strict, see
-`solvers.tasks` and `solvers.solution`) and every output path (`solvers.atomic.check_output_path`).
+`solvers.tasks.task` and `solvers.solution`) and every output path (`solvers.atomic.check_output_path`).
 
 The heavy modules (casadi, scipy, matplotlib, pybullet) are imported inside the commands that need them, so
 that `mol-env --help` stays fast.

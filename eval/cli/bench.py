@@ -171,7 +171,7 @@ def bench_env(
     json_out: Annotated[Path | None, typer.Option("--json", help="write results JSON here")] = None,
 ) -> None:
     """Steps per second of both envs, one env and an async vector env of 2 spawned workers."""
-    from solvers.sampling import family_names
+    from solvers.tasks.sampling import family_names
 
     check_output(json_out, "--json")
     if family not in family_names():

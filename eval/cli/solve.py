@@ -74,7 +74,7 @@ INITS = ("random", "learned", "knn", "rl")
 def _provider(init: str, model: Path | None) -> object:
     """The `init` of `PostureProblem.solve`: "random", or the provider of a model folder (shipped by default)."""
     if init == "random" or model is None:
-        return init  # "learned" and "knn" name the shipped models (solvers.guesses entry points)
+        return init  # "learned" and "knn" name the shipped models (solvers.starts entry points)
     from training.pretrained import knn_provider, learned_provider, rl_provider
 
     return {"learned": learned_provider, "knn": knn_provider, "rl": rl_provider}[init](model_dir=model)

@@ -36,7 +36,7 @@ def train_rl(
     progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
 ) -> None:
     """Train a PPO or SAC warm-start policy on mol_env/WarmStart-v0 (one policy for the chosen families)."""
-    from solvers.sampling import family_names
+    from solvers.tasks.sampling import family_names
 
     if algo not in ALGOS:
         fail(f"--algo must be ppo or sac, got {algo!r}")

@@ -36,7 +36,7 @@ import numpy as np
 
 from solvers import canonical_task
 from solvers.batch import SolveJob, solve_many
-from solvers.batch_store import CHUNK_SCHEMA, MANIFEST_SCHEMA
+from solvers.batch.store import CHUNK_SCHEMA, MANIFEST_SCHEMA
 from solvers.errors import MolEnvError, StudyInputError
 from solvers.jsonio import read_json
 

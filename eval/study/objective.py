@@ -35,7 +35,7 @@ from eval.study.convergence import group_records, run_study_jobs, trial_row
 from solvers import canonical_task
 from solvers.batch import SolveJob
 from solvers.errors import MolEnvError
-from solvers.objective import ObjectiveWeights
+from solvers.nlp.objective import ObjectiveWeights
 
 OBJECTIVE_SCHEMA = "mol_env.study_objective/1"
 LARGE_BETA = 0.1  # configuration F; the paper gives no value

@@ -9,9 +9,8 @@ from __future__ import annotations
 from typing import Any
 
 from solvers import canonical_task, coman, contact
-from solvers.joint.problem import joint_problem_size
 from solvers.problem import problem_size
-from solvers.tasks import Task
+from solvers.tasks.task import Task
 
 SIZES_SCHEMA = "mol_env.study_sizes/1"
 PAPER_TABLE_I: dict[str, dict[str, tuple[int, int]]] = {
@@ -33,7 +32,7 @@ def four_point_contacts() -> Task:
 def table_i() -> list[dict[str, Any]]:
     """Rows {model, variant, N, M, paper_N, paper_M} for the four-point-contact task."""
     robot, task = coman(), four_point_contacts()
-    ours = {"vector": problem_size(robot, task), "joint": joint_problem_size(robot, task)}
+    ours = {"vector": problem_size(robot, task), "joint": problem_size(robot, task, model="joint")}
     return [
         {"model": m, "variant": v, "N": ours[m][v]["N"], "M": ours[m][v]["M"], "paper_N": pn, "paper_M": pm}
         for m, rows in PAPER_TABLE_I.items()

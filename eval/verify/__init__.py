@@ -21,7 +21,7 @@ from eval.verify.hold import HoldSettings, pybullet_joint_positions, simulate_ho
 from eval.verify.report import Criterion, Thresholds, VerifyReport, format_report_table
 from eval.verify.scene import Surface, scene_surfaces
 from eval.verify.urdf import build_urdf, write_urdf
-from solvers.robot import RobotModel, coman
+from solvers.robots.model import RobotModel, coman
 from solvers.solution import Solution
 
 

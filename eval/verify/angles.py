@@ -1,8 +1,8 @@
 """URDF joint angles, joint axes and feed-forward torques of a vector `Solution` (no PyBullet here).
 
 For each limb the upper-segment frame is R_upper = [z1 | y1 | -x1] (columns, world), with y1 the solution's
-`middle_axis` (variants I/III) or, for variant II, `solvers.kinematics.middle_axis`. The root angles are
-`solvers.kinematics.root_and_middle_angles` (R_torso→limb = Ry(pitch)·Rx(roll)·Rz(yaw)), the lower segment
+`middle_axis` (variants I/III) or, for variant II, `solvers.robots.kinematics.middle_axis`. The root angles are
+`solvers.robots.kinematics.root_and_middle_angles` (R_torso→limb = Ry(pitch)·Rx(roll)·Rz(yaw)), the lower segment
 frame is R_lower = R_upper·Ry(middle). The two ankle angles of a contact foot turn the foot frame
 R_foot = R_lower·Ry(end_pitch)·Rx(end_roll) so that its z axis is the surface normal Nz (the sole is flat on
 the surface, its yaw about Nz follows from the leg); a foot without contact keeps zero ankle angles.
@@ -22,8 +22,8 @@ import numpy as np
 
 from eval.verify.urdf import ANKLE_RANGE, HAND_RADIUS, default_hand_offset
 from solvers.errors import InvalidSolutionError
-from solvers.kinematics import range_violations, root_and_middle_angles, solution_middle_axis
-from solvers.robot import LIMB_NAMES, RobotModel
+from solvers.robots.kinematics import range_violations, root_and_middle_angles, solution_middle_axis
+from solvers.robots.model import LIMB_NAMES, RobotModel
 from solvers.solution import Solution
 
 LENGTH_TOL = 5e-4  # [m] segment lengths, root positions and contact end points vs the robot / task

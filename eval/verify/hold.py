@@ -51,7 +51,7 @@ from eval.verify.angles import Posture
 from eval.verify.scene import Surface, create_scene
 from eval.verify.urdf import end_link_name, joint_names, write_urdf
 from solvers.atomic import atomic_path
-from solvers.robot import LIMB_NAMES, RobotModel
+from solvers.robots.model import LIMB_NAMES, RobotModel
 from solvers.solution import Solution
 
 

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from solvers.robot import LIMB_NAMES, RobotModel
+from solvers.robots.model import LIMB_NAMES, RobotModel
 from solvers.solution import Solution
 
 GROUND_TOL = 1e-6  # [m] |target z| below this, with Nz = +z, is "on the ground"

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from solvers.errors import MolEnvError
-from solvers.robot import RobotModel
+from solvers.robots.model import RobotModel
 from solvers.solution import Solution
 
 

@@ -1,6 +1,6 @@
 """URDF of a `RobotModel`, generated (never hand-written) for the PyBullet hold test.
 
-Link frames follow `solvers.robot`: the torso link frame is the torso frame (e1, e2, e3) at the base point b;
+Link frames follow `solvers.robots.model`: the torso link frame is the torso frame (e1, e2, e3) at the base point b;
 every limb link frame is the limb frame (z1, y1, -x1), so a segment runs along its link's -z axis from the
 link origin (proximal joint) to (0, 0, -L) (distal joint).
 
@@ -12,7 +12,7 @@ Chain of one limb (joint names ``<limb>_<joint>``)::
     hands: <limb>_lower --hand (fixed, at -L2)--> <limb>_hand
 
 The three root joints compose as R_torso→limb = Ry(pitch)·Rx(roll)·Rz(yaw) (intrinsic, pitch first), which is
-exactly the convention of `solvers.robot`; the middle joint turns about the limb's y axis (y1) with the
+exactly the convention of `solvers.robots.model`; the middle joint turns about the limb's y axis (y1) with the
 robot's sign; the ankle gives R_lower→foot = Ry(end_pitch)·Rx(end_roll).
 
 Mass distribution. Each segment has the model's mass, CoM at u·L along the segment and inertia I about the
@@ -48,7 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from solvers.atomic import write_text_atomic
-from solvers.robot import LIMB_NAMES, Limb, RobotModel
+from solvers.robots.model import LIMB_NAMES, Limb, RobotModel
 
 DUMMY_MASS = 0.01  # [kg] mass of each intermediate / end-effector link
 DUMMY_INERTIA = 1e-4  # [kg·m²] isotropic inertia of the root intermediate links and the hand links

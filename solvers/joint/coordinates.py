@@ -8,9 +8,9 @@ q = [b (3), ψ, φ, θ (base orientation), then per limb in `LIMB_NAMES` order: 
   yaw ψ about world z, then roll φ about the turned x axis, then pitch θ about the torso's y axis. Its only
   singularity is φ = ±π/2 (the torso lying on its side); a torso pitched forward by 90° (the quadruped tasks)
   is regular, which the more common Rz·Ry·Rx order would not be.
-* Limbs: `solvers.robot`'s conventions. R_torso→limb = Ry(pitch)·Rx(roll)·Rz(yaw); the upper-segment frame
+* Limbs: `solvers.robots.model`'s conventions. R_torso→limb = Ry(pitch)·Rx(roll)·Rz(yaw); the upper-segment frame
   (z1, y1, -x1) is the columns of R·R_torso→limb; the middle joint turns about y1 by `middle`, so that
-  x2 = cos(middle)·x1 − sin(middle)·z1 (`solvers.kinematics.root_and_middle_angles` inverts this).
+  x2 = cos(middle)·x1 − sin(middle)·z1 (`solvers.robots.kinematics.root_and_middle_angles` inverts this).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from solvers.robot import LIMB_NAMES
+from solvers.robots.model import LIMB_NAMES
 
 N_BASE = 6
 N_LIMB = 4

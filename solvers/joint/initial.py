@@ -28,17 +28,12 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from solvers.joint.coordinates import BASE_EULER, JOINT_ORDER, N_BASE, N_Q, coordinates_from_vectors
-from solvers.kinematics import root_and_middle_angles, solution_middle_axis
-from solvers.robot import LIMB_NAMES, RobotModel
+from solvers.nlp.base import PostureNLP
+from solvers.nlp.initial import base_box, put_limb_wrenches, random_unit
+from solvers.robots.kinematics import root_and_middle_angles, solution_middle_axis
+from solvers.robots.model import LIMB_NAMES, RobotModel
 from solvers.solution import Solution
-from solvers.tasks import Task
-from solvers.vector.initial import base_box, put_limb_wrenches
-from solvers.vector.nlp import PostureNLP
-
-
-def _unit(rng: np.random.Generator) -> np.ndarray:
-    v = rng.normal(size=3)
-    return v / np.linalg.norm(v)
+from solvers.tasks.task import Task
 
 
 def into_bounds(nlp: PostureNLP, x: np.ndarray) -> np.ndarray:
@@ -67,10 +62,10 @@ def random_joint_guess(nlp: PostureNLP, robot: RobotModel, task: Task, rng: np.r
     R = Rotation.random(random_state=rng).as_matrix()
     limbs = {}
     for n in LIMB_NAMES:
-        x1, x2 = _unit(rng), _unit(rng)
+        x1, x2 = random_unit(rng), random_unit(rng)
         y1 = np.cross(x1, x2)
         if np.linalg.norm(y1) < 1e-9:  # parallel: any axis ⟂ x1
-            y1 = np.cross(x1, _unit(rng))
+            y1 = np.cross(x1, random_unit(rng))
         y1 = y1 / np.linalg.norm(y1) * (1.0 if rng.random() < 0.5 else -1.0)
         limbs[n] = (x1, y1, x2)
     q = np.concatenate([base, coordinates_from_vectors(R.T, limbs)])
@@ -82,7 +77,7 @@ def joint_vector_from_solution(nlp: PostureNLP, robot: RobotModel, sol: Solution
     """Normalised vector of the joint-space `nlp` holding the posture, forces and torques of `sol` (either model).
 
     The knee/elbow axis y1 of each limb is `sol`'s own when `keep_axes` and `sol` has one; otherwise it is
-    reconstructed from x1, x2 as for the vector model (`solvers.kinematics.middle_axis`: the candidate that
+    reconstructed from x1, x2 as for the vector model (`solvers.robots.kinematics.middle_axis`: the candidate that
     leaves the ranges least), so that stage I of variant III starts both models from the same posture. The
     middle angle is that of x2's projection on the plane ⟂ y1. Angles are put into the bounds (`into_bounds`).
     """

@@ -6,9 +6,9 @@ import numpy as np
 
 from solvers.assembly import LimbStatics, StaticState
 from solvers.joint.coordinates import N_BASE, N_LIMB, limb_vectors, torso_rotation
-from solvers.robot import LIMB_NAMES, RobotModel
-from solvers.tasks import Task
-from solvers.vector.nlp import PostureNLP
+from solvers.nlp.base import PostureNLP
+from solvers.robots.model import LIMB_NAMES, RobotModel
+from solvers.tasks.task import Task
 
 
 def joint_state(nlp: PostureNLP, robot: RobotModel, task: Task, x: np.ndarray) -> StaticState:

@@ -4,6 +4,6 @@
 * `solvers.vector.initial`: random starts and starts from a previous `Solution`;
 * `solvers.vector.state`: a solver vector → the SI posture, forces and torques (`solvers.assembly.StaticState`).
 
-Shared with other formulations: the contact model (`solvers.contact_model`), the objective weights
-(`solvers.objective`), the IPOPT runner (`solvers.ipopt`) and the `Solution` assembly (`solvers.assembly`).
+Shared with other formulations: the contact model (`solvers.nlp.contact_model`), the objective weights
+(`solvers.nlp.objective`), the IPOPT runner (`solvers.ipopt`) and the `Solution` assembly (`solvers.assembly`).
 """

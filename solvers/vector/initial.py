@@ -15,24 +15,12 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from solvers.kinematics import solution_middle_axis
-from solvers.robot import LIMB_NAMES, RobotModel
-from solvers.solution import LimbSolution, Solution
-from solvers.tasks import Task
-from solvers.vector.nlp import PostureNLP
-
-
-def _unit(rng: np.random.Generator) -> np.ndarray:
-    v = rng.normal(size=3)
-    return v / np.linalg.norm(v)
-
-
-def base_box(robot: RobotModel, task: Task) -> tuple[np.ndarray, np.ndarray]:
-    """(lower, upper) corners [m] of the box random starts draw the base from: the task's targets, widened by
-    H/2 in x and y, and from the lowest target up to the highest target + H in z (H = body length)."""
-    H = robot.height
-    pts = np.array([task.limbs[n].point for n in LIMB_NAMES if task.limbs[n].mode != "free"])
-    return pts.min(axis=0) - np.array([H / 2, H / 2, 0.0]), pts.max(axis=0) + np.array([H / 2, H / 2, H])
+from solvers.nlp.base import PostureNLP
+from solvers.nlp.initial import base_box, put_limb_wrenches, random_unit
+from solvers.robots.kinematics import solution_middle_axis
+from solvers.robots.model import LIMB_NAMES, RobotModel
+from solvers.solution import Solution
+from solvers.tasks.task import Task
 
 
 def random_initial_guess(nlp: PostureNLP, robot: RobotModel, task: Task, rng: np.random.Generator) -> np.ndarray:
@@ -45,11 +33,11 @@ def random_initial_guess(nlp: PostureNLP, robot: RobotModel, task: Task, rng: np
     for i in range(3):
         V.put(x, f"e{i + 1}", R[:, i])
     for n in LIMB_NAMES:
-        x1 = _unit(rng)
+        x1 = random_unit(rng)
         V.put(x, f"{n}.x1", x1)
-        V.put(x, f"{n}.x2", _unit(rng))
+        V.put(x, f"{n}.x2", random_unit(rng))
         if f"{n}.y1" in V:
-            y = _unit(rng)
+            y = random_unit(rng)
             y = y - x1 * (y @ x1)
             y /= np.linalg.norm(y)
             V.put(x, f"{n}.y1", y)
@@ -57,24 +45,11 @@ def random_initial_guess(nlp: PostureNLP, robot: RobotModel, task: Task, rng: np
     return x
 
 
-def put_limb_wrenches(nlp: PostureNLP, x: np.ndarray, name: str, ls: LimbSolution, robot: RobotModel) -> None:
-    """Write limb `name`'s contact force, contact torque (in its surface frame) and joint moments from a solution
-    into `x`, normalised by the weight W [N] and W·H [N·m], where `nlp` has those blocks (either formulation)."""
-    V, H, W = nlp.variables, robot.height, robot.weight
-    if f"{name}.F" in V:
-        V.put(x, f"{name}.F", ls.force / W)
-    if f"{name}.T" in V and ls.surface_frame is not None:
-        V.put(x, f"{name}.T", ls.surface_frame @ ls.contact_torque / (W * H))
-    if f"{name}.t1" in V:
-        V.put(x, f"{name}.t1", ls.joint_torques[0] / (W * H))
-        V.put(x, f"{name}.t2", ls.joint_torques[1] / (W * H))
-
-
 def vector_from_solution(nlp: PostureNLP, robot: RobotModel, sol: Solution) -> np.ndarray:
     """Normalised decision vector of `nlp` holding the posture, forces and torques of `sol`.
 
     Blocks `sol` lacks are derived: torques from statics are taken from the solution's joint torques,
-    the middle-joint axis from `solvers.kinematics.middle_axis` when `sol` has none (variant II).
+    the middle-joint axis from `solvers.robots.kinematics.middle_axis` when `sol` has none (variant II).
     """
     H = robot.height
     V = nlp.variables

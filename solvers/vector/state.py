@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from solvers.assembly import LimbStatics, StaticState
-from solvers.robot import LIMB_NAMES, RobotModel
-from solvers.tasks import Task
-from solvers.vector.nlp import PostureNLP
+from solvers.nlp.base import PostureNLP
+from solvers.robots.model import LIMB_NAMES, RobotModel
+from solvers.tasks.task import Task
 
 
 def vector_state(nlp: PostureNLP, robot: RobotModel, task: Task, x: np.ndarray) -> StaticState:

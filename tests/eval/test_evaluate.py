@@ -57,7 +57,7 @@ def test_solve_from_a_learned_or_retrieved_start(model_dir, tmp_path):
 
 def test_the_evaluation_tasks_follow_the_datasets_convention_and_differ_from_training_tasks():
     from mol_env.encoding import encode_task
-    from solvers.sampling import TaskSampler, family_names
+    from solvers.tasks.sampling import TaskSampler, family_names
     from training.dataset import task_rng
 
     fams = family_names()

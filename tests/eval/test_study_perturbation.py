@@ -17,7 +17,7 @@ from eval.study.perturbation import (
 from solvers import MolEnvError, build_posture_nlp, canonical_task, coman
 from solvers.joint.coordinates import N_BASE, limb_vectors, torso_rotation
 from solvers.joint.nlp import build_joint_nlp
-from solvers.robot import LIMB_NAMES
+from solvers.robots.model import LIMB_NAMES
 from solvers.vector.initial import base_box, random_initial_guess
 from tests.eval.cli_run import run_cli
 

@@ -8,7 +8,7 @@ import pytest
 import mol_env.encoding as enc
 from mol_env.encoding import OBS_SIZE, OBSERVATION_LAYOUT, decode_task, encode_task, layout_table
 from solvers import InvalidTaskError, canonical_task, canonical_task_names
-from solvers.sampling import TaskSampler
+from solvers.tasks.sampling import TaskSampler
 
 
 def _tasks():

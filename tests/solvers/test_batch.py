@@ -14,7 +14,7 @@ import pytest
 
 from solvers import Solution, canonical_task, canonical_task_names
 from solvers.batch import SolveJob, random_start_jobs, solve_chunk, solve_many
-from solvers.batch_store import ChunkStore
+from solvers.batch.store import ChunkStore
 from solvers.errors import (
     BatchError,
     BatchMismatchError,
@@ -232,7 +232,7 @@ def test_solver_failure_is_a_result_and_kept_fields(reference):
 
 
 def test_unexpected_worker_exception_is_reported_with_its_chunk():
-    from solvers.batch import _run_process
+    from solvers.batch.runner import _run_process
 
     chunks = [[{"id": "broken"}]]  # not a job: only reachable past check_jobs, i.e. a bug in a worker
     with pytest.raises(WorkerCrashError, match=r"chunk 0.*'broken'.*InvalidJobError"):

@@ -1,4 +1,4 @@
-"""Predicted starts (`solvers.guesses`): selection by merit, solving every candidate, the random fallback, and
+"""Predicted starts (`solvers.starts`): selection by merit, solving every candidate, the random fallback, and
 the batch runner's guess jobs."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import pytest
 from solvers import MolEnvError, PostureProblem, Solution, canonical_task
 from solvers.batch import SolveJob, check_jobs, solve_job
 from solvers.errors import InvalidJobError
-from solvers.guesses import GuessProvider, InitialGuess, named_provider
+from solvers.starts import GuessProvider, InitialGuess, named_provider
 from tests.solvers.test_warm import neighbour
 
 

@@ -21,8 +21,8 @@ from solvers.joint.coordinates import (
 from solvers.joint.initial import into_bounds, random_joint_guess
 from solvers.joint.nlp import build_joint_nlp
 from solvers.joint.problem import JointPostureProblem
-from solvers.kinematics import range_violations, root_and_middle_angles
-from solvers.robot import LIMB_NAMES
+from solvers.robots.kinematics import range_violations, root_and_middle_angles
+from solvers.robots.model import LIMB_NAMES
 from tests.solvers.joint_cache import best, iii_solutions
 from tests.solvers.statics_check import statics_failures
 
@@ -181,7 +181,9 @@ def test_variant_iii_resolves_warm_from_its_solution_at_stage_i(robot):
 
 def test_make_problem_switches_models_by_name(robot):
     task = canonical_task("standing")
-    assert type(make_problem(robot, task, "III", model="joint")) is JointPostureProblem
-    assert type(make_problem(robot, task, "III")) is PostureProblem
+    joint = make_problem(robot, task, "III", model="joint")
+    assert joint.model == "joint" and joint.solve(seed=0).model == "joint"
+    assert JointPostureProblem(robot, task, "III").model == "joint"
+    assert make_problem(robot, task, "III").model == "vector"
     with pytest.raises(MolEnvError, match="model must be one of"):
         make_problem(robot, task, model="joints")

@@ -1,4 +1,4 @@
-"""Task families (solvers.sampling): reproducible, structure-preserving, disjoint held-out ranges, solvable."""
+"""Task families (solvers.tasks.sampling): reproducible, structure-preserving, disjoint held-out ranges, solvable."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 
 from solvers import MolEnvError, PostureProblem, Task, coman
 from solvers.errors import InvalidTaskError
-from solvers.sampling import (
+from solvers.tasks.sampling import (
     MIN_CONTACT_GAP,
     NOMINAL_FRICTION,
     NOMINAL_STEP,

@@ -13,8 +13,8 @@ from solvers import (
     contact,
     problem_size,
 )
-from solvers.kinematics import middle_axis, range_violations, root_and_middle_angles
-from solvers.tasks import Task
+from solvers.robots.kinematics import middle_axis, range_violations, root_and_middle_angles
+from solvers.tasks.task import Task
 
 
 @pytest.mark.parametrize("task", canonical_task_names())

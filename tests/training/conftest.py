@@ -9,7 +9,7 @@ from mol_env.encoding import encode_task
 from solvers import coman
 from solvers.ipopt import nlp_layout
 from solvers.problem import PostureProblem
-from solvers.sampling import TaskSampler, family_names
+from solvers.tasks.sampling import TaskSampler, family_names
 from training.train import FamilyArrays
 
 TASKS_PER_FAMILY = 4

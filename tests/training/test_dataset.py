@@ -18,8 +18,8 @@ import pytest
 from mol_env.encoding import encode_task
 from solvers import Task
 from solvers.errors import BatchMismatchError, MolEnvError
-from solvers.robot import LIMB_NAMES
-from solvers.sampling import TaskSampler, family_names
+from solvers.robots.model import LIMB_NAMES
+from solvers.tasks.sampling import TaskSampler, family_names
 from tests.eval.cli_run import assert_one_line_error, run_cli
 from training.dataset import family_arrays, generate_dataset, load_dataset, start_seed
 from training.dataset_store import METADATA_FILE, file_sha256, read_shard, write_shard

@@ -9,7 +9,7 @@ from mol_env.encoding import encode_task
 from solvers import coman
 from solvers.errors import MolEnvError
 from solvers.problem import PostureProblem
-from solvers.sampling import TaskSampler
+from solvers.tasks.sampling import TaskSampler
 from training.guessers import LearnedGuesser, NearestNeighbourGuesser, family_of
 from training.model import NetConfig
 from training.train import TrainConfig, train_network
@@ -78,7 +78,7 @@ def test_combined_candidates_are_chosen_by_merit(problems, learned, arrays):
 
 def test_each_canonical_task_gets_its_own_familys_head():
     from solvers import canonical_task, canonical_task_names
-    from solvers.sampling import family_names
+    from solvers.tasks.sampling import family_names
     from training.guessers import families_of
 
     for name in canonical_task_names():  # quadruped_sym, quadruped_asym and stairs_walls share one structure

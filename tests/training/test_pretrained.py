@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from solvers import PostureProblem, canonical_task, coman
-from solvers.guesses import registered_providers
+from solvers.starts import registered_providers
 from training.pretrained import PRETRAINED_DIR, knn_provider, learned_provider
 
 

@@ -13,7 +13,7 @@ import pytest
 from mol_env.encoding import encode_task
 from mol_env.guess import guess_layout
 from solvers import PostureProblem, coman
-from solvers.sampling import TaskSampler, family_names
+from solvers.tasks.sampling import TaskSampler, family_names
 from training.rl import PolicyGuesser, RLSettings, train_rl
 from training.rl_bc import NominalTeacher, behaviour_clone, teacher_pairs
 from training.rl_env import POSTURE_ACTION_SIZE, FamilyMixtureEnv
@@ -249,7 +249,7 @@ def test_the_network_teacher_gives_the_networks_posture_as_an_action():
     from mol_env.encoding import reference_point
     from mol_env.guess import action_to_guess, guess_layout
     from solvers import PostureProblem, coman
-    from solvers.sampling import TaskSampler
+    from solvers.tasks.sampling import TaskSampler
     from training.pretrained import learned_provider
     from training.rl_bc import NetworkTeacher
 

@@ -3,12 +3,12 @@
     jobs = random_start_jobs([canonical_task(n) for n in canonical_task_names()], trials=200, variant="II")
     results = solve_many(jobs, workers=2, out_dir="out/run1")   # a rerun of this line resumes the run
 
-A job (`SolveJob`, `solvers.batch_jobs`) is a small JSON-able description: id, task (`Task.to_dict()`),
+A job (`SolveJob`, `solvers.batch.jobs`) is a small JSON-able description: id, task (`Task.to_dict()`),
 variant, seed, optional flat init, weights, friction model and IPOPT options. A result is a JSON-able dict
 (see `result_record`). Every worker builds its own `PostureProblem`s, once per (task structure, variant,
 weights, friction, options), so nothing CasADi is pickled. Seeds come from the jobs, so results do not depend
 on the worker count, the chunk size or the backend. A solver failure is a result with "success": false, never
-an exception. The output folder (`out_dir`) and its resume rules are in `solvers.batch_store`.
+an exception. The output folder (`out_dir`) and its resume rules are in `solvers.batch.store`.
 
 Scripts that call `solve_many` with the process backend need the `if __name__ == "__main__":` guard: worker
 processes are spawned, and they import the main module.
@@ -21,7 +21,7 @@ import os
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, Literal
 
-from solvers.batch_jobs import (
+from solvers.batch.jobs import (
     KEEP_FIELDS,
     SolveJob,
     check_jobs,
@@ -30,7 +30,7 @@ from solvers.batch_jobs import (
     solve_chunk,
     solve_job,
 )
-from solvers.batch_store import ChunkStore, OnCorrupt
+from solvers.batch.store import ChunkStore, OnCorrupt
 from solvers.errors import MolEnvError, WorkerCrashError
 
 __all__ = [
@@ -72,7 +72,7 @@ def solve_many(
             "serial" (this process, no pool: for debugging; the thread counts are this process's own) or "ray"
             (one Ray task per chunk; see the README, "Parallel runs"). All three give the same results.
         out_dir: a folder for the results, one JSON file per chunk written atomically, plus a manifest (see
-            `solvers.batch_store`). A rerun with the same jobs, chunk_size and keep skips the finished chunks,
+            `solvers.batch.store`). A rerun with the same jobs, chunk_size and keep skips the finished chunks,
             also after `kill -9`; other jobs in the same folder raise `BatchMismatchError`.
         chunk_size: jobs per chunk: the unit of work sent to a worker and of resumption.
         keep: optional result fields among "x", "multipliers" (lam_g, lam_x) and "solution" (the whole

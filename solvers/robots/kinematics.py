@@ -1,6 +1,6 @@
 """Local limb frames and joint angles from segment vectors (paper Fig. 4), numerically.
 
-Conventions are those of `solvers.robot`: the upper-segment frame is (z1, y1, -x1) with y1 the middle
+Conventions are those of `solvers.robots.model`: the upper-segment frame is (z1, y1, -x1) with y1 the middle
 joint axis and z1 = x1 × y1; R_torso→limb = Ry(pitch) Rx(roll) Rz(yaw); the middle angle theta has
 sin = -x2·z1 and cos = x1·x2.
 """
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from solvers.robot import Limb
+from solvers.robots.model import Limb
 
 BENT_TOL = 0.05  # |x1 × x2| (≈ 3°) above which x1, x2 define the middle-joint axis up to sign
 

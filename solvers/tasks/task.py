@@ -36,7 +36,7 @@ import numpy as np
 
 from solvers import jsonio
 from solvers.errors import InvalidTaskError
-from solvers.robot import LIMB_NAMES, RobotModel
+from solvers.robots.model import LIMB_NAMES, RobotModel
 
 TASK_SCHEMA = "mol_env.task/1"
 Mode = Literal["free", "reach", "contact"]

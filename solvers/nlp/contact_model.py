@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-from solvers.robot import Limb
+from solvers.robots.model import Limb
 
 FrictionModel = Literal["inscribed", "paper"]
 TORSION_FRACTION = 0.2

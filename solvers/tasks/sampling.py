@@ -37,10 +37,10 @@ from typing import Any, Literal
 
 import numpy as np
 
-from solvers.canonical import canonical_task, canonical_task_names
 from solvers.errors import InvalidTaskError, MolEnvError, TaskStructureError
-from solvers.robot import LIMB_NAMES, RobotModel, coman
-from solvers.tasks import LimbTask, Task, contact, reach, validate_task
+from solvers.robots.model import LIMB_NAMES, RobotModel, coman
+from solvers.tasks.canonical import canonical_task, canonical_task_names
+from solvers.tasks.task import LimbTask, Task, contact, reach, validate_task
 
 RangeSetting = Literal["default", "wide", "held_out"]
 RANGE_SETTINGS: tuple[str, ...] = ("default", "wide", "held_out")

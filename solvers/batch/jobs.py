@@ -38,7 +38,7 @@ class SolveJob:
         model: the formulation, "vector" (`PostureProblem`) or "joint" (the joint-space baseline); an `init`
             is a vector of that model's NLP.
         init_lam_g, init_lam_x: IPOPT's multipliers for `init`'s stage (both or neither): a warm start.
-        guess_source: when set, `init` (with its multipliers) is a predicted start (`solvers.guesses`) from this
+        guess_source: when set, `init` (with its multipliers) is a predicted start (`solvers.starts`) from this
             source ("learned", "knn", ...): if it fails, the random start of `seed` is solved (`fallback`), and
             the result records the guess (`result_record`).
         fallback: with `guess_source`, fall back on the random start of `seed` when the guess fails.
@@ -213,7 +213,7 @@ def solve_job(job: SolveJob, keep: Sequence[str] = (), task: Any = None) -> dict
 
     try:
         task = task or Task.from_dict(job.task)
-        from solvers.guesses import InitialGuess
+        from solvers.starts import InitialGuess
 
         problem = _problem(job, task)
         if job.init is None:

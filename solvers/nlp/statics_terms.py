@@ -15,11 +15,11 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 
-from solvers.contact_model import cop_half_width, torsion_coefficient
-from solvers.layout import BlockLayout
-from solvers.objective import ObjectiveWeights
-from solvers.robot import LIMB_NAMES, UP, Limb, RobotModel
-from solvers.tasks import Task
+from solvers.nlp.contact_model import cop_half_width, torsion_coefficient
+from solvers.nlp.layout import BlockLayout
+from solvers.nlp.objective import ObjectiveWeights
+from solvers.robots.model import LIMB_NAMES, UP, Limb, RobotModel
+from solvers.tasks.task import Task
 
 
 class Constraints:

@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from solvers.errors import InvalidTaskError
-from solvers.tasks import FREE, Task, contact, reach
+from solvers.tasks.task import FREE, Task, contact, reach
 
 GROUND_MU = 0.8
 WALL_MU = 0.8

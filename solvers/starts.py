@@ -1,0 +1,386 @@
+"""Start selection: what a `PostureProblem.solve` starts from, and which of its runs it keeps.
+
+    guess = InitialGuess(x, lam_g, lam_x, source="learned")      # a stage's normalised vector (+ multipliers)
+    sol = problem.solve(task=task, init=[guess, other], seed=0)   # picks one by merit, falls back on random
+    sol = problem.solve(task=task, init=predictor, seed=0)        # anything with `guesses(problem, task)`
+    sol = problem.solve(task=task, init="learned", seed=0)        # a named provider (entry points, below)
+    sol.guess                                                     # what was tried, chosen, and whether it fell back
+
+`PostureProblem.solve` calls `plan_starts` once. The plan lists the starts to solve (`StartPlan.attempts`) and
+the start to solve if they all fail (`StartPlan.fallback`); the problem runs its stages from each, and
+`StartPlan.outcome` says which run is the result, with its status, start label and `Solution.guess`. This module
+never solves: it reads the problem's stages and formulation, and hands the problem to a guess provider.
+
+Starts (`Solution.start`): "random" (the paper's random start of `seed`, the formulation's `random_start`),
+"cold" (a given primal point: a `Solution` without fitting multipliers, or a flat array), "warm" (a primal point
+with IPOPT's multipliers), and after the run "warm_fallback" (the warm solve failed, the cold one ran) or
+"random_fallback" (a predicted start failed, the random one ran).
+
+A guess holds a flat normalised vector of one stage's layout (stage II's, or the joint-limited stage's, which
+has the knee/elbow axes; for variant III the latter starts directly at the joint-limited stage) and optionally
+IPOPT's multipliers for that stage, which put the solve on the warm path.
+
+Choosing (`select`):
+
+* "merit" (default): the candidate with the lowest merit f + 10·(constraint and bound violations) at its start
+  point (`solvers.ipopt.merit`, about 20 µs each, no solve) is solved; the default start (the random start of
+  `seed`) is in the set when `fallback` is on, so a prediction that looks worse than it is not solved at all
+  (`Solution.guess["selected"]` is then "default");
+* "all": every candidate is solved and the best successful result is kept (its iterations and times are the sum
+  over all candidates: the cost of solving them one after another); the default start is then only the
+  fallback, so the result is never worse in success than it, but may be in objective.
+
+Merits are compared on the first stage's variables, where the default start lives: a candidate of variant III's
+joint-limited stage is read there by block names. `predict_time_s` counts the provider's prediction and the
+merit selection; a named provider's loading (once per process) is not in it. Without a seed the default start
+is drawn once, with a fresh seed, for both its merit and its solve.
+
+Fallback: if the chosen candidate (or every candidate with "all") fails, the default start is solved, the
+result's `start` is "random_fallback", its `status` says which start failed, and its iterations and times
+include the failed attempt. So a predicted start is never worse in success than a random one, and what the
+failure cost is counted.
+
+Named providers: `init="<name>"` loads the provider registered under that name in the entry-point group
+`mol_env.guess_providers` (a callable robot → provider; the package registers "learned", "knn" and "rl", the
+shipped models of `training`), once per process. `solvers` itself imports nothing of `training`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from importlib.metadata import entry_points
+from typing import Any, Literal, Protocol, runtime_checkable
+
+import numpy as np
+
+from solvers.assembly import Outcome
+from solvers.errors import MolEnvError
+from solvers.ipopt import IpoptStage, checked_multipliers, merit
+from solvers.nlp.base import PostureNLP
+from solvers.nlp.formulation import Formulation
+from solvers.robots.model import RobotModel, robot_fingerprint
+from solvers.solution import Solution
+from solvers.tasks.task import Task
+
+Select = Literal["merit", "all"]
+PROVIDER_GROUP = "mol_env.guess_providers"
+RANDOM_NAME = "random"
+
+
+@dataclass(frozen=True)
+class InitialGuess:
+    """A start for one stage of a posture NLP.
+
+    Attributes:
+        x: the flat normalised decision vector of a stage's layout.
+        lam_g, lam_x: IPOPT's multipliers of that stage's constraints and bounds, or None (a primal start).
+        source: what made it ("learned", "knn", "rl", ...), recorded in `Solution.guess`.
+    """
+
+    x: np.ndarray
+    lam_g: np.ndarray | None = None
+    lam_x: np.ndarray | None = None
+    source: str = "guess"
+
+    @property
+    def multipliers(self) -> dict[str, np.ndarray] | None:
+        if self.lam_g is None or self.lam_x is None:
+            return None
+        return {"lam_g": np.asarray(self.lam_g, dtype=float), "lam_x": np.asarray(self.lam_x, dtype=float)}
+
+
+class StagedProblem(Protocol):
+    """What start selection reads of a problem (`solvers.problem.PostureProblem`)."""
+
+    robot: RobotModel
+    formulation: Formulation
+    stages: list[IpoptStage[PostureNLP]]
+
+
+@runtime_checkable
+class GuessProvider(Protocol):
+    """Anything that proposes starts for a task: a learned model, a nearest-neighbour memory, a policy."""
+
+    def guesses(self, problem: Any, task: Task) -> Sequence[InitialGuess]:
+        """One or more candidate starts for `task` on `problem`'s stages (a `PostureProblem`), best first."""
+        ...
+
+
+class SolvedRun(Protocol):
+    """What `StartPlan.outcome` reads of a run of the stages from one start."""
+
+    success: bool
+    objective: float
+    status: str
+    stages: list[dict[str, Any]]
+
+
+@dataclass(frozen=True)
+class Start:
+    """One start: the index of the first stage to run, its primal vector, multipliers or None, and its label."""
+
+    stage: int
+    x: np.ndarray
+    multipliers: dict[str, np.ndarray] | None
+    label: str
+
+
+@dataclass(frozen=True)
+class StartPlan:
+    """The starts of one solve (see the module docstring), and how to read its runs."""
+
+    attempts: list[Start]
+    fallback: Start | None = None
+    guess: dict[str, Any] | None = None  # `Solution.guess` of predicted starts, before the runs; else None
+    tried: list[int] = field(default_factory=list)  # candidate index of each attempt
+
+    def needs_fallback(self, runs: Sequence[SolvedRun]) -> bool:
+        """Whether the fallback start must run after `runs` (one per attempt): none of them succeeded."""
+        return self.fallback is not None and not any(r.success for r in runs)
+
+    def outcome(self, runs: Sequence[SolvedRun]) -> Outcome:
+        """The run to keep among `runs` (one per attempt, then the fallback's if it ran)."""
+        if self.guess is None:
+            return Outcome(0)
+        n = len(self.attempts)
+        ok = [k for k in range(n) if runs[k].success]
+        best = min(ok, key=lambda k: runs[k].objective) if ok else 0
+        info = dict(self.guess)
+        if self.tried:
+            info["selected"] = self.tried[best]
+        if len(runs) == n:  # no fallback ran
+            total = _cost(runs)
+            return _outcome(best, info | {"total": total}, runs[best].status, None)
+        info["fallback"] = True
+        info["attempt"] = _cost(runs[:n]) | {"status": runs[best].status}
+        status = f"{runs[n].status} (random fallback: the {info['source']} start ended with {runs[best].status})"
+        return _outcome(n, info | {"total": _cost(runs)}, status, "random_fallback")
+
+
+def _outcome(kept: int, info: dict[str, Any], status: str, start: str | None) -> Outcome:
+    total = info["total"]
+    return Outcome(kept, info, status, start, total["iterations"], total["solve_time_s"])
+
+
+def _cost(runs: Sequence[SolvedRun]) -> dict[str, Any]:
+    """Iterations and times [s] summed over `runs` (IPOPT's own time None when a stage did not report it)."""
+    ipopt = [st.get("ipopt_time_s", math.nan) for r in runs for st in r.stages]
+    total = float(sum(ipopt)) if ipopt else math.nan
+    return {
+        "iterations": int(sum(st["iterations"] for r in runs for st in r.stages)),
+        "solve_time_s": float(sum(st["solve_time_s"] for r in runs for st in r.stages)),
+        "ipopt_time_s": total if math.isfinite(total) else None,
+    }
+
+
+# -- the plan ---------------------------------------------------------------------------------------------
+def plan_starts(
+    problem: StagedProblem,
+    task: Task,
+    p: np.ndarray,
+    init: Any,
+    seed: int | None,
+    multipliers: Mapping[str, Any] | None = None,
+    *,
+    select: Select = "merit",
+    fallback: bool = True,
+) -> StartPlan:
+    """The starts of `problem.solve(task, init, seed, ...)` (`task` checked, `p` its parameter vector)."""
+    if is_guess_like(init):
+        if multipliers is not None:
+            raise MolEnvError("init_multipliers is for a flat-array init; an InitialGuess carries its own")
+        return _guess_plan(problem, task, p, init, seed, select, fallback)
+    return StartPlan([given_start(problem, task, init, seed, multipliers)])
+
+
+def random_start(problem: StagedProblem, task: Task, seed: int | None) -> Start:
+    """The paper's random start of `seed` on the first stage."""
+    x = problem.formulation.random_start(problem.stages[0].nlp, problem.robot, task, np.random.default_rng(seed))
+    return Start(0, x, None, "random")
+
+
+def given_start(
+    problem: StagedProblem, task: Task, init: Any, seed: int | None, multipliers: Mapping[str, Any] | None
+) -> Start:
+    """The start of a "random", `Solution` or flat-array `init` (see `PostureProblem.solve`)."""
+    if isinstance(init, str):
+        if init != RANDOM_NAME:  # other names are guess providers
+            raise MolEnvError(f"init must be 'random', a Solution or a flat array, got {init!r}")
+        if multipliers is not None:
+            raise MolEnvError("init_multipliers needs a flat-array init, not a random start")
+        return random_start(problem, task, seed)
+    if isinstance(init, Solution):
+        if multipliers is not None:
+            raise MolEnvError("init_multipliers is for a flat-array init; a Solution carries its own")
+        form = problem.formulation
+        k = len(problem.stages) - 1 if form.starts_at_limits(init) else 0
+        nlp = problem.stages[k].nlp
+        same = form.layout_matches(init, nlp)
+        x0 = init.x.copy() if same and init.x is not None else form.from_solution(nlp, problem.robot, init, False)
+        lam = (
+            {"lam_g": init.lam_g, "lam_x": init.lam_x}
+            if same and init.lam_g is not None and init.lam_x is not None
+            else None
+        )
+        return Start(k, x0, lam, "warm" if lam else "cold")
+    x0 = np.asarray(init, dtype=float).reshape(-1)
+    k = _stage_of(problem, x0, f", got shape {x0.shape}")
+    if multipliers is None:
+        return Start(k, x0, None, "cold")
+    return Start(k, x0, checked_multipliers(problem.stages[k].nlp, multipliers), "warm")
+
+
+def _stage_of(problem: StagedProblem, x: np.ndarray, what: str) -> int:
+    """The index of the stage whose variables `x` holds, or a `MolEnvError`."""
+    sizes = [s.nlp.n_variables for s in problem.stages]
+    if x.size not in sizes or not np.all(np.isfinite(x)):
+        raise MolEnvError(
+            f"an initial vector must hold the finite variables of a stage ({' or '.join(map(str, sizes))} "
+            f"numbers){what}"
+        )
+    return sizes.index(x.size)
+
+
+def _guess_plan(
+    problem: StagedProblem, task: Task, p: np.ndarray, init: Any, seed: int | None, select: Select, fallback: bool
+) -> StartPlan:
+    if select not in ("merit", "all"):
+        raise MolEnvError(f"select must be 'merit' or 'all', got {select!r}")
+    guesses, source, predict_s = candidates_of(init, problem, task)
+    t0 = time.perf_counter()
+    merits = [guess_merit(problem, p, g) for g in guesses]
+    order = sorted(range(len(guesses)), key=lambda i: merits[i])
+    tried = order[:1] if select == "merit" else order
+    if seed is None:  # one draw for both the default's merit and its solve
+        seed = int(np.random.SeedSequence().generate_state(1)[0] >> 1)
+    default = random_start(problem, task, seed) if fallback else None
+    default_m = merit(problem.stages[0], default.x, p) if default is not None else math.inf
+    predict_s += time.perf_counter() - t0  # the prediction and its merit selection, as `choose_guess` counts
+    info: dict[str, Any] = {
+        "source": source,
+        "candidates": len(guesses),
+        "selected": None,
+        "tried": [int(i) for i in tried],
+        "merits": [float(m) for m in merits],
+        "default_merit": default_m if math.isfinite(default_m) else None,
+        "select": select,
+        "predict_time_s": predict_s,
+        "fallback": False,
+    }
+    if default is not None and select == "merit" and default_m < merits[order[0]]:  # the default looks better
+        return StartPlan([default], None, info | {"selected": "default", "tried": [], "default_merit": default_m})
+    attempts = [_guess_start(problem, guesses[i]) for i in tried]
+    return StartPlan(attempts, default, info, tried)
+
+
+def _guess_start(problem: StagedProblem, guess: InitialGuess) -> Start:
+    x = np.asarray(guess.x, dtype=float).reshape(-1)
+    k = _stage_of(problem, x, f"; the {guess.source!r} guess has {x.size}")
+    lam = guess.multipliers
+    if lam is None:
+        return Start(k, x, None, "cold")
+    return Start(k, x, checked_multipliers(problem.stages[k].nlp, lam), "warm")
+
+
+# -- candidates and merits --------------------------------------------------------------------------------
+_PROVIDERS: dict[tuple[str, str], GuessProvider] = {}  # (name, robot fingerprint) -> provider, once per process
+
+
+def registered_providers() -> list[str]:
+    """The names `init=` accepts besides "random" (entry points of group `PROVIDER_GROUP`)."""
+    return sorted(ep.name for ep in entry_points(group=PROVIDER_GROUP))
+
+
+def named_provider(name: str, robot: RobotModel) -> GuessProvider:
+    """The provider registered as `name` (see the module docstring), loaded on first use in this process."""
+    key = (name, robot_fingerprint(robot))
+    if key not in _PROVIDERS:
+        found = [ep for ep in entry_points(group=PROVIDER_GROUP) if ep.name == name]
+        if not found:
+            names = [RANDOM_NAME, *registered_providers()]
+            raise MolEnvError(
+                f"init {name!r} is not a known start; use one of {names}, a Solution, a flat array, an InitialGuess "
+                f"or a provider with guesses(problem, task) (reinstall the package with `pip install -e .` if "
+                f"'learned' is missing)"
+            )
+        factory: Callable[[RobotModel], GuessProvider] = found[0].load()
+        _PROVIDERS[key] = factory(robot)
+    return _PROVIDERS[key]
+
+
+def is_guess_like(init: Any) -> bool:
+    """Whether `solve` treats `init` as predicted starts (rather than "random", a Solution or an array)."""
+    if isinstance(init, str):
+        return init != RANDOM_NAME
+    if isinstance(init, (InitialGuess, GuessProvider)):
+        return True
+    return isinstance(init, (list, tuple)) and len(init) > 0 and all(isinstance(g, InitialGuess) for g in init)
+
+
+def candidates_of(init: Any, problem: StagedProblem, task: Task) -> tuple[list[InitialGuess], str, float]:
+    """(candidates, source, seconds spent predicting) for a guess-like `init`: an `InitialGuess`, a sequence
+    of them, a provider, or a provider's name."""
+    if isinstance(init, str):  # loaded once per process, not part of the prediction's time
+        init = named_provider(init, problem.robot)
+    t0 = time.perf_counter()
+    if isinstance(init, InitialGuess):
+        out = [init]
+    elif isinstance(init, GuessProvider):
+        out = list(init.guesses(problem, task))
+    else:
+        out = list(init)
+    dt = time.perf_counter() - t0
+    if not out or not all(isinstance(g, InitialGuess) for g in out):
+        raise MolEnvError("a guess provider must return one or more InitialGuess objects")
+    for g in out:
+        x = np.asarray(g.x, dtype=float).reshape(-1)
+        k = _stage_of(problem, x, f"; the {g.source!r} guess has {x.size}")
+        if g.multipliers is not None:
+            checked_multipliers(problem.stages[k].nlp, g.multipliers)
+    sources = sorted({g.source for g in out})
+    return out, "+".join(sources), dt
+
+
+def guess_merit(problem: StagedProblem, p: np.ndarray, guess: InitialGuess) -> float:
+    """The guess's merit, scored like the default start on the first stage: a vector of a later stage (variant
+    III's joint-limited one) is read there by block names, so that its extra variables and constraints (the
+    knee/elbow axes, the joint limits) do not count against it. +inf for a vector of no stage's size."""
+    x = np.asarray(guess.x, dtype=float).reshape(-1)
+    first = problem.stages[0].nlp.variables
+    for stage in problem.stages:
+        src = stage.nlp.variables
+        if src.size != x.size or not np.all(np.isfinite(x)):
+            continue
+        if src.blocks != first.blocks and all(
+            n in src and src[n].stop - src[n].start == sl.stop - sl.start for n, sl in first.blocks.items()
+        ):
+            x = np.concatenate([x[src[n]] for n in first.blocks])
+        elif src.blocks != first.blocks:  # no common reading: its own stage
+            return merit(stage, x, p)
+        return merit(problem.stages[0], x, p)
+    return math.inf
+
+
+def choose_guess(
+    problem: Any, task: Task, init: Any, seed: int | None = None
+) -> tuple[InitialGuess | None, dict[str, Any]]:
+    """The candidate of lowest merit among `init`'s (a guess-like init, see `candidates_of`) and
+    {"source", "candidates", "selected", "predict_time_s"}: what `solve` with select="merit" would solve, for a
+    caller that sends the chosen guess elsewhere (e.g. a `SolveJob` of the batch runner). With `seed`, the
+    default random start of that seed is in the set: (None, info with selected "default") when it wins.
+    `problem` is a `PostureProblem`."""
+    task = problem.check_task(task)
+    p = problem.parameters(task, checked=True)
+    guesses, source, predict_s = candidates_of(init, problem, task)
+    t0 = time.perf_counter()
+    merits = [guess_merit(problem, p, g) for g in guesses]
+    best = int(np.argmin(merits))
+    default = math.inf if seed is None else merit(problem.stages[0], random_start(problem, task, seed).x, p)
+    select_s = time.perf_counter() - t0
+    info = {"source": source, "candidates": len(guesses), "predict_time_s": predict_s + select_s}
+    if default < merits[best]:
+        return None, info | {"selected": "default"}
+    return guesses[best], info | {"selected": best}
