@@ -2,7 +2,7 @@
 
     python examples/compare_rl_starts.py out/rl/ppo out/rl/ppo_bc --n-tasks 20 --json out/rl/compare_all.json
 
-All methods solve the same fresh tasks per family (variant III, `training.rl_eval.compare_starts`); each policy
+All methods solve the same fresh tasks per family (variant III, `training.rl.compare.compare_starts`); each policy
 is labelled by its folder name.
 """
 
@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 
 from solvers.atomic import write_text_atomic
-from training.rl import PolicyGuesser
-from training.rl_bc import NominalTeacher
-from training.rl_env import POSTURE_ACTION_SIZE
-from training.rl_eval import ActionGuesser, compare_starts, format_comparison
+from training.rl.bc import NominalTeacher
+from training.rl.compare import ActionGuesser, compare_starts, format_comparison
+from training.rl.env import POSTURE_ACTION_SIZE
+from training.rl.guesser import PolicyGuesser
 
 
 def main() -> None:

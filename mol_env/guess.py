@@ -14,7 +14,7 @@ point (`mol_env.encoding.reference_point`), d a block's default direction:
 The zero action is the upright torso at H/2 above r with every segment hanging. For a stage with joint limits
 (variant I) the knee/elbow axis y1 and z1 = x1 × y1 follow from the posture (`solvers.robots.kinematics.middle_axis`).
 Every other variable (contact torques, joint torques, forces when `forces=False`) starts at 0, as the random
-starts do. A degenerate vector
+starts do. The raw vectors are projected by `mol_env.projection.project_vector`: a degenerate vector
 (norm < 1e-6) falls back to its default direction. `guess_to_action` is the inverse on the posture blocks.
 """
 
@@ -22,16 +22,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from mol_env.projection import DEFAULT_E1, DEFAULT_E2, HANGING, cross_rows, project_vector
 from solvers.errors import MolEnvError
 from solvers.nlp.base import PostureNLP
 from solvers.nlp.layout import BlockLayout
 from solvers.robots.kinematics import solution_middle_axis
 from solvers.robots.model import LIMB_NAMES, RobotModel
-
-DEFAULT_E1 = np.array([1.0, 0.0, 0.0])
-DEFAULT_E2 = np.array([0.0, 1.0, 0.0])
-HANGING = np.array([0.0, 0.0, -1.0])
-DEGENERATE = 1e-6
 
 
 def guess_layout(nlp: PostureNLP, forces: bool = False) -> BlockLayout:
@@ -50,26 +46,6 @@ def guess_layout(nlp: PostureNLP, forces: bool = False) -> BlockLayout:
     return layout
 
 
-def _unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
-    norm = float(np.linalg.norm(v))
-    return v / norm if norm > DEGENERATE else fallback.copy()
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b for two 3-vectors (np.cross costs ~20 µs a call, and Posture-v0 calls this every step)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
-def orthonormal_torso(e1_raw: np.ndarray, e2_raw: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A right-handed orthonormal frame from two raw vectors (Gram–Schmidt, defaults where degenerate)."""
-    e1 = _unit(e1_raw, DEFAULT_E1)
-    e2 = e2_raw - e1 * float(e1 @ e2_raw)
-    if np.linalg.norm(e2) <= DEGENERATE:  # e2 parallel to e1: any axis orthogonal to e1
-        e2 = _cross(e1, DEFAULT_E1 if abs(e1[0]) < 0.9 else DEFAULT_E2)
-    e2 = _unit(e2, DEFAULT_E2)
-    return e1, e2, _cross(e1, e2)
-
-
 def action_to_guess(
     action: np.ndarray, nlp: PostureNLP, robot: RobotModel, reference: np.ndarray, layout: BlockLayout
 ) -> np.ndarray:
@@ -82,19 +58,21 @@ def action_to_guess(
     x = np.zeros(V.size)
     ab = layout.get(a, "base")
     V.put(x, "b", np.asarray(reference) / H + np.array([ab[0] / 2, ab[1] / 2, (ab[2] + 1) / 2]))
-    frame = orthonormal_torso(DEFAULT_E1 + 2 * layout.get(a, "torso.e1"), DEFAULT_E2 + 2 * layout.get(a, "torso.e2"))
-    for i, e in enumerate(frame):
-        V.put(x, f"e{i + 1}", e)
+    V.put(x, "e1", DEFAULT_E1 + 2 * layout.get(a, "torso.e1"))
+    V.put(x, "e2", DEFAULT_E2 + 2 * layout.get(a, "torso.e2"))
     for n in LIMB_NAMES:
         for seg in ("x1", "x2"):
-            V.put(x, f"{n}.{seg}", _unit(HANGING + 2 * layout.get(a, f"{n}.{seg}"), HANGING))
-        if f"{n}.y1" in V:  # a stage with joint limits (variant I): the knee/elbow axis from the posture
-            x1, x2 = V.get(x, f"{n}.x1"), V.get(x, f"{n}.x2")
-            y1 = solution_middle_axis(np.stack(frame), x1, x2, robot.limbs[n], None)
-            V.put(x, f"{n}.y1", y1)
-            V.put(x, f"{n}.z1", _cross(x1, y1))
+            V.put(x, f"{n}.{seg}", HANGING + 2 * layout.get(a, f"{n}.{seg}"))
         if f"{n}.F" in layout:
             V.put(x, f"{n}.F", layout.get(a, f"{n}.F"))
+    x = project_vector(x, V)  # unit segments, an orthonormal torso frame
+    frame = np.stack([V.get(x, "e1"), V.get(x, "e2"), V.get(x, "e3")])
+    for n in LIMB_NAMES:
+        if f"{n}.y1" in V:  # a stage with joint limits (variant I): the knee/elbow axis from the posture
+            x1, x2 = V.get(x, f"{n}.x1"), V.get(x, f"{n}.x2")
+            y1 = solution_middle_axis(frame, x1, x2, robot.limbs[n], None)
+            V.put(x, f"{n}.y1", y1)
+            V.put(x, f"{n}.z1", cross_rows(x1[None], y1[None])[0])
     return x
 
 

@@ -9,14 +9,14 @@ import numpy as np
 from gymnasium import spaces
 
 from mol_env.encoding import OBS_SIZE, bounded_encoding
-from mol_env.guess import HANGING, orthonormal_torso
+from mol_env.projection import project_vector
 from mol_env.reference import OBS_BOUND, FamilyReference
 from solvers.errors import MolEnvError
 from solvers.ipopt import violations
 from solvers.nlp.base import PostureNLP, parameter_vector
 from solvers.nlp.objective import Variant
 from solvers.problem import PostureProblem
-from solvers.robots.model import LIMB_NAMES, RobotModel, coman
+from solvers.robots.model import RobotModel, coman
 from solvers.solution import Solution
 from solvers.tasks.sampling import RangeSetting, TaskSampler
 from solvers.tasks.task import Task
@@ -124,7 +124,6 @@ class PostureEnv(gym.Env):
         self.render_mode = render_mode
         self._problem: PostureProblem | None = None
         self._reference: FamilyReference | None = None
-        self._segments: np.ndarray | None = None
         self.task: Task | None = None
         self.x = np.zeros(0)
         self.optimum: Solution | None = None
@@ -133,7 +132,7 @@ class PostureEnv(gym.Env):
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (n + OBS_SIZE,), np.float32)
 
     def __getstate__(self) -> dict[str, Any]:  # CasADi objects are rebuilt in each process
-        return {**self.__dict__, "_problem": None, "_reference": None, "_segments": None}
+        return {**self.__dict__, "_problem": None, "_reference": None}
 
     @property
     def problem(self) -> PostureProblem:
@@ -164,22 +163,9 @@ class PostureEnv(gym.Env):
         }
 
     def _project(self, x: np.ndarray) -> np.ndarray:
-        """Segment vectors back onto the unit sphere (hanging where degenerate), the torso frame orthonormal."""
-        V, out = self.nlp.variables, x.copy()
-        if self._segments is None:
-            self._segments = np.array(
-                [np.arange(V[f"{n}.{s}"].start, V[f"{n}.{s}"].stop) for n in LIMB_NAMES for s in ("x1", "x2")]
-            )
-        seg = out[self._segments]
-        norms = np.linalg.norm(seg, axis=1, keepdims=True)
-        out[self._segments] = np.where(norms > 1e-9, seg / np.maximum(norms, 1e-300), HANGING)
-        e1, e2, e3 = orthonormal_torso(V.get(out, "e1"), V.get(out, "e2"))
-        out[V["e1"]], out[V["e2"]], out[V["e3"]] = e1, e2, e3
-        if self.variant == "I":  # y1 ⟂ x1, unit; z1 = x1 × y1
-            for n in LIMB_NAMES:
-                _, y1, z1 = orthonormal_torso(out[V[f"{n}.x1"]], out[V[f"{n}.y1"]])
-                out[V[f"{n}.y1"]], out[V[f"{n}.z1"]] = y1, z1
-        return out
+        """Segment vectors back onto the unit sphere (hanging where degenerate), the torso frame orthonormal, and
+        in variant I y1 ⟂ x1 with z1 = x1 × y1 (`mol_env.projection.project_vector`)."""
+        return project_vector(x, self.nlp.variables)
 
     def _observation(self) -> np.ndarray:
         obs = np.concatenate([self.x, self._task_code])

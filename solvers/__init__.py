@@ -23,7 +23,8 @@ _WHERE = {
         "TaskStructureError",
     ],
     "nlp.objective": ["ObjectiveWeights"],
-    "vector.nlp": ["PostureNLP", "build_posture_nlp"],
+    "nlp.base": ["PostureNLP"],
+    "vector.nlp": ["build_posture_nlp"],
     "problem": ["PostureProblem", "make_problem", "problem_size", "solve_posture"],
     "joint.problem": ["JointPostureProblem"],
     "robots.model": ["LIMB_NAMES", "JointRange", "Limb", "RobotModel", "Segment", "Torso", "coman"],
@@ -91,10 +92,11 @@ if TYPE_CHECKING:
         TaskStructureError,
     )
     from solvers.joint.problem import JointPostureProblem
+    from solvers.nlp.base import PostureNLP
     from solvers.nlp.objective import ObjectiveWeights
     from solvers.problem import PostureProblem, make_problem, problem_size, solve_posture
     from solvers.robots.model import LIMB_NAMES, JointRange, Limb, RobotModel, Segment, Torso, coman
     from solvers.solution import LimbSolution, Solution
     from solvers.tasks.canonical import canonical_task, canonical_task_names
     from solvers.tasks.task import LimbTask, Task, contact, reach, validate_task
-    from solvers.vector.nlp import PostureNLP, build_posture_nlp
+    from solvers.vector.nlp import build_posture_nlp

@@ -25,6 +25,7 @@ import numpy as np
 import torch
 
 from mol_env.encoding import encode_task
+from mol_env.projection import project_vector
 from solvers.errors import MolEnvError
 from solvers.ipopt import nlp_layout
 from solvers.nlp.layout import BlockLayout
@@ -34,7 +35,6 @@ from solvers.tasks.canonical import canonical_task
 from solvers.tasks.sampling import family_names
 from solvers.tasks.task import Task
 from training.model import WarmStartNet
-from training.projection import project_vector
 from training.train import FamilyArrays
 
 _STRUCTURES: dict[str, Any] = {}  # family -> its canonical task's structure

@@ -58,7 +58,7 @@ def knn_provider(
 
 def rl_provider(robot: RobotModel | None = None, model_dir: str | os.PathLike[str] | None = None) -> Any:
     """The SB3 warm-start policy in `model_dir/rl` (default: the shipped one) as a guess provider."""
-    from training.rl import PolicyGuesser
+    from training.rl.guesser import PolicyGuesser  # here, not at the top: it loads stable-baselines3 (~1 s)
 
     _file(model_dir, f"{RL_DIR}/policy.zip")
     return PolicyGuesser.load((PRETRAINED_DIR if model_dir is None else Path(model_dir)) / RL_DIR, robot)

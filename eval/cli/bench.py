@@ -35,7 +35,7 @@ def bench_solve(
     for n in names:
         canonical_task(n)  # an unknown name fails here, not after the first tasks' trials
     weights = objective_weights(q_tau, q_f, q_lin, beta)
-    from eval.bench import bench_task, format_bench_table, machine_info
+    from eval.bench.solve import bench_task, format_bench_table, machine_info
 
     rows = [
         bench_task(
@@ -128,7 +128,7 @@ def bench_warm_cmd(
     names = task or canonical_task_names()
     for n in names:
         canonical_task(n)  # an unknown name fails here, before any solve
-    from eval.bench import WARM_SCENARIOS, bench_warm, format_warm_table, machine_info
+    from eval.bench.solve import WARM_SCENARIOS, bench_warm, format_warm_table, machine_info
 
     rows = [
         row
@@ -176,7 +176,7 @@ def bench_env(
     check_output(json_out, "--json")
     if family not in family_names():
         fail(f"unknown family {family!r}; choose one of {family_names()}")
-    from eval.bench_env import env_steps_per_second
+    from eval.bench.env import env_steps_per_second
     from mol_env import POSTURE_ID, WARM_START_ID
 
     rows = []
@@ -200,7 +200,7 @@ def bench_families(
     check_output(json_out, "--json")
     if variant not in ("I", "II", "III"):
         fail(f"--variant must be I, II or III, got {variant!r}")
-    from eval.bench_env import family_solve_rates
+    from eval.bench.env import family_solve_rates
 
     rows = []
     for ranges in ("default", "wide", "held_out"):

@@ -52,7 +52,7 @@ def evaluate(
         fail(f"--plots {plots} is a file; give a folder")
     import torch
 
-    from eval.evaluate import evaluate_methods, format_evaluation
+    from eval.evaluate.run import evaluate_methods, format_evaluation
     from training.pretrained import knn_provider, learned_provider
 
     torch.set_num_threads(1)
@@ -65,7 +65,7 @@ def evaluate(
 
     rl_dir = rl_model or (PRETRAINED_DIR if model is None else model) / RL_DIR
     if rl and (rl_model is not None or (rl_dir / "policy.zip").is_file()):
-        from training.rl import PolicyGuesser
+        from training.rl.guesser import PolicyGuesser
 
         methods["rl"] = PolicyGuesser.load(rl_dir)
     families = family or learned.families
@@ -87,7 +87,7 @@ def evaluate(
     summary["model"] = str(model) if model is not None else "shipped"
     typer.echo(format_evaluation(summary))
     if plots is not None:
-        from eval.evaluate_plots import plot_evaluation
+        from eval.evaluate.plots import plot_evaluation
 
         for path in plot_evaluation(summary, plots):
             typer.echo(f"wrote {path}")

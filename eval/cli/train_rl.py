@@ -56,8 +56,8 @@ def train_rl(
         if importlib.util.find_spec("tensorboard") is None:
             fail("--tensorboard needs the tensorboard package (pip install tensorboard)")
 
-    from training.rl import RLSettings
-    from training.rl import train_rl as run
+    from training.rl.train import RLSettings
+    from training.rl.train import train_rl as run
 
     result = run(
         out,
@@ -91,8 +91,8 @@ def train_rl(
         )
     typer.echo(f"wrote {result.model_path}, {result.sidecar_path}, {result.curve_path}, {result.figure_path}")
     if compare:
-        from training.rl import PolicyGuesser
-        from training.rl_eval import compare_starts, format_comparison
+        from training.rl.compare import compare_starts, format_comparison
+        from training.rl.guesser import PolicyGuesser
 
         guesser = PolicyGuesser.load(out)
         summary = compare_starts({"random": "random", "rl": guesser}, result.families, n_tasks=compare, seed=seed)

@@ -45,7 +45,7 @@ from solvers.joint.coordinates import coordinates_from_vectors
 from solvers.joint.initial import into_bounds
 from solvers.joint.nlp import build_joint_nlp
 from solvers.nlp.base import PostureNLP
-from solvers.nlp.initial import base_box
+from solvers.nlp.initial import base_box, unit
 from solvers.robots.model import LIMB_NAMES, RobotModel
 from solvers.tasks.task import Task
 from solvers.vector.initial import random_initial_guess
@@ -80,10 +80,6 @@ def nominal_posture(robot: RobotModel, task: Task, seed: int = 0) -> StartPostur
     return StartPosture(V.get(x, "b"), frame, limbs)
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v)
-
-
 def _nearest_rotation(m: np.ndarray) -> np.ndarray:
     u, _, vt = np.linalg.svd(m)
     d = np.sign(np.linalg.det(u @ vt))
@@ -100,7 +96,7 @@ def perturbed(
 
     base = posture.base + scale * np.asarray(box_size, dtype=float) * u(3)
     frame = _nearest_rotation(posture.frame + scale * u(3, 3))
-    limbs = {n: (_unit(x1 + scale * u(3)), _unit(x2 + scale * u(3))) for n, (x1, x2) in posture.limbs.items()}
+    limbs = {n: (unit(x1 + scale * u(3)), unit(x2 + scale * u(3))) for n, (x1, x2) in posture.limbs.items()}
     return StartPosture(base, frame, limbs)
 
 
@@ -109,7 +105,7 @@ def _middle_axis(x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
     y = np.cross(x1, x2)
     if np.linalg.norm(y) < 1e-9:
         y = np.cross(x1, [0.0, 0.0, 1.0] if abs(x1[2]) < 0.9 else [1.0, 0.0, 0.0])
-    return _unit(y)
+    return unit(y)
 
 
 def start_vector(posture: StartPosture, nlp: PostureNLP, model: str) -> np.ndarray:

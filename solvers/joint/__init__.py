@@ -2,8 +2,10 @@
 contact model, IPOPT runner and `Solution` JSON as the vector model (`solvers.vector`).
 
 * `solvers.joint.coordinates`: q ∈ R^22 and its forward kinematics (base orientation parameterisation);
-* `solvers.joint.nlp`: the NLP (`build_joint_nlp`), joint limits as bounds on q (variants I/III);
+* `solvers.joint.nlp`: the parameterisation (`JointPosture`) and its NLP builder (`build_joint_nlp`), joint
+  limits as bounds on q (variants I/III);
 * `solvers.joint.initial`: random starts matched to the vector model's, a solution → q, starts put into the ranges;
 * `solvers.joint.state`: a solver vector → SI statics;
-* `solvers.joint.problem`: `JointPostureProblem` (variants I, II, III; `solvers.make_problem(..., model="joint")`).
+* `solvers.joint.formulation`: `JOINT`, the above as one `solvers.nlp.formulation.Formulation`;
+* `solvers.joint.problem`: `JointPostureProblem`, i.e. `PostureProblem(..., model="joint")`.
 """

@@ -34,13 +34,10 @@ import casadi as ca
 import numpy as np
 
 from solvers.joint.coordinates import JOINT_ORDER, N_BASE, N_LIMB, N_Q, limb_vectors, torso_rotation
-from solvers.nlp.base import PostureNLP, TorsoFrame, Variable, build_nlp
-from solvers.nlp.contact_model import FrictionModel
+from solvers.nlp.base import NLPBuilder, TorsoFrame, Variable
 from solvers.nlp.layout import BlockLayout
-from solvers.nlp.objective import ObjectiveWeights
 from solvers.nlp.statics_terms import Constraints
 from solvers.robots.model import LIMB_NAMES, Limb, RobotModel
-from solvers.tasks.task import Task
 
 
 def joint_bounds(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
@@ -91,25 +88,5 @@ class JointPosture:
         return frame.b + offset[0] * frame.e1 + offset[1] * frame.e2 + offset[2] * frame.e3
 
 
-JOINT_POSTURE = JointPosture()
-
-
-def build_joint_nlp(
-    robot: RobotModel,
-    task: Task,
-    *,
-    joint_limits: bool = False,
-    weights: ObjectiveWeights = ObjectiveWeights(),
-    friction: FrictionModel = "inscribed",
-    torque_limits: bool = False,
-) -> PostureNLP:
-    """Build the joint-space NLP for the structure of `task` (its numbers become parameters)."""
-    return build_nlp(
-        robot,
-        task,
-        JOINT_POSTURE,
-        joint_limits=joint_limits,
-        weights=weights,
-        friction=friction,
-        torque_limits=torque_limits,
-    )
+# The joint-space NLP: `build_joint_nlp(robot, task, *, joint_limits, weights, friction, torque_limits)`.
+build_joint_nlp = NLPBuilder(JointPosture())

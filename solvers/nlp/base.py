@@ -183,6 +183,34 @@ def build_nlp(
     )
 
 
+@dataclass(frozen=True)
+class NLPBuilder:
+    """The NLP builder of one parameterisation: `builder(robot, task, *, joint_limits, weights, friction,
+    torque_limits)` → `PostureNLP` for the structure of `task` (its numbers become parameters)."""
+
+    posture: Parameterisation
+
+    def __call__(
+        self,
+        robot: RobotModel,
+        task: Task,
+        *,
+        joint_limits: bool = False,
+        weights: ObjectiveWeights = ObjectiveWeights(),
+        friction: FrictionModel = "inscribed",
+        torque_limits: bool = False,
+    ) -> PostureNLP:
+        return build_nlp(
+            robot,
+            task,
+            self.posture,
+            joint_limits=joint_limits,
+            weights=weights,
+            friction=friction,
+            torque_limits=torque_limits,
+        )
+
+
 def parameter_vector(nlp: PostureNLP, task: Task) -> np.ndarray:
     """Numeric parameter vector of `task` for a problem built for its structure (any formulation)."""
     pv = np.zeros(nlp.parameters.size)

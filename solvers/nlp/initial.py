@@ -11,10 +11,14 @@ from solvers.solution import LimbSolution
 from solvers.tasks.task import Task
 
 
+def unit(v: np.ndarray) -> np.ndarray:
+    """`v` / |v| (for a nonzero `v`)."""
+    return v / np.linalg.norm(v)
+
+
 def random_unit(rng: np.random.Generator) -> np.ndarray:
     """A unit 3-vector uniform on the sphere."""
-    v = rng.normal(size=3)
-    return v / np.linalg.norm(v)
+    return unit(rng.normal(size=3))
 
 
 def base_box(robot: RobotModel, task: Task) -> tuple[np.ndarray, np.ndarray]:

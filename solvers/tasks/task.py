@@ -150,20 +150,6 @@ class Task:
     def contacts(self) -> list[str]:
         return [n for n in LIMB_NAMES if self.limbs[n].mode == "contact"]
 
-    def with_limb(self, name: str, limb_task: LimbTask) -> Task:
-        return Task(self.name, {**self.limbs, name: limb_task}, self.description, self.extra)
-
-    def scaled_friction(self, factor: float) -> Task:
-        limbs = {
-            n: (
-                LimbTask(lt.mode, lt.target, lt.surface_frame, lt.friction * factor, lt.contact_type)
-                if lt.mode == "contact"
-                else lt
-            )
-            for n, lt in self.limbs.items()
-        }
-        return Task(self.name, limbs, self.description, self.extra)
-
     def to_dict(self) -> dict[str, Any]:
         return {
             "schema": TASK_SCHEMA,

@@ -1,9 +1,11 @@
 """The vector-based (molecule-inspired) formulation of the posture NLP (paper Sec. III).
 
-* `solvers.vector.nlp`: the NLP, built in CasADi SX (`build_posture_nlp`, `PostureNLP`, `parameter_vector`);
+* `solvers.vector.nlp`: the parameterisation (`VectorPosture`) and its NLP builder (`build_posture_nlp`);
 * `solvers.vector.initial`: random starts and starts from a previous `Solution`;
-* `solvers.vector.state`: a solver vector → the SI posture, forces and torques (`solvers.assembly.StaticState`).
+* `solvers.vector.state`: a solver vector → the SI posture, forces and torques (`solvers.assembly.StaticState`);
+* `solvers.vector.formulation`: `VECTOR`, the above as one `solvers.nlp.formulation.Formulation`.
 
-Shared with other formulations: the contact model (`solvers.nlp.contact_model`), the objective weights
-(`solvers.nlp.objective`), the IPOPT runner (`solvers.ipopt`) and the `Solution` assembly (`solvers.assembly`).
+Shared with the joint-space formulation: the NLP base (`solvers.nlp`: `PostureNLP`, contact model, objective,
+statics terms), the IPOPT runner (`solvers.ipopt`), the starts (`solvers.starts`) and the `Solution` assembly
+(`solvers.assembly`).
 """

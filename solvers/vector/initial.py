@@ -45,8 +45,9 @@ def random_initial_guess(nlp: PostureNLP, robot: RobotModel, task: Task, rng: np
     return x
 
 
-def vector_from_solution(nlp: PostureNLP, robot: RobotModel, sol: Solution) -> np.ndarray:
-    """Normalised decision vector of `nlp` holding the posture, forces and torques of `sol`.
+def vector_from_solution(nlp: PostureNLP, robot: RobotModel, sol: Solution, staged: bool = False) -> np.ndarray:
+    """Normalised decision vector of `nlp` holding the posture, forces and torques of `sol` (`staged`, the
+    previous stage's result within one variant III solve, reads the same).
 
     Blocks `sol` lacks are derived: torques from statics are taken from the solution's joint torques,
     the middle-joint axis from `solvers.robots.kinematics.middle_axis` when `sol` has none (variant II).

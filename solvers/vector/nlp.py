@@ -26,15 +26,12 @@ from collections.abc import Callable
 import casadi as ca
 import numpy as np
 
-from solvers.nlp.base import PostureNLP, TorsoFrame, Variable, build_nlp, parameter_vector
-from solvers.nlp.contact_model import FrictionModel
+from solvers.nlp.base import NLPBuilder, TorsoFrame, Variable
 from solvers.nlp.layout import BlockLayout
-from solvers.nlp.objective import ObjectiveWeights
 from solvers.nlp.statics_terms import Constraints
 from solvers.robots.model import LIMB_NAMES, Limb, RobotModel
-from solvers.tasks.task import Task
 
-__all__ = ["UNIT_BLOCKS", "PostureNLP", "VectorPosture", "build_posture_nlp", "parameter_vector"]
+__all__ = ["UNIT_BLOCKS", "VectorPosture", "build_posture_nlp"]
 
 UNIT_BLOCKS = ("e1", "e2", "e3", "x1", "x2", "y1", "z1")  # unit-vector blocks, no variable bounds
 
@@ -105,25 +102,5 @@ class VectorPosture:
         return frame.b + (float(offset[0]) * frame.e1 + float(offset[1]) * frame.e2 + float(offset[2]) * frame.e3)
 
 
-VECTOR_POSTURE = VectorPosture()
-
-
-def build_posture_nlp(
-    robot: RobotModel,
-    task: Task,
-    *,
-    joint_limits: bool,
-    weights: ObjectiveWeights = ObjectiveWeights(),
-    friction: FrictionModel = "inscribed",
-    torque_limits: bool = False,
-) -> PostureNLP:
-    """Build the paper's vector-based NLP for the structure of `task` (its numbers become parameters)."""
-    return build_nlp(
-        robot,
-        task,
-        VECTOR_POSTURE,
-        joint_limits=joint_limits,
-        weights=weights,
-        friction=friction,
-        torque_limits=torque_limits,
-    )
+# The paper's vector-based NLP: `build_posture_nlp(robot, task, *, joint_limits, weights, friction, torque_limits)`.
+build_posture_nlp = NLPBuilder(VectorPosture())

@@ -47,7 +47,7 @@ def test_bench_solve_keeps_its_columns(tmp_path):
 
 def test_warm_summary_without_any_reference_solve() -> None:
     """No random start succeeded: the rows say n = 0 and NaN instead of raising (np.percentile of nothing)."""
-    from eval.bench import WarmBench, format_warm_table
+    from eval.bench.solve import WarmBench, format_warm_table
 
     runs = {(s, i): [] for s in ("same", "+2 cm") for i in ("multipliers", "primal")}
     rows = WarmBench("standing", "II", 3, 0, runs).summary()

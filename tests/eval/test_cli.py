@@ -332,12 +332,12 @@ def test_verify_duration_is_bounded(inputs, duration):
 
 
 def test_bench_checks_every_task_name_before_the_first_trial(monkeypatch):
-    import eval.bench
+    import eval.bench.solve
 
     def no_trials(*args, **kwargs):
         raise AssertionError("a trial ran before the task names were checked")
 
-    monkeypatch.setattr(eval.bench, "bench_task", no_trials)
+    monkeypatch.setattr(eval.bench.solve, "bench_task", no_trials)
     res = run_cli("bench", "solve", "--task", "standing", "--task", "moonwalk", "--trials", "1")
     assert "unknown canonical task 'moonwalk'" in assert_one_line_error(res)
 

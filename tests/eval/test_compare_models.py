@@ -1,8 +1,8 @@
-"""eval.compare_models at N = 2: the row it reports for one task and variant."""
+"""eval.bench.compare_models at N = 2: the row it reports for one task and variant."""
 
 from __future__ import annotations
 
-from eval.compare_models import run, table
+from eval.bench.compare_models import run, table
 
 
 def test_one_task_two_starts() -> None:

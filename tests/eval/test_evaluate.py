@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from eval.evaluate import EVALUATE_SCHEMA, METRIC_KEYS, evaluation_tasks
+from eval.evaluate.run import EVALUATE_SCHEMA, METRIC_KEYS, evaluation_tasks
 from solvers.errors import MolEnvError
 from tests.eval.cli_run import assert_one_line_error, run_cli
 from training.dataset import generate_dataset

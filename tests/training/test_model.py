@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 import torch
 
+from mol_env.projection import project_vector
 from solvers.ipopt import nlp_layout
 from training.checkpoint import load_checkpoint, save_checkpoint
 from training.errors import CheckpointError, CheckpointMismatchError
 from training.model import NetConfig, wta_loss
-from training.projection import project_vector
 from training.train import TrainConfig, train_network
 
 TINY = NetConfig(hidden=(32,), candidates=2)

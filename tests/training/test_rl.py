@@ -14,11 +14,12 @@ from mol_env.encoding import encode_task
 from mol_env.guess import guess_layout
 from solvers import PostureProblem, coman
 from solvers.tasks.sampling import TaskSampler, family_names
-from training.rl import PolicyGuesser, RLSettings, train_rl
-from training.rl_bc import NominalTeacher, behaviour_clone, teacher_pairs
-from training.rl_env import POSTURE_ACTION_SIZE, FamilyMixtureEnv
-from training.rl_errors import PolicyMismatchError, RLConfigError
-from training.rl_io import SIDECAR_FILE, load_policy, read_sidecar
+from training.errors import PolicyMismatchError, RLConfigError
+from training.rl.bc import NominalTeacher, behaviour_clone, teacher_pairs
+from training.rl.env import POSTURE_ACTION_SIZE, FamilyMixtureEnv
+from training.rl.guesser import PolicyGuesser
+from training.rl.io import SIDECAR_FILE, load_policy, read_sidecar
+from training.rl.train import RLSettings, train_rl
 
 FAMILY = "single_support"  # the cheapest family (≈ 10 ms a solve)
 TINY = RLSettings(n_steps=64, batch_size=32, n_epochs=2, eval_tasks=1, bc_tasks=8, bc_epochs=5, reference_starts=2)
@@ -138,7 +139,7 @@ def test_version_check_can_be_relaxed(trained, tmp_path):
 def test_behaviour_cloning_reduces_the_loss(algo, pairs):
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from training.rl_io import _SpacesEnv, algorithm_class, algorithm_kwargs
+    from training.rl.io import _SpacesEnv, algorithm_class, algorithm_kwargs
 
     obs, act = pairs
     assert obs.shape == (32, 59) and act.shape == (32, POSTURE_ACTION_SIZE)
@@ -251,7 +252,7 @@ def test_the_network_teacher_gives_the_networks_posture_as_an_action():
     from solvers import PostureProblem, coman
     from solvers.tasks.sampling import TaskSampler
     from training.pretrained import learned_provider
-    from training.rl_bc import NetworkTeacher
+    from training.rl.bc import NetworkTeacher
 
     task = TaskSampler("standing").sample(np.random.default_rng(3))
     teacher = NetworkTeacher()

@@ -2,20 +2,20 @@
 
     result = train_rl("model_rl/", families=["standing"], total_timesteps=4096, n_envs=2, bc_init="nominal")
     result.curve[-1], result.steps_per_s          # also model_rl/curve.json and model_rl/curve.png
-    guesser = PolicyGuesser.load("model_rl/")     # checks the sidecar (training.rl_io)
+    guesser = PolicyGuesser.load("model_rl/")     # checks the sidecar (training.rl.io)
     sol = problem.solve(task=task, init=guesser, seed=0)   # solvers.starts: random fallback on failure
 
-One policy on a mixture of families (`training.rl_env.FamilyMixtureEnv`): all six share WarmStart-v0's
+One policy on a mixture of families (`training.rl.env.FamilyMixtureEnv`): all six share WarmStart-v0's
 spaces with the posture-only action (59 → 33), and the one-hot limb modes of the observation tell them apart.
 The env solves variant II by default (cheaper); the policy's action is the first stage's posture, so for a
 variant III problem it starts stage II (`PolicyGuesser`).
 
 Behaviour cloning (`bc_init`): before RL, the policy's mean action is regressed on a teacher's actions
-(`training.rl_bc`): "nominal" (the family's nominal optimum) or any callable `teacher(task) -> action`, e.g.
+(`training.rl.bc`): "nominal" (the family's nominal optimum) or any callable `teacher(task) -> action`, e.g.
 the supervised network through `mol_env.guess.guess_to_action`.
 
-Output folder: policy.zip + policy.json (the model and its checked sidecar, `training.rl_io`), curve.json
-(schema "mol_env.rl_curve/1", `training.rl_curve`) and curve.png.
+Output folder: policy.zip + policy.json (the model and its checked sidecar, `training.rl.io`), curve.json
+(schema "mol_env.rl_curve/1", `training.rl.curve`) and curve.png.
 """
 
 from __future__ import annotations
@@ -27,22 +27,14 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from mol_env.encoding import bounded_encoding, reference_point
-from mol_env.guess import action_to_guess, guess_layout
-from mol_env.reference import OBS_BOUND
 from solvers.atomic import check_output_path
-from solvers.problem import PostureProblem
 from solvers.robots.model import RobotModel, coman
-from solvers.starts import InitialGuess
 from solvers.tasks.sampling import RANGE_SETTINGS
-from solvers.tasks.task import Task
-from training.rl_bc import BCStats, NetworkTeacher, NominalTeacher, Teacher, behaviour_clone, teacher_pairs
-from training.rl_curve import CurveCallback, FixedTaskEvaluator, plot_curve
-from training.rl_env import checked_families, make_vec_env
-from training.rl_errors import PolicyMismatchError, RLConfigError
-from training.rl_io import ALGOS, POLICY_FILE, algorithm_class, algorithm_kwargs, load_policy, save_policy
+from training.errors import RLConfigError
+from training.rl.bc import BCStats, NetworkTeacher, NominalTeacher, Teacher, behaviour_clone, teacher_pairs
+from training.rl.curve import CurveCallback, FixedTaskEvaluator, plot_curve
+from training.rl.env import checked_families, make_vec_env
+from training.rl.io import ALGOS, POLICY_FILE, algorithm_class, algorithm_kwargs, save_policy
 
 CURVE_FILE, FIGURE_FILE = "curve.json", "curve.png"
 
@@ -251,56 +243,3 @@ def train_rl(
         stopped_early=callback.stopped_early,
         model=model,
     )
-
-
-class PolicyGuesser:
-    """A trained policy as a `solvers.starts.GuessProvider`: `problem.solve(task=task, init=guesser)`.
-
-    `guesses(problem, task)` encodes `task` as WarmStart-v0 observes it, runs the policy deterministically and
-    decodes the action (`mol_env.guess.action_to_guess`) for the problem's first stage: stage II for variants II
-    and III (so a variant III solve then goes on to stage I), the joint-limited stage for variant I. It returns
-    one primal `InitialGuess(x, source="rl")`; the solver's random fallback covers a failed start.
-
-    Args:
-        model: an SB3 model with `predict` (from `train_rl` or `load_policy`).
-        sidecar: its sidecar (for the robot's name; None skips the robot check).
-    """
-
-    def __init__(self, model: Any, sidecar: dict[str, Any] | None = None, stage: int = 0) -> None:
-        self.model, self.sidecar, self.stage = model, sidecar or {}, stage
-
-    @classmethod
-    def load(
-        cls, model_dir: str | Path, robot: RobotModel | None = None, check_versions: bool = True, stage: int = 0
-    ) -> PolicyGuesser:
-        """The policy saved in `model_dir`, checked against `robot` (default `coman()`) and this code
-        (`training.rl_io.read_sidecar`; `PolicyMismatchError` on a mismatch); nothing is unpickled. `stage`: the
-        stage its actions are decoded for (0 the first; -1 the last, which skips stage II of variant III)."""
-        model, side = load_policy(model_dir, (robot or coman()).name, check_versions)
-        return cls(model, side, stage)
-
-    def action(self, task: Task, robot: RobotModel | None = None) -> np.ndarray:
-        """The policy's deterministic action (33 numbers in [-1, 1]) for `task`."""
-        robot = robot or coman()
-        obs = bounded_encoding(task, OBS_BOUND, robot.height)
-        action, _ = self.model.predict(obs, deterministic=True)
-        return np.clip(np.asarray(action, dtype=np.float64).reshape(-1), -1.0, 1.0)
-
-    def guesses(self, problem: PostureProblem, task: Task) -> list[InitialGuess]:
-        """[the policy's start for `task`] on `problem`'s first stage (class docstring)."""
-        robot = problem.robot
-        if self.sidecar.get("robot", robot.name) != robot.name:
-            raise PolicyMismatchError(
-                f"the policy was trained for robot {self.sidecar['robot']!r}, the problem is for {robot.name!r}"
-            )
-        if getattr(problem, "model", "vector") != "vector":
-            raise PolicyMismatchError("the RL policy proposes vector-model starts; the problem uses another model")
-        return [action_guess(problem, task, self.action(task, robot), "rl", self.stage)]
-
-
-def action_guess(problem: PostureProblem, task: Task, action: np.ndarray, source: str, stage: int = 0) -> InitialGuess:
-    """The `InitialGuess` of a posture-only WarmStart-v0 `action` for `task` on `problem`'s stage `stage` (0:
-    the first; -1: the last, for variant III the joint-limited stage, which then skips stage II)."""
-    nlp = problem.stages[stage].nlp
-    x = action_to_guess(np.asarray(action, dtype=float), nlp, problem.robot, reference_point(task), guess_layout(nlp))
-    return InitialGuess(x, source=source)

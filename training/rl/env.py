@@ -23,7 +23,7 @@ from mol_env.reference import OBS_BOUND
 from mol_env.warm_start import WarmStartEnv
 from solvers.robots.model import LIMB_NAMES
 from solvers.tasks.sampling import family_names
-from training.rl_errors import RLConfigError
+from training.errors import RLConfigError
 
 POSTURE_ACTION_SIZE = 9 + 6 * len(LIMB_NAMES)  # base 3 + torso axes 2·3 + two segments of 3 per limb = 33
 

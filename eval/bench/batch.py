@@ -1,6 +1,6 @@
 """Speed-up of `solvers.batch.solve_many` with more workers: random-start solves of the six canonical tasks.
 
-    python -m eval.bench_batch --trials 200 --variant II --workers 1 2 --backend process ray --repeats 2
+    python -m eval.bench.batch --trials 200 --variant II --workers 1 2 --backend process ray --repeats 2
 
 Each configuration solves the same jobs (`trials` random starts per task, seeds 0 … trials − 1); the
 configurations alternate `repeats` times, so that a load change on a shared machine hits all of them. The wall

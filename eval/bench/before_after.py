@@ -1,7 +1,7 @@
 """Before/after benchmark in ONE process: another checkout's `solvers` (before) against this one's (after).
 
     git worktree add /tmp/before 193f385 --detach
-    python -m eval.before_after --before /tmp/before --trials 200 --json out/before_after.json
+    python -m eval.bench.before_after --before /tmp/before --trials 200 --json out/before_after.json
 
 Trial k solves random start k (seed k) with both packages, alternating which goes first, so that the load of a
 shared machine hits both alike. Times: `solve_time_s` (wall time around the solver calls, the `bench solve`
@@ -139,7 +139,7 @@ def compare(before: Any, after: Any, task: str, variant: str, trials: int) -> di
 
 
 def compare_warm(before: Any, after: Any, task: str, variant: str, trials: int, distance: float) -> dict[str, Any]:
-    from eval.bench import moved_task
+    from eval.bench.solve import moved_task
 
     d = after.canonical_task(task).to_dict()
     b, a = Side(before, d, variant, False), Side(after, d, variant, True)

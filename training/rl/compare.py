@@ -25,7 +25,7 @@ from solvers.solution import Solution
 from solvers.starts import GuessProvider
 from solvers.tasks.sampling import TaskSampler
 from solvers.tasks.task import Task
-from training.rl import action_guess
+from training.rl.guesser import action_guess
 
 COMPARE_SEED = 3_000_017
 COMPARE_SCHEMA = "mol_env.rl_compare/1"

@@ -29,8 +29,8 @@ import numpy as np
 from mol_env.encoding import ENCODING_VERSION, OBS_SIZE
 from solvers.atomic import atomic_path, write_text_atomic
 from solvers.jsonio import read_json
-from training.rl_env import POSTURE_ACTION_SIZE, action_space, observation_space
-from training.rl_errors import PolicyMismatchError, RLConfigError
+from training.errors import PolicyMismatchError, RLConfigError
+from training.rl.env import POSTURE_ACTION_SIZE, action_space, observation_space
 
 SIDECAR_SCHEMA = "mol_env.rl_policy/1"
 POLICY_FILE = "policy.zip"

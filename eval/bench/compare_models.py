@@ -1,7 +1,7 @@
 """The joint-space model against the vector model, in one process, on the six canonical tasks (not the study).
 
-    python -m eval.compare_models --trials 30 --variants II III --json out/compare_models.json
-    python -m eval.compare_models --trials 30 --no-torques     # Q_tau = 0, Q_F = 1
+    python -m eval.bench.compare_models --trials 30 --variants II III --json out/compare_models.json
+    python -m eval.bench.compare_models --trials 30 --no-torques     # Q_tau = 0, Q_F = 1
 
 Trial k solves random start k (seed k) of each model's own start distribution, alternating which model goes
 first, so that the load of a shared machine hits both alike. Same robot, tasks, weights, IPOPT options and

@@ -26,8 +26,9 @@ from solvers.problem import PostureProblem
 from solvers.robots.model import RobotModel, coman
 from solvers.tasks.sampling import TaskSampler
 from solvers.tasks.task import Task
-from training.rl_env import POSTURE_ACTION_SIZE
-from training.rl_errors import RLConfigError
+from training.errors import RLConfigError
+from training.pretrained import learned_provider
+from training.rl.env import POSTURE_ACTION_SIZE
 
 Teacher = Callable[[Task], np.ndarray]
 BC_SEED = 2_000_003  # tasks of the behaviour-cloning set: rng([BC_SEED, seed, family index])
@@ -86,8 +87,6 @@ class NetworkTeacher:
     """
 
     def __init__(self, learned: Any = None, robot: RobotModel | None = None) -> None:
-        from training.pretrained import learned_provider
-
         self.robot = robot or coman()
         self.learned = learned if learned is not None else learned_provider(self.robot)
         self._problems: dict[Any, PostureProblem] = {}  # task structure -> variant-II problem (its layout)

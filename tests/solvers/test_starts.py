@@ -157,3 +157,55 @@ def test_malformed_guess_jobs_are_refused(standing, changes, match):
     job = SolveJob.make("j", problem.task.to_dict(), "III", **(fields | changes))
     with pytest.raises(InvalidJobError, match=match):
         check_jobs([job])
+
+
+class _Counts:
+    """Counts `PostureProblem.solve` calls and `Solution` assemblies while it is installed."""
+
+    def __init__(self, monkeypatch: pytest.MonkeyPatch) -> None:
+        import solvers.problem as problem_module
+
+        self.solves = self.assemblies = 0
+        real_solve, real_assemble = PostureProblem.solve, problem_module.assemble_solution
+
+        def solve(problem, *args, **kwargs):
+            self.solves += 1
+            return real_solve(problem, *args, **kwargs)
+
+        def assemble(*args, **kwargs):
+            self.assemblies += 1
+            return real_assemble(*args, **kwargs)
+
+        monkeypatch.setattr(PostureProblem, "solve", solve)
+        monkeypatch.setattr(problem_module, "assemble_solution", assemble)
+
+
+def test_a_learned_solve_enters_solve_once_and_builds_its_result_once(robot, monkeypatch):
+    problem = PostureProblem(robot, canonical_task("standing"), variant="III")
+    counts = _Counts(monkeypatch)
+    sol = problem.solve(init="learned", seed=0)
+    assert sol.success and sol.start == "warm" and sol.guess["source"] == "learned"
+    assert (counts.solves, counts.assemblies) == (1, 1)  # the start is the joint-limited stage: one run, one result
+
+
+def test_a_fallback_runs_in_the_same_solve_call(robot, monkeypatch):
+    """A failed learned start, then the random fallback: still one `solve` call. The failed attempt is never
+    assembled; the fallback's run is, once for its result and once per stage it went on from (the stage-II
+    posture that starts stage I)."""
+    problem = PostureProblem(robot, canonical_task("standing"), variant="III", ipopt_options={"max_iter": 3})
+    counts = _Counts(monkeypatch)
+    sol = problem.solve(init="learned", seed=0)
+    assert sol.start == "random_fallback" and sol.guess["fallback"] is True
+    assert sol.iterations == sol.guess["total"]["iterations"] > sol.guess["attempt"]["iterations"]
+    assert (counts.solves, counts.assemblies) == (1, len(sol.stages))
+
+
+def test_a_solve_leaves_the_problem_as_it_was(robot, standing):
+    """The problem keeps its task, options and NLPs; only the stages' caches (warm instance, merit function)
+    may be built on first use."""
+    problem, sol = standing
+    before = (problem.task, dict(problem.ipopt_options), [s.nlp for s in problem.stages], problem.n_builds)
+    problem.solve(task=neighbour(problem.task, 0.02), init=sol)
+    problem.solve(init="learned", seed=1)
+    after = (problem.task, dict(problem.ipopt_options), [s.nlp for s in problem.stages], problem.n_builds)
+    assert all(a is b or a == b for a, b in zip(before, after, strict=True))

@@ -1,4 +1,7 @@
-"""Make a predicted solver vector a valid posture: unit vectors re-projected, the torso frame orthonormalised.
+"""Make a solver vector a valid posture: unit vectors re-projected, the torso frame orthonormalised.
+
+The one projection of the project: Posture-v0's step, the decoding of a WarmStart-v0 action
+(`mol_env.guess.action_to_guess`) and the learned warm-starter's predictions (`training.guessers`) all use it.
 
     x = project_vector(raw, nlp.variables)      # raw: (n,) or (batch, n) normalised solver vectors
 
@@ -10,22 +13,24 @@ On the blocks of a stage's variable layout (`solvers.nlp.layout.BlockLayout`):
   `<limb>.z1` = x1 × y1 (the NLP's convention);
 * every other block (base position, forces, torques) is kept as predicted.
 
-A degenerate vector (norm < 1e-6) falls back to the default direction of `mol_env.guess` (upright torso,
-hanging segments, an axis orthogonal to x1).
+A degenerate vector (norm < 1e-6) falls back to its default direction (upright torso, hanging segments, an axis
+orthogonal to x1).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from mol_env.guess import DEFAULT_E1, DEFAULT_E2, HANGING
 from solvers.nlp.layout import BlockLayout
 from solvers.robots.model import LIMB_NAMES
 
+DEFAULT_E1 = np.array([1.0, 0.0, 0.0])  # the torso's default frame: upright, facing +x
+DEFAULT_E2 = np.array([0.0, 1.0, 0.0])
+HANGING = np.array([0.0, 0.0, -1.0])  # a segment's default direction
 DEGENERATE = 1e-6
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise a × b of (batch, 3) arrays (np.cross costs ~70 µs a call here)."""
     x = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
     y = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
@@ -33,7 +38,7 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([x, y, z], axis=1)
 
 
-def _unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+def unit_rows(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     """Row-wise normalisation of (batch, 3) vectors; rows shorter than DEGENERATE become `fallback`."""
     norm = np.sqrt(np.einsum("ij,ij->i", v, v))[:, None]
     out = v / np.maximum(norm, DEGENERATE)
@@ -42,7 +47,7 @@ def _unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     return out
 
 
-def _orthogonal_unit(v: np.ndarray, to: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+def orthogonal_unit_rows(v: np.ndarray, to: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     """The part of each row of `v` orthogonal to the unit rows of `to`, normalised; where it is degenerate,
     `fallback` (or an axis) made orthogonal to `to` instead."""
     w = v - to * np.sum(v * to, axis=1, keepdims=True)
@@ -50,7 +55,7 @@ def _orthogonal_unit(v: np.ndarray, to: np.ndarray, fallback: np.ndarray) -> np.
     if np.any(bad):
         alt = np.where(np.abs(to[bad] @ fallback)[:, None] < 0.9, fallback, np.array([0.0, 0.0, 1.0]))
         w[bad] = alt - to[bad] * np.sum(alt * to[bad], axis=1, keepdims=True)
-    return _unit(w, fallback)
+    return unit_rows(w, fallback)
 
 
 def project_vector(x: np.ndarray, variables: BlockLayout) -> np.ndarray:
@@ -68,20 +73,20 @@ def project_vector(x: np.ndarray, variables: BlockLayout) -> np.ndarray:
         xb[:, variables[name]] = v
 
     if "e1" in variables:
-        e1 = _unit(get("e1"), DEFAULT_E1)
-        e2 = _orthogonal_unit(get("e2"), e1, DEFAULT_E2)
+        e1 = unit_rows(get("e1"), DEFAULT_E1)
+        e2 = orthogonal_unit_rows(get("e2"), e1, DEFAULT_E2)
         put("e1", e1)
         put("e2", e2)
         if "e3" in variables:
-            put("e3", _cross(e1, e2))
+            put("e3", cross_rows(e1, e2))
     for n in LIMB_NAMES:
         for seg in ("x1", "x2"):
             if f"{n}.{seg}" in variables:
-                put(f"{n}.{seg}", _unit(get(f"{n}.{seg}"), HANGING))
+                put(f"{n}.{seg}", unit_rows(get(f"{n}.{seg}"), HANGING))
         if f"{n}.y1" in variables:
             x1 = get(f"{n}.x1")
-            y1 = _orthogonal_unit(get(f"{n}.y1"), x1, DEFAULT_E2)
+            y1 = orthogonal_unit_rows(get(f"{n}.y1"), x1, DEFAULT_E2)
             put(f"{n}.y1", y1)
             if f"{n}.z1" in variables:
-                put(f"{n}.z1", _cross(x1, y1))
+                put(f"{n}.z1", cross_rows(x1, y1))
     return xb[0] if flat else xb

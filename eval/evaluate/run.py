@@ -208,7 +208,7 @@ def evaluate_methods(
         mine = [rec for rec in results if rec["ranges"] == r]
         by_range[r] = {"tasks": n_tasks, "methods": _summarise(mine, list(methods), best, fams)}
         if verify:
-            from eval.evaluate_verify import hold_rates
+            from eval.evaluate.verify import hold_rates
 
             rates = hold_rates(mine, list(methods), verify, workers=workers, progress=progress)
             for m, rate in rates.items():
