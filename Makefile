@@ -6,21 +6,36 @@ PIP    := $(PY) -m pip
 STAMP  := $(VENV)/.installed
 DEVSTAMP := $(VENV)/.installed-dev
 
+# bash for `pipefail`: a pipeline fails when pip fails, not only when its filter does (below).
+SHELL := /bin/bash
+.SHELLFLAGS := -o pipefail -c
+
+# A quiet install: the first screen of `make demo` is the project's output. Two kinds of lines are dropped, nothing
+# else; pip's errors, its other warnings and its exit status pass through.
+# - "WARNING: Location 'file:///…' is ignored: it is neither a file nor a directory.": a pip configuration
+#   (`pip config debug`) that lists local file:// indexes warns once per package they do not hold. It is about the
+#   machine, not this project, and a missing local folder is not an error (pip goes on to PyPI).
+# - setuptools' "Editable installation." note (a UserWarning that pip relays from the build backend): a reminder
+#   that a folder named like a package can shadow it, which is the point of an editable install of this tree.
+LOCAL_INDEX_NOTE := ^WARNING: Location 'file://[^']*' is ignored: it is neither a file nor a directory\.$$
+QUIET_PIP = { grep -v -E "$(LOCAL_INDEX_NOTE)" >&2 || [ $$? -eq 1 ]; }
+EDITABLE_NOTE_OFF = PYTHONWARNINGS="$${PYTHONWARNINGS:+$$PYTHONWARNINGS,}ignore:Editable installation:UserWarning"
+
 .PHONY: install dev demo test lint bench train train-rl evaluate clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
-	$(PIP) install --quiet --upgrade pip
+	$(PIP) install --quiet --upgrade pip 2>&1 | $(QUIET_PIP)
 
 # torch's CPU build 2.13.0 is installed first, by exact version, so that the range in pyproject.toml is already
 # satisfied and pip never pulls a multi-GB CUDA build.
 $(STAMP): pyproject.toml | $(PY)
-	$(PIP) install --quiet torch==2.13.0
-	$(PIP) install --quiet -e .
+	$(PIP) install --quiet torch==2.13.0 2>&1 | $(QUIET_PIP)
+	$(EDITABLE_NOTE_OFF) $(PIP) install --quiet -e . 2>&1 | $(QUIET_PIP)
 	touch $@
 
 $(DEVSTAMP): pyproject.toml $(STAMP)
-	$(PIP) install --quiet -e '.[dev]'
+	$(EDITABLE_NOTE_OFF) $(PIP) install --quiet -e '.[dev]' 2>&1 | $(QUIET_PIP)
 	touch $@
 
 install: $(STAMP)
