@@ -17,25 +17,28 @@ SHELL := /bin/bash
 #   machine, not this project, and a missing local folder is not an error (pip goes on to PyPI).
 # - setuptools' "Editable installation." note (a UserWarning that pip relays from the build backend): a reminder
 #   that a folder named like a package can shadow it, which is the point of an editable install of this tree.
+#   A PYTHONWARNINGS filter on that message alone, added to the user's own.
 LOCAL_INDEX_NOTE := ^WARNING: Location 'file://[^']*' is ignored: it is neither a file nor a directory\.$$
 QUIET_PIP = { grep -v -E "$(LOCAL_INDEX_NOTE)" >&2 || [ $$? -eq 1 ]; }
 EDITABLE_NOTE_OFF = PYTHONWARNINGS="$${PYTHONWARNINGS:+$$PYTHONWARNINGS,}ignore:Editable installation:UserWarning"
+# $(call pip_install,ARGS): shows `pip install --quiet ARGS`, then runs it through the filters above
+pip_install = @echo "$(PIP) install --quiet $(1)"; $(EDITABLE_NOTE_OFF) $(PIP) install --quiet $(1) 2>&1 | $(QUIET_PIP)
 
 .PHONY: install dev demo test lint bench train train-rl evaluate clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
-	$(PIP) install --quiet --upgrade pip 2>&1 | $(QUIET_PIP)
+	$(call pip_install,--upgrade pip)
 
 # torch's CPU build 2.13.0 is installed first, by exact version, so that the range in pyproject.toml is already
 # satisfied and pip never pulls a multi-GB CUDA build.
 $(STAMP): pyproject.toml | $(PY)
-	$(PIP) install --quiet torch==2.13.0 2>&1 | $(QUIET_PIP)
-	$(EDITABLE_NOTE_OFF) $(PIP) install --quiet -e . 2>&1 | $(QUIET_PIP)
+	$(call pip_install,torch==2.13.0)
+	$(call pip_install,-e .)
 	touch $@
 
 $(DEVSTAMP): pyproject.toml $(STAMP)
-	$(EDITABLE_NOTE_OFF) $(PIP) install --quiet -e '.[dev]' 2>&1 | $(QUIET_PIP)
+	$(call pip_install,-e '.[dev]')
 	touch $@
 
 install: $(STAMP)
