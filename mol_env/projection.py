@@ -19,6 +19,8 @@ orthogonal to x1).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from solvers.nlp.layout import BlockLayout
@@ -58,35 +60,64 @@ def orthogonal_unit_rows(v: np.ndarray, to: np.ndarray, fallback: np.ndarray) ->
     return unit_rows(w, fallback)
 
 
+@dataclass(frozen=True)
+class _Blocks:
+    """The column indices of a layout's projected blocks, stacked (one row of 3 per vector)."""
+
+    e: tuple[np.ndarray, np.ndarray, np.ndarray | None] | None  # e1, e2, e3 (None without e3)
+    segments: np.ndarray  # (n_segments, 3): every <limb>.x1, <limb>.x2
+    axes: tuple[np.ndarray, np.ndarray, np.ndarray | None] | None  # y1 rows, their x1 rows, z1 rows (or None)
+
+
+def _blocks(variables: BlockLayout) -> _Blocks:
+    """`variables`' `_Blocks`, computed once per layout (a layout does not change after its NLP is built)."""
+    cached = variables.__dict__.get("_projection_blocks")
+    if cached is not None and cached[0] == variables.size:
+        return cached[1]
+
+    def cols(name: str) -> np.ndarray:
+        return np.arange(variables[name].start, variables[name].stop)
+
+    e = None
+    if "e1" in variables:
+        e = (cols("e1"), cols("e2"), cols("e3") if "e3" in variables else None)
+    segs = [cols(f"{n}.{seg}") for n in LIMB_NAMES for seg in ("x1", "x2") if f"{n}.{seg}" in variables]
+    with_y = [n for n in LIMB_NAMES if f"{n}.y1" in variables]
+    axes = None
+    if with_y:
+        z = [cols(f"{n}.z1") for n in with_y if f"{n}.z1" in variables]
+        z_rows = np.stack(z) if len(z) == len(with_y) else None
+        axes = (np.stack([cols(f"{n}.y1") for n in with_y]), np.stack([cols(f"{n}.x1") for n in with_y]), z_rows)
+    out = _Blocks(e, np.stack(segs) if segs else np.zeros((0, 3), dtype=int), axes)
+    variables.__dict__["_projection_blocks"] = (variables.size, out)
+    return out
+
+
 def project_vector(x: np.ndarray, variables: BlockLayout) -> np.ndarray:
-    """The projected copy of `x` ((n,) or (batch, n)) on `variables`' blocks (see the module docstring)."""
+    """The projected copy of `x` ((n,) or (batch, n)) on `variables`' blocks (see the module docstring). Each
+    kind of block is projected in one stacked call (every segment at once, every knee/elbow axis at once)."""
     x = np.array(x, dtype=float)
     flat = x.ndim == 1
     xb = x[None, :] if flat else x
     if xb.shape[1] != variables.size:
         raise ValueError(f"a vector of this layout has {variables.size} numbers, got {xb.shape[1]}")
-
-    def get(name: str) -> np.ndarray:
-        return xb[:, variables[name]]
-
-    def put(name: str, v: np.ndarray) -> None:
-        xb[:, variables[name]] = v
-
-    if "e1" in variables:
-        e1 = unit_rows(get("e1"), DEFAULT_E1)
-        e2 = orthogonal_unit_rows(get("e2"), e1, DEFAULT_E2)
-        put("e1", e1)
-        put("e2", e2)
-        if "e3" in variables:
-            put("e3", cross_rows(e1, e2))
-    for n in LIMB_NAMES:
-        for seg in ("x1", "x2"):
-            if f"{n}.{seg}" in variables:
-                put(f"{n}.{seg}", unit_rows(get(f"{n}.{seg}"), HANGING))
-        if f"{n}.y1" in variables:
-            x1 = get(f"{n}.x1")
-            y1 = orthogonal_unit_rows(get(f"{n}.y1"), x1, DEFAULT_E2)
-            put(f"{n}.y1", y1)
-            if f"{n}.z1" in variables:
-                put(f"{n}.z1", cross_rows(x1, y1))
+    blocks = _blocks(variables)
+    batch = xb.shape[0]
+    if blocks.e is not None:
+        c1, c2, c3 = blocks.e
+        e1 = unit_rows(xb[:, c1], DEFAULT_E1)
+        e2 = orthogonal_unit_rows(xb[:, c2], e1, DEFAULT_E2)
+        xb[:, c1], xb[:, c2] = e1, e2
+        if c3 is not None:
+            xb[:, c3] = cross_rows(e1, e2)
+    seg = blocks.segments
+    if seg.size:
+        xb[:, seg] = unit_rows(xb[:, seg].reshape(-1, 3), HANGING).reshape(batch, -1, 3)
+    if blocks.axes is not None:
+        y_cols, x_cols, z_cols = blocks.axes
+        x1 = xb[:, x_cols].reshape(-1, 3)
+        y1 = orthogonal_unit_rows(xb[:, y_cols].reshape(-1, 3), x1, DEFAULT_E2)
+        xb[:, y_cols] = y1.reshape(batch, -1, 3)
+        if z_cols is not None:
+            xb[:, z_cols] = cross_rows(x1, y1).reshape(batch, -1, 3)
     return xb[0] if flat else xb

@@ -20,6 +20,7 @@ from solvers.robots.kinematics import range_violations, root_and_middle_angles
 from solvers.robots.model import LIMB_NAMES, UP, RobotModel
 from solvers.solution import LimbSolution, Solution
 from solvers.tasks.task import Task
+from solvers.vectors import cross3
 
 
 @dataclass(frozen=True)
@@ -72,7 +73,8 @@ class SolveRecord:
     x: the formulation's solver vector; nlp_layout: its named blocks (`solvers.ipopt.nlp_layout`);
     model: the formulation's name (`solvers.solution.MODELS`);
     outcome: for a solve of several runs (`solvers.starts.StartPlan.outcome`), what the `Solution` says beyond
-        the kept run: `guess`, and the status, start label, iterations and time over every run; None otherwise.
+        the kept run: `guess`, and the status, start label, iterations and time over every run; None otherwise;
+    timings: wall times [s] of the solve's steps before this assembly (`Solution.timings`), or None.
     """
 
     variant: str
@@ -84,6 +86,7 @@ class SolveRecord:
     stages: list[dict[str, Any]] = field(default_factory=list)
     model: str = "vector"
     outcome: Outcome | None = None
+    timings: dict[str, float] | None = None
 
 
 def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record: SolveRecord) -> Solution:
@@ -103,11 +106,11 @@ def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record:
         if st.joint_torques is not None:
             jt = st.joint_torques
         else:  # torques are not variables (Q_tau = 0): moment balance of the distal bodies
-            t2 = -(np.cross(c2 - mid, limb.lower.mass * gvec) + np.cross(end - mid, force) + torque)
+            t2 = -(cross3(c2 - mid, limb.lower.mass * gvec) + cross3(end - mid, force) + torque)
             t1 = -(
-                np.cross(c1 - root, limb.upper.mass * gvec)
-                + np.cross(c2 - root, limb.lower.mass * gvec)
-                + np.cross(end - root, force)
+                cross3(c1 - root, limb.upper.mass * gvec)
+                + cross3(c2 - root, limb.lower.mass * gvec)
+                + cross3(end - root, force)
                 + torque
             )
             jt = np.stack([t1, t2])
@@ -166,4 +169,5 @@ def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record:
         nlp_layout=record.nlp_layout,
         model=record.model,
         guess=outcome.guess,
+        timings=record.timings,
     )

@@ -12,6 +12,7 @@ lbx, ubx, lbg, ubg, and the named blocks of the variables and constraints. Units
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from collections.abc import Mapping
@@ -194,8 +195,14 @@ def stage_summary(result: dict[str, Any], joint_limits: bool) -> dict[str, Any]:
 
 
 def nlp_layout(nlp: NLPLayout) -> dict[str, dict[str, list[int]]]:
-    """The named variable and constraint blocks of `nlp`: a solution's multipliers fit a stage iff these match."""
-    return {"variables": nlp.variables.to_dict(), "constraints": nlp.constraints.to_dict()}
+    """The named variable and constraint blocks of `nlp`: a solution's multipliers fit a stage iff these match.
+    Computed once per NLP (its blocks do not change after the build); callers must not modify the result."""
+    cached = getattr(nlp, "_layout_dict", None)
+    if cached is None:
+        cached = {"variables": nlp.variables.to_dict(), "constraints": nlp.constraints.to_dict()}
+        with contextlib.suppress(AttributeError):  # an NLP that takes no new attribute: computed every time
+            nlp._layout_dict = cached  # type: ignore[attr-defined]
+    return cached
 
 
 def checked_multipliers(nlp: NLPLayout, multipliers: Mapping[str, Any]) -> dict[str, np.ndarray]:

@@ -25,6 +25,7 @@ of the stage (`solvers.ipopt.IpoptStage`), the same for every later solve.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
@@ -204,15 +205,18 @@ class PostureProblem:
         Returns:
             a `Solution`; a solver failure is reported in `status`/`success`, never raised.
         """
+        t0 = time.perf_counter()
         task = self._checked(task)
         p = parameter_vector(self.stages[0].nlp, task)  # the parameters do not depend on the stage
         plan = plan_starts(self, task, p, init, seed, init_multipliers, select=select, fallback=fallback)
+        t1 = time.perf_counter()
         runs = [self._run(start, task, p) for start in plan.attempts]
         if plan.needs_fallback(runs):
             assert plan.fallback is not None
             runs.append(self._run(plan.fallback, task, p))
         outcome = plan.outcome(runs)
-        return self._solution(runs[outcome.kept], task, outcome)
+        timings = {"plan_s": t1 - t0, **plan.timings, "stages_s": time.perf_counter() - t1}
+        return self._solution(runs[outcome.kept], task, outcome, timings)
 
     def _run(self, start: Start, task: Task, p: np.ndarray) -> Run:
         """The stages from `start` on; stage I of variant III starts from stage II's posture."""
@@ -266,7 +270,9 @@ class PostureProblem:
         return self._solution(Run(0, np.asarray(x, dtype=float), {}, []), self._checked(task))
 
     # -- results ------------------------------------------------------------------------------------
-    def _solution(self, run: Run, task: Task, outcome: Outcome | None = None) -> Solution:
+    def _solution(
+        self, run: Run, task: Task, outcome: Outcome | None = None, timings: dict[str, float] | None = None
+    ) -> Solution:
         nlp = self.stages[run.stage].nlp
         record = SolveRecord(
             variant=self.variant,
@@ -278,6 +284,7 @@ class PostureProblem:
             stages=run.stages,
             model=self.model,
             outcome=outcome,
+            timings=timings,
         )
         return assemble_solution(self.robot, task, self.formulation.state(nlp, self.robot, task, run.x), record)
 

@@ -26,6 +26,7 @@ from solvers import jsonio
 from solvers.atomic import write_text_atomic
 from solvers.errors import InvalidSolutionError, NoSolutionFound
 from solvers.robots.model import LIMB_NAMES
+from solvers.vectors import cross3
 
 SOLUTION_SCHEMA = "mol_env.solution/1"
 MODELS = ("vector", "joint")  # the formulations that write solutions
@@ -182,6 +183,10 @@ class Solution:
             their merits, predict_time_s [s], whether it fell back on a random start ("attempt": what the failed
             start cost), and "total" (iterations, solve_time_s, ipopt_time_s [s] over every solve it ran);
             None otherwise. With a fallback, `start` is "random_fallback".
+        timings: wall times [s] in this process of the steps of the `solve` call that made it: "plan_s" (the
+            task check and the starts; for predicted starts also "predict_s", the provider, and "select_s", the
+            merits and the default start) and "stages_s" (every IPOPT run, with the Python around it); the rest
+            of the call's wall time is the assembly of this `Solution`. None when loaded from a file without them.
     """
 
     status: str
@@ -210,6 +215,7 @@ class Solution:
     nlp_layout: dict[str, dict[str, list[int]]] | None = None
     model: str = "vector"
     guess: dict[str, Any] | None = None
+    timings: dict[str, float] | None = None
 
     @property
     def ipopt_time_s(self) -> float:
@@ -236,9 +242,9 @@ class Solution:
         contact force and torque. Both are zero for a static equilibrium."""
         weight = self.total_mass * self.gravity
         force = weight + sum((limb.force for limb in self.limbs.values()), np.zeros(3))
-        moment = np.cross(self.com, weight)
+        moment = cross3(self.com, weight)
         for limb in self.limbs.values():
-            moment = moment + np.cross(limb.joints[2], limb.force) + limb.contact_torque
+            moment = moment + cross3(limb.joints[2], limb.force) + limb.contact_torque
         return force, moment
 
     def raise_if_failed(self) -> Solution:
@@ -276,6 +282,8 @@ class Solution:
         }
         if self.guess is not None:
             out["guess"] = self.guess
+        if self.timings is not None:
+            out["timings"] = self.timings
         if warm_start and self.x is not None and self.lam_g is not None and self.lam_x is not None:
             out["warm_start"] = {
                 "x": self.x.tolist(),
@@ -361,6 +369,7 @@ class Solution:
             start=jsonio.string(data.get("start", "unknown"), "start", InvalidSolutionError),
             model=_model(data.get("model", "vector")),
             guess=_object(data["guess"], "guess") if data.get("guess") is not None else None,
+            timings=_numbers(data["timings"], "timings", max_abs=math.inf) if data.get("timings") is not None else None,
             **_warm_start_from_dict(data.get("warm_start")),
         )
 

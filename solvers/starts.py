@@ -136,6 +136,7 @@ class StartPlan:
     fallback: Start | None = None
     guess: dict[str, Any] | None = None  # `Solution.guess` of predicted starts, before the runs; else None
     tried: list[int] = field(default_factory=list)  # candidate index of each attempt
+    timings: dict[str, float] = field(default_factory=dict)  # predicted starts: predict_s, select_s [s]
 
     def needs_fallback(self, runs: Sequence[SolvedRun]) -> bool:
         """Whether the fallback start must run after `runs` (one per attempt): none of them succeeded."""
@@ -249,7 +250,7 @@ def _guess_plan(
 ) -> StartPlan:
     if select not in ("merit", "all"):
         raise MolEnvError(f"select must be 'merit' or 'all', got {select!r}")
-    guesses, source, predict_s = candidates_of(init, problem, task)
+    guesses, source, provider_s = candidates_of(init, problem, task)
     t0 = time.perf_counter()
     merits = [guess_merit(problem, p, g) for g in guesses]
     order = sorted(range(len(guesses)), key=lambda i: merits[i])
@@ -258,7 +259,8 @@ def _guess_plan(
         seed = int(np.random.SeedSequence().generate_state(1)[0] >> 1)
     default = random_start(problem, task, seed) if fallback else None
     default_m = merit(problem.stages[0], default.x, p) if default is not None else math.inf
-    predict_s += time.perf_counter() - t0  # the prediction and its merit selection, as `choose_guess` counts
+    select_s = time.perf_counter() - t0
+    predict_s = provider_s + select_s  # the prediction and its merit selection, as `choose_guess` counts
     info: dict[str, Any] = {
         "source": source,
         "candidates": len(guesses),
@@ -270,10 +272,12 @@ def _guess_plan(
         "predict_time_s": predict_s,
         "fallback": False,
     }
+    timings = {"predict_s": provider_s, "select_s": select_s}
     if default is not None and select == "merit" and default_m < merits[order[0]]:  # the default looks better
-        return StartPlan([default], None, info | {"selected": "default", "tried": [], "default_merit": default_m})
+        info |= {"selected": "default", "tried": [], "default_merit": default_m}
+        return StartPlan([default], None, info, timings=timings)
     attempts = [_guess_start(problem, guesses[i]) for i in tried]
-    return StartPlan(attempts, default, info, tried)
+    return StartPlan(attempts, default, info, tried, timings)
 
 
 def _guess_start(problem: StagedProblem, guess: InitialGuess) -> Start:

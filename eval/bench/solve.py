@@ -8,6 +8,7 @@ deviation of the final posture variables across successful starts; "unique" when
 from __future__ import annotations
 
 import platform
+import time
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -156,6 +157,7 @@ class WarmBench:
         for (scenario, init), runs in self.runs.items():
             it = np.array([r["iterations"] for r in runs], dtype=float)
             t = np.array([r["ms"] for r in runs])
+            wall = np.array([r["wall_ms"] for r in runs])
             ip = np.array([r["ipopt_ms"] for r in runs])
             other = self.runs[(scenario, "primal" if init == "multipliers" else "multipliers")]
             agree = (
@@ -180,6 +182,8 @@ class WarmBench:
                             (
                                 "median_iterations",
                                 "p90_iterations",
+                                "median_wall_ms",
+                                "p90_wall_ms",
                                 "median_ms",
                                 "p90_ms",
                                 "ipopt_median_ms",
@@ -201,6 +205,8 @@ class WarmBench:
                     "n": len(runs),
                     "median_iterations": float(np.median(it)),
                     "p90_iterations": float(np.percentile(it, 90)),
+                    "median_wall_ms": float(np.median(wall)),
+                    "p90_wall_ms": float(np.percentile(wall, 90)),
                     "median_ms": float(np.median(t)),
                     "p90_ms": float(np.percentile(t, 90)),
                     "ipopt_median_ms": float(np.median(ip)),
@@ -239,10 +245,13 @@ def bench_warm(
         for scenario, distance in WARM_SCENARIOS.items():
             target = moved_task(task, distance, rng)
             for init in order:
+                t0 = time.perf_counter()
                 sol = problem.solve(task=target, init=inits[init])
+                wall = time.perf_counter() - t0
                 runs[(scenario, init)].append(
                     {
                         "iterations": sol.iterations,
+                        "wall_ms": wall * 1e3,
                         "ms": sol.solve_time_s * 1e3,
                         "ipopt_ms": sum(st["ipopt_time_s"] for st in sol.stages) * 1e3,
                         "success": sol.success,
@@ -256,13 +265,14 @@ def bench_warm(
 def format_warm_table(rows: list[dict[str, Any]]) -> str:
     head = (
         f"{'task':16s} {'var':>3s} {'scenario':>8s} {'init':>11s} {'n':>4s} {'iters':>5s} {'p90 it':>6s} "
-        f"{'median ms':>9s} {'p90 ms':>7s} {'success':>7s} {'fallback':>8s} {'agree':>6s}"
+        f"{'wall ms':>8s} {'p90':>6s} {'solver ms':>9s} {'p90 ms':>7s} {'success':>7s} {'fallback':>8s} {'agree':>6s}"
     )
     lines = [head, "-" * len(head)]
     for r in rows:
         lines.append(
             f"{r['task']:16s} {r['variant']:>3s} {r['scenario']:>8s} {r['init']:>11s} {r['n']:4d} "
-            f"{r['median_iterations']:5.1f} {r['p90_iterations']:6.1f} {r['median_ms']:9.1f} "
+            f"{r['median_iterations']:5.1f} {r['p90_iterations']:6.1f} {r['median_wall_ms']:8.2f} "
+            f"{r['p90_wall_ms']:6.1f} {r['median_ms']:9.1f} "
             f"{r['p90_ms']:7.1f} {r['success_rate']:7.0%} {r['fallback_rate']:8.0%} "
             f"{r['same_objective_as_other_init']:6.0%}"
         )

@@ -164,6 +164,31 @@ def bench_warm_cmd(
         )
 
 
+@bench_app.command("wall")
+def bench_wall_command(
+    n_tasks: Annotated[int, typer.Option(min=1, help="fresh tasks per family and range setting")] = 20,
+    ranges: Annotated[list[str] | None, typer.Option(help="range settings (default: default and held_out)")] = None,
+    seed: Annotated[int, typer.Option(min=0)] = 11,
+    json_out: Annotated[Path | None, typer.Option("--json", help="write records and summary JSON here")] = None,
+) -> None:
+    """The wall time of the public solve call per start (random, learned, knn, a 2 cm neighbour warm-started
+    from the learned solution, and the floor: the optimum from itself), with IPOPT's own time beside it."""
+    from solvers.tasks.sampling import RANGE_SETTINGS
+
+    check_output(json_out, "--json")
+    chosen = ranges or ["default", "held_out"]
+    bad = [r for r in chosen if r not in RANGE_SETTINGS]
+    if bad:
+        fail(f"unknown --ranges {bad[0]!r}; choose among {list(RANGE_SETTINGS)}")
+    from eval.bench.solve import machine_info
+    from eval.bench.wall import bench_wall, format_wall_table
+
+    out = bench_wall(n_tasks=n_tasks, ranges=chosen, seed=seed)
+    typer.echo(format_wall_table(out["summary"]))
+    if json_out is not None:
+        write_text_atomic(json_out, json.dumps({**out, "machine": machine_info()}, indent=2, allow_nan=False))
+
+
 @bench_app.command("env")
 def bench_env(
     steps: Annotated[int, typer.Option(min=1, help="steps per measurement (WarmStart-v0: a tenth)")] = 2000,

@@ -37,6 +37,9 @@ def evaluate(
     json_out: Annotated[Path | None, typer.Option("--json", help="write the summary JSON here")] = None,
     plots: Annotated[Path | None, typer.Option(help="folder for the figures (CDFs, per-family bars)")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress bars")] = False,
+    wall: Annotated[
+        int | None, typer.Option(min=0, help="tasks per range timed around the public solve call (default all)")
+    ] = None,
 ) -> None:
     """Random vs learned vs kNN (vs RL) starts, variant III: success, best-optimum rate, iterations, time."""
     check_output(json_out, "--json")
@@ -83,6 +86,7 @@ def evaluate(
         backend=backend,
         out_dir=out,
         progress=not quiet,
+        wall=wall,
     )
     summary["model"] = str(model) if model is not None else "shipped"
     typer.echo(format_evaluation(summary))

@@ -23,17 +23,22 @@ method ran on the task), the speed-ups against random (ratios of the medians; "+
 to the method's), the fallback rate, the default rate (how often a guess method ran the default start because
 its guess had the worse merit), the median and p90 prediction time and, for `verify` tasks per method and range,
 the PyBullet hold rate of the final postures.
-All solves go through `solvers.batch.solve_many` (resumable with `out_dir`).
+All solves go through `solvers.batch.solve_many` (resumable with `out_dir`). The wall time a user's program
+waits for is measured apart (`wall_times`): each method solves the tasks once more in this process through the
+public call, `problem.solve(task=..., init=..., seed=...)`, timed around it, prediction included; "wall_speedup"
+is random's median wall time over the method's.
 """
 
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from eval.study.convergence import SAME_OBJECTIVE_TOL
 from solvers.batch import SolveJob, solve_many
@@ -151,6 +156,42 @@ def _summarise(
     return out
 
 
+def wall_times(
+    tasks: Sequence[tuple[str, str, int, Task]],
+    methods: Mapping[str, GuessProvider | None],
+    problems: Mapping[str, PostureProblem],
+    progress: bool = True,
+) -> dict[str, dict[str, Any]]:
+    """Per method, the wall time of the public call `problem.solve(task=task, init=..., seed=...)` in this
+    process (the seeds of `_jobs`), methods interleaved in an order that rotates from task to task; with the
+    medians of its parts (`Solution.timings`: plan, stages, and the rest, the assembly)."""
+    rows: dict[str, list[tuple[float, float, float]]] = {m: [] for m in methods}
+    names = list(methods)
+    for j, (_, fam, _, task) in enumerate(tqdm(tasks, desc="wall time", disable=not progress, leave=False)):
+        for m in names[j % len(names) :] + names[: j % len(names)]:
+            provider = methods[m]
+            t0 = time.perf_counter()
+            sol = problems[fam].solve(task=task, init="random" if provider is None else provider, seed=SEED_STRIDE * j)
+            wall = time.perf_counter() - t0
+            t = sol.timings or {}
+            rows[m].append((wall, t.get("plan_s", np.nan), t.get("stages_s", np.nan)))
+    out = {}
+    for m, rr in rows.items():
+        a = np.array(rr)
+        out[m] = {
+            "wall_tasks": len(rr),
+            "median_wall_s": float(np.median(a[:, 0])),
+            "p90_wall_s": float(np.percentile(a[:, 0], 90)),
+            "median_plan_s": float(np.median(a[:, 1])),
+            "median_stages_s": float(np.median(a[:, 2])),
+            "median_assemble_s": float(np.median(a[:, 0] - a[:, 1] - a[:, 2])),
+        }
+    if "random" in out:
+        for s in out.values():
+            s["wall_speedup"] = out["random"]["median_wall_s"] / max(s["median_wall_s"], 1e-12)
+    return out
+
+
 def evaluate_methods(
     methods: Mapping[str, GuessProvider | None],
     n_tasks: int = 500,
@@ -163,14 +204,16 @@ def evaluate_methods(
     backend: str = "process",
     out_dir: str | os.PathLike[str] | None = None,
     progress: bool = True,
+    wall: int | None = None,
 ) -> dict[str, Any]:
     """Evaluate `methods` (name → provider, None for the random start) as the module docstring says; returns the
     summary (schema `EVALUATE_SCHEMA`): "methods" for the first range setting (the headline table), "ranges"
-    for each, and the settings."""
+    for each, and the settings. `wall`: how many tasks per range setting (default all) are also solved once
+    more per method in this process to time the public call (`wall_times`)."""
     if not methods:
         raise MolEnvError("give at least one method")
-    if reference_starts < 0 or verify < 0:
-        raise MolEnvError("reference_starts and verify must be >= 0")
+    if reference_starts < 0 or verify < 0 or (wall is not None and wall < 0):
+        raise MolEnvError("reference_starts, verify and wall must be >= 0")
     for name, provider in methods.items():
         trained = training_config(provider)
         if trained.get("seed") == seed and trained.get("ranges") in ranges:
@@ -213,6 +256,10 @@ def evaluate_methods(
             rates = hold_rates(mine, list(methods), verify, workers=workers, progress=progress)
             for m, rate in rates.items():
                 by_range[r]["methods"][m] |= rate
+        timed = [t for t in tasks if t[0] == r][: n_tasks if wall is None else wall]
+        if timed:
+            for m, w in wall_times(timed, methods, problems, progress).items():
+                by_range[r]["methods"][m] |= w
     return {
         "schema": EVALUATE_SCHEMA,
         "variant": "III",
@@ -236,6 +283,7 @@ def format_evaluation(summary: Mapping[str, Any]) -> str:
         lines.append(
             f"{'method':16s} {'success':>8s} {'best':>7s} {'med it':>7s} {'p90 it':>7s} {'med ms':>7s} {'p90 ms':>7s}"
             f" {'it ×':>6s} {'time ×':>6s} {'+pred ×':>7s} {'fallback':>8s} {'default':>7s} {'hold':>6s}"
+            f" {'wall ms':>8s} {'wall ×':>6s}"
         )
         for m, s in block["methods"].items():
             hold = f"{100 * s['hold_rate']:5.1f}%" if "hold_rate" in s else "     -"
@@ -245,6 +293,11 @@ def format_evaluation(summary: Mapping[str, Any]) -> str:
                 f" {s.get('iteration_speedup', 1.0):6.2f} {s.get('time_speedup', 1.0):6.2f}"
                 f" {s.get('time_speedup_with_predict', 1.0):7.2f}"
                 f" {100 * s['fallback_rate']:7.1f}% {100 * s.get('default_rate', 0.0):6.1f}% {hold}"
+                + (
+                    f" {1e3 * s['median_wall_s']:8.2f} {s.get('wall_speedup', 1.0):6.2f}"
+                    if "median_wall_s" in s
+                    else ""
+                )
             )
         lines.append("")
     return "\n".join(lines)

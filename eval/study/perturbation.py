@@ -45,11 +45,12 @@ from solvers.joint.coordinates import coordinates_from_vectors
 from solvers.joint.initial import into_bounds
 from solvers.joint.nlp import build_joint_nlp
 from solvers.nlp.base import PostureNLP
-from solvers.nlp.initial import base_box, unit
+from solvers.nlp.initial import base_box
 from solvers.robots.model import LIMB_NAMES, RobotModel
 from solvers.tasks.task import Task
 from solvers.vector.initial import random_initial_guess
 from solvers.vector.nlp import build_posture_nlp
+from solvers.vectors import unit
 
 PERTURBATION_SCHEMA = "mol_env.study_perturbation/1"
 DEFAULT_SCALE = 0.1  # the paper's 10 %

@@ -22,6 +22,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from solvers.robots.model import LIMB_NAMES
+from solvers.vectors import cross3
 
 N_BASE = 6
 N_LIMB = 4
@@ -74,7 +75,7 @@ def coordinates_from_vectors(
     q = list(Rotation.from_matrix(R).as_euler(BASE_EULER))
     for n in LIMB_NAMES:
         x1, y1, x2 = limbs[n]
-        z1 = np.cross(x1, y1)
+        z1 = cross3(x1, y1)
         Rl = np.column_stack([z1, y1, -x1])
         q += list(Rotation.from_matrix(R.T @ Rl).as_euler(ROOT_EULER))
         q.append(float(np.arctan2(-(x2 @ z1), x1 @ x2)))

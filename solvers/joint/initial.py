@@ -34,6 +34,7 @@ from solvers.robots.kinematics import root_and_middle_angles, solution_middle_ax
 from solvers.robots.model import LIMB_NAMES, RobotModel
 from solvers.solution import Solution
 from solvers.tasks.task import Task
+from solvers.vectors import cross3
 
 
 def into_bounds(nlp: PostureNLP, x: np.ndarray) -> np.ndarray:
@@ -63,9 +64,9 @@ def random_joint_guess(nlp: PostureNLP, robot: RobotModel, task: Task, rng: np.r
     limbs = {}
     for n in LIMB_NAMES:
         x1, x2 = random_unit(rng), random_unit(rng)
-        y1 = np.cross(x1, x2)
+        y1 = cross3(x1, x2)
         if np.linalg.norm(y1) < 1e-9:  # parallel: any axis ⟂ x1
-            y1 = np.cross(x1, random_unit(rng))
+            y1 = cross3(x1, random_unit(rng))
         y1 = y1 / np.linalg.norm(y1) * (1.0 if rng.random() < 0.5 else -1.0)
         limbs[n] = (x1, y1, x2)
     q = np.concatenate([base, coordinates_from_vectors(R.T, limbs)])

@@ -9,11 +9,7 @@ from solvers.nlp.base import PostureNLP
 from solvers.robots.model import LIMB_NAMES, RobotModel
 from solvers.solution import LimbSolution
 from solvers.tasks.task import Task
-
-
-def unit(v: np.ndarray) -> np.ndarray:
-    """`v` / |v| (for a nonzero `v`)."""
-    return v / np.linalg.norm(v)
+from solvers.vectors import unit
 
 
 def random_unit(rng: np.random.Generator) -> np.ndarray:

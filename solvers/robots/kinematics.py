@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from solvers.robots.model import Limb
+from solvers.vectors import cross3
 
 BENT_TOL = 0.05  # |x1 × x2| (≈ 3°) above which x1, x2 define the middle-joint axis up to sign
 
@@ -17,7 +18,7 @@ BENT_TOL = 0.05  # |x1 × x2| (≈ 3°) above which x1, x2 define the middle-joi
 def root_and_middle_angles(torso_frame: np.ndarray, x1: np.ndarray, y1: np.ndarray, x2: np.ndarray) -> dict[str, float]:
     """Joint angles [rad] of one limb. `torso_frame` has rows e1, e2, e3; y1 ⟂ x1 is the middle-joint axis."""
     e1, e2, e3 = torso_frame
-    z1 = np.cross(x1, y1)
+    z1 = cross3(x1, y1)
     roll = float(np.arcsin(np.clip(e2 @ x1, -1.0, 1.0)))
     pitch = float(np.arctan2(-(e1 @ x1), -(e3 @ x1)))
     yaw = float(np.arctan2(e2 @ z1, e2 @ y1))
@@ -35,7 +36,7 @@ def middle_axis(torso_frame: np.ndarray, x1: np.ndarray, x2: np.ndarray, limb: L
     """
     e1, e2 = torso_frame[0], torso_frame[1]
     candidates = []
-    n = np.cross(x1, x2)
+    n = cross3(x1, x2)
     if float(np.linalg.norm(n)) > BENT_TOL:
         n = n / np.linalg.norm(n)
         candidates += [n, -n]

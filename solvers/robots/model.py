@@ -254,9 +254,27 @@ def robot_fingerprint(robot: RobotModel) -> str:
     """SHA-256 (hex) of the robot's physical parameters: `to_dict()` without its free-text `notes`, as canonical
     JSON (sorted keys, floats as Python writes them). Equal fingerprints mean the same masses, lengths [m],
     ranges [rad] and limits; a dataset or a checkpoint records it to refuse another robot."""
+    parts = (robot.name, robot.torso, tuple(robot.limbs.items()), robot.height, robot.gravity)
+    cached = robot.__dict__.get("_fingerprint")  # a cache beside the fields: the parts are frozen but `limbs` is
+    if cached is not None and _same_parts(cached[0], parts):  # a dict, whose entries could be swapped
+        return cached[1]
     data = {k: v for k, v in robot.to_dict().items() if k != "notes"}
     text = json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False)
-    return hashlib.sha256(text.encode()).hexdigest()
+    digest = hashlib.sha256(text.encode()).hexdigest()
+    robot.__dict__["_fingerprint"] = (parts, digest)
+    return digest
+
+
+def _same_parts(a: tuple[Any, ...], b: tuple[Any, ...]) -> bool:
+    """The same objects (the fingerprint's cache key): frozen parts, compared by identity."""
+    (name_a, torso_a, limbs_a, *rest_a), (name_b, torso_b, limbs_b, *rest_b) = a, b
+    return (
+        name_a == name_b
+        and torso_a is torso_b
+        and rest_a == rest_b
+        and len(limbs_a) == len(limbs_b)
+        and all(na == nb and la is lb for (na, la), (nb, lb) in zip(limbs_a, limbs_b, strict=True))
+    )
 
 
 def coman() -> RobotModel:

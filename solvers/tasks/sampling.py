@@ -41,6 +41,7 @@ from solvers.errors import InvalidTaskError, MolEnvError, TaskStructureError
 from solvers.robots.model import LIMB_NAMES, RobotModel, coman
 from solvers.tasks.canonical import canonical_task, canonical_task_names
 from solvers.tasks.task import LimbTask, Task, contact, reach, validate_task
+from solvers.vectors import cross3
 
 RangeSetting = Literal["default", "wide", "held_out"]
 RANGE_SETTINGS: tuple[str, ...] = ("default", "wide", "held_out")
@@ -121,7 +122,7 @@ def family_names() -> list[str]:
 
 def _rotate(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
     """Rodrigues' rotation of `v` about the unit `axis` by `angle` [rad]."""
-    return v * math.cos(angle) + np.cross(axis, v) * math.sin(angle) + axis * float(axis @ v) * (1.0 - math.cos(angle))
+    return v * math.cos(angle) + cross3(axis, v) * math.sin(angle) + axis * float(axis @ v) * (1.0 - math.cos(angle))
 
 
 class TaskSampler:
@@ -218,7 +219,7 @@ class TaskSampler:
                     point[2] = step
                 elif abs(nz[1]) > 0.5:
                     point[1] = -nz[1] * wall
-            tangent = np.cross(nz, nx)
+            tangent = cross3(nz, nx)
             jitter = np.asarray(b.jitter.draw(rng, 2))
             point = point + jitter[0] * nx + jitter[1] * tangent
             yaw = math.radians(float(b.yaw_deg.draw(rng)))

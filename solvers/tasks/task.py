@@ -37,6 +37,7 @@ import numpy as np
 from solvers import jsonio
 from solvers.errors import InvalidTaskError
 from solvers.robots.model import LIMB_NAMES, RobotModel
+from solvers.vectors import cross3
 
 TASK_SCHEMA = "mol_env.task/1"
 Mode = Literal["free", "reach", "contact"]
@@ -105,7 +106,7 @@ def contact(
     if np.linalg.norm(nx) < 1e-9:
         raise InvalidTaskError("sagittal direction is parallel to the normal")
     nx = nx / np.linalg.norm(nx)
-    ny = np.cross(nz, nx)
+    ny = cross3(nz, nx)
     frame = tuple(tuple(float(v) for v in row) for row in (nx, ny, nz))
     return LimbTask("contact", _vec3(target, "target"), frame, float(friction), contact_type)
 

@@ -21,6 +21,7 @@ from solvers.robots.kinematics import solution_middle_axis
 from solvers.robots.model import LIMB_NAMES, RobotModel
 from solvers.solution import Solution
 from solvers.tasks.task import Task
+from solvers.vectors import cross3
 
 
 def random_initial_guess(nlp: PostureNLP, robot: RobotModel, task: Task, rng: np.random.Generator) -> np.ndarray:
@@ -41,7 +42,7 @@ def random_initial_guess(nlp: PostureNLP, robot: RobotModel, task: Task, rng: np
             y = y - x1 * (y @ x1)
             y /= np.linalg.norm(y)
             V.put(x, f"{n}.y1", y)
-            V.put(x, f"{n}.z1", np.cross(x1, y))
+            V.put(x, f"{n}.z1", cross3(x1, y))
     return x
 
 
@@ -67,5 +68,5 @@ def vector_from_solution(nlp: PostureNLP, robot: RobotModel, sol: Solution, stag
         if f"{n}.y1" in V:
             y1 = solution_middle_axis(sol.torso_frame, x1, x2, robot.limbs[n], ls.middle_axis)
             V.put(x, f"{n}.y1", y1)
-            V.put(x, f"{n}.z1", np.cross(x1, y1))
+            V.put(x, f"{n}.z1", cross3(x1, y1))
     return x

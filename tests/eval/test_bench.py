@@ -54,3 +54,33 @@ def test_warm_summary_without_any_reference_solve() -> None:
     assert [r["n"] for r in rows] == [0, 0, 0, 0]
     assert all(r["median_iterations"] != r["median_iterations"] for r in rows)  # NaN
     assert "standing" in format_warm_table(rows)
+
+
+def test_bench_wall_times_the_public_call_and_its_parts():
+    """The wall time is measured around `problem.solve`: it is at least IPOPT's own time, and plan + stages +
+    assembly add up to it; the floor (the optimum from itself) takes no iteration."""
+    from eval.bench.wall import METHODS, bench_wall, format_wall_table
+
+    out = bench_wall(n_tasks=2, ranges=("default",), families=["standing"], progress=False)
+    json.dumps(out, allow_nan=False)  # strict JSON
+    records = out["records"]
+    assert sorted({r["method"] for r in records}) == sorted(METHODS) and len(records) == 2 * len(METHODS)
+    for r in records:
+        assert r["wall_s"] >= r["ipopt_s"] > 0 and r["success"]
+        assert abs(r["plan_s"] + r["stages_s"] + r["assemble_s"] - r["wall_s"]) < 1e-12
+        assert r["plan_s"] > 0 and r["stages_s"] > r["ipopt_s"] * 0.5
+    assert all(r["iterations"] == 0 for r in records if r["method"] == "floor")
+    learned = [r for r in records if r["method"] == "learned"]
+    assert all(r["predict_s"] > 0 and r["select_s"] > 0 for r in learned)
+    assert all(r["predict_s"] == 0 for r in records if r["method"] == "random")
+    rows = {row["method"]: row for row in out["summary"]}
+    assert rows["warm_2cm"]["best_rate"] is None and rows["learned"]["best_rate"] > 0
+    assert "floor" in format_wall_table(out["summary"])
+
+
+def test_bench_warm_reports_the_wall_time_of_the_call(tmp_path):
+    out = tmp_path / "warm.json"
+    res = run("bench", "warm", "--trials", "2", "--task", "standing", "--json", str(out))
+    assert res.returncode == 0, res.stderr
+    for row in json.loads(out.read_text())["rows"]:
+        assert row["median_wall_ms"] >= row["median_ms"] > 0  # the call's wall time ≥ the solver calls' own

@@ -91,3 +91,19 @@ def test_bad_input_exits_2_with_one_line(tmp_path, args, message):
 def test_evaluate_refuses_the_training_seed(model_dir):
     res = run_cli("evaluate", "--model", str(model_dir), "--seed", "0", "--ranges", "default")
     assert "the seed of 'learned''s training dataset" in assert_one_line_error(res)
+
+
+def test_evaluate_times_the_public_call(model_dir):
+    """The wall-time pass solves each task once more per method through `problem.solve` and times the call;
+    its parts (plan, stages, assembly) are no longer than the call."""
+    from eval.evaluate.run import evaluate_methods
+    from training.pretrained import learned_provider
+
+    methods = {"random": None, "learned": learned_provider(model_dir=model_dir)}
+    summary = evaluate_methods(methods, n_tasks=2, seed=5, ranges=("default",), families=FAMILIES,
+                               reference_starts=0, verify=0, backend="serial", progress=False, wall=2)  # fmt: skip
+    for m, stats in summary["methods"].items():
+        assert stats["wall_tasks"] == 2
+        assert stats["median_wall_s"] >= stats["median_stages_s"] > 0 and stats["median_plan_s"] > 0, m
+        assert stats["median_assemble_s"] > 0, m  # every call's rest after plan and stages is positive
+    assert summary["methods"]["learned"]["median_plan_s"] > summary["methods"]["random"]["median_plan_s"]

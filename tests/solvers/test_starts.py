@@ -209,3 +209,14 @@ def test_a_solve_leaves_the_problem_as_it_was(robot, standing):
     problem.solve(init="learned", seed=1)
     after = (problem.task, dict(problem.ipopt_options), [s.nlp for s in problem.stages], problem.n_builds)
     assert all(a is b or a == b for a, b in zip(before, after, strict=True))
+
+
+def test_a_solution_records_the_wall_times_of_its_steps(robot, standing):
+    problem, _ = standing
+    sol = problem.solve(init="learned", seed=2)
+    t = sol.timings
+    assert set(t) == {"plan_s", "predict_s", "select_s", "stages_s"}
+    assert t["plan_s"] >= t["predict_s"] + t["select_s"] and min(t.values()) > 0
+    assert t["stages_s"] >= sol.ipopt_time_s
+    assert set(problem.solve(seed=0).timings) == {"plan_s", "stages_s"}
+    assert Solution.from_json(sol.to_json()).timings == t
