@@ -51,7 +51,7 @@ from solvers.nlp.formulation import Formulation
 from solvers.nlp.objective import ObjectiveWeights, Variant
 from solvers.robots.model import RobotModel
 from solvers.solution import Solution
-from solvers.starts import GuessProvider, InitialGuess, Select, Start, plan_starts, random_start
+from solvers.starts import GuessProvider, InitialGuess, Select, Start, plan_starts, predict_many, random_start
 from solvers.tasks.task import Task, validate_task
 from solvers.vector.formulation import VECTOR
 
@@ -217,6 +217,29 @@ class PostureProblem:
         outcome = plan.outcome(runs)
         timings = {"plan_s": t1 - t0, **plan.timings, "stages_s": time.perf_counter() - t1}
         return self._solution(runs[outcome.kept], task, outcome, timings)
+
+    def solve_batch(
+        self,
+        tasks: Sequence[Task],
+        init: str | GuessProvider | Any = "learned",
+        seeds: Sequence[int | None] | None = None,
+        *,
+        select: Select = "merit",
+        fallback: bool = True,
+    ) -> list[Solution]:
+        """`solve` for each of `tasks` (this problem's structure) in this process, one after another, with
+        `seeds[i]` (default None); a provider with `predictions(problem, tasks)` (the shipped network) predicts
+        every task's start in one batched call (`solvers.starts.predict_many`), and each solution's
+        `guess["predict_time_s"]` and `timings["predict_s"]` are its share of that call."""
+        checked = [self._checked(t) for t in tasks]
+        seeds = [None] * len(checked) if seeds is None else list(seeds)
+        if len(seeds) != len(checked):
+            raise MolEnvError(f"give one seed per task: {len(checked)} tasks, {len(seeds)} seeds")
+        inits = predict_many(self, checked, init)
+        return [
+            self.solve(task=t, init=i, seed=s, select=select, fallback=fallback)
+            for t, i, s in zip(checked, inits, seeds, strict=True)
+        ]
 
     def _run(self, start: Start, task: Task, p: np.ndarray) -> Run:
         """The stages from `start` on; stage I of variant III starts from stage II's posture."""

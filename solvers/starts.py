@@ -4,6 +4,7 @@
     sol = problem.solve(task=task, init=[guess, other], seed=0)   # picks one by merit, falls back on random
     sol = problem.solve(task=task, init=predictor, seed=0)        # anything with `guesses(problem, task)`
     sol = problem.solve(task=task, init="learned", seed=0)        # a named provider (entry points, below)
+    sols = problem.solve_batch(tasks, init="learned", seeds=seeds)  # one batched prediction for all of them
     sol.guess                                                     # what was tried, chosen, and whether it fell back
 
 `PostureProblem.solve` calls `plan_starts` once. The plan lists the starts to solve (`StartPlan.attempts`) and
@@ -90,6 +91,17 @@ class InitialGuess:
         if self.lam_g is None or self.lam_x is None:
             return None
         return {"lam_g": np.asarray(self.lam_g, dtype=float), "lam_x": np.asarray(self.lam_x, dtype=float)}
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """A provider's candidates for one task, predicted elsewhere, e.g. for many tasks in one batched call
+    (`predict_many`): `init=Prediction(...)` is solved as `init=provider` would be, and `predict_time_s` [s]
+    is this task's share of the prediction's time."""
+
+    guesses: Sequence[InitialGuess]
+    source: str
+    predict_time_s: float = 0.0
 
 
 class StagedProblem(Protocol):
@@ -319,7 +331,7 @@ def is_guess_like(init: Any) -> bool:
     """Whether `solve` treats `init` as predicted starts (rather than "random", a Solution or an array)."""
     if isinstance(init, str):
         return init != RANDOM_NAME
-    if isinstance(init, (InitialGuess, GuessProvider)):
+    if isinstance(init, (InitialGuess, GuessProvider, Prediction)):
         return True
     return isinstance(init, (list, tuple)) and len(init) > 0 and all(isinstance(g, InitialGuess) for g in init)
 
@@ -332,11 +344,13 @@ def candidates_of(init: Any, problem: StagedProblem, task: Task) -> tuple[list[I
     t0 = time.perf_counter()
     if isinstance(init, InitialGuess):
         out = [init]
+    elif isinstance(init, Prediction):
+        out = list(init.guesses)
     elif isinstance(init, GuessProvider):
         out = list(init.guesses(problem, task))
     else:
         out = list(init)
-    dt = time.perf_counter() - t0
+    dt = init.predict_time_s if isinstance(init, Prediction) else time.perf_counter() - t0
     if not out or not all(isinstance(g, InitialGuess) for g in out):
         raise MolEnvError("a guess provider must return one or more InitialGuess objects")
     for g in out:
@@ -346,6 +360,19 @@ def candidates_of(init: Any, problem: StagedProblem, task: Task) -> tuple[list[I
             checked_multipliers(problem.stages[k].nlp, g.multipliers)
     sources = sorted({g.source for g in out})
     return out, "+".join(sources), dt
+
+
+def predict_many(problem: StagedProblem, tasks: Sequence[Task], init: Any) -> list[Any]:
+    """One init per task (checked tasks of `problem`'s structure): for a provider (or a provider's name) with
+    `predictions(problem, tasks)`, its `Prediction`s from one batched call; otherwise `init` itself, for each."""
+    provider = named_provider(init, problem.robot) if isinstance(init, str) and init != RANDOM_NAME else init
+    batched = getattr(provider, "predictions", None)
+    if batched is None or not tasks:
+        return [init] * len(tasks)
+    out = list(batched(problem, list(tasks)))
+    if len(out) != len(tasks) or not all(isinstance(p, Prediction) for p in out):
+        raise MolEnvError("a provider's predictions(problem, tasks) must return one Prediction per task")
+    return out
 
 
 def guess_merit(problem: StagedProblem, p: np.ndarray, guess: InitialGuess) -> float:

@@ -16,8 +16,10 @@ has the task's structure (a family keeps its canonical task's structure); a task
 
 from __future__ import annotations
 
+import contextlib
 import os
-from collections.abc import Mapping, Sequence
+import time
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,7 +32,7 @@ from solvers.errors import MolEnvError
 from solvers.ipopt import nlp_layout
 from solvers.nlp.layout import BlockLayout
 from solvers.problem import PostureProblem
-from solvers.starts import InitialGuess
+from solvers.starts import InitialGuess, Prediction
 from solvers.tasks.canonical import canonical_task
 from solvers.tasks.sampling import family_names
 from solvers.tasks.task import Task
@@ -38,6 +40,20 @@ from training.model import WarmStartNet
 from training.train import FamilyArrays
 
 _STRUCTURES: dict[str, Any] = {}  # family -> its canonical task's structure
+
+
+@contextlib.contextmanager
+def _inference() -> Iterator[None]:
+    """No gradients, and one torch thread for the duration (the caller's thread count is restored): the network
+    is small, and on a loaded 2-core machine a batched forward pass of 10 tasks took 60-70 ms with 2 threads
+    against 1.6 ms with one (a toggle costs under 1 µs)."""
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        with torch.no_grad():
+            yield
+    finally:
+        torch.set_num_threads(n)
 
 
 def _structure(family: str) -> Any:
@@ -156,8 +172,34 @@ class LearnedGuesser:
             out += _guesses(problem, self.net.heads[fam].layout, x, lam_g, lam_x, self.source)
         return out
 
+    def predictions(self, problem: PostureProblem, tasks: Sequence[Task]) -> list[Prediction]:
+        """`guesses(problem, task)` of every task as `Prediction`s, from one network call per family head and
+        one batched projection: for `problem.solve_batch`. Each task's `predict_time_s` is an equal share of
+        the whole call. (Batched and single matrix products may differ in the last bits.)"""
+        t0 = time.perf_counter()
+        out: list[list[InitialGuess]] = [[] for _ in tasks]
+        groups: dict[str, list[int]] = {}
+        for i, task in enumerate(tasks):
+            for fam in families_of(task, self.families):
+                groups.setdefault(fam, []).append(i)
+        for fam, idx in groups.items():
+            enc = torch.as_tensor(np.stack([encode_task(tasks[i]) for i in idx]))
+            with _inference():
+                y = self.net(enc, fam)
+            x, lam_g, lam_x = self.net.unpack(y, fam)
+            n, k = x.shape[0], x.shape[1]
+            if self.primal_only or lam_g is None or lam_x is None:
+                lam_g = lam_x = None
+            else:
+                lam_g, lam_x = lam_g.reshape(n * k, -1), lam_x.reshape(n * k, -1)
+            rows = _guesses(problem, self.net.heads[fam].layout, x.reshape(n * k, -1), lam_g, lam_x, self.source)
+            for b, i in enumerate(idx):
+                out[i] += rows[b * k : (b + 1) * k]
+        share = (time.perf_counter() - t0) / max(len(tasks), 1)
+        return [Prediction(g, self.source, share) for g in out]
+
     def _predict(self, task: Task, fam: str) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
-        with torch.no_grad():
+        with _inference():
             y = self.net(torch.as_tensor(encode_task(task))[None, :], fam)
         x, lam_g, lam_x = self.net.unpack(y, fam)
         if self.primal_only or lam_g is None:

@@ -131,6 +131,47 @@ def bench_wall(
     return {"schema": WALL_SCHEMA, "n_tasks": n_tasks, "seed": seed, "summary": summarise(records), "records": records}
 
 
+def bench_batch(
+    n_tasks: int = 100, families: Sequence[str] | None = None, seed: int = 12, robot: RobotModel | None = None
+) -> list[dict[str, Any]]:
+    """Per family, the per-task wall time of `problem.solve_batch(tasks, init="learned")` (one batched network
+    call) against `n_tasks` single `solve(init="learned")` calls on the same tasks and seeds, the two passes in
+    alternating order from family to family."""
+    robot = robot or coman()
+    rows = []
+    for k, f in enumerate(families or family_names()):
+        sampler = TaskSampler(f, "default", robot)
+        tasks = [sampler.sample(np.random.default_rng([seed, family_names().index(f), i])) for i in range(n_tasks)]
+        seeds = [SEED_STRIDE * i for i in range(n_tasks)]
+        problem = PostureProblem(robot, tasks[0], "III")
+        problem.solve(init="learned", seed=0)  # loading, the warm instance and a first batched call: untimed
+        problem.solve_batch(tasks[:2], init="learned", seeds=seeds[:2])
+        walls: dict[str, float] = {}
+        sols: dict[str, list[Solution]] = {}
+        for how in ("batch", "single") if k % 2 == 0 else ("single", "batch"):
+            t0 = time.perf_counter()
+            if how == "batch":
+                sols[how] = problem.solve_batch(tasks, init="learned", seeds=seeds)
+            else:
+                sols[how] = [problem.solve(task=t, init="learned", seed=s) for t, s in zip(tasks, seeds, strict=True)]
+            walls[how] = (time.perf_counter() - t0) / n_tasks
+        rows.append(
+            {
+                "family": f,
+                "n": n_tasks,
+                "batch_ms_per_task": walls["batch"] * 1e3,
+                "single_ms_per_task": walls["single"] * 1e3,
+                "batch_predict_ms": float(np.median([s.timings["predict_s"] for s in sols["batch"]]) * 1e3),
+                "single_predict_ms": float(np.median([s.timings["predict_s"] for s in sols["single"]]) * 1e3),
+                "batch_success_rate": float(np.mean([s.success for s in sols["batch"]])),
+                "same_iterations": float(
+                    np.mean([a.iterations == b.iterations for a, b in zip(sols["batch"], sols["single"], strict=True)])
+                ),
+            }
+        )
+    return rows
+
+
 def summarise(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     """Per (ranges, method): medians and p90s [ms] of wall and IPOPT time, the breakdown, iterations, rates."""
     rows = []

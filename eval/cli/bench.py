@@ -169,6 +169,7 @@ def bench_wall_command(
     n_tasks: Annotated[int, typer.Option(min=1, help="fresh tasks per family and range setting")] = 20,
     ranges: Annotated[list[str] | None, typer.Option(help="range settings (default: default and held_out)")] = None,
     seed: Annotated[int, typer.Option(min=0)] = 11,
+    batch: Annotated[int, typer.Option(min=0, help="tasks per family for solve_batch vs single calls (0: skip)")] = 0,
     json_out: Annotated[Path | None, typer.Option("--json", help="write records and summary JSON here")] = None,
 ) -> None:
     """The wall time of the public solve call per start (random, learned, knn, a 2 cm neighbour warm-started
@@ -185,6 +186,16 @@ def bench_wall_command(
 
     out = bench_wall(n_tasks=n_tasks, ranges=chosen, seed=seed)
     typer.echo(format_wall_table(out["summary"]))
+    if batch:
+        from eval.bench.wall import bench_batch
+
+        out["batch"] = bench_batch(n_tasks=batch)
+        for r in out["batch"]:
+            typer.echo(
+                f"{r['family']:16s} solve_batch {r['batch_ms_per_task']:6.2f} ms/task (predict "
+                f"{r['batch_predict_ms']:.2f}), single calls {r['single_ms_per_task']:6.2f} ms/task (predict "
+                f"{r['single_predict_ms']:.2f}); same iterations {r['same_iterations']:.0%}"
+            )
     if json_out is not None:
         write_text_atomic(json_out, json.dumps({**out, "machine": machine_info()}, indent=2, allow_nan=False))
 

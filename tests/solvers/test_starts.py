@@ -220,3 +220,38 @@ def test_a_solution_records_the_wall_times_of_its_steps(robot, standing):
     assert t["stages_s"] >= sol.ipopt_time_s
     assert set(problem.solve(seed=0).timings) == {"plan_s", "stages_s"}
     assert Solution.from_json(sol.to_json()).timings == t
+
+
+def test_solve_batch_predicts_every_start_in_one_call(robot, monkeypatch):
+    """`solve_batch` asks the network once for all tasks (its per-task `guesses` is never called) and solves
+    each from its prediction, with the call's share as the prediction time; a provider without `predictions`
+    is asked task by task."""
+    from solvers.tasks.sampling import TaskSampler
+    from training.guessers import LearnedGuesser
+
+    sampler = TaskSampler("standing", "default", robot)
+    tasks = [sampler.sample(np.random.default_rng([3, i])) for i in range(4)]
+    problem = PostureProblem(robot, tasks[0], variant="III")
+    calls = {"batched": 0}
+    real = LearnedGuesser.predictions
+
+    def counted(self, problem, tasks):
+        calls["batched"] += 1
+        return real(self, problem, tasks)
+
+    monkeypatch.setattr(LearnedGuesser, "predictions", counted)
+    monkeypatch.setattr(LearnedGuesser, "guesses", lambda *a: pytest.fail("per-task prediction in a batch"))
+    sols = problem.solve_batch(tasks, init="learned", seeds=[0, 1, 2, 3])
+    assert calls["batched"] == 1 and all(s.success and s.guess["source"] == "learned" for s in sols)
+    shares = {s.timings["predict_s"] for s in sols}
+    assert len(shares) == 1 and shares.pop() > 0
+    with pytest.raises(pytest.fail.Exception, match="per-task prediction"):  # the one-task path does call it
+        problem.solve(task=tasks[0], init="learned", seed=0)
+
+
+def test_solve_batch_checks_its_seeds(robot, standing):
+    problem, _ = standing
+    with pytest.raises(MolEnvError, match="one seed per task: 2 tasks, 1 seeds"):
+        problem.solve_batch([problem.task, problem.task], init="random", seeds=[0])
+    sols = problem.solve_batch([problem.task, problem.task], init="random", seeds=[0, 0])
+    assert sols[0].iterations == sols[1].iterations and sols[0].start == "random"
