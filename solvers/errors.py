@@ -39,6 +39,12 @@ class OutputPathError(MolEnvError, OSError):
     writable, a device. Raised by `solvers.atomic.check_output_path` before any work."""
 
 
+class GuessUnavailableError(MolEnvError):
+    """A guess provider cannot propose a start for this task, problem or robot: a task structure, formulation or
+    robot its model was not trained for. `PostureProblem.solve` then solves from the default start and says why
+    in the status (`Solution.guess["unavailable"]`), unless it is called with `strict=True`."""
+
+
 class NoSolutionFound(MolEnvError):
     """Raised only by callers that ask for it (`Solution.raise_if_failed()`); solves return a status.
 

@@ -180,6 +180,7 @@ class PostureProblem:
         *,
         select: Select = "merit",
         fallback: bool = True,
+        strict: bool = False,
     ) -> Solution:
         """Solve for `task` (default: the task the problem was built with) from `init`.
 
@@ -202,13 +203,15 @@ class PostureProblem:
                 included) or "all" (solve each candidate, keep the best).
             fallback: for predicted starts, solve from a random start (with `seed`) when the predicted one
                 fails; the result's `start` is then "random_fallback" and its `status` says so.
+            strict: raise `GuessUnavailableError` when a predicted start cannot serve this task, problem or
+                robot; by default the default start is solved instead and the status says why.
         Returns:
             a `Solution`; a solver failure is reported in `status`/`success`, never raised.
         """
         t0 = time.perf_counter()
         task = self._checked(task)
         p = parameter_vector(self.stages[0].nlp, task)  # the parameters do not depend on the stage
-        plan = plan_starts(self, task, p, init, seed, init_multipliers, select=select, fallback=fallback)
+        plan = plan_starts(self, task, p, init, seed, init_multipliers, select=select, fallback=fallback, strict=strict)
         t1 = time.perf_counter()
         runs = [self._run(start, task, p) for start in plan.attempts]
         if plan.needs_fallback(runs):
@@ -226,6 +229,7 @@ class PostureProblem:
         *,
         select: Select = "merit",
         fallback: bool = True,
+        strict: bool = False,
     ) -> list[Solution]:
         """`solve` for each of `tasks` (this problem's structure) in this process, one after another, with
         `seeds[i]` (default None); a provider with `predictions(problem, tasks)` (the shipped network) predicts
@@ -235,9 +239,9 @@ class PostureProblem:
         seeds = [None] * len(checked) if seeds is None else list(seeds)
         if len(seeds) != len(checked):
             raise MolEnvError(f"give one seed per task: {len(checked)} tasks, {len(seeds)} seeds")
-        inits = predict_many(self, checked, init)
+        inits = predict_many(self, checked, init, strict)
         return [
-            self.solve(task=t, init=i, seed=s, select=select, fallback=fallback)
+            self.solve(task=t, init=i, seed=s, select=select, fallback=fallback, strict=strict)
             for t, i, s in zip(checked, inits, seeds, strict=True)
         ]
 

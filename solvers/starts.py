@@ -41,6 +41,10 @@ result's `start` is "random_fallback", its `status` says which start failed, and
 include the failed attempt. So a predicted start is never worse in success than a random one, and what the
 failure cost is counted.
 
+Never refused: a provider that cannot serve the task, problem or robot (`GuessUnavailableError`: a structure,
+formulation or robot its model was not trained for) leaves the default start to be solved; `start` is then
+"random_fallback", `guess["unavailable"]` and the status say why. `strict=True` raises the error instead.
+
 Named providers: `init="<name>"` loads the provider registered under that name in the entry-point group
 `mol_env.guess_providers` (a callable robot → provider; the package registers "learned", "knn" and "rl", the
 shipped models of `training`), once per process. `solvers` itself imports nothing of `training`.
@@ -58,7 +62,7 @@ from typing import Any, Literal, Protocol, runtime_checkable
 import numpy as np
 
 from solvers.assembly import Outcome
-from solvers.errors import MolEnvError
+from solvers.errors import GuessUnavailableError, MolEnvError
 from solvers.ipopt import IpoptStage, checked_multipliers, merit
 from solvers.nlp.base import PostureNLP
 from solvers.nlp.formulation import Formulation
@@ -149,6 +153,7 @@ class StartPlan:
     guess: dict[str, Any] | None = None  # `Solution.guess` of predicted starts, before the runs; else None
     tried: list[int] = field(default_factory=list)  # candidate index of each attempt
     timings: dict[str, float] = field(default_factory=dict)  # predicted starts: predict_s, select_s [s]
+    unavailable: str | None = None  # why the predicted start is not there (the default start stands in)
 
     def needs_fallback(self, runs: Sequence[SolvedRun]) -> bool:
         """Whether the fallback start must run after `runs` (one per attempt): none of them succeeded."""
@@ -158,6 +163,9 @@ class StartPlan:
         """The run to keep among `runs` (one per attempt, then the fallback's if it ran)."""
         if self.guess is None:
             return Outcome(0)
+        if self.unavailable is not None:
+            status = f"{runs[0].status} (random fallback: the {self.guess['source']} start {self.unavailable})"
+            return _outcome(0, self.guess | {"total": _cost(runs)}, status, "random_fallback")
         n = len(self.attempts)
         ok = [k for k in range(n) if runs[k].success]
         best = min(ok, key=lambda k: runs[k].objective) if ok else 0
@@ -200,13 +208,46 @@ def plan_starts(
     *,
     select: Select = "merit",
     fallback: bool = True,
+    strict: bool = False,
 ) -> StartPlan:
-    """The starts of `problem.solve(task, init, seed, ...)` (`task` checked, `p` its parameter vector)."""
+    """The starts of `problem.solve(task, init, seed, ...)` (`task` checked, `p` its parameter vector). A
+    provider that cannot serve the task or robot (`GuessUnavailableError`) leaves the default start alone in
+    the plan, with the reason, unless `strict`."""
     if is_guess_like(init):
         if multipliers is not None:
             raise MolEnvError("init_multipliers is for a flat-array init; an InitialGuess carries its own")
-        return _guess_plan(problem, task, p, init, seed, select, fallback)
+        if select not in ("merit", "all"):
+            raise MolEnvError(f"select must be 'merit' or 'all', got {select!r}")
+        t0 = time.perf_counter()
+        try:
+            candidates = candidates_of(init, problem, task)
+        except GuessUnavailableError as e:
+            if strict:
+                raise
+            return _default_plan(
+                problem, task, seed, select, _source_of(init), time.perf_counter() - t0, f"is unavailable: {e}"
+            )
+        return _guess_plan(problem, task, p, candidates, seed, select, fallback)
     return StartPlan([given_start(problem, task, init, seed, multipliers)])
+
+
+def _source_of(init: Any) -> str:
+    """A name for a guess-like `init` in a status line."""
+    if isinstance(init, str):
+        return init
+    return str(getattr(init, "source", None) or type(init).__name__)
+
+
+def _default_plan(
+    problem: StagedProblem, task: Task, seed: int | None, select: Select, source: str, spent_s: float, reason: str
+) -> StartPlan:
+    """The default start in place of a predicted start that is not there (`reason`, e.g. "is unavailable: ...")."""
+    info: dict[str, Any] = {"source": source, "candidates": 0, "selected": "default", "tried": [], "merits": [],
+                            "default_merit": None, "select": select, "predict_time_s": spent_s, "fallback": True,
+                            "unavailable": reason}  # fmt: skip
+    return StartPlan(
+        [random_start(problem, task, seed)], None, info, timings={"predict_s": spent_s}, unavailable=reason
+    )
 
 
 def random_start(problem: StagedProblem, task: Task, seed: int | None) -> Start:
@@ -258,11 +299,15 @@ def _stage_of(problem: StagedProblem, x: np.ndarray, what: str) -> int:
 
 
 def _guess_plan(
-    problem: StagedProblem, task: Task, p: np.ndarray, init: Any, seed: int | None, select: Select, fallback: bool
+    problem: StagedProblem,
+    task: Task,
+    p: np.ndarray,
+    candidates: tuple[list[InitialGuess], str, float],
+    seed: int | None,
+    select: Select,
+    fallback: bool,
 ) -> StartPlan:
-    if select not in ("merit", "all"):
-        raise MolEnvError(f"select must be 'merit' or 'all', got {select!r}")
-    guesses, source, provider_s = candidates_of(init, problem, task)
+    guesses, source, provider_s = candidates
     t0 = time.perf_counter()
     merits = [guess_merit(problem, p, g) for g in guesses]
     order = sorted(range(len(guesses)), key=lambda i: merits[i])
@@ -323,8 +368,24 @@ def named_provider(name: str, robot: RobotModel) -> GuessProvider:
                 f"'learned' is missing)"
             )
         factory: Callable[[RobotModel], GuessProvider] = found[0].load()
-        _PROVIDERS[key] = factory(robot)
-    return _PROVIDERS[key]
+        try:
+            _PROVIDERS[key] = factory(robot)
+        except GuessUnavailableError as e:  # kept: a model that cannot serve this robot is not reloaded per solve
+            _PROVIDERS[key] = _Unavailable(str(e))
+    provider = _PROVIDERS[key]
+    if isinstance(provider, _Unavailable):
+        raise GuessUnavailableError(provider.reason)
+    return provider
+
+
+@dataclass(frozen=True)
+class _Unavailable:
+    """A named provider that cannot serve a robot (its load raised `GuessUnavailableError`)."""
+
+    reason: str
+
+    def guesses(self, problem: Any, task: Task) -> Sequence[InitialGuess]:
+        raise GuessUnavailableError(self.reason)
 
 
 def is_guess_like(init: Any) -> bool:
@@ -362,14 +423,20 @@ def candidates_of(init: Any, problem: StagedProblem, task: Task) -> tuple[list[I
     return out, "+".join(sources), dt
 
 
-def predict_many(problem: StagedProblem, tasks: Sequence[Task], init: Any) -> list[Any]:
+def predict_many(problem: StagedProblem, tasks: Sequence[Task], init: Any, strict: bool = False) -> list[Any]:
     """One init per task (checked tasks of `problem`'s structure): for a provider (or a provider's name) with
-    `predictions(problem, tasks)`, its `Prediction`s from one batched call; otherwise `init` itself, for each."""
-    provider = named_provider(init, problem.robot) if isinstance(init, str) and init != RANDOM_NAME else init
-    batched = getattr(provider, "predictions", None)
-    if batched is None or not tasks:
+    `predictions(problem, tasks)`, its `Prediction`s from one batched call; otherwise `init` itself, for each
+    (also when the batched call is unavailable for these tasks: each solve then says why, unless `strict`)."""
+    try:
+        provider = named_provider(init, problem.robot) if isinstance(init, str) and init != RANDOM_NAME else init
+        batched = getattr(provider, "predictions", None)
+        if batched is None or not tasks:
+            return [init] * len(tasks)
+        out = list(batched(problem, list(tasks)))
+    except GuessUnavailableError:
+        if strict:
+            raise
         return [init] * len(tasks)
-    out = list(batched(problem, list(tasks)))
     if len(out) != len(tasks) or not all(isinstance(p, Prediction) for p in out):
         raise MolEnvError("a provider's predictions(problem, tasks) must return one Prediction per task")
     return out
@@ -405,7 +472,12 @@ def choose_guess(
     `problem` is a `PostureProblem`."""
     task = problem.check_task(task)
     p = problem.parameters(task, checked=True)
-    guesses, source, predict_s = candidates_of(init, problem, task)
+    t0 = time.perf_counter()
+    try:
+        guesses, source, predict_s = candidates_of(init, problem, task)
+    except GuessUnavailableError as e:  # the default start stands in, as in `solve`
+        info = {"source": _source_of(init), "candidates": 0, "predict_time_s": time.perf_counter() - t0}
+        return None, info | {"selected": "default", "unavailable": f"is unavailable: {e}"}
     t0 = time.perf_counter()
     merits = [guess_merit(problem, p, g) for g in guesses]
     best = int(np.argmin(merits))

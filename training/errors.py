@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from solvers.errors import MolEnvError
+from solvers.errors import GuessUnavailableError, MolEnvError
 
 
 class DatasetError(MolEnvError):
@@ -22,8 +22,9 @@ class CheckpointError(MolEnvError):
     """A model checkpoint that cannot be used: missing, unreadable, not a checkpoint, or modified after saving."""
 
 
-class CheckpointMismatchError(CheckpointError):
-    """An intact checkpoint made for another robot, task encoding or solver layout."""
+class CheckpointMismatchError(CheckpointError, GuessUnavailableError):
+    """An intact checkpoint made for another robot, task encoding or solver layout (as a start of a solve: an
+    unavailable guess, solved from the default start unless `strict=True`)."""
 
 
 class RLError(MolEnvError):

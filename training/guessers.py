@@ -28,7 +28,7 @@ import torch
 
 from mol_env.encoding import encode_task
 from mol_env.projection import project_vector
-from solvers.errors import MolEnvError
+from solvers.errors import GuessUnavailableError, MolEnvError
 from solvers.ipopt import nlp_layout
 from solvers.nlp.layout import BlockLayout
 from solvers.problem import PostureProblem
@@ -75,7 +75,7 @@ def families_of(task: Task, known: Sequence[str]) -> list[str]:
         return [named]
     same = [f for f in family_names() if f in known and _structure(f) == task.structure]
     if not same:
-        raise MolEnvError(
+        raise GuessUnavailableError(
             f"task {task.name!r} has a structure of none of the families this model knows ({sorted(known)}); "
             "solve it with init='random'"
         )
@@ -111,7 +111,7 @@ def _target(problem: PostureProblem, layout: Mapping[str, Any]) -> _Target:
     if all(name in src and src[name][1] - src[name][0] == sl.stop - sl.start for name, sl in dst.blocks.items()):
         rows = np.concatenate([np.arange(*src[name]) for name in dst.blocks])
         return _Target(0, False, rows)
-    raise MolEnvError(
+    raise GuessUnavailableError(
         "this problem's stages have a layout the model does not predict (another formulation or structure); "
         "use init='random'"
     )

@@ -28,13 +28,16 @@ def solve(
     friction: Annotated[str, typer.Option(help="inscribed (physical) or paper (eq. 14)")] = "inscribed",
     json_out: Annotated[Path | None, typer.Option("--json", help="write the solution JSON here")] = None,
     plot: Annotated[Path | None, typer.Option(help="write a figure of the posture here (.png, .pdf or .svg)")] = None,
+    strict: Annotated[
+        bool, typer.Option("--strict", help="exit 2 when the model cannot serve the task (default: random start)")
+    ] = False,
     q_tau: QTau = 1.0,
     q_f: QF = 0.0,
     q_lin: QLin = 1.0,
     beta: Beta = 0.01,
 ) -> None:
     """Solve one task from a random start, or from a learned or retrieved one (which falls back on the random
-    start if it fails)."""
+    start if it fails, or if the model cannot serve the task: the status says why)."""
     from solvers import PostureProblem, coman
 
     if init not in INITS:
@@ -53,7 +56,7 @@ def solve(
         friction=friction,  # type: ignore[arg-type]
         weights=objective_weights(q_tau, q_f, q_lin, beta),
     )
-    sol = problem.solve(seed=seed, init=_provider(init, model))
+    sol = problem.solve(seed=seed, init=_provider(init, model), strict=strict)
     if json_out is not None:
         sol.to_json(json_out)
     if plot is not None:
@@ -72,12 +75,28 @@ INITS = ("random", "learned", "knn", "rl")
 
 
 def _provider(init: str, model: Path | None) -> object:
-    """The `init` of `PostureProblem.solve`: "random", or the provider of a model folder (shipped by default)."""
+    """The `init` of `PostureProblem.solve`: "random", or the provider of a model folder (shipped by default),
+    loaded inside the solve (`_Deferred`)."""
     if init == "random" or model is None:
         return init  # "learned" and "knn" name the shipped models (solvers.starts entry points)
-    from training.pretrained import knn_provider, learned_provider, rl_provider
+    return _Deferred(init, model)
 
-    return {"learned": learned_provider, "knn": knn_provider, "rl": rl_provider}[init](model_dir=model)
+
+class _Deferred:
+    """A model folder's provider, loaded on first use inside the solve: a model made for another robot or
+    encoding is then an unavailable start (the default start runs, the status says why) like any other."""
+
+    def __init__(self, init: str, model: Path) -> None:
+        self.source, self.model = init, model
+        self._loaded: object | None = None
+
+    def guesses(self, problem: object, task: object) -> object:
+        if self._loaded is None:
+            from training.pretrained import knn_provider, learned_provider, rl_provider
+
+            load = {"learned": learned_provider, "knn": knn_provider, "rl": rl_provider}[self.source]
+            self._loaded = load(robot=problem.robot, model_dir=self.model)  # type: ignore[attr-defined]
+        return self._loaded.guesses(problem, task)  # type: ignore[attr-defined]
 
 
 @app.command()

@@ -13,6 +13,7 @@ import pytest
 from mol_env.encoding import encode_task
 from mol_env.guess import guess_layout
 from solvers import PostureProblem, coman
+from solvers.errors import GuessUnavailableError
 from solvers.tasks.sampling import TaskSampler, family_names
 from training.errors import PolicyMismatchError, RLConfigError
 from training.rl.bc import NominalTeacher, behaviour_clone, teacher_pairs
@@ -74,8 +75,10 @@ def test_guesser_refuses_another_robot(trained):
     guesser = PolicyGuesser.load(trained[0])
     other = dataclasses.replace(coman(), name="other_robot")
     problem = PostureProblem(other, TaskSampler(FAMILY).nominal, variant="II")
-    with pytest.raises(PolicyMismatchError, match="trained for robot 'coman'"):
-        problem.solve(init=guesser)
+    with pytest.raises(GuessUnavailableError, match="trained for robot 'coman'"):
+        problem.solve(init=guesser, strict=True)
+    sol = problem.solve(init=guesser, seed=0)  # not strict: the default start, and the reason
+    assert sol.start == "random_fallback" and "trained for robot 'coman'" in sol.guess["unavailable"]
     with pytest.raises(PolicyMismatchError, match="robot is 'coman', this code needs 'other_robot'"):
         PolicyGuesser.load(trained[0], robot=other)
 

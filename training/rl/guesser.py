@@ -14,11 +14,11 @@ import numpy as np
 from mol_env.encoding import bounded_encoding, reference_point
 from mol_env.guess import action_to_guess, guess_layout
 from mol_env.reference import OBS_BOUND
+from solvers.errors import GuessUnavailableError
 from solvers.problem import PostureProblem
 from solvers.robots.model import RobotModel, coman
 from solvers.starts import InitialGuess
 from solvers.tasks.task import Task
-from training.errors import PolicyMismatchError
 from training.rl.io import load_policy
 
 
@@ -59,11 +59,11 @@ class PolicyGuesser:
         """[the policy's start for `task`] on `problem`'s first stage (class docstring)."""
         robot = problem.robot
         if self.sidecar.get("robot", robot.name) != robot.name:
-            raise PolicyMismatchError(
+            raise GuessUnavailableError(
                 f"the policy was trained for robot {self.sidecar['robot']!r}, the problem is for {robot.name!r}"
             )
         if getattr(problem, "model", "vector") != "vector":
-            raise PolicyMismatchError("the RL policy proposes vector-model starts; the problem uses another model")
+            raise GuessUnavailableError("the RL policy proposes vector-model starts; the problem uses another model")
         return [action_guess(problem, task, self.action(task, robot), "rl", self.stage)]
 
 
