@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -26,17 +26,80 @@ def tasks(json_name: Annotated[str | None, typer.Option("--json", help="print th
 
 
 @app.command()
-def robot(as_json: Annotated[bool, typer.Option("--json", help="print the robot model as JSON")] = False) -> None:
-    """Show the default robot model (COMAN-like)."""
-    from solvers import coman
+def robot(
+    as_json: Annotated[bool, typer.Option("--json", help="print the robot model as JSON")] = False,
+    name: Annotated[
+        str, typer.Option("--robot", help="coman (embedded), a catalog name (g1, talos, ...) or a URDF path")
+    ] = "coman",
+    urdf: Annotated[str | None, typer.Option("--urdf", help="a URDF file (the same as --robot PATH)")] = None,
+    mapping: Annotated[
+        str | None, typer.Option("--mapping", help="JSON naming each limb's joints, for robots whose names do not")
+    ] = None,
+) -> None:
+    """Show a robot model: the embedded COMAN-like default, or one lumped from a URDF with its fidelity table
+    (what the lumping loses, per segment) and the file's defects."""
+    from solvers.robots import resolve_robot
 
-    r = coman()
-    if as_json:
-        typer.echo(json.dumps(r.to_dict(), indent=2))
+    source = resolve_robot(urdf if urdf is not None else name, mapping)
+    if source.urdf is None:
+        from solvers import coman
+
+        r = coman()
+        if as_json:
+            typer.echo(json.dumps(r.to_dict(), indent=2))
+            return
+        _echo_model(r)
         return
+    from solvers.robots.urdf import robot_from_urdf
+
+    lumped = robot_from_urdf(source.urdf, mapping=source.mapping, name=source.name)
+    if as_json:
+        typer.echo(json.dumps(lumped.to_dict(), indent=2))
+        return
+    _echo_model(lumped.model)
+    _echo_urdf_facts(lumped)
+
+
+def _echo_model(r: Any) -> None:
     typer.echo(f"{r.name}: {r.total_mass:.1f} kg, height {r.height:.2f} m")
     for n, limb in r.limbs.items():
         typer.echo(
             f"  {n}: {limb.upper.length:.3f} m + {limb.lower.length:.3f} m, {limb.mass:.1f} kg, "
             f"torque limit {limb.torque_limit:.0f} N·m"
         )
+
+
+def _echo_urdf_facts(lumped: Any) -> None:
+    m = lumped.model
+    typer.echo(f"  torso: {m.torso.mass:.2f} kg, CoM {_fmt(m.torso.com_offset)} m from the base point")
+    typer.echo(f"  source: {lumped.source} (URDF mass {lumped.urdf_mass:.3f} kg); {len(lumped.locked)} joints locked")
+    typer.echo("")
+    typer.echo("limb  root axes           root offset [m]         ranges [rad] pitch / roll / yaw / middle")
+    for n, info in lumped.limbs.items():
+        limb = m.limbs[n]
+        ranges = " / ".join(f"[{r.lower:+.2f}, {r.upper:+.2f}]" for r in limb.ranges.values())
+        typer.echo(f"{n:5s} {'-'.join(info.root_axes):19s} {_fmt(limb.root_offset):23s} {ranges}")
+    typer.echo("")
+    typer.echo("fidelity (what the lumping loses):")
+    typer.echo("segment      length [m]  mass [kg]  CoM ratio  CoM off axis [% L]  joint offsets [m]  axis tilt [deg]")
+    for row in lumped.fidelity:
+        if row["segment"] == "torso":
+            typer.echo(
+                f"torso        {'':10s}  {row['mass_kg']:9.3f}  {'':9s}  inertia off-diagonal "
+                f"{100 * row['inertia_off_diagonal']:.0f} %, {row['locked_joints']} locked joints"
+            )
+            continue
+        offsets = [v for k, v in row.items() if k.endswith("_m") and k != "length_m"]
+        tilts = [v for k, v in row.items() if k.endswith("_deg")]
+        typer.echo(
+            f"{row['segment']:12s} {row['length_m']:10.3f}  {row['mass_kg']:9.3f}  {row['com_ratio']:9.3f}  "
+            f"{100 * row['com_off_axis']:18.1f}  {max(offsets):17.3f}  {max(tilts):15.1f}"
+        )
+    typer.echo("")
+    typer.echo(f"defects of the file: {len(lumped.defects) or 'none'}")
+    for d in lumped.defects:
+        typer.echo(f"  {d.kind}: {', '.join(d.links)}: {d.detail}")
+
+
+def _fmt(v: Any) -> str:
+    return "(" + ", ".join(f"{x:+.3f}" for x in v) + ")"

@@ -1,0 +1,129 @@
+"""A limb's URDF joints in the model's conventions (solvers.robot): roles, signs and ranges.
+
+A model angle (root pitch, roll, yaw; middle) is the geometric angle at the reference configuration plus the
+angle of the URDF joint whose axis is that one at the reference, times the sign of that axis against the
+model's. A root axis that no joint has at the reference takes the bounding box of the model angles over the
+URDF's root ranges, sampled in the URDF's own axis order. Angles [rad].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from solvers.kinematics import root_and_middle_angles
+from solvers.robots.geometry import axis_role, rotations, wrap
+from solvers.robots.limbs import LimbChain
+
+ROOT_SAMPLES = 9  # grid points per root joint when mapping its ranges into the model's angles
+
+
+@dataclass(frozen=True)
+class UrdfJoint:
+    """One limb joint as the URDF has it: role in the model ("pitch", "roll", "yaw" for root joints by the
+    torso axis nearest to theirs at the reference, "middle", "end"), axis in the torso frame at the reference,
+    sign against the model's axis, URDF range [rad], effort limit [N·m], tilt of the axis from the torso axis
+    [deg]."""
+
+    name: str
+    role: str
+    axis: tuple[float, float, float]
+    sign: int
+    urdf_range: tuple[float, float]
+    effort: float
+    tilt_deg: float
+
+
+@dataclass(frozen=True)
+class UrdfLimb:
+    """A limb's URDF facts: its chain, joints, root axis order (proximal first, e.g. ("yaw", "roll", "pitch")),
+    the model's ranges before fitting to the NLP and how each was found (`range_method`: "role:<joint>", the
+    model angle is that joint's angle plus the reference angle, exact with the other root joints at the
+    reference; "bounding_box": no root joint has that role at the reference, `box_ranges` is used; "mapping":
+    given by the mapping file), the bounding
+    box of the model angles over the URDF's root ranges, the model angles at the reference [rad], and the sole
+    rectangle (x_min, x_max, y_min, y_max) [m] around the end point in the torso frame (None: unknown)."""
+
+    chain: LimbChain
+    joints: tuple[UrdfJoint, ...]
+    root_axes: tuple[str, str, str]
+    raw_ranges: dict[str, tuple[float, float]]
+    range_method: dict[str, str]
+    box_ranges: dict[str, tuple[float, float]]
+    reference_angles: dict[str, float]
+    end_link: str
+    sole: tuple[float, float, float, float] | None
+
+
+def urdf_limb(model: Any, chain: LimbChain, g: dict[str, Any], overrides: dict[str, tuple[float, float]]) -> UrdfLimb:
+    x1 = (g["middle"] - g["root"]) / np.linalg.norm(g["middle"] - g["root"])
+    x2 = (g["end"] - g["middle"]) / np.linalg.norm(g["end"] - g["middle"])
+    y1 = g["y1"] - x1 * float(g["y1"] @ x1)
+    y1 /= np.linalg.norm(y1)
+    ref = root_and_middle_angles(np.eye(3), x1, y1, x2)
+    joints = []
+    for i, name in enumerate(chain.joints):
+        j = model.getJointId(name)
+        axis = g["lines"][name][1]
+        role, sign, tilt = axis_role(axis)
+        if name == chain.middle:
+            role, sign = "middle", (1 if axis @ g["y1"] > 0 else -1)
+        elif i > 3:
+            role = "end"
+        lo, hi = urdf_range(model, j)
+        effort = float(model.effortLimit[model.joints[j].idx_v])
+        joints.append(UrdfJoint(name, role, tuple(float(a) for a in axis), sign, (lo, hi), effort, tilt))
+    box = _root_ranges(chain, g, x1, y1, x2, ref, [joints[i].urdf_range for i in range(3)])
+    raw, method = {}, {}
+    for key in ("root_pitch", "root_roll", "root_yaw"):
+        same = [j for j in joints[:3] if j.role == key.removeprefix("root_")]
+        if same:  # the distal joint of that role: with the others at the reference, exactly the model's angle
+            j = same[-1]
+            raw[key] = tuple(sorted(ref[key] + j.sign * a for a in j.urdf_range))
+            method[key] = f"role:{j.name}"
+        else:
+            raw[key], method[key] = box[key], "bounding_box"
+    mid = joints[3]
+    lo, hi = sorted((ref["middle"] + mid.sign * mid.urdf_range[0], ref["middle"] + mid.sign * mid.urdf_range[1]))
+    raw["middle"], method["middle"] = (lo, hi), f"role:{mid.name}"
+    for key, pair in overrides.items():
+        raw[key], method[key] = pair, "mapping"
+    root_axes = (joints[0].role, joints[1].role, joints[2].role)
+    return UrdfLimb(chain, tuple(joints), root_axes, raw, method, box, ref, g["end_link"], g["sole"])  # type: ignore[arg-type]
+
+
+def urdf_range(model: Any, j: int) -> tuple[float, float]:
+    joint = model.joints[j]
+    if joint.nq != 1:  # continuous joint
+        return (-math.pi, math.pi)
+    lo, hi = float(model.lowerPositionLimit[joint.idx_q]), float(model.upperPositionLimit[joint.idx_q])
+    return (max(lo, -math.pi), min(hi, math.pi))
+
+
+def _root_ranges(
+    chain: LimbChain,
+    g: dict[str, Any],
+    x1: np.ndarray,
+    y1: np.ndarray,
+    x2: np.ndarray,
+    ref: dict[str, float],
+    ranges: list[tuple[float, float]],
+) -> dict[str, tuple[float, float]]:
+    """Bounding box [rad] of the model's root pitch, roll, yaw over the URDF's root ranges (a grid of
+    ROOT_SAMPLES per joint, product of exponentials about the reference axes)."""
+    grids = [np.linspace(lo, hi, ROOT_SAMPLES) for lo, hi in ranges]
+    mats = [rotations(g["lines"][name][1], grid) for name, grid in zip(chain.root, grids, strict=True)]
+    R = np.einsum("aij,bjk,ckl->abcil", *mats).reshape(-1, 3, 3)
+    X1, Y1 = R @ x1, R @ y1
+    Z1 = np.cross(X1, Y1)
+    roll = np.arcsin(np.clip(X1[:, 1], -1.0, 1.0))
+    pitch = np.arctan2(-X1[:, 0], -X1[:, 2])
+    yaw = np.arctan2(Z1[:, 1], Y1[:, 1])
+    out = {}
+    for key, values in (("root_pitch", pitch), ("root_roll", roll), ("root_yaw", yaw)):
+        unwrapped = ref[key] + wrap(values - ref[key])
+        out[key] = (float(unwrapped.min()), float(unwrapped.max()))
+    return out

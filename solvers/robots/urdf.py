@@ -1,0 +1,458 @@
+"""`RobotModel` from a humanoid's URDF, read with pinocchio, and what the lumping loses.
+
+At a reference configuration (every joint at 0 unless the mapping file says otherwise):
+
+* each limb's chain is found (`solvers.robots.limbs`); its root point is where the two root axes next to the
+  upper segment cross (the midpoint of their common perpendicular), its middle point is the root point's
+  projection onto the middle joint's axis, its end point is the sole (legs: a frame named like a sole, else
+  the lowest collision primitive below the ankle) or the hand (arms: a frame named like a hand, else the wrist);
+* the bodies moved by the root joints but not by the middle joint form the upper segment; the middle joint's
+  whole subtree (ankle, foot, wrist, hand, gripper, locked) forms the lower segment; everything else (pelvis,
+  waist, trunk, head, locked at the reference) forms the torso. Masses, CoMs and inertias are summed exactly
+  (pinocchio's spatial inertias at the reference);
+* the torso frame (x forward, y left, z up) is the URDF's root link frame with its axes renamed so that the
+  left hip lies along +y and the hips above the ankles along +z (identity for REP 103 files); the base point
+  is the midpoint of the two hip root points;
+* joint ranges in the model's conventions (solvers.robot): a model angle (pitch, roll, yaw, middle) is the
+  geometric angle at the reference plus the angle of the URDF joint whose axis is that one at the reference
+  (with the axis's sign), so its range is the URDF range shifted; exact when the other root joints sit at the
+  reference, whatever the URDF's axis order. A root axis that no joint has at the reference (the Talos
+  shoulder is yaw-roll-yaw at q = 0) takes the bounding box of the model angles over the URDF's root ranges
+  (sampled, in the URDF's own order). Then every range is fitted to the NLP (`geometry.fit_range`).
+
+What the model cannot hold is kept as numbers in `UrdfRobot.fidelity` (one row per segment) and the file's
+defects in `UrdfRobot.defects`. Units: [m], [kg], [kg·m²], [rad] unless a field name says deg.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from solvers.errors import InvalidRobotError
+from solvers.robot import LIMB_NAMES, MIN_SURFACE_ANGLE, JointRange, Limb, RobotModel, Segment, Torso
+from solvers.robots.geometry import axis_role, closest_point_of_lines, distance_to_line, fit_range
+from solvers.robots.joints import UrdfLimb, urdf_limb
+from solvers.robots.limbs import (
+    END_LINK_WORDS,
+    LimbChain,
+    RobotMapping,
+    chains_from_names,
+    check_chain,
+    limb_kind,
+    read_mapping,
+)
+from solvers.robots.urdf_xml import Defect, find_defects, primitive_points, read_links
+
+SOLE_BAND = 0.005  # [m] collision points this close above the lowest one make up the sole
+DEFAULT_SOLE_HALF_WIDTH = 0.05  # [m] when the foot has no collision primitives (meshes are not read)
+SEGMENT_RADIUS = {"leg": 0.03, "arm": 0.02}  # [m] capsule radii (not read from the URDF; coman()'s values)
+REVOLUTE = ("RX", "RY", "RZ", "RevoluteUnaligned", "RUBX", "RUBY", "RUBZ", "RevoluteUnboundedUnaligned")
+
+
+@dataclass(frozen=True)
+class UrdfRobot:
+    """A robot read from a URDF: the lumped `model`, per-limb facts, the fidelity table (one row per segment:
+    what the lumping loses, as numbers), the file's defects, the reference configuration and the locked
+    joints [rad], the URDF's own total mass [kg] (sum of its `<mass>` tags), the torso frame's axes e1, e2, e3
+    (rows) in the URDF's root link frame, and the base point (the model's b) in the torso frame [m], whose
+    origin is the root link's. Every position and axis here is in the torso frame."""
+
+    model: RobotModel
+    source: str
+    limbs: dict[str, UrdfLimb]
+    fidelity: list[dict[str, Any]]
+    defects: list[Defect]
+    reference: dict[str, float]
+    locked: dict[str, float]
+    urdf_mass: float
+    torso_axes: tuple[tuple[float, float, float], ...] = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    base_point: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    notes: dict[str, str] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        out = asdict(self)
+        out["model"] = self.model.to_dict()
+        return {"schema": "mol_env.urdf_robot/1", **out}
+
+
+def _pinocchio() -> Any:
+    try:
+        import pinocchio
+    except ImportError:
+        raise InvalidRobotError("reading a URDF needs pinocchio: pip install -e '.[robots]' (package pin)") from None
+    return pinocchio
+
+
+def _kind(joint: Any) -> str:
+    return joint.shortname().removeprefix("JointModel")
+
+
+def _local_axis(joint: Any) -> np.ndarray:
+    kind = _kind(joint)
+    if kind in ("RevoluteUnaligned", "RevoluteUnboundedUnaligned"):
+        return np.asarray(joint.extract().axis, dtype=float)
+    return np.eye(3)["XYZ".index(kind[-1])]
+
+
+def _reference_q(pin: Any, model: Any, mapping: RobotMapping) -> tuple[np.ndarray, dict[str, float]]:
+    q = pin.neutral(model)
+    reference = {model.names[j]: 0.0 for j in range(1, model.njoints) if model.joints[j].nv == 1}
+    for name, value in mapping.reference.items():
+        if not model.existJointName(name) or model.joints[model.getJointId(name)].nv != 1:
+            raise InvalidRobotError(f"mapping reference: {name!r} is not a 1-DOF joint of the URDF")
+        joint = model.joints[model.getJointId(name)]
+        if joint.nq == 1:
+            q[joint.idx_q] = value
+        else:
+            q[joint.idx_q : joint.idx_q + 2] = (math.cos(value), math.sin(value))
+        reference[name] = value
+    return q, reference
+
+
+def robot_from_urdf(path: str | Path, mapping: str | Path | None = None, name: str | None = None) -> UrdfRobot:
+    """Read the URDF at `path` (and the limb mapping file, if any) into a lumped `UrdfRobot`.
+    `InvalidRobotError` names the file, limb and joints when the robot does not fit the model."""
+    pin = _pinocchio()
+    path = Path(path)
+    try:
+        model = pin.buildModelFromUrdf(str(path))
+    except (RuntimeError, ValueError) as exc:
+        raise InvalidRobotError(f"pinocchio cannot read URDF {path}: {exc}") from None
+    robot_mapping = read_mapping(Path(mapping) if mapping is not None else None)
+    data = model.createData()
+    q, reference = _reference_q(pin, model, robot_mapping)
+    pin.forwardKinematics(model, data, q)
+    pin.updateFramePlacements(model, data)
+
+    movable = {model.names[j] for j in range(1, model.njoints) if _kind(model.joints[j]) in REVOLUTE}
+    parent_of = {}
+    for j in range(1, model.njoints):
+        p = model.parents[j]
+        while p > 0 and model.names[p] not in movable:
+            p = model.parents[p]
+        parent_of[model.names[j]] = model.names[p] if p > 0 else None
+    ordered = [model.names[j] for j in range(1, model.njoints) if model.names[j] in movable]
+    chains = {}
+    for limb in LIMB_NAMES:
+        chain = robot_mapping.chains.get(limb) or chains_from_names(limb, ordered)
+        check_chain(chain, parent_of, movable)
+        chains[limb] = chain
+    _check_disjoint(model, chains)
+    torso_axes = _torso_axes(model, data, chains)
+    to_torso = pin.SE3(torso_axes.T, np.zeros(3))
+    for j in range(model.njoints):
+        data.oMi[j] = to_torso * data.oMi[j]
+    for f in range(len(model.frames)):
+        data.oMf[f] = to_torso * data.oMf[f]
+
+    def inertia_of(joints: set[int]) -> Any:
+        total = pin.Inertia.Zero()
+        for j in sorted(joints):
+            total = total + data.oMi[j].act(model.inertias[j])
+        return total
+
+    links = read_links(path)
+    geo = {limb: _limb_geometry(pin, model, data, links, chain) for limb, chain in chains.items()}
+    base = 0.5 * (geo["rleg"]["root"] + geo["lleg"]["root"])
+    limbs, urdf_limbs, fidelity, in_limbs = {}, {}, [], set()
+    for limb, chain in chains.items():
+        jid = [model.getJointId(j) for j in chain.joints]
+        lower_ids = set(model.subtrees[jid[3]])
+        upper_ids = set(model.subtrees[jid[0]]) - lower_ids
+        in_limbs |= set(model.subtrees[jid[0]])
+        g = geo[limb]
+        upper, fid_u = _segment(inertia_of(upper_ids), g["root"], g["middle"])
+        lower, fid_l = _segment(inertia_of(lower_ids), g["middle"], g["end"])
+        urdf_limbs[limb] = urdf_limb(model, chain, g, robot_mapping.ranges.get(limb, {}))
+        limbs[limb] = _limb(model, limb, chain, g, base, upper, lower, urdf_limbs[limb])
+        fidelity.append({"segment": f"{limb}.upper", **fid_u, **g["fid_upper"]})
+        fidelity.append({"segment": f"{limb}.lower", **fid_l, **g["fid_lower"]})
+    torso_ids = set(range(model.njoints)) - in_limbs
+    torso, fid_t = _torso(inertia_of(torso_ids), base)
+    locked = {model.names[j]: reference.get(model.names[j], 0.0) for j in sorted(torso_ids - {0})}
+    locked |= {
+        model.names[j]: reference.get(model.names[j], 0.0)
+        for limb, chain in chains.items()
+        for j in set(model.subtrees[model.getJointId(chain.joints[-1])]) - {model.getJointId(chain.joints[-1])}
+    }
+    fidelity.append({"segment": "torso", **fid_t, "locked_joints": len(locked)})
+
+    tops = [data.oMf[f].translation[2] for f in range(len(model.frames))]
+    tops += [data.oMi[j].act(model.inertias[j]).lever[2] for j in range(model.njoints)]
+    bottom = min(geo["rleg"]["end"][2], geo["lleg"]["end"][2])
+    robot_name = name or path.stem
+    notes = _notes(path, urdf_limbs, locked)
+    robot = RobotModel(name=robot_name, torso=torso, limbs=limbs, height=float(max(tops) - bottom), notes=notes)
+
+    def placement(link: str) -> tuple[np.ndarray, np.ndarray] | None:
+        if not model.existFrame(link, pin.FrameType.BODY):
+            return None
+        oMf = data.oMf[model.getFrameId(link, pin.FrameType.BODY)]
+        return oMf.rotation, oMf.translation
+
+    defects = find_defects(links, placement)
+    axes = tuple(tuple(float(v) for v in row) for row in torso_axes.T)
+    return UrdfRobot(
+        robot,
+        str(path),
+        urdf_limbs,
+        fidelity,
+        defects,
+        reference,
+        locked,
+        links.total_mass,
+        axes,  # type: ignore[arg-type]
+        (float(base[0]), float(base[1]), float(base[2])),
+        notes,
+    )
+
+
+def _torso_axes(model: Any, data: Any, chains: dict[str, LimbChain]) -> np.ndarray:
+    """The torso frame's axes (columns e1 forward, e2 left, e3 up) in the root link's frame: e2 the root link
+    axis nearest to the direction from the right hip to the left hip, e3 the one nearest to the direction from
+    the ankles up to the hips, e1 = e2 × e3 (REP 103 frames give the identity; iCub's root link, x backward and
+    y right, does not)."""
+
+    def origin(name: str) -> np.ndarray:
+        return data.oMi[model.getJointId(name)].translation
+
+    hips = {leg: origin(chains[leg].root[0]) for leg in ("rleg", "lleg")}
+    ankles = {leg: origin(chains[leg].joints[-1]) for leg in ("rleg", "lleg")}
+    lateral = hips["lleg"] - hips["rleg"]
+    up = hips["lleg"] + hips["rleg"] - ankles["lleg"] - ankles["rleg"]
+
+    def snap(v: np.ndarray) -> np.ndarray:
+        k = int(np.argmax(np.abs(v)))
+        return np.eye(3)[k] * np.sign(v[k])
+
+    e2, e3 = snap(lateral), snap(up)
+    if abs(float(e2 @ e3)) > 0.5:
+        raise InvalidRobotError(
+            f"the hips ({chains['rleg'].root[0]}, {chains['lleg'].root[0]}) lie along the legs at the reference; "
+            "cannot tell the torso's lateral axis from its vertical one"
+        )
+    return np.column_stack([np.cross(e2, e3), e2, e3])
+
+
+def _check_disjoint(model: Any, chains: dict[str, LimbChain]) -> None:
+    for (a, ca), (b, cb) in itertools.combinations(chains.items(), 2):
+        sa = set(model.subtrees[model.getJointId(ca.root[0])])
+        sb = set(model.subtrees[model.getJointId(cb.root[0])])
+        if sa & sb:
+            raise InvalidRobotError(f"limbs {a} and {b} share joints: {a} starts at {ca.root[0]}, {b} at {cb.root[0]}")
+
+
+def _axis_line(model: Any, data: Any, name: str) -> tuple[np.ndarray, np.ndarray]:
+    j = model.getJointId(name)
+    oMi = data.oMi[j]
+    axis = oMi.rotation @ _local_axis(model.joints[j])
+    return oMi.translation.copy(), axis / np.linalg.norm(axis)
+
+
+def _limb_geometry(pin: Any, model: Any, data: Any, links: Any, chain: LimbChain) -> dict[str, Any]:
+    """Root, middle and end points [m] in the torso frame, the model's y1, and the joint offsets it loses."""
+    lines = {j: _axis_line(model, data, j) for j in chain.joints}
+    (p1, d1), (p2, d2) = lines[chain.root[1]], lines[chain.root[2]]
+    root = closest_point_of_lines(p1, d1, p2, d2)
+    if root is None:
+        root = p2
+    pm, dm = lines[chain.middle]
+    middle = pm + dm * float((root - pm) @ dm)
+    y1 = dm * (1.0 if dm[1] >= 0 else -1.0)
+    if abs(dm[1]) < math.cos(math.radians(45)):
+        raise InvalidRobotError(
+            f"{chain.limb}: the middle joint {chain.middle} turns about {np.round(dm, 3).tolist()} at the reference, "
+            "not about the torso's lateral axis; a knee or elbow must be lateral"
+        )
+    ankle = _end_joint_point(lines, chain)
+    end, end_link, sole = _end_point(pin, model, data, links, chain, ankle if ankle is not None else pm)
+    if np.linalg.norm(middle - root) < 1e-3 or np.linalg.norm(end - middle) < 1e-3:
+        raise InvalidRobotError(f"{chain.limb}: a segment of {list(chain.joints)} has no length at the reference")
+    root_offsets = [distance_to_line(root, *lines[j]) for j in chain.root]
+    end_offset = 0.0  # the last two end axes do not cross by twice the crossing point's distance from either
+    if len(chain.end) >= 2 and ankle is not None:
+        end_offset = 2 * distance_to_line(ankle, *lines[chain.end[-1]])
+    out_of_plane = abs(float((end - middle) @ y1))
+    fid_upper = {
+        "root_axis_offset_m": max(root_offsets),
+        "root_axis_tilt_deg": max(axis_role(lines[j][1])[2] for j in chain.root),
+        "middle_joint_offset_m": float(np.linalg.norm(pm - middle)),
+    }
+    fid_lower = {
+        "end_out_of_plane_m": out_of_plane,
+        "end_axis_offset_m": end_offset,
+        "middle_axis_tilt_deg": axis_role(dm)[2],
+    }
+    if limb_kind(chain.limb) == "leg":
+        fid_lower["sole_below_ankle_m"] = float(np.linalg.norm(end - (ankle if ankle is not None else pm)))
+    return {
+        "root": root,
+        "middle": middle,
+        "end": end,
+        "y1": y1,
+        "lines": lines,
+        "end_link": end_link,
+        "sole": sole,
+        "fid_upper": fid_upper,
+        "fid_lower": fid_lower,
+    }
+
+
+def _end_joint_point(lines: dict[str, tuple[np.ndarray, np.ndarray]], chain: LimbChain) -> np.ndarray | None:
+    """The ankle or wrist centre: where the last two end axes cross, the last end joint's origin if they do not
+    (or there is one), None without end joints."""
+    if not chain.end:
+        return None
+    if len(chain.end) >= 2:
+        (pa, da), (pb, db) = lines[chain.end[-2]], lines[chain.end[-1]]
+        crossing = closest_point_of_lines(pa, da, pb, db)
+        if crossing is not None:
+            return crossing
+    return lines[chain.end[-1]][0]
+
+
+def _end_point(
+    pin: Any, model: Any, data: Any, links: Any, chain: LimbChain, ankle: np.ndarray
+) -> tuple[np.ndarray, str, tuple[float, float, float, float] | None]:
+    """(end point, end link, sole rectangle) of a limb: see the module docstring."""
+    last = model.getJointId(chain.joints[-1])
+    subtree = set(model.subtrees[last])
+    bodies = [f for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint in subtree]
+    attached = [f for f in bodies if f.parentJoint == last]
+    words = END_LINK_WORDS[limb_kind(chain.limb)]
+    if chain.end_link:
+        if not model.existFrame(chain.end_link):
+            raise InvalidRobotError(f"{chain.limb}: end_link {chain.end_link!r} is not a link of the URDF")
+        named = [model.frames[model.getFrameId(chain.end_link)]]
+    else:
+        named = [f for w in words for f in (attached + bodies) if w in f.name.lower()]
+    sole = None
+    if limb_kind(chain.limb) == "leg":
+        points = []
+        for f in attached:
+            oMf = data.oMf[model.getFrameId(f.name, pin.FrameType.BODY)]
+            for prim in links.collisions.get(f.name, []):
+                points.append(primitive_points(prim) @ oMf.rotation.T + oMf.translation)
+        if named:
+            end = data.oMf[model.getFrameId(named[0].name)].translation.copy()
+        elif points:
+            end = np.array([ankle[0], ankle[1], min(float(p[:, 2].min()) for p in points)])
+        else:
+            end = ankle.copy()
+        if points:
+            pts = np.vstack(points)
+            band = pts[pts[:, 2] <= pts[:, 2].min() + SOLE_BAND]
+            sole = (
+                float(band[:, 0].min() - end[0]),
+                float(band[:, 0].max() - end[0]),
+                float(band[:, 1].min() - end[1]),
+                float(band[:, 1].max() - end[1]),
+            )
+        return end, named[0].name if named else "", sole
+    if named:
+        return data.oMf[model.getFrameId(named[0].name)].translation.copy(), named[0].name, None
+    return ankle.copy(), "", None
+
+
+def _segment(inertia: Any, start: np.ndarray, end: np.ndarray) -> tuple[Segment, dict[str, float]]:
+    """The lumped segment from `start` to `end` and what it loses: the CoM's distance from the segment line as
+    a fraction of its length, the spread of the two inertias across the segment, a clipped CoM ratio."""
+    axis = end - start
+    length = float(np.linalg.norm(axis))
+    d = axis / length
+    mass = float(inertia.mass)
+    if mass <= 0:
+        raise InvalidRobotError(f"a segment from {start.round(3)} to {end.round(3)} has no mass")
+    rel = inertia.lever - start
+    along = float(rel @ d)
+    off = float(np.linalg.norm(rel - d * along))
+    ratio = along / length
+    inertia_c = np.asarray(inertia.inertia)
+    basis = np.linalg.svd(np.eye(3) - np.outer(d, d))[0][:, :2]
+    across = np.linalg.eigvalsh(basis.T @ inertia_c @ basis)
+    i_perp = float(across.mean())
+    fid = {
+        "length_m": length,
+        "mass_kg": mass,
+        "com_ratio": ratio,
+        "com_off_axis": off / length,
+        "inertia_spread": float((across[1] - across[0]) / (2 * i_perp)) if i_perp > 0 else 0.0,
+        "com_ratio_clipped": float(not 0.0 <= ratio <= 1.0),
+    }
+    return Segment(length=length, mass=mass, com_ratio=min(max(ratio, 0.0), 1.0), inertia=max(i_perp, 1e-6)), fid
+
+
+def _torso(inertia: Any, base: np.ndarray) -> tuple[Torso, dict[str, float]]:
+    matrix = np.asarray(inertia.inertia)
+    diag = np.diag(matrix)
+    off = np.abs(matrix - np.diag(diag)).max()
+    com = inertia.lever - base
+    torso = Torso(
+        mass=float(inertia.mass),
+        inertia=(float(diag[0]), float(diag[1]), float(diag[2])),
+        com_offset=(float(com[0]), float(com[1]), float(com[2])),
+    )
+    return torso, {"mass_kg": float(inertia.mass), "inertia_off_diagonal": float(off / diag.min())}
+
+
+def _limb(
+    model: Any,
+    limb: str,
+    chain: LimbChain,
+    g: dict[str, Any],
+    base: np.ndarray,
+    upper: Segment,
+    lower: Segment,
+    info: UrdfLimb,
+) -> Limb:
+    kind = limb_kind(limb)
+    fitted = {}
+    for key, (lo, hi) in info.raw_ranges.items():
+        lo2, hi2, _ = fit_range(lo, hi, info.reference_angles[key], roll=key == "root_roll")
+        if not lo2 < hi2:
+            raise InvalidRobotError(f"{limb}.{key}: the range [{lo:.3f}, {hi:.3f}] rad from {chain.joints} is empty")
+        fitted[key] = JointRange(lo2, hi2)
+    efforts = [j.effort for j in info.joints[:4]]
+    if min(efforts) <= 0 or not math.isfinite(min(efforts)):
+        raise InvalidRobotError(f"{limb}: joints {list(chain.joints[:4])} need positive effort limits, got {efforts}")
+    mid = fitted["middle"]
+    half_width = DEFAULT_SOLE_HALF_WIDTH
+    if kind == "leg" and info.sole is not None and min(-info.sole[0], info.sole[1], -info.sole[2], info.sole[3]) > 0:
+        half_width = min(-info.sole[0], info.sole[1], -info.sole[2], info.sole[3])
+    root = g["root"] - base
+    return Limb(
+        name=limb,
+        root_offset=(float(root[0]), float(root[1]), float(root[2])),
+        upper=upper,
+        lower=lower,
+        root_pitch=fitted["root_pitch"],
+        root_roll=fitted["root_roll"],
+        root_yaw=fitted["root_yaw"],
+        middle=mid,
+        torque_limit=min(efforts),
+        end_effector="foot" if kind == "leg" else "hand",
+        patch_half_width=half_width if kind == "leg" else 0.0,
+        middle_joint_points="forward" if mid.upper > -mid.lower else "backward",
+        segment_radius=SEGMENT_RADIUS[kind],
+        min_surface_angle=MIN_SURFACE_ANGLE,
+    )
+
+
+def _notes(path: Path, limbs: dict[str, UrdfLimb], locked: dict[str, float]) -> dict[str, str]:
+    return {
+        "source": f"lumped from {path.name} with pinocchio at the reference configuration (solvers.robots.urdf)",
+        "root_axes": "; ".join(f"{n}: {'-'.join(u.root_axes)}" for n, u in limbs.items()),
+        "ranges": "each model angle takes the range of the URDF joint of the same axis (pitch, roll, yaw at the "
+        "reference) plus the angle at the reference; an axis no root joint has takes the bounding box of the "
+        "URDF's root ranges; then fitted to widths below pi",
+        "torque_limit": "per limb, the smallest effort limit of its root and middle joints",
+        "locked": f"{len(locked)} joints outside the limb chains locked at the reference",
+        "not_read": "segment capsule radii and the 20 deg surface clearance are coman()'s; foot soles from "
+        "collision primitives only (meshes are not read)",
+    }

@@ -1,0 +1,44 @@
+"""`mol-env robot --robot NAME|PATH` / `--urdf PATH`: the lumped model, its fidelity table and the file's defects."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from tests.eval.cli_run import assert_one_line_error, run_cli
+from tests.solvers.robots.synthetic import Options, humanoid_urdf
+
+pytest.importorskip("pinocchio")
+
+
+def test_robot_g1_json_has_the_model_and_the_fidelity_table():
+    out = run_cli("robot", "--robot", "g1", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data["schema"] == "mol_env.urdf_robot/1" and data["model"]["name"] == "g1"
+    segments = [row["segment"] for row in data["fidelity"]]
+    assert segments[:2] == ["rleg.upper", "rleg.lower"] and segments[-1] == "torso"
+    assert data["limbs"]["lleg"]["root_axes"] == ["pitch", "roll", "yaw"]
+    assert {d["kind"] for d in data["defects"]} == {"missing_inertial"}
+
+
+def test_robot_urdf_table(tmp_path):
+    path = tmp_path / "robot.urdf"
+    path.write_text(humanoid_urdf(Options(zero_mass="head")))
+    out = run_cli("robot", "--urdf", str(path))
+    assert out.returncode == 0, out.stderr
+    assert "fidelity" in out.stdout and "lleg.upper" in out.stdout and "zero_mass: head" in out.stdout
+
+
+def test_robot_that_does_not_fit_exits_2_naming_its_joints(tmp_path):
+    path = tmp_path / "two_knees.urdf"
+    path.write_text(humanoid_urdf(Options(extra_knee=True)))
+    out = run_cli("robot", "--robot", str(path))
+    line = assert_one_line_error(out)
+    assert "left_knee_joint" in line and "left_knee_lower_joint" in line
+
+
+def test_robot_default_is_coman():
+    out = run_cli("robot")
+    assert out.returncode == 0 and out.stdout.startswith("coman:")

@@ -1,0 +1,212 @@
+"""`RobotModel` from a URDF (solvers.robots): the G1 and the Talos of example-robot-data, and a synthetic
+humanoid whose numbers the test knows, with planted misfits and defects."""
+
+from __future__ import annotations
+
+import json
+import math
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from solvers.errors import InvalidRobotError
+from solvers.robot import coman, robot_fingerprint
+from solvers.robots import load_robot, load_urdf_robot, resolve_robot
+from tests.solvers.robots import synthetic
+from tests.solvers.robots.synthetic import Options, humanoid_urdf
+
+pin = pytest.importorskip("pinocchio")
+
+
+def urdf_mass_sum(path: Path) -> float:
+    """The oracle: the sum of every link's <inertial><mass value>, read here with ElementTree."""
+    return sum(float(m.get("value")) for m in ET.parse(path).getroot().findall("./link/inertial/mass"))
+
+
+def write(tmp_path: Path, opt: Options | None = None, name: str = "robot.urdf") -> Path:
+    path = tmp_path / name
+    path.write_text(humanoid_urdf(opt))
+    return path
+
+
+@pytest.fixture(scope="module")
+def g1():
+    return load_urdf_robot("g1")
+
+
+@pytest.fixture(scope="module")
+def talos():
+    return load_urdf_robot("talos")
+
+
+@pytest.mark.parametrize("name", ["g1", "talos"])
+def test_total_mass_is_the_urdf_sum_of_link_masses(name, g1, talos):
+    lumped = {"g1": g1, "talos": talos}[name]
+    oracle = urdf_mass_sum(Path(lumped.source))
+    assert oracle > 30
+    assert lumped.model.total_mass == pytest.approx(oracle, rel=1e-12)
+    assert lumped.urdf_mass == pytest.approx(oracle, rel=1e-12)
+
+
+@pytest.mark.parametrize("name", ["g1", "talos"])
+def test_lumped_whole_body_com_is_pinocchios_at_the_reference(name, g1, talos):
+    """The lumped model's CoM at the reference posture (segments along their vectors) lies within the lost
+    off-axis parts of pinocchio's whole-body CoM; a forgotten or misplaced segment mass moves it further."""
+    lumped = {"g1": g1, "talos": talos}[name]
+    # with a free flyer: on a fixed base, pinocchio's centerOfMass leaves out the root link (13.5 kg of the Talos)
+    model = pin.buildModelFromUrdf(lumped.source, pin.JointModelFreeFlyer())
+    data = model.createData()
+    true_com = np.asarray(lumped.torso_axes) @ pin.centerOfMass(model, data, pin.neutral(model))
+    robot = lumped.model
+    base = np.asarray(lumped.base_point)
+    moment = robot.torso.mass * (base + np.asarray(robot.torso.com_offset))
+    for name_, limb in robot.limbs.items():
+        ref = lumped.limbs[name_].reference_angles
+        root = base + np.asarray(limb.root_offset)
+        x1, x2 = limb_vectors(ref)
+        middle = root + limb.upper.length * x1
+        moment += limb.upper.mass * (root + limb.upper.com_ratio * limb.upper.length * x1)
+        moment += limb.lower.mass * (middle + limb.lower.com_ratio * limb.lower.length * x2)
+    gap = np.linalg.norm(moment / robot.total_mass - true_com)
+    lost = sum(r["com_off_axis"] * r["length_m"] * r["mass_kg"] for r in lumped.fidelity if "com_off_axis" in r)
+    assert gap <= lost / robot.total_mass + 1e-3, (gap, lost / robot.total_mass)
+
+
+def limb_vectors(ref: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+    """x1, x2 [unit] of the model at the model angles `ref` (solvers.robot's conventions)."""
+    p, r, y, m = ref["root_pitch"], ref["root_roll"], ref["root_yaw"], ref["middle"]
+
+    def rx(a):
+        return np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
+
+    def ry(a):
+        return np.array([[math.cos(a), 0, math.sin(a)], [0, 1, 0], [-math.sin(a), 0, math.cos(a)]])
+
+    def rz(a):
+        return np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1]])
+
+    frame = ry(p) @ rx(r) @ rz(y)  # columns: z1, y1, -x1
+    x1, y1 = -frame[:, 2], frame[:, 1]
+    x2 = ry_about(y1, m) @ x1
+    return x1, x2
+
+
+def ry_about(axis: np.ndarray, angle: float) -> np.ndarray:
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k
+
+
+def test_structure_of_g1_and_talos(g1, talos):
+    for limb in g1.limbs.values():
+        assert limb.root_axes == ("pitch", "roll", "yaw")
+    for leg in ("rleg", "lleg"):
+        assert talos.limbs[leg].root_axes == ("yaw", "roll", "pitch")
+        assert talos.limbs[leg].end_link.endswith("sole_link")
+    g1_hip = next(r for r in g1.fidelity if r["segment"] == "lleg.upper")
+    assert 0.02 < g1_hip["root_axis_offset_m"] < 0.05  # the G1's hip axes do not meet
+    assert 5 < g1_hip["root_axis_tilt_deg"] < 15  # and two of them are tilted by about 10 deg
+    talos_shoulder = next(r for r in talos.fidelity if r["segment"] == "larm.upper")
+    assert talos_shoulder["root_axis_offset_m"] == pytest.approx(0.137, abs=0.002)
+    talos_thigh = next(r for r in talos.fidelity if r["segment"] == "lleg.upper")
+    assert 0.09 < talos_thigh["com_off_axis"] < 0.13
+    assert g1.limbs["larm"].reference_angles["middle"] < -1.2  # the G1's elbows are bent at q = 0
+    for lumped in (g1, talos):
+        for name, limb in lumped.model.limbs.items():
+            side = 1 if name[0] == "l" else -1
+            assert side * limb.root_offset[1] > 0.05, name  # left limbs on the left
+
+
+def test_g1_defects_are_its_links_without_inertial(g1):
+    missing = {d.links[0] for d in g1.defects if d.kind == "missing_inertial"}
+    root = ET.parse(g1.source).getroot()
+    assert missing == {link.get("name") for link in root.findall("link") if link.find("inertial") is None}
+    assert len(missing) == 4
+
+
+def test_talos_arm_coms_copied_not_mirrored(talos):
+    flagged = {d.links for d in talos.defects if d.kind == "com_not_mirrored"}
+    assert ("arm_left_4_link", "arm_right_4_link") in flagged
+
+
+def test_synthetic_humanoid_numbers(tmp_path):
+    lumped = load_urdf_robot(write(tmp_path))
+    robot = lumped.model
+    assert robot.total_mass == pytest.approx(synthetic.total_mass(), rel=1e-12)
+    leg, arm = robot.limbs["lleg"], robot.limbs["rarm"]
+    assert leg.upper.length == pytest.approx(synthetic.THIGH)
+    assert leg.lower.length == pytest.approx(synthetic.SHANK + synthetic.ANKLE_TO_SOLE)
+    assert arm.lower.length == pytest.approx(synthetic.FOREARM + synthetic.WRIST_TO_HAND)
+    m = synthetic.MASSES
+    assert leg.upper.mass == pytest.approx(m["hip_a"] + m["hip_b"] + m["thigh"])
+    assert leg.upper.com_ratio == pytest.approx(m["thigh"] * 0.15 / (leg.upper.mass * synthetic.THIGH))
+    assert robot.torso.mass == pytest.approx(m["pelvis"] + m["head"])
+    assert leg.root_offset == pytest.approx((0.0, synthetic.HIP_Y, 0.0))
+    assert arm.root_offset == pytest.approx((0.0, -synthetic.SHOULDER_Y, synthetic.SHOULDER_Z))
+    assert leg.patch_half_width == pytest.approx(0.05)  # the 0.2 x 0.1 m box sole, 3 cm ahead of the ankle
+    assert lumped.limbs["lleg"].sole == pytest.approx((-0.07, 0.13, -0.05, 0.05))
+    assert leg.root_pitch.lower == pytest.approx(-1.2) and leg.root_pitch.upper == pytest.approx(0.8)
+    assert lumped.locked == {"neck_joint": 0.0}
+    assert lumped.defects == []
+
+
+def test_axis_order_and_signs_are_read(tmp_path):
+    """A Talos-like yaw-roll-pitch hip keeps each joint's range on its own model angle."""
+    lumped = load_urdf_robot(write(tmp_path, Options(hip_axes=("z", "x", "y"))))
+    assert lumped.limbs["lleg"].root_axes == ("yaw", "roll", "pitch")
+    leg = lumped.model.limbs["lleg"]
+    assert (leg.root_yaw.lower, leg.root_yaw.upper) == pytest.approx((-1.2, 0.8))
+    assert lumped.limbs["lleg"].range_method["root_pitch"] == "role:left_hip_c_joint"
+
+
+def test_leg_with_two_knees_is_refused_naming_its_joints(tmp_path):
+    with pytest.raises(InvalidRobotError) as err:
+        load_urdf_robot(write(tmp_path, Options(extra_knee=True)))
+    assert "left_knee_joint" in str(err.value) and "left_knee_lower_joint" in str(err.value)
+
+
+def test_unplain_names_need_a_mapping_and_then_read_the_same(tmp_path):
+    path = write(tmp_path, Options(numbered=True))
+    with pytest.raises(InvalidRobotError, match="mapping"):
+        load_urdf_robot(path)
+    limbs = {}
+    for limb, side in (("lleg", "l"), ("rleg", "r"), ("larm", "la"), ("rarm", "ra")):
+        j = [f"j_{side}_{i}" for i in range(1, 7 if limb.endswith("leg") else 6)]
+        limbs[limb] = {"root": j[:3], "middle": j[3], "end": j[4:]}
+    mapping = tmp_path / "map.json"
+    mapping.write_text(json.dumps({"schema": "mol_env.robot_mapping/1", "limbs": limbs}))
+    mapped = load_robot(path, mapping=mapping)
+    named = load_robot(write(tmp_path, name="named.urdf"))
+    assert robot_fingerprint(mapped.with_changes(name="x")) == robot_fingerprint(named.with_changes(name="x"))
+
+
+def test_mapping_with_a_broken_chain_is_refused(tmp_path):
+    path = write(tmp_path)
+    mapping = tmp_path / "map.json"
+    chain = {"root": ["left_hip_a_joint", "left_hip_c_joint", "left_hip_b_joint"], "middle": "left_knee_joint"}
+    mapping.write_text(json.dumps({"limbs": {"lleg": chain}}))
+    with pytest.raises(InvalidRobotError, match="left_hip_c_joint"):
+        load_urdf_robot(path, mapping)
+
+
+def test_defects_zero_mass_and_copied_com(tmp_path):
+    zero = load_urdf_robot(write(tmp_path, Options(zero_mass="right_shank_link"), "zero.urdf"))
+    assert [(d.kind, d.links) for d in zero.defects if d.kind == "zero_mass"] == [("zero_mass", ("right_shank_link",))]
+    assert zero.model.total_mass == pytest.approx(synthetic.total_mass() - synthetic.MASSES["shank"])
+    copied = load_urdf_robot(write(tmp_path, Options(copied_thigh_com=True), "copied.urdf"))
+    kinds = {(d.kind, d.links) for d in copied.defects}
+    assert kinds == {("com_not_mirrored", ("left_thigh_link", "right_thigh_link"))}
+    bare = load_urdf_robot(write(tmp_path, Options(no_inertial=["left_head_frame", "head"]), "bare.urdf"))
+    assert [d.links for d in bare.defects if d.kind == "missing_inertial"] == [("head",)]
+
+
+def test_names_resolve_and_coman_stays_embedded(tmp_path):
+    assert load_robot("coman") == coman()
+    assert robot_fingerprint(load_robot()) == robot_fingerprint(coman())
+    assert resolve_robot("g1").urdf.name == "g1_29dof_rev_1_0.urdf"
+    assert resolve_robot("talos").mapping.name == "talos.json"
+    with pytest.raises(InvalidRobotError, match="unknown robot"):
+        resolve_robot("no_such_robot")
+    with pytest.raises(InvalidRobotError, match="does not exist"):
+        resolve_robot(str(tmp_path / "missing.urdf"))
