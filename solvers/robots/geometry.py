@@ -11,6 +11,7 @@ import numpy as np
 RANGE_MARGIN = 0.05  # [rad]
 MAX_WIDTH = math.pi - RANGE_MARGIN
 MAX_ROLL = math.pi / 2 - RANGE_MARGIN
+PITCH_EXTENSION = 0.5  # [rad] backward swing kept beyond the reference when a root pitch range must shrink
 
 
 def closest_point_of_lines(p1: np.ndarray, d1: np.ndarray, p2: np.ndarray, d2: np.ndarray) -> np.ndarray | None:
@@ -43,18 +44,27 @@ def wrap(angle: np.ndarray | float) -> np.ndarray | float:
     return -((-np.asarray(angle) + math.pi) % (2 * math.pi) - math.pi)
 
 
-def fit_range(lower: float, upper: float, reference: float, roll: bool = False) -> tuple[float, float, bool]:
-    """(lower, upper, changed): the range [rad] made to fit the NLP. A roll range is clipped into
-    (-MAX_ROLL, MAX_ROLL); a range wider than MAX_WIDTH shrinks towards `reference` (clipped into the range)
-    by one factor on both sides, so that it stays inside the original range and keeps its asymmetry."""
+def fit_range(lower: float, upper: float, reference: float, kind: str = "other") -> tuple[float, float, bool]:
+    """(lower, upper, changed): the range [rad] made to fit the NLP, inside the original range.
+
+    * "roll": clipped into (-MAX_ROLL, MAX_ROLL) first.
+    * "pitch" (a root pitch; negative swings the limb forward in every limb, solvers.robot): a range wider
+      than MAX_WIDTH keeps up to PITCH_EXTENSION of backward swing beyond the reference and gives the rest of
+      the width to the forward swing (flexion), which postures need (a quadruped stance, a deep squat).
+    * otherwise a range wider than MAX_WIDTH shrinks towards `reference` (clipped into the range) by one
+      factor on both sides, keeping its asymmetry.
+    """
     lo, hi = float(lower), float(upper)
-    if roll:
+    if kind == "roll":
         lo, hi = max(lo, -MAX_ROLL), min(hi, MAX_ROLL)
-    width = hi - lo
-    if width > MAX_WIDTH:
+    if hi - lo > MAX_WIDTH:
         c = min(max(reference, lo), hi)
-        k = MAX_WIDTH / width
-        lo, hi = c - (c - lo) * k, c + (hi - c) * k
+        if kind == "pitch":
+            hi = min(hi, c + PITCH_EXTENSION)
+            lo = max(lo, hi - MAX_WIDTH)
+        else:
+            k = MAX_WIDTH / (hi - lo)
+            lo, hi = c - (c - lo) * k, c + (hi - c) * k
     return lo, hi, (lo, hi) != (float(lower), float(upper))
 
 

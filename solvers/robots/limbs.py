@@ -18,7 +18,7 @@ found by name:
 `reference` sets joints [rad] of the reference configuration (default: every joint at 0), at which masses are
 lumped and the joints outside the limbs are locked. `ranges` replaces joint ranges of the model [rad], in the
 model's conventions (solvers.robot), before they are fitted to the NLP: a URDF range wider than the NLP can
-hold is otherwise shrunk towards the reference angle by one factor on both sides.
+hold is otherwise cut by `solvers.robots.geometry.fit_range`.
 """
 
 from __future__ import annotations

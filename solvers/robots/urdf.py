@@ -414,7 +414,8 @@ def _limb(
     kind = limb_kind(limb)
     fitted = {}
     for key, (lo, hi) in info.raw_ranges.items():
-        lo2, hi2, _ = fit_range(lo, hi, info.reference_angles[key], roll=key == "root_roll")
+        fit_kind = {"root_roll": "roll", "root_pitch": "pitch"}.get(key, "other")
+        lo2, hi2, _ = fit_range(lo, hi, info.reference_angles[key], fit_kind)
         if not lo2 < hi2:
             raise InvalidRobotError(f"{limb}.{key}: the range [{lo:.3f}, {hi:.3f}] rad from {chain.joints} is empty")
         fitted[key] = JointRange(lo2, hi2)
@@ -450,7 +451,9 @@ def _notes(path: Path, limbs: dict[str, UrdfLimb], locked: dict[str, float]) -> 
         "root_axes": "; ".join(f"{n}: {'-'.join(u.root_axes)}" for n, u in limbs.items()),
         "ranges": "each model angle takes the range of the URDF joint of the same axis (pitch, roll, yaw at the "
         "reference) plus the angle at the reference; an axis no root joint has takes the bounding box of the "
-        "URDF's root ranges; then fitted to widths below pi",
+        "URDF's root ranges; then fitted to widths below pi (solvers.robots.geometry.fit_range: a root pitch keeps "
+        "0.5 rad of backward swing and gives the rest to the forward swing, other ranges shrink towards the "
+        "reference)",
         "torque_limit": "per limb, the smallest effort limit of its root and middle joints",
         "locked": f"{len(locked)} joints outside the limb chains locked at the reference",
         "not_read": "segment capsule radii and the 20 deg surface clearance are coman()'s; foot soles from "

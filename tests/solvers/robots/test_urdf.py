@@ -112,6 +112,8 @@ def test_structure_of_g1_and_talos(g1, talos):
     talos_thigh = next(r for r in talos.fidelity if r["segment"] == "lleg.upper")
     assert 0.09 < talos_thigh["com_off_axis"] < 0.13
     assert g1.limbs["larm"].reference_angles["middle"] < -1.2  # the G1's elbows are bent at q = 0
+    hip = g1.model.limbs["lleg"].root_pitch
+    assert hip.lower < -2.4 and hip.upper < 0.6  # the URDF's [-2.53, 2.88] cut to what the NLP holds
     for lumped in (g1, talos):
         for name, limb in lumped.model.limbs.items():
             side = 1 if name[0] == "l" else -1
