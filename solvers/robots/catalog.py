@@ -13,6 +13,7 @@ directory for them is `<prefix>/share`.
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import site
 import sys
@@ -132,13 +133,23 @@ def resolve_robot(robot: str | os.PathLike[str], mapping: str | os.PathLike[str]
 
 def load_urdf_robot(robot: str | os.PathLike[str], mapping: str | os.PathLike[str] | None = None) -> UrdfRobot:
     """A catalog name or URDF path → `UrdfRobot` (the lumped model, its fidelity table and the file's
-    defects). `InvalidRobotError` for an embedded robot, which has no URDF."""
-    from solvers.robots.urdf import robot_from_urdf
-
+    defects), read once per file version. `InvalidRobotError` for an embedded robot, which has no URDF."""
     source = resolve_robot(robot, mapping)
     if source.urdf is None:
         raise InvalidRobotError(f"{source.name!r} is embedded, not read from a URDF")
-    return robot_from_urdf(source.urdf, mapping=source.mapping, name=source.name)
+    files = [source.urdf.resolve(), *([source.mapping.resolve()] if source.mapping else [])]
+    stamps = tuple((str(f), f.stat().st_mtime_ns, f.stat().st_size) for f in files)
+    return _read_cached(stamps, source.name, source.mapping is not None)
+
+
+@functools.lru_cache(maxsize=16)
+def _read_cached(stamps: tuple[tuple[str, int, int], ...], name: str, has_mapping: bool) -> UrdfRobot:
+    """One read per file version (path, mtime, size): envs and batch workers load the same robot often. The
+    result is shared: treat it as read-only."""
+    from solvers.robots.urdf import robot_from_urdf
+
+    mapping = Path(stamps[1][0]) if has_mapping else None
+    return robot_from_urdf(Path(stamps[0][0]), mapping=mapping, name=name)
 
 
 def load_robot(robot: str | os.PathLike[str] = "coman", mapping: str | os.PathLike[str] | None = None) -> RobotModel:

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from solvers.errors import InvalidRobotError
-from solvers.robot import LIMB_NAMES, MIN_SURFACE_ANGLE, JointRange, Limb, RobotModel, Segment, Torso
+from solvers.robot import LIMB_NAMES, MIN_SURFACE_ANGLE, JointRange, Limb, RobotModel, Segment
 from solvers.robots.geometry import axis_role, closest_point_of_lines, distance_to_line, fit_range
 from solvers.robots.joints import UrdfLimb, urdf_limb
 from solvers.robots.limbs import (
@@ -47,6 +47,7 @@ from solvers.robots.limbs import (
     limb_kind,
     read_mapping,
 )
+from solvers.robots.lumping import lump_segment, lump_torso
 from solvers.robots.urdf_xml import Defect, find_defects, primitive_points, read_links
 
 SOLE_BAND = 0.005  # [m] collision points this close above the lowest one make up the sole
@@ -130,22 +131,9 @@ def robot_from_urdf(path: str | Path, mapping: str | Path | None = None, name: s
     pin.forwardKinematics(model, data, q)
     pin.updateFramePlacements(model, data)
 
-    movable = {model.names[j] for j in range(1, model.njoints) if _kind(model.joints[j]) in REVOLUTE}
-    parent_of = {}
-    for j in range(1, model.njoints):
-        p = model.parents[j]
-        while p > 0 and model.names[p] not in movable:
-            p = model.parents[p]
-        parent_of[model.names[j]] = model.names[p] if p > 0 else None
-    ordered = [model.names[j] for j in range(1, model.njoints) if model.names[j] in movable]
-    chains = {}
-    for limb in LIMB_NAMES:
-        chain = robot_mapping.chains.get(limb) or chains_from_names(limb, ordered)
-        check_chain(chain, parent_of, movable)
-        chains[limb] = chain
-    _check_disjoint(model, chains)
+    chains = _find_chains(model, robot_mapping)
     torso_axes = _torso_axes(model, data, chains)
-    to_torso = pin.SE3(torso_axes.T, np.zeros(3))
+    to_torso = pin.SE3(torso_axes.T, np.zeros(3))  # every placement from here on is in the torso frame
     for j in range(model.njoints):
         data.oMi[j] = to_torso * data.oMi[j]
     for f in range(len(model.frames)):
@@ -167,14 +155,14 @@ def robot_from_urdf(path: str | Path, mapping: str | Path | None = None, name: s
         upper_ids = set(model.subtrees[jid[0]]) - lower_ids
         in_limbs |= set(model.subtrees[jid[0]])
         g = geo[limb]
-        upper, fid_u = _segment(inertia_of(upper_ids), g["root"], g["middle"])
-        lower, fid_l = _segment(inertia_of(lower_ids), g["middle"], g["end"])
+        upper, fid_u = lump_segment(inertia_of(upper_ids), g["root"], g["middle"])
+        lower, fid_l = lump_segment(inertia_of(lower_ids), g["middle"], g["end"])
         urdf_limbs[limb] = urdf_limb(model, chain, g, robot_mapping.ranges.get(limb, {}))
         limbs[limb] = _limb(model, limb, chain, g, base, upper, lower, urdf_limbs[limb])
         fidelity.append({"segment": f"{limb}.upper", **fid_u, **g["fid_upper"]})
         fidelity.append({"segment": f"{limb}.lower", **fid_l, **g["fid_lower"]})
     torso_ids = set(range(model.njoints)) - in_limbs
-    torso, fid_t = _torso(inertia_of(torso_ids), base)
+    torso, fid_t = lump_torso(inertia_of(torso_ids), base)
     locked = {model.names[j]: reference.get(model.names[j], 0.0) for j in sorted(torso_ids - {0})}
     locked |= {
         model.names[j]: reference.get(model.names[j], 0.0)
@@ -213,6 +201,29 @@ def robot_from_urdf(path: str | Path, mapping: str | Path | None = None, name: s
     )
 
 
+def _find_chains(model: Any, mapping: RobotMapping) -> dict[str, LimbChain]:
+    """Each limb's chain, from the mapping or the joint names, checked against the kinematic tree."""
+    movable = {model.names[j] for j in range(1, model.njoints) if _kind(model.joints[j]) in REVOLUTE}
+    parent_of = {}
+    for j in range(1, model.njoints):
+        p = model.parents[j]
+        while p > 0 and model.names[p] not in movable:
+            p = model.parents[p]
+        parent_of[model.names[j]] = model.names[p] if p > 0 else None
+    ordered = [model.names[j] for j in range(1, model.njoints) if model.names[j] in movable]
+    chains = {}
+    for limb in LIMB_NAMES:
+        chain = mapping.chains.get(limb) or chains_from_names(limb, ordered)
+        check_chain(chain, parent_of, movable)
+        chains[limb] = chain
+    for (a, ca), (b, cb) in itertools.combinations(chains.items(), 2):
+        sa = set(model.subtrees[model.getJointId(ca.root[0])])
+        sb = set(model.subtrees[model.getJointId(cb.root[0])])
+        if sa & sb:
+            raise InvalidRobotError(f"limbs {a} and {b} share joints: {a} starts at {ca.root[0]}, {b} at {cb.root[0]}")
+    return chains
+
+
 def _torso_axes(model: Any, data: Any, chains: dict[str, LimbChain]) -> np.ndarray:
     """The torso frame's axes (columns e1 forward, e2 left, e3 up) in the root link's frame: e2 the root link
     axis nearest to the direction from the right hip to the left hip, e3 the one nearest to the direction from
@@ -238,14 +249,6 @@ def _torso_axes(model: Any, data: Any, chains: dict[str, LimbChain]) -> np.ndarr
             "cannot tell the torso's lateral axis from its vertical one"
         )
     return np.column_stack([np.cross(e2, e3), e2, e3])
-
-
-def _check_disjoint(model: Any, chains: dict[str, LimbChain]) -> None:
-    for (a, ca), (b, cb) in itertools.combinations(chains.items(), 2):
-        sa = set(model.subtrees[model.getJointId(ca.root[0])])
-        sb = set(model.subtrees[model.getJointId(cb.root[0])])
-        if sa & sb:
-            raise InvalidRobotError(f"limbs {a} and {b} share joints: {a} starts at {ca.root[0]}, {b} at {cb.root[0]}")
 
 
 def _axis_line(model: Any, data: Any, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -358,47 +361,6 @@ def _end_point(
     if named:
         return data.oMf[model.getFrameId(named[0].name)].translation.copy(), named[0].name, None
     return ankle.copy(), "", None
-
-
-def _segment(inertia: Any, start: np.ndarray, end: np.ndarray) -> tuple[Segment, dict[str, float]]:
-    """The lumped segment from `start` to `end` and what it loses: the CoM's distance from the segment line as
-    a fraction of its length, the spread of the two inertias across the segment, a clipped CoM ratio."""
-    axis = end - start
-    length = float(np.linalg.norm(axis))
-    d = axis / length
-    mass = float(inertia.mass)
-    if mass <= 0:
-        raise InvalidRobotError(f"a segment from {start.round(3)} to {end.round(3)} has no mass")
-    rel = inertia.lever - start
-    along = float(rel @ d)
-    off = float(np.linalg.norm(rel - d * along))
-    ratio = along / length
-    inertia_c = np.asarray(inertia.inertia)
-    basis = np.linalg.svd(np.eye(3) - np.outer(d, d))[0][:, :2]
-    across = np.linalg.eigvalsh(basis.T @ inertia_c @ basis)
-    i_perp = float(across.mean())
-    fid = {
-        "length_m": length,
-        "mass_kg": mass,
-        "com_ratio": ratio,
-        "com_off_axis": off / length,
-        "inertia_spread": float((across[1] - across[0]) / (2 * i_perp)) if i_perp > 0 else 0.0,
-        "com_ratio_clipped": float(not 0.0 <= ratio <= 1.0),
-    }
-    return Segment(length=length, mass=mass, com_ratio=min(max(ratio, 0.0), 1.0), inertia=max(i_perp, 1e-6)), fid
-
-
-def _torso(inertia: Any, base: np.ndarray) -> tuple[Torso, dict[str, float]]:
-    matrix = np.asarray(inertia.inertia)
-    diag = np.diag(matrix)
-    off = np.abs(matrix - np.diag(diag)).max()
-    com = inertia.lever - base
-    torso = Torso(
-        mass=float(inertia.mass),
-        inertia=(float(diag[0]), float(diag[1]), float(diag[2])),
-        com_offset=(float(com[0]), float(com[1]), float(com[2])),
-    )
-    return torso, {"mass_kg": float(inertia.mass), "inertia_off_diagonal": float(off / diag.min())}
 
 
 def _limb(
