@@ -30,6 +30,7 @@ class Options:
     zero_mass: str | None = None  # a link whose <mass> is 0
     copied_thigh_com: bool = False  # the right thigh's CoM copied from the left instead of mirrored
     no_inertial: list[str] = field(default_factory=list)
+    flipped: list[str] = field(default_factory=list)  # joints whose axis points the other way (xyz negated)
 
 
 def _inertial(mass: float, com: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> str:
@@ -61,7 +62,8 @@ class _Writer:
         text = f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
         text += f'<origin xyz="{xyz[0]} {xyz[1]} {xyz[2]}" rpy="0 0 0"/>'
         if axis is not None:
-            text += f'<axis xyz="{AXES[axis]}"/><limit lower="-1.2" upper="0.8" effort="50" velocity="5"/>'
+            xyz_axis = AXES[axis] if name not in self.opt.flipped else AXES[axis].replace("1", "-1")
+            text += f'<axis xyz="{xyz_axis}"/><limit lower="-1.2" upper="0.8" effort="50" velocity="5"/>'
         self.parts.append(text + "</joint>")
 
 

@@ -162,6 +162,18 @@ def test_axis_order_and_signs_are_read(tmp_path):
     assert lumped.limbs["lleg"].range_method["root_pitch"] == "role:left_hip_c_joint"
 
 
+def test_axis_signs_are_read(tmp_path):
+    """A joint whose axis points the other way swings the other way: its range is negated in the model."""
+    plain = load_urdf_robot(write(tmp_path)).model.limbs["lleg"]
+    assert (plain.middle.lower, plain.middle.upper) == pytest.approx((-1.2, 0.8))
+    assert (plain.root_roll.lower, plain.root_roll.upper) == pytest.approx((-1.2, 0.8))
+    opt = Options(flipped=["left_knee_joint", "left_hip_b_joint"])
+    flipped = load_urdf_robot(write(tmp_path, opt, "flipped.urdf")).model.limbs["lleg"]
+    assert (flipped.middle.lower, flipped.middle.upper) == pytest.approx((-0.8, 1.2))
+    assert (flipped.root_roll.lower, flipped.root_roll.upper) == pytest.approx((-0.8, 1.2))
+    assert flipped.root_pitch == plain.root_pitch
+
+
 def test_leg_with_two_knees_is_refused_naming_its_joints(tmp_path):
     with pytest.raises(InvalidRobotError) as err:
         load_urdf_robot(write(tmp_path, Options(extra_knee=True)))
@@ -212,3 +224,13 @@ def test_names_resolve_and_coman_stays_embedded(tmp_path):
         resolve_robot("no_such_robot")
     with pytest.raises(InvalidRobotError, match="does not exist"):
         resolve_robot(str(tmp_path / "missing.urdf"))
+
+
+def test_missing_example_robot_data_says_how_to_install(tmp_path, monkeypatch):
+    monkeypatch.setenv("EXAMPLE_ROBOT_DATA_DIR", str(tmp_path))
+    with pytest.raises(InvalidRobotError, match="robots/"):
+        resolve_robot("g1")
+    monkeypatch.delenv("EXAMPLE_ROBOT_DATA_DIR")
+    monkeypatch.setattr("solvers.robots.catalog._prefix_candidates", lambda: [tmp_path])
+    with pytest.raises(InvalidRobotError, match=r"pip install -e '\.\[robots\]'"):
+        resolve_robot("g1")
