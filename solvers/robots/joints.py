@@ -45,7 +45,9 @@ class UrdfLimb:
     reference; "bounding_box": no root joint has that role at the reference, `box_ranges` is used; "mapping":
     given by the mapping file), the bounding
     box of the model angles over the URDF's root ranges, the model angles at the reference [rad], and the sole
-    rectangle (x_min, x_max, y_min, y_max) [m] around the end point in the torso frame (None: unknown)."""
+    rectangle (x_min, x_max, y_min, y_max) [m] around the end point in the torso frame (None: unknown), and the
+    z axis of the end link (legs: the sole's normal) in the torso frame at the reference, and the root, middle
+    and end points there [m] (torso frame, origin at the root link's)."""
 
     chain: LimbChain
     joints: tuple[UrdfJoint, ...]
@@ -56,6 +58,8 @@ class UrdfLimb:
     reference_angles: dict[str, float]
     end_link: str
     sole: tuple[float, float, float, float] | None
+    sole_normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    points: tuple[tuple[float, float, float], ...] = ()
 
 
 def urdf_limb(model: Any, chain: LimbChain, g: dict[str, Any], overrides: dict[str, tuple[float, float]]) -> UrdfLimb:
@@ -92,7 +96,9 @@ def urdf_limb(model: Any, chain: LimbChain, g: dict[str, Any], overrides: dict[s
     for key, pair in overrides.items():
         raw[key], method[key] = pair, "mapping"
     root_axes = (joints[0].role, joints[1].role, joints[2].role)
-    return UrdfLimb(chain, tuple(joints), root_axes, raw, method, box, ref, g["end_link"], g["sole"])  # type: ignore[arg-type]
+    normal = tuple(float(v) for v in g["end_z"])
+    points = tuple(tuple(float(v) for v in g[k]) for k in ("root", "middle", "end"))
+    return UrdfLimb(chain, tuple(joints), root_axes, raw, method, box, ref, g["end_link"], g["sole"], normal, points)  # type: ignore[arg-type]
 
 
 def urdf_range(model: Any, j: int) -> tuple[float, float]:

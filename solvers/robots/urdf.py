@@ -302,9 +302,17 @@ def _limb_geometry(pin: Any, model: Any, data: Any, links: Any, chain: LimbChain
         "lines": lines,
         "end_link": end_link,
         "sole": sole,
+        "end_z": _end_z(pin, model, data, chain, end_link),
         "fid_upper": fid_upper,
         "fid_lower": fid_lower,
     }
+
+
+def _end_z(pin: Any, model: Any, data: Any, chain: LimbChain, end_link: str) -> np.ndarray:
+    """The z axis of the end link (else of the last chain joint's body) in the torso frame: the sole's normal."""
+    if end_link:
+        return data.oMf[model.getFrameId(end_link)].rotation[:, 2].copy()
+    return data.oMi[model.getJointId(chain.joints[-1])].rotation[:, 2].copy()
 
 
 def _end_joint_point(lines: dict[str, tuple[np.ndarray, np.ndarray]], chain: LimbChain) -> np.ndarray | None:

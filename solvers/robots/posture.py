@@ -1,0 +1,204 @@
+"""A solved posture on the real robot: the URDF joint angles of a `Solution` of a robot lumped from a URDF.
+
+Orientation, not position, is matched. The root joints' rotation (product of exponentials about their axes at
+the reference configuration, in the URDF's own axis order) must turn the upper segment's frame from its
+reference into the solved one: Π Rot(a_i, q_i) = L(solved) L(reference)^T, with L = (z1, y1, -x1) =
+Ry(pitch) Rx(roll) Rz(yaw) in the torso frame (solvers.robot). The middle joint gives the middle angle's change
+from the reference, with its axis's sign. The end joints of a foot in contact turn the sole's normal onto the
+surface normal; the others (free feet, hands) stay at the reference. The joints outside the limbs stay locked.
+Joint positions differ from the model's by the offsets of the fidelity table: that is the model-to-robot gap.
+Angles [rad].
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from solvers.errors import InvalidSolutionError
+from solvers.kinematics import root_and_middle_angles, solution_middle_axis
+from solvers.robots.geometry import rotations
+
+SOLVED_TOL = 1e-10  # squared residual below which a joint solve counts as exact
+
+
+def model_frame(angles: dict[str, float]) -> np.ndarray:
+    """L = Ry(pitch) Rx(roll) Rz(yaw): the upper segment's frame (columns z1, y1, -x1) in the torso frame."""
+    p, r, y = angles["root_pitch"], angles["root_roll"], angles["root_yaw"]
+    ry = rotations(np.array([0.0, 1.0, 0.0]), np.array([p]))[0]
+    rx = rotations(np.array([1.0, 0.0, 0.0]), np.array([r]))[0]
+    rz = rotations(np.array([0.0, 0.0, 1.0]), np.array([y]))[0]
+    return ry @ rx @ rz
+
+
+def chain_rotation(axes: list[np.ndarray], q: np.ndarray) -> np.ndarray:
+    """Π Rot(a_i, q_i), proximal first: the rotation a serial chain of revolute joints applies [-]."""
+    out = np.eye(3)
+    for axis, angle in zip(axes, q, strict=True):
+        out = out @ rotations(axis, np.array([angle]))[0]
+    return out
+
+
+def solve_rotation(
+    axes: list[np.ndarray], target: np.ndarray, bounds: list[tuple[float, float]]
+) -> tuple[np.ndarray, float]:
+    """Joint angles (within `bounds`) whose chain rotation is `target`, from a few starts; among the exact
+    solutions the one nearest the reference (smallest norm). Returns (q, squared residual)."""
+
+    def residual(q: np.ndarray) -> np.ndarray:
+        return (chain_rotation(axes, q) - target).ravel()
+
+    return _best(residual, bounds)
+
+
+def _best(residual: Any, bounds: list[tuple[float, float]]) -> tuple[np.ndarray, float]:
+    """Least squares within `bounds` from the reference (all zeros), then, if that is not exact, from the
+    corners of ±pi/2; the exact solution of smallest norm, else the smallest residual."""
+    lo = np.array([b[0] for b in bounds])
+    hi = np.array([b[1] for b in bounds])
+    found = []
+    starts = [(0.0,) * len(bounds), *itertools.product((-math.pi / 2, math.pi / 2), repeat=len(bounds))]
+    for start in starts:
+        x0 = np.clip(np.asarray(start), lo + 1e-9, hi - 1e-9)
+        fit = least_squares(residual, x0, bounds=(lo, hi), xtol=1e-14, ftol=1e-14, gtol=1e-14)
+        found.append((float(fit.fun @ fit.fun), fit.x))
+        if found[0][0] <= SOLVED_TOL:
+            break
+    cost = min(c for c, _ in found)
+    near = [x for c, x in found if c <= max(cost, SOLVED_TOL)]
+    return min(near, key=lambda x: float(x @ x)), cost
+
+
+def limb_angles(solution: Any, limb: str, robot: Any) -> dict[str, float]:
+    """The model angles of a solved limb (variant II: the middle axis is reconstructed)."""
+    ls = solution.limbs[limb]
+    if ls.joint_angles is not None:
+        return dict(ls.joint_angles)
+    x1, x2 = ls.directions
+    y1 = solution_middle_axis(solution.torso_frame, x1, x2, robot.limbs[limb], ls.middle_axis)
+    return root_and_middle_angles(solution.torso_frame, x1, y1, x2)
+
+
+def joint_configuration(lumped: Any, solution: Any) -> tuple[dict[str, float], dict[str, float]]:
+    """(URDF joint angles, misses) of `solution` on the robot `lumped` (a `UrdfRobot`): every limb joint and
+    locked joint by name [rad]; per limb ("rleg.root", "rleg.end") the angle [rad] by which the real joints,
+    within their URDF ranges, miss the solved upper segment's frame and the surface normal (0: reachable)."""
+    if solution.robot != lumped.model.name:
+        raise InvalidSolutionError(f"the solution is for robot {solution.robot!r}, not {lumped.model.name!r}")
+    q = dict(lumped.locked)
+    misses: dict[str, float] = {}
+    E = np.asarray(solution.torso_frame, dtype=float)  # rows e1, e2, e3 in the world frame
+    for name, info in lumped.limbs.items():
+        limb_q, misses[f"{name}.root"] = root_and_middle_joints(info, limb_angles(solution, name, lumped.model))
+        q |= limb_q
+        ends = info.joints[4:]
+        q_end = np.zeros(len(ends))
+        ls = solution.limbs[name]
+        if ends and ls.mode == "contact" and ls.contact_type == "patch":
+            chain = info.joints[:4]
+            shank = chain_rotation([np.asarray(j.axis) for j in chain], np.array([limb_q[j.name] for j in chain]))
+            normal = E @ np.asarray(ls.surface_frame)[2]  # the surface normal in the torso frame
+            q_end, misses[f"{name}.end"] = _sole_on_surface(info, ends, shank, normal)
+        q |= {j.name: float(v) for j, v in zip(ends, q_end, strict=True)}
+    return q, misses
+
+
+def root_and_middle_joints(info: Any, angles: dict[str, float]) -> tuple[dict[str, float], float]:
+    """({joint: angle} of the 3 root joints and the middle joint [rad], miss [rad]) for the model angles
+    `angles` of the limb `info` (a `UrdfLimb`): the root joints within their URDF ranges whose rotation is
+    nearest to the solved one, and the angle by which it misses (0: reachable)."""
+    root, middle = info.joints[:3], info.joints[3]
+    target = model_frame(angles) @ model_frame(info.reference_angles).T
+    q_root, res = solve_rotation([np.asarray(j.axis) for j in root], target, [j.urdf_range for j in root])
+    out = {j.name: float(v) for j, v in zip(root, q_root, strict=True)}
+    out[middle.name] = float(middle.sign * (angles["middle"] - info.reference_angles["middle"]))
+    return out, math.acos(max(-1.0, 1.0 - res / 4))  # ‖R - R*‖² = 4 (1 - cos angle)
+
+
+def _sole_on_surface(
+    info: Any, ends: tuple[Any, ...], shank: np.ndarray, normal: np.ndarray
+) -> tuple[np.ndarray, float]:
+    """(End joint angles, miss [rad]) turning the sole's normal (at the reference, `info.sole_normal`) onto
+    `normal`, the smallest such angles (a small penalty picks them when the ankle has more freedom than needed)."""
+    axes = [np.asarray(j.axis) for j in ends]
+    n_ref = np.asarray(info.sole_normal)
+
+    def residual(q: np.ndarray) -> np.ndarray:
+        return np.append(shank @ chain_rotation(axes, q) @ n_ref - normal, 1e-4 * q)
+
+    q, _ = _best(residual, [j.urdf_range for j in ends])
+    miss = shank @ chain_rotation(axes, q) @ n_ref - normal
+    return q, math.acos(max(-1.0, 1.0 - float(miss @ miss) / 2))  # ‖n - n*‖² = 2 (1 - cos angle)
+
+
+@dataclass(frozen=True)
+class RealPosture:
+    """A solved posture on the real robot (pinocchio's model of the original URDF, the root link placed where
+    the solution puts the torso). `q`: URDF joint angles [rad]; `misses`: see `joint_configuration`;
+    `com`: the real whole-body CoM and `com_shift` its distance from the solution's [m]; `point_gaps`: per
+    limb, how far the real middle and end points lie from the solution's [m] (world frame)."""
+
+    q: dict[str, float]
+    misses: dict[str, float]
+    com: tuple[float, float, float]
+    com_shift: float
+    point_gaps: dict[str, tuple[float, float]]
+
+
+@functools.lru_cache(maxsize=8)
+def _free_flyer_model(path: str) -> Any:
+    import pinocchio
+
+    return pinocchio.buildModelFromUrdf(path, pinocchio.JointModelFreeFlyer())
+
+
+def real_posture(lumped: Any, solution: Any) -> RealPosture:
+    """The real robot at the solved posture: joint angles, CoM and joint positions against the solution's."""
+    import pinocchio
+
+    q_map, misses = joint_configuration(lumped, solution)
+    model = _free_flyer_model(lumped.source)
+    data = model.createData()
+    E = np.asarray(solution.torso_frame, dtype=float)
+    rotation = E.T @ np.asarray(lumped.torso_axes)  # root link frame -> world
+    origin = np.asarray(solution.base) - E.T @ np.asarray(lumped.base_point)
+    q = pinocchio.neutral(model)
+    q[:3] = origin
+    q[3:7] = pinocchio.Quaternion(rotation).coeffs()  # x, y, z, w
+    for name, value in q_map.items():
+        joint = model.joints[model.getJointId(name)]
+        q[joint.idx_q] = value
+    com = pinocchio.centerOfMass(model, data, q)
+    gaps = {}
+    for name, info in lumped.limbs.items():
+        solved = np.asarray(solution.limbs[name].joints)
+        real = []
+        for point, joint in ((info.points[1], info.chain.root[2]), (info.points[2], info.chain.joints[-1])):
+            body = model.getJointId(joint)
+            # the point is fixed in that joint's body: its place there at the reference, then at q
+            at_ref = _placement_at_reference(model, lumped, body)
+            local = at_ref.actInv(np.asarray(lumped.torso_axes).T @ np.asarray(point))
+            real.append(data.oMi[body].act(local))
+        gaps[name] = (float(np.linalg.norm(real[0] - solved[1])), float(np.linalg.norm(real[1] - solved[2])))
+    shift = float(np.linalg.norm(com - np.asarray(solution.com)))
+    return RealPosture(q_map, misses, (float(com[0]), float(com[1]), float(com[2])), shift, gaps)
+
+
+def _placement_at_reference(model: Any, lumped: Any, body: int) -> Any:
+    """The body's placement in the root link frame at the reference configuration (free flyer at identity)."""
+    import pinocchio
+
+    data = model.createData()
+    q = pinocchio.neutral(model)
+    for name, value in lumped.reference.items():
+        joint = model.joints[model.getJointId(name)]
+        if joint.nq == 1:
+            q[joint.idx_q] = value
+    pinocchio.forwardKinematics(model, data, q)
+    return data.oMi[body]

@@ -1,0 +1,154 @@
+"""A posture's angles round-trip between the real robot's joints and the model, in every root axis order
+(solvers.robots.posture); the forward direction is pinocchio's own kinematics."""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from solvers import PostureProblem, canonical_task
+from solvers.kinematics import root_and_middle_angles
+from solvers.robots import load_urdf_robot
+from solvers.robots.posture import joint_configuration, model_frame, root_and_middle_joints
+from tests.solvers.robots import synthetic
+from tests.solvers.robots.synthetic import Options, humanoid_urdf
+
+pin = pytest.importorskip("pinocchio")
+
+ORDERS = list(itertools.permutations("xyz"))
+
+
+def model_angles_from_pinocchio(lumped, limb: str, q_urdf: dict[str, float]) -> dict[str, float]:
+    """The model angles the NLP would see for the real robot at `q_urdf` (joints of `limb`, others at 0):
+    the thigh's rotation from pinocchio's forward kinematics applied to the reference limb frame."""
+    info = lumped.limbs[limb]
+    model = pin.buildModelFromUrdf(lumped.source)
+    data = model.createData()
+    axes = np.asarray(lumped.torso_axes)  # rows: e1, e2, e3 in the root link frame
+
+    def rotation_of(joint: str, q: np.ndarray) -> np.ndarray:
+        pin.forwardKinematics(model, data, q)
+        return axes @ data.oMi[model.getJointId(joint)].rotation @ axes.T
+
+    q = pin.neutral(model)
+    ref_upper = rotation_of(info.chain.root[2], q)
+    ref_lower = rotation_of(info.chain.middle, q)
+    for name, value in q_urdf.items():
+        q[model.joints[model.getJointId(name)].idx_q] = value
+    turn_upper = rotation_of(info.chain.root[2], q) @ ref_upper.T
+    turn_lower = rotation_of(info.chain.middle, q) @ ref_lower.T
+    frame = model_frame(info.reference_angles)  # columns z1, y1, -x1 at the reference
+    z1_ref, y1_ref, x1_ref = frame[:, 0], frame[:, 1], -frame[:, 2]
+    c, s = np.cos(info.reference_angles["middle"]), np.sin(info.reference_angles["middle"])
+    x2_ref = c * x1_ref - s * z1_ref  # x1 turned by the reference middle angle about y1
+    x1, y1, x2 = turn_upper @ x1_ref, turn_upper @ y1_ref, turn_lower @ x2_ref
+    return root_and_middle_angles(np.eye(3), x1, y1, x2)
+
+
+def sample(info, rng: np.random.Generator, keep_away_from_zero: set[str] = frozenset()) -> dict[str, float]:
+    out = {}
+    for joint in info.joints[:4]:
+        lo, hi = max(joint.urdf_range[0], -1.0), min(joint.urdf_range[1], 1.0)
+        if joint.name in keep_away_from_zero:
+            lo = max(lo, 0.3) if hi > 0.3 else lo
+        out[joint.name] = float(rng.uniform(lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo)))
+    return out
+
+
+@pytest.mark.parametrize("order", ORDERS, ids=["".join(o) for o in ORDERS])
+def test_root_angles_round_trip_in_every_axis_order(tmp_path, order):
+    path = tmp_path / "robot.urdf"
+    path.write_text(humanoid_urdf(Options(hip_axes=order)))
+    lumped = load_urdf_robot(path)
+    info = lumped.limbs["lleg"]
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        q = sample(info, rng)
+        angles = model_angles_from_pinocchio(lumped, "lleg", q)
+        back, miss = root_and_middle_joints(info, angles)
+        assert miss < 1e-6
+        assert back == pytest.approx(q, abs=1e-6)
+
+
+@pytest.mark.parametrize(("robot", "limb"), [("g1", "lleg"), ("g1", "rarm"), ("talos", "rleg"), ("talos", "larm")])
+def test_root_angles_round_trip_on_real_robots(robot, limb):
+    lumped = load_urdf_robot(robot)
+    info = lumped.limbs[limb]
+    rng = np.random.default_rng(1)
+    away = {info.joints[1].name} if info.root_axes == ("yaw", "roll", "yaw") else set()  # off the singularity
+    for _ in range(5):
+        q = sample(info, rng, away)
+        back, miss = root_and_middle_joints(info, model_angles_from_pinocchio(lumped, limb, q))
+        assert miss < 1e-6
+        assert back == pytest.approx(q, abs=1e-6)
+
+
+def test_a_rotation_beyond_the_real_ranges_is_a_miss(tmp_path):
+    path = tmp_path / "robot.urdf"
+    path.write_text(humanoid_urdf())  # every joint in [-1.2, 0.8] rad
+    info = load_urdf_robot(path).limbs["lleg"]
+    angles = {"root_pitch": -2.0, "root_roll": 0.0, "root_yaw": 0.0, "middle": 0.0}
+    q, miss = root_and_middle_joints(info, angles)
+    assert miss == pytest.approx(0.8, abs=1e-6)
+    assert q["left_hip_a_joint"] == pytest.approx(-1.2)
+
+
+def test_solved_feet_lie_flat_on_the_real_robot():
+    """G1 stairs_walls: the real foot's sole normal, from pinocchio at the mapped configuration, is the step's
+    normal in the solved torso frame."""
+    lumped = load_urdf_robot("g1")
+    sol = PostureProblem(lumped.model, canonical_task("stairs_walls"), variant="III").solve(seed=0)
+    assert sol.success
+    q_map, misses = joint_configuration(lumped, sol)
+    assert max(misses.values()) < 1e-6
+    model = pin.buildModelFromUrdf(str(Path(lumped.source)))
+    data = model.createData()
+    q = pin.neutral(model)
+    for name, value in q_map.items():
+        q[model.joints[model.getJointId(name)].idx_q] = value
+    axes = np.asarray(lumped.torso_axes)
+
+    def foot_rotation(limb: str, config: np.ndarray) -> np.ndarray:
+        pin.forwardKinematics(model, data, config)
+        return axes @ data.oMi[model.getJointId(lumped.limbs[limb].chain.joints[-1])].rotation @ axes.T
+
+    for limb in ("rleg", "lleg"):
+        turn = foot_rotation(limb, q) @ foot_rotation(limb, pin.neutral(model)).T
+        normal = np.asarray(sol.torso_frame) @ np.asarray(sol.limbs[limb].surface_frame)[2]
+        assert turn @ np.asarray(lumped.limbs[limb].sole_normal) == pytest.approx(normal, abs=1e-6)
+
+
+def test_real_posture_of_a_robot_without_offsets_is_the_solution(tmp_path):
+    """The synthetic humanoid's axes meet at its joint points, so the real robot at the mapped joint angles puts
+    its knees, elbows, soles and hands where the solution does, and its CoM within the off-axis CoM parts."""
+    from solvers.robots.posture import real_posture
+
+    path = tmp_path / "robot.urdf"
+    path.write_text(humanoid_urdf())
+    lumped = load_urdf_robot(path)
+    sol = PostureProblem(lumped.model, canonical_task("standing"), variant="III").solve(seed=0)
+    assert sol.success
+    real = real_posture(lumped, sol)
+    assert max(real.misses.values()) < 1e-6
+    assert max(g[0] for g in real.point_gaps.values()) < 1e-6  # knees and elbows
+    assert max(real.point_gaps[arm][1] for arm in ("rarm", "larm")) < 1e-6  # hands
+    for leg, side in (("rleg", "right"), ("lleg", "left")):  # the sole turns about the ankle, 6 cm above it
+        ankle = abs(real.q[f"{side}_ankle_pitch_joint"]) + abs(real.q[f"{side}_ankle_roll_joint"])
+        assert real.point_gaps[leg][1] <= synthetic.ANKLE_TO_SOLE * ankle + 1e-6
+    lost = sum(r["com_off_axis"] * r["length_m"] * r["mass_kg"] for r in lumped.fidelity if "com_off_axis" in r)
+    assert real.com_shift <= lost / lumped.model.total_mass + 1e-9
+
+
+def test_real_posture_shows_the_g1_hip_offsets():
+    """The G1's hip axes miss each other by up to 36 mm: in a deep hip flexion the real knee moves off the
+    model's by centimetres, which the gap must show (a mapping that ignored the offsets would report 0)."""
+    from solvers.robots.posture import real_posture
+
+    lumped = load_urdf_robot("g1")
+    sol = PostureProblem(lumped.model, canonical_task("quadruped_sym"), variant="III").solve(seed=0)
+    real = real_posture(lumped, sol)
+    assert max(real.misses.values()) < 1e-3  # the hip pitch at its bound; the roll and yaw axes tilt by 10 deg
+    assert 0.02 < real.point_gaps["lleg"][0] < 0.1
