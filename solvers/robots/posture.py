@@ -165,27 +165,14 @@ def real_posture(lumped: Any, solution: Any) -> RealPosture:
     q_map, misses = joint_configuration(lumped, solution)
     model = _free_flyer_model(lumped.source)
     data = model.createData()
-    E = np.asarray(solution.torso_frame, dtype=float)
-    rotation = E.T @ np.asarray(lumped.torso_axes)  # root link frame -> world
-    origin = np.asarray(solution.base) - E.T @ np.asarray(lumped.base_point)
-    q = pinocchio.neutral(model)
-    q[:3] = origin
-    q[3:7] = pinocchio.Quaternion(rotation).coeffs()  # x, y, z, w
-    for name, value in q_map.items():
-        joint = model.joints[model.getJointId(name)]
-        q[joint.idx_q] = value
-    com = pinocchio.centerOfMass(model, data, q)
+    q = _free_flyer_q(model, lumped, solution, q_map)
+    com = pinocchio.centerOfMass(model, data, q)  # also places every joint (data.oMi)
     gaps = {}
     for name, info in lumped.limbs.items():
         solved = np.asarray(solution.limbs[name].joints)
-        real = []
-        for point, joint in ((info.points[1], info.chain.root[2]), (info.points[2], info.chain.joints[-1])):
-            body = model.getJointId(joint)
-            # the point is fixed in that joint's body: its place there at the reference, then at q
-            at_ref = _placement_at_reference(model, lumped, body)
-            local = at_ref.actInv(np.asarray(lumped.torso_axes).T @ np.asarray(point))
-            real.append(data.oMi[body].act(local))
-        gaps[name] = (float(np.linalg.norm(real[0] - solved[1])), float(np.linalg.norm(real[1] - solved[2])))
+        knee = _real_point(model, lumped, data, model.getJointId(info.chain.root[2]), info.points[1])
+        end = _real_point(model, lumped, data, model.getJointId(info.chain.joints[-1]), info.points[2])
+        gaps[name] = (float(np.linalg.norm(knee - solved[1])), float(np.linalg.norm(end - solved[2])))
     shift = float(np.linalg.norm(com - np.asarray(solution.com)))
     return RealPosture(q_map, misses, (float(com[0]), float(com[1]), float(com[2])), shift, gaps)
 
@@ -202,3 +189,80 @@ def _placement_at_reference(model: Any, lumped: Any, body: int) -> Any:
             q[joint.idx_q] = value
     pinocchio.forwardKinematics(model, data, q)
     return data.oMi[body]
+
+
+@dataclass(frozen=True)
+class RealStatics:
+    """The real robot's inverse statics at a solved posture with the solution's contact wrenches, applied at
+    the real contact points: `torques[joint]` = g(q) - Σ J^T w [N·m], the lumped model's torque on the same
+    joint (`model_torques`: the solution's Cartesian joint torque along the real axis), and the wrench left on
+    the floating base (`base_force` [N], `base_moment` [N·m] about the root link origin, world axes): zero when
+    the solved forces hold the real robot, else the gap the model leaves."""
+
+    torques: dict[str, float]
+    model_torques: dict[str, float]
+    base_force: tuple[float, float, float]
+    base_moment: tuple[float, float, float]
+
+
+def real_statics(lumped: Any, solution: Any, posture: RealPosture | None = None) -> RealStatics:
+    """Inverse statics of the original URDF (pinocchio) at `real_posture(lumped, solution)`."""
+    import pinocchio
+
+    posture = posture or real_posture(lumped, solution)
+    model = _free_flyer_model(lumped.source)
+    data = model.createData()
+    q = _free_flyer_q(model, lumped, solution, posture.q)
+    model.gravity.linear = np.asarray(solution.gravity, dtype=float)
+    tau = pinocchio.computeGeneralizedGravity(model, data, q).copy()
+    pinocchio.computeJointJacobians(model, data, q)
+    pinocchio.updateFramePlacements(model, data)
+    for name, info in lumped.limbs.items():
+        ls = solution.limbs[name]
+        if ls.mode != "contact":
+            continue
+        body = model.getJointId(info.chain.joints[-1])
+        origin = data.oMi[body].translation
+        point = _real_point(model, lumped, data, body, info.points[2])
+        force, moment = np.asarray(ls.force, dtype=float), np.asarray(ls.contact_torque, dtype=float)
+        wrench = np.concatenate([force, moment + np.cross(point - origin, force)])
+        J = pinocchio.getJointJacobian(model, data, body, pinocchio.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        tau -= J.T @ wrench
+    torques, model_torques = {}, {}
+    for name, info in lumped.limbs.items():
+        cartesian = np.asarray(solution.limbs[name].joint_torques, dtype=float)  # rows: root, middle
+        for i, joint in enumerate(info.joints[:4]):
+            jid = model.getJointId(joint.name)
+            torques[joint.name] = float(tau[model.joints[jid].idx_v])
+            axis = data.oMi[jid].rotation @ _local_axis_of(model.joints[jid])
+            model_torques[joint.name] = float(axis @ cartesian[0 if i < 3 else 1])
+    base_force = data.oMi[1].rotation @ tau[:3]
+    base_moment = data.oMi[1].rotation @ tau[3:6]
+    return RealStatics(
+        torques, model_torques, tuple(float(v) for v in base_force), tuple(float(v) for v in base_moment)
+    )
+
+
+def _local_axis_of(joint: Any) -> np.ndarray:
+    from solvers.robots.urdf import _local_axis
+
+    return _local_axis(joint)
+
+
+def _free_flyer_q(model: Any, lumped: Any, solution: Any, q_map: dict[str, float]) -> np.ndarray:
+    """pinocchio's configuration of the free-flyer model: the root link where the solution puts the torso."""
+    import pinocchio
+
+    E = np.asarray(solution.torso_frame, dtype=float)
+    q = pinocchio.neutral(model)
+    q[:3] = np.asarray(solution.base) - E.T @ np.asarray(lumped.base_point)
+    q[3:7] = pinocchio.Quaternion(E.T @ np.asarray(lumped.torso_axes)).coeffs()  # root link -> world; x y z w
+    for name, value in q_map.items():
+        q[model.joints[model.getJointId(name)].idx_q] = value
+    return q
+
+
+def _real_point(model: Any, lumped: Any, data: Any, body: int, point: Any) -> np.ndarray:
+    """A model point (torso frame at the reference) carried by `body` to its place in `data` (world) [m]."""
+    at_ref = _placement_at_reference(model, lumped, body)
+    return data.oMi[body].act(at_ref.actInv(np.asarray(lumped.torso_axes).T @ np.asarray(point)))

@@ -152,3 +152,36 @@ def test_real_posture_shows_the_g1_hip_offsets():
     real = real_posture(lumped, sol)
     assert max(real.misses.values()) < 1e-3  # the hip pitch at its bound; the roll and yaw axes tilt by 10 deg
     assert 0.02 < real.point_gaps["lleg"][0] < 0.1
+
+
+def test_real_statics_base_wrench_is_the_net_wrench_on_the_real_robot():
+    """g(q) - Σ J^T w on the floating base is minus the net wrench of gravity at the real CoM and the solved
+    contact wrenches at the real contact points (computed here by hand): the frames, signs and points agree.
+    The force part is zero (the real mass is the model's); the moment part is the model-to-robot gap."""
+    from solvers.robots.posture import _free_flyer_model, _free_flyer_q, _real_point, real_posture, real_statics
+
+    lumped = load_urdf_robot("g1")
+    sol = PostureProblem(lumped.model, canonical_task("stairs_walls"), variant="III").solve(seed=0)
+    posture = real_posture(lumped, sol)
+    statics = real_statics(lumped, sol, posture)
+    model = _free_flyer_model(lumped.source)
+    data = model.createData()
+    q = _free_flyer_q(model, lumped, sol, posture.q)
+    pin.forwardKinematics(model, data, q)
+    origin = data.oMi[1].translation
+    weight = lumped.model.total_mass * np.asarray(sol.gravity)
+    net_force = weight.copy()
+    net_moment = np.cross(np.asarray(posture.com) - origin, weight)
+    for name, info in lumped.limbs.items():
+        ls = sol.limbs[name]
+        if ls.mode != "contact":
+            continue
+        point = _real_point(model, lumped, data, model.getJointId(info.chain.joints[-1]), info.points[2])
+        net_force += ls.force
+        net_moment += np.cross(point - origin, ls.force) + ls.contact_torque
+    assert np.asarray(statics.base_force) == pytest.approx(-net_force, abs=1e-6)
+    assert np.linalg.norm(statics.base_force) < 1e-6 * lumped.model.weight
+    assert np.asarray(statics.base_moment) == pytest.approx(-net_moment, abs=1e-6)
+    assert np.linalg.norm(statics.base_moment) > 0.5  # the offsets leave a moment [N·m]
+    knee = lumped.limbs["lleg"].chain.middle
+    assert statics.torques[knee] == pytest.approx(statics.model_torques[knee], rel=0.5)
