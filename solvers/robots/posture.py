@@ -158,14 +158,26 @@ def _free_flyer_model(path: str) -> Any:
     return pinocchio.buildModelFromUrdf(path, pinocchio.JointModelFreeFlyer())
 
 
-def real_posture(lumped: Any, solution: Any) -> RealPosture:
-    """The real robot at the solved posture: joint angles, CoM and joint positions against the solution's."""
+def real_posture(lumped: Any, solution: Any, place_contacts: bool = False) -> RealPosture:
+    """The real robot at the solved posture: joint angles, CoM and joint positions against the solution's.
+    With `place_contacts`, each contact limb then moves to put its real contact point on the solution's
+    (`solvers.robots.contacts`); the misses stay those of the orientation mapping."""
     import pinocchio
+
+    from solvers.robots.contacts import place_contacts as place
 
     q_map, misses = joint_configuration(lumped, solution)
     model = _free_flyer_model(lumped.source)
     data = model.createData()
     q = _free_flyer_q(model, lumped, solution, q_map)
+    if place_contacts:
+        body_points = {}
+        for name, info in lumped.limbs.items():
+            body = model.getJointId(info.chain.joints[-1])
+            at_ref = _placement_at_reference(model, lumped, body)
+            body_points[name] = (body, at_ref.actInv(np.asarray(lumped.torso_axes).T @ np.asarray(info.points[2])))
+        q, _ = place(model, lumped, solution, q, body_points)
+        q_map = {name: float(q[model.joints[model.getJointId(name)].idx_q]) for name in q_map}
     com = pinocchio.centerOfMass(model, data, q)  # also places every joint (data.oMi)
     gaps = {}
     for name, info in lumped.limbs.items():

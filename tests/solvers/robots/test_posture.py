@@ -185,3 +185,30 @@ def test_real_statics_base_wrench_is_the_net_wrench_on_the_real_robot():
     assert np.linalg.norm(statics.base_moment) > 0.5  # the offsets leave a moment [N·m]
     knee = lumped.limbs["lleg"].chain.middle
     assert statics.torques[knee] == pytest.approx(statics.model_torques[knee], rel=0.5)
+
+
+def test_placed_contacts_lie_on_their_targets_on_the_real_robot():
+    """G1 stairs_walls: the mapped posture's soles and hands miss their targets by centimetres (hip offsets);
+    placed, every contact point lies on its target and the soles lie flat (pinocchio's kinematics)."""
+    from solvers.robots.posture import real_posture
+
+    lumped = load_urdf_robot("g1")
+    sol = PostureProblem(lumped.model, canonical_task("stairs_walls"), variant="III").solve(seed=0)
+    mapped, placed = real_posture(lumped, sol), real_posture(lumped, sol, place_contacts=True)
+    assert max(mapped.point_gaps[leg][1] for leg in ("rleg", "lleg")) > 0.02
+    assert max(g[1] for g in placed.point_gaps.values()) < 1e-4
+    model = pin.buildModelFromUrdf(lumped.source)
+    data = model.createData()
+    axes = np.asarray(lumped.torso_axes)
+
+    def foot_rotation(leg: str, q_map: dict[str, float]) -> np.ndarray:
+        q = pin.neutral(model)
+        for name, value in q_map.items():
+            q[model.joints[model.getJointId(name)].idx_q] = value
+        pin.forwardKinematics(model, data, q)
+        return axes @ data.oMi[model.getJointId(lumped.limbs[leg].chain.joints[-1])].rotation @ axes.T
+
+    for leg in ("rleg", "lleg"):
+        turn = foot_rotation(leg, placed.q) @ foot_rotation(leg, {}).T
+        normal = np.asarray(sol.torso_frame) @ np.asarray(sol.limbs[leg].surface_frame)[2]
+        assert turn @ np.asarray(lumped.limbs[leg].sole_normal) == pytest.approx(normal, abs=1e-3)
