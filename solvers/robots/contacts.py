@@ -63,7 +63,7 @@ def place_contacts(
 
 def _normal_in_body(model: Any, lumped: Any, body: int, normal_torso: np.ndarray) -> np.ndarray:
     """The sole normal (torso frame at the reference) in the body's own frame."""
-    from solvers.robots.posture import _placement_at_reference
+    from solvers.robots.posture import placement_at_reference
 
-    at_ref = _placement_at_reference(model, lumped, body)
+    at_ref = placement_at_reference(model, lumped, body)
     return at_ref.rotation.T @ (np.asarray(lumped.torso_axes).T @ normal_torso)

@@ -152,7 +152,9 @@ class RealPosture:
 
 
 @functools.lru_cache(maxsize=8)
-def _free_flyer_model(path: str) -> Any:
+def free_flyer_model(path: str) -> Any:
+    """pinocchio's model of the URDF at `path` on a free flyer (joint 1), built once per path and shared:
+    callers create their own `Data`; `real_statics` sets its gravity to the solution's."""
     import pinocchio
 
     return pinocchio.buildModelFromUrdf(path, pinocchio.JointModelFreeFlyer())
@@ -167,14 +169,14 @@ def real_posture(lumped: Any, solution: Any, place_contacts: bool = False) -> Re
     from solvers.robots.contacts import place_contacts as place
 
     q_map, misses = joint_configuration(lumped, solution)
-    model = _free_flyer_model(lumped.source)
+    model = free_flyer_model(lumped.source)
     data = model.createData()
-    q = _free_flyer_q(model, lumped, solution, q_map)
+    q = free_flyer_configuration(model, lumped, solution, q_map)
     if place_contacts:
         body_points = {}
         for name, info in lumped.limbs.items():
             body = model.getJointId(info.chain.joints[-1])
-            at_ref = _placement_at_reference(model, lumped, body)
+            at_ref = placement_at_reference(model, lumped, body)
             body_points[name] = (body, at_ref.actInv(np.asarray(lumped.torso_axes).T @ np.asarray(info.points[2])))
         q, _ = place(model, lumped, solution, q, body_points)
         q_map = {name: float(q[model.joints[model.getJointId(name)].idx_q]) for name in q_map}
@@ -182,14 +184,14 @@ def real_posture(lumped: Any, solution: Any, place_contacts: bool = False) -> Re
     gaps = {}
     for name, info in lumped.limbs.items():
         solved = np.asarray(solution.limbs[name].joints)
-        knee = _real_point(model, lumped, data, model.getJointId(info.chain.root[2]), info.points[1])
-        end = _real_point(model, lumped, data, model.getJointId(info.chain.joints[-1]), info.points[2])
+        knee = real_point(model, lumped, data, model.getJointId(info.chain.root[2]), info.points[1])
+        end = real_point(model, lumped, data, model.getJointId(info.chain.joints[-1]), info.points[2])
         gaps[name] = (float(np.linalg.norm(knee - solved[1])), float(np.linalg.norm(end - solved[2])))
     shift = float(np.linalg.norm(com - np.asarray(solution.com)))
     return RealPosture(q_map, misses, (float(com[0]), float(com[1]), float(com[2])), shift, gaps)
 
 
-def _placement_at_reference(model: Any, lumped: Any, body: int) -> Any:
+def placement_at_reference(model: Any, lumped: Any, body: int) -> Any:
     """The body's placement in the root link frame at the reference configuration (free flyer at identity)."""
     import pinocchio
 
@@ -222,9 +224,9 @@ def real_statics(lumped: Any, solution: Any, posture: RealPosture | None = None)
     import pinocchio
 
     posture = posture or real_posture(lumped, solution)
-    model = _free_flyer_model(lumped.source)
+    model = free_flyer_model(lumped.source)
     data = model.createData()
-    q = _free_flyer_q(model, lumped, solution, posture.q)
+    q = free_flyer_configuration(model, lumped, solution, posture.q)
     model.gravity.linear = np.asarray(solution.gravity, dtype=float)
     tau = pinocchio.computeGeneralizedGravity(model, data, q).copy()
     pinocchio.computeJointJacobians(model, data, q)
@@ -235,7 +237,7 @@ def real_statics(lumped: Any, solution: Any, posture: RealPosture | None = None)
             continue
         body = model.getJointId(info.chain.joints[-1])
         origin = data.oMi[body].translation
-        point = _real_point(model, lumped, data, body, info.points[2])
+        point = real_point(model, lumped, data, body, info.points[2])
         force, moment = np.asarray(ls.force, dtype=float), np.asarray(ls.contact_torque, dtype=float)
         wrench = np.concatenate([force, moment + np.cross(point - origin, force)])
         J = pinocchio.getJointJacobian(model, data, body, pinocchio.ReferenceFrame.LOCAL_WORLD_ALIGNED)
@@ -261,7 +263,7 @@ def _local_axis_of(joint: Any) -> np.ndarray:
     return _local_axis(joint)
 
 
-def _free_flyer_q(model: Any, lumped: Any, solution: Any, q_map: dict[str, float]) -> np.ndarray:
+def free_flyer_configuration(model: Any, lumped: Any, solution: Any, q_map: dict[str, float]) -> np.ndarray:
     """pinocchio's configuration of the free-flyer model: the root link where the solution puts the torso."""
     import pinocchio
 
@@ -274,7 +276,7 @@ def _free_flyer_q(model: Any, lumped: Any, solution: Any, q_map: dict[str, float
     return q
 
 
-def _real_point(model: Any, lumped: Any, data: Any, body: int, point: Any) -> np.ndarray:
+def real_point(model: Any, lumped: Any, data: Any, body: int, point: Any) -> np.ndarray:
     """A model point (torso frame at the reference) carried by `body` to its place in `data` (world) [m]."""
-    at_ref = _placement_at_reference(model, lumped, body)
+    at_ref = placement_at_reference(model, lumped, body)
     return data.oMi[body].act(at_ref.actInv(np.asarray(lumped.torso_axes).T @ np.asarray(point)))

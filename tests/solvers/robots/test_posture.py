@@ -158,15 +158,21 @@ def test_real_statics_base_wrench_is_the_net_wrench_on_the_real_robot():
     """g(q) - Σ J^T w on the floating base is minus the net wrench of gravity at the real CoM and the solved
     contact wrenches at the real contact points (computed here by hand): the frames, signs and points agree.
     The force part is zero (the real mass is the model's); the moment part is the model-to-robot gap."""
-    from solvers.robots.posture import _free_flyer_model, _free_flyer_q, _real_point, real_posture, real_statics
+    from solvers.robots.posture import (
+        free_flyer_configuration,
+        free_flyer_model,
+        real_point,
+        real_posture,
+        real_statics,
+    )
 
     lumped = load_urdf_robot("g1")
     sol = PostureProblem(lumped.model, canonical_task("stairs_walls"), variant="III").solve(seed=0)
     posture = real_posture(lumped, sol)
     statics = real_statics(lumped, sol, posture)
-    model = _free_flyer_model(lumped.source)
+    model = free_flyer_model(lumped.source)
     data = model.createData()
-    q = _free_flyer_q(model, lumped, sol, posture.q)
+    q = free_flyer_configuration(model, lumped, sol, posture.q)
     pin.forwardKinematics(model, data, q)
     origin = data.oMi[1].translation
     weight = lumped.model.total_mass * np.asarray(sol.gravity)
@@ -176,7 +182,7 @@ def test_real_statics_base_wrench_is_the_net_wrench_on_the_real_robot():
         ls = sol.limbs[name]
         if ls.mode != "contact":
             continue
-        point = _real_point(model, lumped, data, model.getJointId(info.chain.joints[-1]), info.points[2])
+        point = real_point(model, lumped, data, model.getJointId(info.chain.joints[-1]), info.points[2])
         net_force += ls.force
         net_moment += np.cross(point - origin, ls.force) + ls.contact_torque
     assert np.asarray(statics.base_force) == pytest.approx(-net_force, abs=1e-6)

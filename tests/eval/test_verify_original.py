@@ -1,0 +1,55 @@
+"""The robot's own URDF in PyBullet (eval.verify.original): the file's masses, and a solved posture placed
+where pinocchio puts the real robot."""
+
+from __future__ import annotations
+
+import pytest
+
+from eval.verify._pybullet import connect, load_pybullet
+from eval.verify.original import link_frame, load_original, place_robot, prepare_urdf
+from solvers import PostureProblem, canonical_task
+from solvers.robots import load_urdf_robot
+
+pin = pytest.importorskip("pinocchio")
+
+
+@pytest.fixture
+def client():
+    c = connect()
+    yield c
+    load_pybullet().disconnect(c)
+
+
+@pytest.mark.parametrize("name", ["g1", "talos"])
+def test_pybullet_has_the_files_masses(client, tmp_path, name):
+    """Without the zero inertials PyBullet gives the G1's four links without <inertial> 1 kg each."""
+    lumped = load_urdf_robot(name)
+    robot = load_original(client, lumped, tmp_path)
+    assert robot.total_mass == pytest.approx(lumped.urdf_mass, rel=1e-9)
+    assert set(robot.joints) == {j.name for info in lumped.limbs.values() for j in info.joints} | set(lumped.locked)
+
+
+def test_prepared_copy_has_absolute_meshes(tmp_path):
+    lumped = load_urdf_robot("g1")
+    text = prepare_urdf(lumped.source, tmp_path).read_text()
+    assert "package://" not in text and text.count('<mass value="0"') >= 4
+
+
+def test_posture_placed_in_pybullet_is_pinocchios(client, tmp_path):
+    """G1 stairs_walls, contacts placed: every PyBullet link frame where pinocchio's free-flyer model puts it."""
+    from solvers.robots.posture import free_flyer_configuration, free_flyer_model, real_posture
+
+    lumped = load_urdf_robot("g1")
+    sol = PostureProblem(lumped.model, canonical_task("stairs_walls"), variant="III").solve(seed=0)
+    posture = real_posture(lumped, sol, place_contacts=True)
+    model = free_flyer_model(lumped.source)
+    data = model.createData()
+    q = free_flyer_configuration(model, lumped, sol, posture.q)
+    pin.forwardKinematics(model, data, q)
+    robot = load_original(client, lumped, tmp_path)
+    place_robot(robot, data.oMi[1].translation, data.oMi[1].rotation, posture.q)
+    for joint in robot.joints:
+        position, rotation = link_frame(robot, joint)
+        placement = data.oMi[model.getJointId(joint)]
+        assert position == pytest.approx(placement.translation, abs=1e-6), joint
+        assert rotation == pytest.approx(placement.rotation, abs=1e-6), joint
