@@ -6,8 +6,9 @@ absolute paths (PyBullet resolves them only while the file lies inside its packa
 `<inertial>` gets an explicit zero one (PyBullet would give it 1 kg, pinocchio and the URDF spec 0; the defect
 is reported by `solvers.robots`). Kinematic tree, masses, CoMs and inertias are the file's. It is loaded with
 `URDF_USE_INERTIA_FROM_FILE` (without it PyBullet recomputes inertias from the collision shapes, 60-100 % off)
-and `URDF_MERGE_FIXED_LINKS`. PyBullet places a base by its inertial frame, so `place_robot` converts the root
-link's pose into it.
+and without `URDF_MERGE_FIXED_LINKS`: merged, PyBullet's gravity torques differ from pinocchio's by 6.4 N·m
+(G1 waist roll) and 20 N·m (Talos torso_2) at a random posture; unmerged they agree to 1e-12. PyBullet places
+a base by its inertial frame, so `place_robot` converts the root link's pose into it.
 """
 
 from __future__ import annotations
@@ -60,12 +61,14 @@ def prepare_urdf(source: str | Path, out_dir: str | Path) -> Path:
 
 @dataclass(frozen=True)
 class OriginalRobot:
-    """A loaded original URDF: PyBullet `body` id, joint name → PyBullet joint index, and the base's inertial
-    frame in the root link frame (position [m], quaternion x, y, z, w)."""
+    """A loaded original URDF: PyBullet `body` id, movable joint name → PyBullet joint index, the indices of
+    the links on fixed joints, and the base's inertial frame in the root link frame (position [m], quaternion
+    x, y, z, w)."""
 
     client: int
     body: int
     joints: dict[str, int]
+    fixed_links: tuple[int, ...]
     base_inertial_pos: tuple[float, float, float]
     base_inertial_orn: tuple[float, float, float, float]
 
@@ -73,23 +76,33 @@ class OriginalRobot:
     def total_mass(self) -> float:
         """[kg] as PyBullet has it."""
         pb = load_pybullet()
-        masses = [pb.getDynamicsInfo(self.body, j, physicsClientId=self.client)[0] for j in [-1, *self.joints.values()]]
+        links = [-1, *self.joints.values(), *self.fixed_links]
+        masses = [pb.getDynamicsInfo(self.body, j, physicsClientId=self.client)[0] for j in links]
         return float(sum(masses))
+
+
+def load_flags() -> int:
+    """PyBullet's loadURDF flags for an original file: its inertias; not URDF_MERGE_FIXED_LINKS, which
+    misplaces the merged masses."""
+    pb = load_pybullet()
+    return pb.URDF_USE_INERTIA_FROM_FILE
 
 
 def load_original(client: int, lumped: Any, work_dir: str | Path) -> OriginalRobot:
     """Load `lumped.source` (a `solvers.robots.UrdfRobot`'s file) into the PyBullet `client`."""
     pb = load_pybullet()
     path = prepare_urdf(lumped.source, work_dir)
-    flags = pb.URDF_USE_INERTIA_FROM_FILE | pb.URDF_MERGE_FIXED_LINKS
-    with _fds_to_devnull(1):  # the merge prints every link on standard output
-        body = pb.loadURDF(str(path), flags=flags, useFixedBase=False, physicsClientId=client)
-    joints = {}
+    with _fds_to_devnull(1):
+        body = pb.loadURDF(str(path), flags=load_flags(), useFixedBase=False, physicsClientId=client)
+    joints, fixed = {}, []
     for j in range(pb.getNumJoints(body, physicsClientId=client)):
         info = pb.getJointInfo(body, j, physicsClientId=client)
-        joints[info[1].decode()] = j
+        if info[2] == pb.JOINT_FIXED:
+            fixed.append(j)
+        else:
+            joints[info[1].decode()] = j
     dyn = pb.getDynamicsInfo(body, -1, physicsClientId=client)
-    return OriginalRobot(client, body, joints, tuple(dyn[3]), tuple(dyn[4]))  # type: ignore[arg-type]
+    return OriginalRobot(client, body, joints, tuple(fixed), tuple(dyn[3]), tuple(dyn[4]))  # type: ignore[arg-type]
 
 
 def place_robot(

@@ -208,8 +208,9 @@ def placement_at_reference(model: Any, lumped: Any, body: int) -> Any:
 @dataclass(frozen=True)
 class RealStatics:
     """The real robot's inverse statics at a solved posture with the solution's contact wrenches, applied at
-    the real contact points: `torques[joint]` = g(q) - Σ J^T w [N·m], the lumped model's torque on the same
-    joint (`model_torques`: the solution's Cartesian joint torque along the real axis), and the wrench left on
+    the real contact points: `torques[joint]` = g(q) - Σ J^T w [N·m] of every 1-DOF joint (locked ones too),
+    the lumped model's torque on each limb joint (`model_torques`: the solution's Cartesian joint torque along
+    the real axis, root and middle joints), and the wrench left on
     the floating base (`base_force` [N], `base_moment` [N·m] about the root link origin, world axes): zero when
     the solved forces hold the real robot, else the gap the model leaves."""
 
@@ -242,12 +243,14 @@ def real_statics(lumped: Any, solution: Any, posture: RealPosture | None = None)
         wrench = np.concatenate([force, moment + np.cross(point - origin, force)])
         J = pinocchio.getJointJacobian(model, data, body, pinocchio.ReferenceFrame.LOCAL_WORLD_ALIGNED)
         tau -= J.T @ wrench
-    torques, model_torques = {}, {}
+    torques = {
+        model.names[j]: float(tau[model.joints[j].idx_v]) for j in range(2, model.njoints) if model.joints[j].nv == 1
+    }
+    model_torques = {}
     for name, info in lumped.limbs.items():
         cartesian = np.asarray(solution.limbs[name].joint_torques, dtype=float)  # rows: root, middle
         for i, joint in enumerate(info.joints[:4]):
             jid = model.getJointId(joint.name)
-            torques[joint.name] = float(tau[model.joints[jid].idx_v])
             axis = data.oMi[jid].rotation @ _local_axis_of(model.joints[jid])
             model_torques[joint.name] = float(axis @ cartesian[0 if i < 3 else 1])
     base_force = data.oMi[1].rotation @ tau[:3]

@@ -3,10 +3,11 @@ where pinocchio puts the real robot."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from eval.verify._pybullet import connect, load_pybullet
-from eval.verify.original import link_frame, load_original, place_robot, prepare_urdf
+from eval.verify.original import link_frame, load_flags, load_original, place_robot, prepare_urdf
 from solvers import PostureProblem, canonical_task
 from solvers.robots import load_urdf_robot
 
@@ -53,3 +54,31 @@ def test_posture_placed_in_pybullet_is_pinocchios(client, tmp_path):
         placement = data.oMi[model.getJointId(joint)]
         assert position == pytest.approx(placement.translation, abs=1e-6), joint
         assert rotation == pytest.approx(placement.rotation, abs=1e-6), joint
+
+
+@pytest.mark.parametrize("name", ["g1", "talos"])
+def test_pybullet_gravity_torques_are_pinocchios(client, tmp_path, name):
+    """PyBullet's inverse dynamics of the loaded file, fixed base, at a random posture, against pinocchio's
+    generalised gravity: the same robot (merging fixed links, PyBullet's masses moved by up to 20 N·m)."""
+    lumped = load_urdf_robot(name)
+    pb = load_pybullet()
+    pb.setGravity(0, 0, -9.81, physicsClientId=client)
+    path = prepare_urdf(lumped.source, tmp_path)
+    body = pb.loadURDF(str(path), flags=load_flags(), useFixedBase=True, physicsClientId=client)
+    model = pin.buildModelFromUrdf(lumped.source)
+    data = model.createData()
+    rng = np.random.default_rng(0)
+    q = pin.neutral(model)
+    movable = []
+    for j in range(pb.getNumJoints(body, physicsClientId=client)):
+        info = pb.getJointInfo(body, j, physicsClientId=client)
+        if info[2] != pb.JOINT_FIXED:
+            value = rng.uniform(-0.5, 0.5)
+            q[model.joints[model.getJointId(info[1].decode())].idx_q] = value
+            pb.resetJointState(body, j, value, physicsClientId=client)
+            movable.append((info[1].decode(), value))
+    zeros = [0.0] * len(movable)
+    tau = pb.calculateInverseDynamics(body, [v for _, v in movable], zeros, zeros, physicsClientId=client)
+    gravity = pin.computeGeneralizedGravity(model, data, q)
+    expected = [gravity[model.joints[model.getJointId(n)].idx_v] for n, _ in movable]
+    assert np.asarray(tau) == pytest.approx(np.asarray(expected), abs=1e-6)
