@@ -3,6 +3,8 @@ where pinocchio puts the real robot."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -82,3 +84,28 @@ def test_pybullet_gravity_torques_are_pinocchios(client, tmp_path, name):
     gravity = pin.computeGeneralizedGravity(model, data, q)
     expected = [gravity[model.joints[model.getJointId(n)].idx_v] for n, _ in movable]
     assert np.asarray(tau) == pytest.approx(np.asarray(expected), abs=1e-6)
+
+
+def test_g1_single_support_holds_on_its_own_urdf_and_falls_without_feedforward():
+    """The hold on the original file: with the real robot's feed-forward the G1 stands on one foot for 2 s;
+    with none, the verifier's PD alone lets it fall; with 0.9 of it, the PD carries a larger share."""
+    from eval.verify.original_hold import hold_on_original
+
+    lumped = load_urdf_robot("g1")
+    sol = PostureProblem(lumped.model, canonical_task("single_support"), variant="III").solve(seed=0)
+    held = hold_on_original(lumped, sol)
+    assert held.drift_m < 0.005 and held.rotation_rad < math.radians(1.0)
+    weak = hold_on_original(lumped, sol, scale=0.9)
+    assert weak.pd_share > 1.5 * held.pd_share
+    fallen = hold_on_original(lumped, sol, scale=0.0)
+    assert fallen.drift_m > 0.1
+
+
+def test_hold_on_original_refuses_contacts_off_the_ground():
+    from eval.verify.original_hold import hold_on_original
+    from solvers.errors import InvalidSolutionError
+
+    lumped = load_urdf_robot("g1")
+    sol = PostureProblem(lumped.model, canonical_task("stairs_walls"), variant="III").solve(seed=0)
+    with pytest.raises(InvalidSolutionError, match="ground"):
+        hold_on_original(lumped, sol)
