@@ -32,10 +32,14 @@ def solve(
     q_f: QF = 0.0,
     q_lin: QLin = 1.0,
     beta: Beta = 0.01,
+    robot: Annotated[
+        str, typer.Option(help="coman (embedded), a catalog name (g1, talos, ...) or a URDF path (docs/robots.md)")
+    ] = "coman",
 ) -> None:
     """Solve one task from a random start, or from a learned or retrieved one (which falls back on the random
     start if it fails)."""
-    from solvers import PostureProblem, coman
+    from solvers import PostureProblem
+    from solvers.robots import load_robot
 
     if init not in INITS:
         fail(f"--init must be one of {', '.join(INITS)}, got {init!r}")
@@ -46,14 +50,15 @@ def solve(
     check_output(json_out, "--json")
     check_output(plot, "--plot", PLOT_FORMATS)
     t = load_task(task, task_file)
+    robot_model = load_robot(robot)
     problem = PostureProblem(
-        coman(),
+        robot_model,
         t,
         variant=variant,
         friction=friction,  # type: ignore[arg-type]
         weights=objective_weights(q_tau, q_f, q_lin, beta),
     )
-    sol = problem.solve(seed=seed, init=_provider(init, model))
+    sol = problem.solve(seed=seed, init=_provider(init, model, robot_model))
     if json_out is not None:
         sol.to_json(json_out)
     if plot is not None:
@@ -71,13 +76,14 @@ def solve(
 INITS = ("random", "learned", "knn", "rl")
 
 
-def _provider(init: str, model: Path | None) -> object:
-    """The `init` of `PostureProblem.solve`: "random", or the provider of a model folder (shipped by default)."""
+def _provider(init: str, model: Path | None, robot: object = None) -> object:
+    """The `init` of `PostureProblem.solve`: "random", or the provider of a model folder (shipped by default),
+    checked against `robot` (a model trained on another robot is refused)."""
     if init == "random" or model is None:
         return init  # "learned" and "knn" name the shipped models (solvers.guesses entry points)
     from training.pretrained import knn_provider, learned_provider, rl_provider
 
-    return {"learned": learned_provider, "knn": knn_provider, "rl": rl_provider}[init](model_dir=model)
+    return {"learned": learned_provider, "knn": knn_provider, "rl": rl_provider}[init](robot=robot, model_dir=model)
 
 
 @app.command()

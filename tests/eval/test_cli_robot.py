@@ -42,3 +42,15 @@ def test_robot_that_does_not_fit_exits_2_naming_its_joints(tmp_path):
 def test_robot_default_is_coman():
     out = run_cli("robot")
     assert out.returncode == 0 and out.stdout.startswith("coman:")
+
+
+def test_solve_takes_a_robot(tmp_path):
+    out = tmp_path / "sol.json"
+    res = run_cli("solve", "--robot", "g1", "--task", "standing", "--json", str(out))
+    assert res.returncode == 0, res.stderr
+    assert json.loads(out.read_text())["robot"] == "g1"
+
+
+def test_solve_refuses_the_shipped_start_for_another_robot():
+    line = assert_one_line_error(run_cli("solve", "--robot", "g1", "--task", "standing", "--init", "learned"))
+    assert "'coman'" in line and "'g1'" in line
