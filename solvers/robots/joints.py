@@ -26,7 +26,7 @@ class UrdfJoint:
     """One limb joint as the URDF has it: role in the model ("pitch", "roll", "yaw" for root joints by the
     torso axis nearest to theirs at the reference, "middle", "end"), axis in the torso frame at the reference,
     sign against the model's axis, URDF range [rad], effort limit [N·m], tilt of the axis from the torso axis
-    [deg]."""
+    [deg], and its angle in the reference configuration [rad] (a model angle changes with q - reference)."""
 
     name: str
     role: str
@@ -35,6 +35,7 @@ class UrdfJoint:
     urdf_range: tuple[float, float]
     effort: float
     tilt_deg: float
+    reference: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -62,7 +63,13 @@ class UrdfLimb:
     points: tuple[tuple[float, float, float], ...] = ()
 
 
-def urdf_limb(model: Any, chain: LimbChain, g: dict[str, Any], overrides: dict[str, tuple[float, float]]) -> UrdfLimb:
+def urdf_limb(
+    model: Any,
+    chain: LimbChain,
+    g: dict[str, Any],
+    overrides: dict[str, tuple[float, float]],
+    reference: dict[str, float],
+) -> UrdfLimb:
     x1 = (g["middle"] - g["root"]) / np.linalg.norm(g["middle"] - g["root"])
     x2 = (g["end"] - g["middle"]) / np.linalg.norm(g["end"] - g["middle"])
     y1 = g["y1"] - x1 * float(g["y1"] @ x1)
@@ -79,19 +86,21 @@ def urdf_limb(model: Any, chain: LimbChain, g: dict[str, Any], overrides: dict[s
             role = "end"
         lo, hi = urdf_range(model, j)
         effort = float(model.effortLimit[model.joints[j].idx_v])
-        joints.append(UrdfJoint(name, role, tuple(float(a) for a in axis), sign, (lo, hi), effort, tilt))
-    box = _root_ranges(chain, g, x1, y1, x2, ref, [joints[i].urdf_range for i in range(3)])
+        ref_q = reference.get(name, 0.0)
+        joints.append(UrdfJoint(name, role, tuple(float(a) for a in axis), sign, (lo, hi), effort, tilt, ref_q))
+    offsets = [(j.urdf_range[0] - j.reference, j.urdf_range[1] - j.reference) for j in joints[:3]]
+    box = _root_ranges(chain, g, x1, y1, x2, ref, offsets)
     raw, method = {}, {}
     for key in ("root_pitch", "root_roll", "root_yaw"):
         same = [j for j in joints[:3] if j.role == key.removeprefix("root_")]
         if same:  # the distal joint of that role: with the others at the reference, exactly the model's angle
             j = same[-1]
-            raw[key] = tuple(sorted(ref[key] + j.sign * a for a in j.urdf_range))
+            raw[key] = tuple(sorted(ref[key] + j.sign * (a - j.reference) for a in j.urdf_range))
             method[key] = f"role:{j.name}"
         else:
             raw[key], method[key] = box[key], "bounding_box"
     mid = joints[3]
-    lo, hi = sorted((ref["middle"] + mid.sign * mid.urdf_range[0], ref["middle"] + mid.sign * mid.urdf_range[1]))
+    lo, hi = sorted(ref["middle"] + mid.sign * (a - mid.reference) for a in mid.urdf_range)
     raw["middle"], method["middle"] = (lo, hi), f"role:{mid.name}"
     for key, pair in overrides.items():
         raw[key], method[key] = pair, "mapping"

@@ -102,10 +102,11 @@ def joint_configuration(lumped: Any, solution: Any) -> tuple[dict[str, float], d
         ls = solution.limbs[name]
         if ends and ls.mode == "contact" and ls.contact_type == "patch":
             chain = info.joints[:4]
-            shank = chain_rotation([np.asarray(j.axis) for j in chain], np.array([limb_q[j.name] for j in chain]))
+            turns = np.array([limb_q[j.name] - j.reference for j in chain])
+            shank = chain_rotation([np.asarray(j.axis) for j in chain], turns)
             normal = E @ np.asarray(ls.surface_frame)[2]  # the surface normal in the torso frame
             q_end, misses[f"{name}.end"] = _sole_on_surface(info, ends, shank, normal)
-        q |= {j.name: float(v) for j, v in zip(ends, q_end, strict=True)}
+        q |= {j.name: float(j.reference + v) for j, v in zip(ends, q_end, strict=True)}
     return q, misses
 
 
@@ -115,24 +116,26 @@ def root_and_middle_joints(info: Any, angles: dict[str, float]) -> tuple[dict[st
     nearest to the solved one, and the angle by which it misses (0: reachable)."""
     root, middle = info.joints[:3], info.joints[3]
     target = model_frame(angles) @ model_frame(info.reference_angles).T
-    q_root, res = solve_rotation([np.asarray(j.axis) for j in root], target, [j.urdf_range for j in root])
-    out = {j.name: float(v) for j, v in zip(root, q_root, strict=True)}
-    out[middle.name] = float(middle.sign * (angles["middle"] - info.reference_angles["middle"]))
+    bounds = [(j.urdf_range[0] - j.reference, j.urdf_range[1] - j.reference) for j in root]
+    turn, res = solve_rotation([np.asarray(j.axis) for j in root], target, bounds)  # from the reference
+    out = {j.name: float(j.reference + v) for j, v in zip(root, turn, strict=True)}
+    out[middle.name] = float(middle.reference + middle.sign * (angles["middle"] - info.reference_angles["middle"]))
     return out, math.acos(max(-1.0, 1.0 - res / 4))  # ‖R - R*‖² = 4 (1 - cos angle)
 
 
 def _sole_on_surface(
     info: Any, ends: tuple[Any, ...], shank: np.ndarray, normal: np.ndarray
 ) -> tuple[np.ndarray, float]:
-    """(End joint angles, miss [rad]) turning the sole's normal (at the reference, `info.sole_normal`) onto
-    `normal`, the smallest such angles (a small penalty picks them when the ankle has more freedom than needed)."""
+    """(End joint turns from the reference, miss [rad]) that turn the sole's normal (at the reference,
+    `info.sole_normal`) onto `normal`: the smallest such turns (a small penalty picks them when the ankle has
+    more freedom than needed)."""
     axes = [np.asarray(j.axis) for j in ends]
     n_ref = np.asarray(info.sole_normal)
 
     def residual(q: np.ndarray) -> np.ndarray:
         return np.append(shank @ chain_rotation(axes, q) @ n_ref - normal, 1e-4 * q)
 
-    q, _ = _best(residual, [j.urdf_range for j in ends])
+    q, _ = _best(residual, [(j.urdf_range[0] - j.reference, j.urdf_range[1] - j.reference) for j in ends])
     miss = shank @ chain_rotation(axes, q) @ n_ref - normal
     return q, math.acos(max(-1.0, 1.0 - float(miss @ miss) / 2))  # ‖n - n*‖² = 2 (1 - cos angle)
 

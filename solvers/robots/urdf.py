@@ -157,7 +157,7 @@ def robot_from_urdf(path: str | Path, mapping: str | Path | None = None, name: s
         g = geo[limb]
         upper, fid_u = lump_segment(inertia_of(upper_ids), g["root"], g["middle"])
         lower, fid_l = lump_segment(inertia_of(lower_ids), g["middle"], g["end"])
-        urdf_limbs[limb] = urdf_limb(model, chain, g, robot_mapping.ranges.get(limb, {}))
+        urdf_limbs[limb] = urdf_limb(model, chain, g, robot_mapping.ranges.get(limb, {}), reference)
         limbs[limb] = _limb(model, limb, chain, g, base, upper, lower, urdf_limbs[limb])
         fidelity.append({"segment": f"{limb}.upper", **fid_u, **g["fid_upper"]})
         fidelity.append({"segment": f"{limb}.lower", **fid_l, **g["fid_lower"]})

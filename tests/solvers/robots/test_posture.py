@@ -21,9 +21,12 @@ pin = pytest.importorskip("pinocchio")
 ORDERS = list(itertools.permutations("xyz"))
 
 
-def model_angles_from_pinocchio(lumped, limb: str, q_urdf: dict[str, float]) -> dict[str, float]:
-    """The model angles the NLP would see for the real robot at `q_urdf` (joints of `limb`, others at 0):
-    the thigh's rotation from pinocchio's forward kinematics applied to the reference limb frame."""
+def model_angles_from_pinocchio(
+    lumped, limb: str, q_urdf: dict[str, float], reference: dict[str, float] | None = None
+) -> dict[str, float]:
+    """The model angles the NLP would see for the real robot at `q_urdf` (joints of `limb`, the others at the
+    `reference`, default 0): the thigh's rotation from the reference, by pinocchio's forward kinematics,
+    applied to the reference limb frame."""
     info = lumped.limbs[limb]
     model = pin.buildModelFromUrdf(lumped.source)
     data = model.createData()
@@ -34,6 +37,8 @@ def model_angles_from_pinocchio(lumped, limb: str, q_urdf: dict[str, float]) -> 
         return axes @ data.oMi[model.getJointId(joint)].rotation @ axes.T
 
     q = pin.neutral(model)
+    for name, value in (reference or {}).items():
+        q[model.joints[model.getJointId(name)].idx_q] = value
     ref_upper = rotation_of(info.chain.root[2], q)
     ref_lower = rotation_of(info.chain.middle, q)
     for name, value in q_urdf.items():
@@ -218,3 +223,26 @@ def test_placed_contacts_lie_on_their_targets_on_the_real_robot():
         turn = foot_rotation(leg, placed.q) @ foot_rotation(leg, {}).T
         normal = np.asarray(sol.torso_frame) @ np.asarray(sol.limbs[leg].surface_frame)[2]
         assert turn @ np.asarray(lumped.limbs[leg].sole_normal) == pytest.approx(normal, abs=1e-3)
+
+
+def test_a_reference_off_zero_shifts_ranges_and_round_trips(tmp_path):
+    """A mapping's reference configuration (left knee at 0.3 rad, left hip_a at 0.2 rad): the model's angles
+    change with q - reference, so its ranges shift by the reference and the mapped angles come back."""
+    import json
+
+    path = tmp_path / "robot.urdf"
+    path.write_text(humanoid_urdf())
+    mapping = tmp_path / "map.json"
+    mapping.write_text(json.dumps({"reference": {"left_knee_joint": 0.3, "left_hip_a_joint": 0.2}}))
+    lumped = load_urdf_robot(path, mapping)
+    info = lumped.limbs["lleg"]
+    knee = lumped.model.limbs["lleg"].middle
+    ref = info.reference_angles["middle"]
+    assert (knee.lower, knee.upper) == pytest.approx((ref - 1.2 - 0.3, ref + 0.8 - 0.3))
+    rng = np.random.default_rng(2)
+    for _ in range(3):
+        q = sample(info, rng)
+        angles = model_angles_from_pinocchio(lumped, "lleg", q, reference=lumped.reference)
+        back, miss = root_and_middle_joints(info, angles)
+        assert miss < 1e-6
+        assert back == pytest.approx(q, abs=1e-6)
