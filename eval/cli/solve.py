@@ -35,10 +35,14 @@ def solve(
     q_f: QF = 0.0,
     q_lin: QLin = 1.0,
     beta: Beta = 0.01,
+    robot: Annotated[
+        str, typer.Option(help="coman (embedded), a catalog name (g1, talos, ...) or a URDF path (docs/robots.md)")
+    ] = "coman",
 ) -> None:
     """Solve one task from a random start, or from a learned or retrieved one (which falls back on the random
-    start if it fails, or if the model cannot serve the task: the status says why)."""
-    from solvers import PostureProblem, coman
+    start if it fails, or if the model cannot serve the task or robot: the status says why)."""
+    from solvers import PostureProblem
+    from solvers.robots import load_robot
 
     if init not in INITS:
         fail(f"--init must be one of {', '.join(INITS)}, got {init!r}")
@@ -49,8 +53,9 @@ def solve(
     check_output(json_out, "--json")
     check_output(plot, "--plot", PLOT_FORMATS)
     t = load_task(task, task_file)
+    robot_model = load_robot(robot)
     problem = PostureProblem(
-        coman(),
+        robot_model,
         t,
         variant=variant,
         friction=friction,  # type: ignore[arg-type]
@@ -76,7 +81,7 @@ INITS = ("random", "learned", "knn", "rl")
 
 def _provider(init: str, model: Path | None) -> object:
     """The `init` of `PostureProblem.solve`: "random", or the provider of a model folder (shipped by default),
-    loaded inside the solve (`_Deferred`)."""
+    loaded inside the solve (`_Deferred`) for the problem's robot."""
     if init == "random" or model is None:
         return init  # "learned" and "knn" name the shipped models (solvers.starts entry points)
     return _Deferred(init, model)
