@@ -19,9 +19,8 @@ start (lowest objective) is kept with the statistics of all K starts; the format
 from __future__ import annotations
 
 import json
-import shutil
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -30,6 +29,7 @@ import numpy as np
 
 from solvers.errors import BatchMismatchError
 from solvers.robot import LIMB_NAMES
+from training.dataset_checks import legacy_dataset_files
 from training.dataset_store import (
     DATASET_SCHEMA,
     METADATA_FILE,
@@ -46,6 +46,8 @@ from training.dataset_store import (
 )
 from training.dataset_summary import DatasetSummary, format_stats
 from training.errors import DatasetError, DatasetMismatchError
+from training.owned_folder import OwnedFolder
+from training.run_estimate import RunEstimate, check_disk, dataset_estimate
 
 __all__ = [
     "DEFAULT_CHUNK_TASKS",
@@ -264,6 +266,8 @@ def generate_dataset(
     chunk_size: int = DEFAULT_CHUNK_TASKS,
     progress: bool = True,
     keep_runs: bool = False,
+    force: bool = False,
+    on_estimate: Callable[[RunEstimate], None] | None = None,
 ) -> DatasetSummary:
     """Sample `n_tasks` tasks per family, solve each from `starts` random starts (variant III) and write the
     dataset into `out_dir` (see the module docstring; format in `training.dataset_store`).
@@ -276,13 +280,17 @@ def generate_dataset(
         chunk_size: tasks per chunk (the unit of work and of resumption), each with its K starts.
         progress: show solve_many's progress bar on stderr.
         keep_runs: keep `<out_dir>/runs` (every start's record) after the shards are written.
+        force: write into a non-empty folder that mol-env did not write (`training.owned_folder`); even then
+            nothing in it that mol-env did not write is deleted or overwritten.
+        on_estimate: called with the run's size (`training.run_estimate`) before any solve.
     Raises:
+        ForeignFolderError: `out_dir` is not empty and mol-env did not write it (without `force`), or a file the
+            dataset needs (a shard, metadata.json, runs/) exists there and is not mol-env's.
+        FolderBusyError: another run holds `out_dir`'s lock (it covers the whole run, check to finish).
         DatasetMismatchError: `out_dir` holds a finished dataset of another command.
         BatchMismatchError: `out_dir/runs` holds an unfinished generation of another command.
+        DatasetError: the disk cannot hold the run (`check_disk`), or a bad argument.
     """
-    from solvers.batch import SolveJob, solve_many
-    from solvers.sampling import TaskSampler, family_names
-
     t0 = time.perf_counter()
     names = resolve_families(families)
     _check_args(n_tasks, starts, seed, ranges, chunk_size, backend)
@@ -298,12 +306,44 @@ def generate_dataset(
         "variant": VARIANT,
         "model": "vector",
     }
-    runs = out / "runs"
-    if (out / METADATA_FILE).exists():
-        return _finished(out, config, runs, keep_runs, t0)
+    folder = OwnedFolder(out, "dataset", legacy=legacy_dataset_files)
+    folder.check(force)
+    estimate = dataset_estimate(len(names), n_tasks, starts, 1 if backend == "serial" else workers)
+    with folder.locked():  # the whole run: a second run into this folder is refused until this one is done
+        folder.claim()
+        if (out / METADATA_FILE).exists():
+            if not folder.owns(METADATA_FILE):
+                folder.will_write(METADATA_FILE)  # raises: not mol-env's
+            return _finished(out, config, folder, keep_runs, t0)
+        if not folder.owns(RUNS):
+            check_disk(estimate, out)
+        if on_estimate is not None:
+            on_estimate(estimate)
+        return _generate(out, folder, config, workers, backend, chunk_size, progress, keep_runs, t0)
+
+
+RUNS = "runs"  # the chunk store of solve_many inside a dataset folder (deleted at the end unless keep_runs)
+
+
+def _generate(
+    out: Path,
+    folder: OwnedFolder,
+    config: dict[str, Any],
+    workers: int | None,
+    backend: str,
+    chunk_size: int,
+    progress: bool,
+    keep_runs: bool,
+    t0: float,
+) -> DatasetSummary:
+    """Solve, write the shards, then metadata.json (atomically, last), then delete runs/; under the folder's lock."""
+    from solvers.batch import SolveJob, solve_many
+    from solvers.sampling import TaskSampler, family_names
+
+    names, n_tasks, starts, ranges, seed = (config[k] for k in ("families", "n_tasks", "starts", "ranges", "seed"))
     index = {f: family_names().index(f) for f in names}
     layouts = {f: family_layout(f) for f in names}
-    tasks = {f: [TaskSampler(f, ranges).sample(task_rng(seed, index[f], i)) for i in range(n_tasks)] for f in names}  # type: ignore[arg-type]
+    tasks = {f: [TaskSampler(f, ranges).sample(task_rng(seed, index[f], i)) for i in range(n_tasks)] for f in names}
     jobs = []
     for f in names:
         for i, task in enumerate(tasks[f]):
@@ -311,14 +351,18 @@ def generate_dataset(
             jobs += [SolveJob(f"{f}/{i}/{k}", d, VARIANT, start_seed(seed, index[f], i, k)) for k in range(starts)]
     if len({j.seed for j in jobs}) != len(jobs):  # a 63-bit collision: never seen, but a dataset must not hide one
         raise DatasetError("two random starts drew the same seed; choose another --seed")
+    runs = folder.will_write(RUNS)
+    for f in names:
+        folder.will_write(f"{f}.npz")  # before any solve: a file of that name that is not mol-env's is refused now
+    folder.will_write(METADATA_FILE)
     solved: list[int] = []
     try:
         records = solve_many(
             jobs,
             workers=workers,
-            backend=backend,
+            backend=backend,  # type: ignore[arg-type]
             out_dir=runs,
-            chunk_size=chunk_size * starts,  # type: ignore[arg-type]
+            chunk_size=chunk_size * starts,
             keep=("x", "multipliers"),
             progress=progress,
             on_chunk=lambda k, r: solved.append(k),
@@ -337,9 +381,9 @@ def generate_dataset(
     meta = _metadata(config, out, meta_families, stats, len(jobs))
     meta["times"] = {"wall_time_s_last_call": wall, "solve_time_s_total": solve_time}
     meta["runs"] = {"bytes": runs_bytes, "kept": keep_runs}
-    write_metadata(out, meta)
+    write_metadata(out, meta)  # last, by rename: its presence marks a finished dataset
     if not keep_runs:
-        shutil.rmtree(runs, ignore_errors=True)
+        folder.remove(RUNS)
     n_chunks = -(-len(jobs) // (chunk_size * starts))
     return DatasetSummary(
         str(out),
@@ -356,7 +400,7 @@ def generate_dataset(
     )
 
 
-def _finished(out: Path, config: dict[str, Any], runs: Path, keep_runs: bool, t0: float) -> DatasetSummary:
+def _finished(out: Path, config: dict[str, Any], folder: OwnedFolder, keep_runs: bool, t0: float) -> DatasetSummary:
     """The summary of a folder that holds a finished dataset of `config` (validated), else a mismatch error."""
     meta = read_metadata(out)
     found = meta.get("config")
@@ -372,7 +416,8 @@ def _finished(out: Path, config: dict[str, Any], runs: Path, keep_runs: bool, t0
         )
     ds = load_dataset(out)
     if not keep_runs:
-        shutil.rmtree(runs, ignore_errors=True)
+        folder.remove(RUNS)
+    runs = out / RUNS
     n_jobs = config["n_tasks"] * config["starts"] * len(config["families"])
     return DatasetSummary(
         str(out),

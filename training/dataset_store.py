@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from solvers.atomic import atomic_path
+from training.dataset_checks import check_arrays, check_metadata
 from training.errors import CorruptDatasetError, DatasetError, DatasetMismatchError
 
 DATASET_SCHEMA = "mol_env.dataset/1"
@@ -141,6 +142,7 @@ def read_metadata(folder: str | os.PathLike[str]) -> dict[str, Any]:
     if not isinstance(meta, dict) or meta.get("schema") != DATASET_SCHEMA:
         found = meta.get("schema") if isinstance(meta, dict) else type(meta).__name__
         raise DatasetMismatchError(f"{path}: schema {found!r} is not {DATASET_SCHEMA!r}; regenerate with this code")
+    check_metadata(meta, path)
     return meta
 
 
@@ -181,7 +183,7 @@ def read_shard(folder: Path, family: str, meta: Mapping[str, Any], layout: Mappi
             f"{family}: the NLP layout in the metadata is not this code's (the formulation changed: other variables "
             f"or constraints), so x and the multipliers do not fit; {hint}"
         )
-    path = folder / str(entry.get("shard"))
+    path = folder / f"{family}.npz"  # the metadata names no other file (`check_metadata`)
     if not path.is_file():
         raise CorruptDatasetError(f"{path} is missing; {hint}")
     digest = file_sha256(path)
@@ -195,13 +197,8 @@ def read_shard(folder: Path, family: str, meta: Mapping[str, Any], layout: Mappi
             arrays = {key: npz[key] for key in npz.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as e:
         raise CorruptDatasetError(f"{path} cannot be read as .npz ({type(e).__name__}: {e}); {hint}") from None
-    sizes = entry.get("sizes") or {}
-    spec = shard_spec(
-        int(entry.get("n_tasks", -1)),
-        int(meta["config"]["starts"]),
-        sizes.get("n_variables", -1),
-        sizes.get("n_constraints", -1),
-    )
+    sizes = entry["sizes"]
+    spec = shard_spec(entry["n_tasks"], meta["config"]["starts"], sizes["n_variables"], sizes["n_constraints"])
     if missing := sorted(set(spec) - set(arrays)):
         raise DatasetMismatchError(f"{path} lacks the arrays {missing}; {hint}")
     for key, (shape, kind) in spec.items():
@@ -211,6 +208,7 @@ def read_shard(folder: Path, family: str, meta: Mapping[str, Any], layout: Mappi
                 f"{path}: array {key!r} is {a.shape} {a.dtype}, the metadata's layout needs {shape} of kind {kind!r}; "
                 f"{hint}"
             )
+    check_arrays(path, arrays, entry["n_success"])
     return arrays
 
 

@@ -37,3 +37,19 @@ class RLConfigError(RLError, ValueError):
 class PolicyMismatchError(RLError):
     """A saved policy does not fit this code or this problem: its sidecar is missing, malformed or altered, or its
     schema, encoding version, robot, spaces or package versions differ from what is loading it."""
+
+
+class OutputFolderError(MolEnvError):
+    """An output folder cannot be written by this run; the message says what to do."""
+
+
+class ForeignFolderError(OutputFolderError):
+    """An output folder (or a file in it) holds what mol-env did not write: refused, never deleted or overwritten."""
+
+
+class FolderBusyError(OutputFolderError):
+    """Another run holds the output folder's lock."""
+
+
+class TrainingError(MolEnvError):
+    """Training cannot go on or produced no usable network (a non-finite loss, arrays that are not finite)."""

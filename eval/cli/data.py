@@ -32,9 +32,15 @@ def generate(
     chunk_size: Annotated[int, typer.Option(help="tasks per chunk (the unit of resumption)")] = 4,
     keep_runs: Annotated[bool, typer.Option("--keep-runs", help="keep out/runs (every start) afterwards")] = False,
     json_out: Annotated[Path | None, typer.Option("--json", help="write the summary JSON here")] = None,
-    quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar and no estimate")] = False,
+    force: Annotated[
+        bool, typer.Option("--force", help="write into a non-empty folder mol-env did not write (deletes none of it)")
+    ] = False,
 ) -> None:
-    """Sample tasks per family, solve each from K random starts (variant III), keep the best; resumable."""
+    """Sample tasks per family, solve each from K random starts (variant III), keep the best; resumable.
+
+    --out is a folder mol-env owns: a new or empty one, or one it wrote (its .mol_env-dataset.json lists what). A
+    size estimate (solves, minutes, disk) is printed before the solves, and a progress bar during them."""
     for name, value, low in (("--n-tasks", n_tasks, 1), ("--starts", starts, 1), ("--seed", seed, 0)):
         if value < low:
             fail(f"{name} must be >= {low}, got {value}")
@@ -66,6 +72,8 @@ def generate(
         chunk_size=chunk_size,
         progress=not quiet,
         keep_runs=keep_runs,
+        force=force,
+        on_estimate=None if quiet else lambda e: typer.echo(e.format(), err=True),
     )
     typer.echo(summary.format())
     if json_out is not None:
