@@ -10,6 +10,7 @@ from gymnasium import spaces
 
 from mol_env.encoding import OBS_SIZE, bounded_encoding
 from mol_env.guess import HANGING, orthonormal_torso
+from mol_env.options import reset_task
 from mol_env.reference import OBS_BOUND, FamilyReference
 from solvers.errors import MolEnvError
 from solvers.initial import random_initial_guess
@@ -199,7 +200,7 @@ class PostureEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        task = self.sampler.episode_task(self.np_random, (options or {}).get("task"))
+        task = self.sampler.episode_task(self.np_random, reset_task(options))
         self.task = task
         self._task_code = bounded_encoding(task, OBS_BOUND, self.robot.height)
         self._p = parameter_vector(self.nlp, task)

@@ -10,6 +10,7 @@ from gymnasium import spaces
 
 from mol_env.encoding import OBS_SIZE, bounded_encoding, reference_point
 from mol_env.guess import action_to_guess, guess_layout
+from mol_env.options import reset_task
 from mol_env.reference import OBS_BOUND, FamilyReference
 from solvers.errors import MolEnvError
 from solvers.nlp import Variant
@@ -151,7 +152,7 @@ class WarmStartEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        task = self.sampler.episode_task(self.np_random, (options or {}).get("task"))
+        task = self.sampler.episode_task(self.np_random, reset_task(options))
         self._task_code = bounded_encoding(task, OBS_BOUND, self.robot.height)
         self.task, self.last_solution = task, None
         return self._observation(), {"task": task.name}

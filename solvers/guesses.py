@@ -135,17 +135,25 @@ def candidates_of(init: Any, problem: PostureProblem, task: Task) -> tuple[list[
     if not out or not all(isinstance(g, InitialGuess) for g in out):
         raise MolEnvError("a guess provider must return one or more InitialGuess objects")
     sizes = [st.nlp.n_variables for st in problem.stages]
+    sources = sorted({g.source for g in out})
+    finite = []
     for g in out:
         x = np.asarray(g.x, dtype=float).reshape(-1)
-        if x.size not in sizes or not np.all(np.isfinite(x)):
+        if x.size not in sizes:
             raise MolEnvError(
-                f"an initial vector must hold the finite variables of a stage ({' or '.join(map(str, sizes))} "
-                f"numbers); the {g.source!r} guess has {x.size}"
+                f"an initial vector must hold the variables of a stage ({' or '.join(map(str, sizes))} numbers); "
+                f"the {g.source!r} guess has {x.size}"
             )
+        if not np.all(np.isfinite(x)) or (g.multipliers is not None and not _finite_multipliers(g)):
+            continue  # a prediction that is not finite (a model with NaN weights) is no start: dropped
         if g.multipliers is not None:
             checked_multipliers(problem.stages[sizes.index(x.size)].nlp, g.multipliers)
-    sources = sorted({g.source for g in out})
-    return out, "+".join(sources), dt
+        finite.append(g)
+    return finite, "+".join(sources), dt
+
+
+def _finite_multipliers(guess: InitialGuess) -> bool:
+    return all(np.all(np.isfinite(m)) for m in (guess.multipliers or {}).values())
 
 
 def is_guess_like(init: Any) -> bool:
@@ -169,6 +177,14 @@ def solve_from_guesses(
     if select not in ("merit", "all"):
         raise MolEnvError(f"select must be 'merit' or 'all', got {select!r}")
     guesses, source, predict_s = candidates_of(init, problem, task)
+    if not guesses:  # every candidate was not finite: the default start, as after a failed learned start
+        if seed is None:
+            seed = int(np.random.SeedSequence().generate_state(1)[0] >> 1)
+        rnd = problem.solve(task=task, init=RANDOM_NAME, seed=seed)
+        info = {"source": source, "candidates": 0, "selected": "default", "tried": [], "merits": [],
+                "default_merit": None, "select": select, "predict_time_s": predict_s, "fallback": True}  # fmt: skip
+        status = f"{rnd.status} (random fallback: the {source} start was not finite)"
+        return _with(rnd, info, _cost([rnd]), status, "random_fallback")
     t0 = time.perf_counter()
     merits = [guess_merit(problem, task, g) for g in guesses]
     order = sorted(range(len(guesses)), key=lambda i: merits[i])
@@ -215,6 +231,8 @@ def choose_guess(
     default random start of that seed is in the set: (None, info with selected "default") when it wins."""
     task = problem.check_task(task)
     guesses, source, predict_s = candidates_of(init, problem, task)
+    if not guesses:  # no finite candidate: the default start
+        return None, {"source": source, "candidates": 0, "predict_time_s": predict_s, "selected": "default"}
     t0 = time.perf_counter()
     merits = [guess_merit(problem, task, g) for g in guesses]
     best = int(np.argmin(merits))

@@ -338,6 +338,9 @@ class Solution:
         iterations = jsonio.integer(need("iterations"), "iterations", InvalidSolutionError)
         if iterations < 0:
             raise InvalidSolutionError(f"'iterations' must be >= 0, got {iterations}")
+        if need("variant") not in VARIANTS:
+            found = jsonio.short(data["variant"])
+            raise InvalidSolutionError(f"'variant' must be one of {list(VARIANTS)}, got {found}")
         return cls(
             status=text("status"),
             success=success,
@@ -346,12 +349,12 @@ class Solution:
             solve_time_s=_number(need("solve_time_s"), "solve_time_s", math.inf),
             variant=text("variant"),
             friction_model=text("friction_model"),
-            weights=_object(need("weights"), "weights"),
+            weights=_weights(need("weights")),
             robot=text("robot"),
             task=text("task"),
             gravity=gravity,
             base=_array(need("base"), (3,), "base"),
-            torso_frame=_array(need("torso_frame"), (3, 3), "torso_frame"),
+            torso_frame=_frame(need("torso_frame"), "torso_frame"),
             torso_mass=_positive(torso.get("mass"), "torso.mass"),
             torso_com=_array(torso.get("com"), (3,), "torso.com"),
             limbs=limbs,
@@ -377,6 +380,33 @@ def _array(value: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
     if value is None:
         raise InvalidSolutionError(f"{what} is missing; give {jsonio.shape_text(shape)}")
     return np.asarray(jsonio.nested(value, shape, what, InvalidSolutionError, max_abs=MAX_ABS), dtype=float)
+
+
+VARIANTS = ("I", "II", "III")
+FRAME_TOL = 1e-4  # [-] |R Rᵀ − I| of a stored frame: IPOPT meets the unit-norm constraints far tighter
+
+
+def _frame(value: Any, what: str) -> np.ndarray:
+    """A 3 × 3 frame (rows e1, e2, e3) that is orthonormal within `FRAME_TOL`."""
+    frame = _array(value, (3, 3), what)
+    err = float(np.max(np.abs(frame @ frame.T - np.eye(3))))
+    if not err <= FRAME_TOL:
+        raise InvalidSolutionError(f"{what} must be orthonormal (rows e1, e2, e3), but |R Rᵀ − I| = {err:.2g}")
+    return frame
+
+
+def _weights(value: Any) -> dict[str, Any]:
+    """The objective weights: numbers, and "alpha" a list of numbers when present."""
+    weights = _object(value, "weights")
+    for key, v in weights.items():
+        if key == "alpha":
+            if not isinstance(v, list) or not v:
+                raise InvalidSolutionError(f"weights.alpha must be a list of numbers, got {jsonio.short(v)}")
+            for k, a in enumerate(v):
+                _number(a, f"weights.alpha[{k}]")
+        else:
+            _number(v, f"weights.{key}")
+    return weights
 
 
 def _number(value: Any, what: str, max_abs: float = MAX_ABS) -> float:

@@ -83,8 +83,10 @@ def load_checkpoint(
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:  # a truncated zip, a pickle with code in it, ...: never trusted
+        first = (str(e).splitlines() or [""])[0][:200]  # a 0-byte file raises with an empty message
+        size = path.stat().st_size
         raise CheckpointError(
-            f"{path} is not a readable checkpoint ({type(e).__name__}: {str(e).splitlines()[0][:200]}); "
+            f"{path} is not a readable checkpoint ({size} bytes; {type(e).__name__}{': ' + first if first else ''}); "
             "retrain it or restore the original file"
         ) from None
     if not isinstance(payload, dict) or not {"meta", "state_dict", "content_sha256"} <= set(payload):

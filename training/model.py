@@ -17,6 +17,7 @@ regression on the best optimum of each task (the dataset keeps only the best of 
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 
@@ -27,6 +28,7 @@ from torch import nn
 from mol_env.encoding import OBS_SIZE
 from solvers.errors import MolEnvError
 
+MAX_TRUNK_PARAMETERS = 20_000_000  # weights of the hidden layers: 80 MB in float32, ~300x the shipped network's
 STD_FLOOR = 1e-6  # [normalised units] a target dimension that never varies is predicted at its mean
 ACTIVATIONS = {"silu": nn.SiLU, "relu": nn.ReLU, "tanh": nn.Tanh, "gelu": nn.GELU}
 
@@ -52,8 +54,17 @@ class NetConfig:
     multiplier_weight: float = 0.5
 
     def __post_init__(self) -> None:
-        if not self.hidden or any(int(h) < 1 for h in self.hidden):
-            raise MolEnvError(f"hidden must be one or more positive widths, got {self.hidden!r}")
+        if not self.hidden or any(
+            isinstance(h, bool) or not isinstance(h, (int, np.integer)) or h < 1 for h in self.hidden
+        ):
+            raise MolEnvError(f"hidden must be one or more positive integer widths, got {self.hidden!r}")
+        widths = (OBS_SIZE, *self.hidden)
+        n_weights = sum(a * b for a, b in itertools.pairwise(widths))
+        if n_weights > MAX_TRUNK_PARAMETERS:
+            raise MolEnvError(
+                f"hidden {list(self.hidden)} makes {n_weights:.3g} trunk weights, more than {MAX_TRUNK_PARAMETERS:.0e} "
+                "(memory and hours, not a better start); use widths such as 256,256"
+            )
         if self.candidates < 1:
             raise MolEnvError(f"candidates must be >= 1, got {self.candidates}")
         if self.activation not in ACTIVATIONS:

@@ -11,6 +11,7 @@ epoch).
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -22,6 +23,7 @@ from training.dataset_store import Dataset
 from training.errors import DatasetError
 from training.memory import save_memory
 from training.model import NetConfig
+from training.owned_folder import OwnedFolder
 from training.pretrained import MEMORY_FILE, NETWORK_FILE, TRAIN_FILE
 from training.train import FamilyArrays, TrainConfig, TrainResult, train_network
 from training.versions import package_versions
@@ -48,6 +50,24 @@ def dataset_summary(dataset: Dataset) -> dict[str, Any]:
     return {k: meta[k] for k in keep if k in meta} | {"path": str(dataset.path), "stats": dataset.stats()}
 
 
+MODEL_FILES = (NETWORK_FILE, MEMORY_FILE, TRAIN_FILE, "loss.png")
+
+
+def legacy_model_files(folder: Path) -> list[str] | None:
+    """A model folder of an earlier version (no owner marker): its train.json of schema `TRAIN_SCHEMA` marks the
+    files of `MODEL_FILES` as the tool's; None without one."""
+    try:
+        doc = json.loads((folder / TRAIN_FILE).read_text())
+    except (OSError, UnicodeDecodeError, ValueError):
+        return None
+    return list(MODEL_FILES) if isinstance(doc, dict) and doc.get("schema") == TRAIN_SCHEMA else None
+
+
+def model_folder(out_dir: str | os.PathLike[str]) -> OwnedFolder:
+    """The model folder as `mol-env train` owns it (`training.owned_folder`); `.check(force)` before any work."""
+    return OwnedFolder(out_dir, "model", legacy=legacy_model_files)
+
+
 def train_model_folder(
     arrays: Mapping[str, FamilyArrays],
     out_dir: str | os.PathLike[str],
@@ -56,15 +76,35 @@ def train_model_folder(
     dataset_meta: Mapping[str, Any] | None = None,
     progress: bool = True,
     tensorboard: str | None = None,
+    force: bool = False,
 ) -> dict[str, Any]:
-    """Train on `arrays` and write the model folder `out_dir` (module docstring); returns train.json's content."""
+    """Train on `arrays` and write the model folder `out_dir` (module docstring); returns train.json's content.
+
+    `out_dir` must be new, empty or a model folder mol-env wrote (`ForeignFolderError` otherwise, unless `force`);
+    only its `MODEL_FILES` are written, under the folder's lock, and nothing else in it is touched."""
     net_config, train_config = net_config or NetConfig(), train_config or TrainConfig()
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    result = train_network(arrays, net_config, train_config, progress=progress, tensorboard=tensorboard)
-    dataset = dict(dataset_meta or {})
+    folder = model_folder(out)
+    folder.check(force)
+    with folder.locked():
+        folder.claim()
+        for name in MODEL_FILES:
+            folder.will_write(name)
+        result = train_network(arrays, net_config, train_config, progress=progress, tensorboard=tensorboard)
+        return _write_model(out, result, arrays, net_config, train_config, dict(dataset_meta or {}))
+
+
+def _write_model(
+    out: Path,
+    result: TrainResult,
+    arrays: Mapping[str, FamilyArrays],
+    net_config: NetConfig,
+    train_config: TrainConfig,
+    dataset: dict[str, Any],
+) -> dict[str, Any]:
     save_checkpoint(out / NETWORK_FILE, result.net, train_config.to_dict(), extra={"dataset": dataset})
     save_memory(out / MEMORY_FILE, arrays, extra={"dataset": dataset})
+    validated = result.n_val > 0
     summary = {
         "schema": TRAIN_SCHEMA,
         "net_config": net_config.to_dict(),
@@ -74,15 +114,22 @@ def train_model_folder(
         "n_val": result.n_val,
         "epochs_run": len(result.history),
         "best_epoch": result.best_epoch,
-        "best_val_loss": result.best_val_loss,
+        "selected_on": "validation" if validated else "training",  # the loss that picked the kept epoch
+        "best_loss": result.best_val_loss,
+        "best_val_loss": result.best_val_loss if validated else None,  # None: no validation tasks
         "wall_time_s": result.wall_time_s,
         "versions": package_versions(),
         "dataset": dataset,
-        "history": result.history,
+        "history": [{k: _finite_or_none(v) for k, v in row.items()} for row in result.history],
     }
-    write_text_atomic(out / TRAIN_FILE, json.dumps(summary, indent=1))
+    write_text_atomic(out / TRAIN_FILE, json.dumps(summary, indent=1, allow_nan=False))
     plot_loss(result, out / "loss.png")
     return summary
+
+
+def _finite_or_none(v: Any) -> Any:
+    """JSON has no NaN or inf: a loss that is not finite (no validation tasks) is null."""
+    return None if isinstance(v, float) and not math.isfinite(v) else v
 
 
 def plot_loss(result: TrainResult, path: Path) -> Path:

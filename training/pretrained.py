@@ -30,7 +30,18 @@ def _file(model_dir: str | os.PathLike[str] | None, name: str) -> Path:
     folder = PRETRAINED_DIR if model_dir is None else Path(model_dir)
     path = folder / name
     if not path.is_file():
-        hint = "`make train` rebuilds the shipped model" if model_dir is None else "`mol-env train --out DIR` writes it"
+        if name.startswith(f"{RL_DIR}/"):
+            hint = (
+                "`make train-rl` rebuilds the shipped policy"
+                if model_dir is None
+                else f"`mol-env train-rl --out {folder / RL_DIR}` writes it"
+            )
+        else:
+            hint = (
+                "`make train` rebuilds the shipped model"
+                if model_dir is None
+                else "`mol-env train --out DIR` writes it"
+            )
         raise CheckpointError(f"{path} is missing; {hint}")
     return path
 

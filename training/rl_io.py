@@ -20,6 +20,8 @@ from __future__ import annotations
 import hashlib
 import importlib.metadata
 import json
+import pickle
+import zipfile
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -191,4 +193,10 @@ def load_policy(
         model.set_parameters(str(Path(model_dir) / POLICY_FILE), exact_match=True, device="cpu")
     except (KeyError, TypeError, ValueError, RuntimeError) as exc:
         raise PolicyMismatchError(f"policy {model_dir} does not load into its recorded config: {exc}") from None
+    except (pickle.UnpicklingError, zipfile.BadZipFile, EOFError, OSError) as exc:  # refused, nothing ran
+        first = (str(exc).splitlines() or [""])[0][:160]
+        raise PolicyMismatchError(
+            f"policy {model_dir}: {POLICY_FILE} holds a file that is not plain tensors ({type(exc).__name__}: "
+            f"{first}); it was not loaded (nothing in it ran); retrain it with `mol-env train-rl`"
+        ) from None
     return model, side

@@ -22,7 +22,9 @@ from typing import Any
 import numpy as np
 import torch
 
+from mol_env.encoding import OBS_SIZE
 from solvers.errors import MolEnvError
+from training.errors import TrainingError
 from training.model import HeadSpec, NetConfig, WarmStartNet, wta_loss
 
 
@@ -65,6 +67,8 @@ class TrainConfig:
             raise MolEnvError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
         if not (self.lr > 0 and math.isfinite(self.lr)):
             raise MolEnvError(f"lr must be a finite number > 0, got {self.lr}")
+        if not (self.weight_decay >= 0 and math.isfinite(self.weight_decay)):
+            raise MolEnvError(f"weight_decay must be a finite number >= 0, got {self.weight_decay}")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -102,8 +106,7 @@ def train_network(
     from tqdm.auto import tqdm
 
     net_config, config = net_config or NetConfig(), config or TrainConfig()
-    if not arrays or any(a.n == 0 for a in arrays.values()):
-        raise MolEnvError("training needs at least one solved task in every family given")
+    check_family_arrays(arrays)
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
     heads = {f: HeadSpec(a.x.shape[1], a.lam_g.shape[1], a.layout) for f, a in arrays.items()}
@@ -154,10 +157,35 @@ def train_network(
     bar.close()
     if writer is not None:
         writer.close()
+    if not math.isfinite(result.best_val_loss):
+        raise TrainingError(
+            f"training diverged: the loss was not finite in any of {len(result.history)} epochs; lower --lr "
+            f"(now {config.lr:g}) or check the dataset (`mol-env data info`); no model was written"
+        )
     net.load_state_dict(best_state)
     net.eval()
     result.wall_time_s = time.perf_counter() - t0
     return result
+
+
+def check_family_arrays(arrays: Mapping[str, FamilyArrays]) -> None:
+    """Raise `TrainingError` unless every family has at least one task, arrays of agreeing shapes (encoding (n, 59),
+    x and lam_x (n, n_x), lam_g (n, n_g)) and only finite numbers: a model never trains on garbage."""
+    if not arrays:
+        raise TrainingError("training needs at least one family with solved tasks")
+    for f, a in arrays.items():
+        if a.n == 0:
+            raise TrainingError(f"family {f!r} has no solved task: training needs at least one per family")
+        n = a.n
+        shapes = {"encoding": (n, OBS_SIZE), "x": (n, None), "lam_g": (n, None), "lam_x": (n, None)}
+        for key, (rows, cols) in shapes.items():
+            v = np.asarray(getattr(a, key))
+            if v.ndim != 2 or v.shape[0] != rows or (cols is not None and v.shape[1] != cols):
+                raise TrainingError(f"family {f!r}: {key} has shape {v.shape}, expected ({rows}, {cols or 'n'})")
+            if not np.all(np.isfinite(v)):
+                raise TrainingError(f"family {f!r}: {key} holds NaN or inf; a model would train on garbage")
+        if a.lam_x.shape[1] != a.x.shape[1]:
+            raise TrainingError(f"family {f!r}: lam_x has {a.lam_x.shape[1]} columns, x has {a.x.shape[1]}")
 
 
 def _evaluate(

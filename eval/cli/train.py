@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated
 
@@ -38,9 +39,18 @@ def train(
     seed: Annotated[int, typer.Option(min=0)] = 0,
     tensorboard: Annotated[Path | None, typer.Option(help="also log the losses to this TensorBoard folder")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
+    force: Annotated[
+        bool, typer.Option("--force", help="write into a non-empty folder mol-env did not write (deletes none of it)")
+    ] = False,
 ) -> None:
-    """Train the network that predicts initial guesses (and multipliers) from the task encoding."""
+    """Train the network that predicts initial guesses (and multipliers) from the task encoding.
+
+    --out is a folder mol-env owns: new, empty, or a model folder it wrote; only warmstart.pt, knn.npz, train.json
+    and loss.png are written there."""
     widths = _widths(hidden)
+    for name, value in (("--lr", lr), ("--weight-decay", weight_decay)):
+        if not math.isfinite(value):
+            fail(f"{name} must be a finite number, got {value}")
     if not (lr > 0):
         fail(f"--lr must be > 0, got {lr}")
     if out.exists() and not out.is_dir():
@@ -49,13 +59,15 @@ def train(
 
     from training.dataset_store import load_dataset
     from training.model import NetConfig
-    from training.pipeline import arrays_from_dataset, dataset_summary, train_model_folder
+    from training.pipeline import arrays_from_dataset, dataset_summary, model_folder, train_model_folder
     from training.train import TrainConfig
 
-    torch.set_num_threads(1)  # small networks: one thread is as fast here, and leaves the other cores free
-    dataset = load_dataset(data)
+    # every setting is checked before the dataset is read
     net_config = NetConfig(hidden=widths, candidates=candidates, multipliers=multipliers)
     train_config = TrainConfig(epochs, batch_size, lr, weight_decay, val_fraction, patience, seed)
+    model_folder(out).check(force)
+    torch.set_num_threads(1)  # small networks: one thread is as fast here, and leaves the other cores free
+    dataset = load_dataset(data)
     summary = train_model_folder(
         arrays_from_dataset(dataset),
         out,
@@ -64,9 +76,15 @@ def train(
         dataset_meta=dataset_summary(dataset),
         progress=not quiet,
         tensorboard=None if tensorboard is None else str(tensorboard),
+        force=force,
+    )
+    loss = (
+        f"best validation loss {summary['best_val_loss']:.4f}"
+        if summary["selected_on"] == "validation"
+        else f"no validation tasks (--val-fraction {val_fraction:g}): best training loss {summary['best_loss']:.4f}"
     )
     typer.echo(
         f"trained on {summary['n_train']} tasks ({summary['n_val']} for validation) in {summary['wall_time_s']:.0f} s: "
-        f"best validation loss {summary['best_val_loss']:.4f} at epoch {summary['best_epoch']} "
-        f"of {summary['epochs_run']}; wrote {out}/warmstart.pt, knn.npz, train.json, loss.png"
+        f"{loss} at epoch {summary['best_epoch']} of {summary['epochs_run']}; wrote {out}/warmstart.pt, knn.npz, "
+        "train.json, loss.png"
     )
