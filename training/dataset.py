@@ -309,14 +309,14 @@ def generate_dataset(
     folder = OwnedFolder(out, "dataset", legacy=legacy_dataset_files)
     folder.check(force)
     estimate = dataset_estimate(len(names), n_tasks, starts, 1 if backend == "serial" else workers)
+    if not folder.owns(RUNS) and not (out / METADATA_FILE).exists():  # a new run: will the disk hold it?
+        check_disk(estimate, out)
     with folder.locked():  # the whole run: a second run into this folder is refused until this one is done
         folder.claim()
         if (out / METADATA_FILE).exists():
             if not folder.owns(METADATA_FILE):
                 folder.will_write(METADATA_FILE)  # raises: not mol-env's
             return _finished(out, config, folder, keep_runs, t0)
-        if not folder.owns(RUNS):
-            check_disk(estimate, out)
         if on_estimate is not None:
             on_estimate(estimate)
         return _generate(out, folder, config, workers, backend, chunk_size, progress, keep_runs, t0)

@@ -31,12 +31,12 @@ class RunEstimate:
     wall_s: float
     disk_bytes: int  # the most the run holds on disk at once
 
-    def format(self) -> str:
+    def format(self, disk: str = "on disk") -> str:
         minutes = self.wall_s / 60
         when = f"{minutes:.0f} min" if minutes >= 1 else f"{self.wall_s:.0f} s"
         return (
-            f"estimate: {self.solves} solves, about {when} on {self.workers} worker(s), up to "
-            f"{_size(self.disk_bytes)} on disk"
+            f"estimate: {self.solves} solves, about {when} on {self.workers} worker(s) of an idle machine, up to "
+            f"{_size(self.disk_bytes)} {disk}"
         )
 
 
@@ -62,10 +62,12 @@ def dataset_estimate(n_families: int, n_tasks: int, starts: int, workers: int | 
 
 def evaluation_estimate(n_tasks: int, n_ranges: int, n_methods: int, reference_starts: int, workers: int | None):
     """The size of `eval.evaluate.evaluate_methods`' run: one solve per (task, method), `reference_starts` more per
-    task (a learned start's fallback can add one); nothing kept on disk without --out."""
+    task (a learned start's fallback can add one); on disk only with --out (a method's record keeps the solution,
+    about 10 kB; a reference record about 1 kB)."""
     solves = n_tasks * n_ranges * (n_methods + reference_starts)
     w = _workers(workers)
-    return RunEstimate(solves, w, solves * CORE_S_PER_SOLVE / w, solves * 2_000)
+    disk = n_tasks * n_ranges * (n_methods * 10_000 + reference_starts * 1_000)
+    return RunEstimate(solves, w, solves * CORE_S_PER_SOLVE / w, disk)
 
 
 def check_disk(estimate: RunEstimate, folder: str | os.PathLike[str], option: str = "--out") -> None:

@@ -27,6 +27,8 @@ from solvers.errors import MolEnvError
 from training.errors import TrainingError
 from training.model import HeadSpec, NetConfig, WarmStartNet, wta_loss
 
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
 
 @dataclass(frozen=True)
 class FamilyArrays:
@@ -184,6 +186,8 @@ def check_family_arrays(arrays: Mapping[str, FamilyArrays]) -> None:
                 raise TrainingError(f"family {f!r}: {key} has shape {v.shape}, expected ({rows}, {cols or 'n'})")
             if not np.all(np.isfinite(v)):
                 raise TrainingError(f"family {f!r}: {key} holds NaN or inf; a model would train on garbage")
+            if v.size and float(np.max(np.abs(v))) > FLOAT32_MAX:  # the network trains in float32
+                raise TrainingError(f"family {f!r}: {key} holds numbers beyond float32's range (|v| > 3.4e38)")
         if a.lam_x.shape[1] != a.x.shape[1]:
             raise TrainingError(f"family {f!r}: lam_x has {a.lam_x.shape[1]} columns, x has {a.x.shape[1]}")
 
