@@ -116,3 +116,19 @@ def nested(
         return [walk(x, dims[1:], f"{where}[{i}]") for i, x in enumerate(v)]
 
     return walk(value, shape, what)
+
+
+def null_non_finite(value: Any) -> Any:
+    """`value` with every NaN or ±inf float (also numpy's) replaced by None, in nested dicts, lists and tuples."""
+    if isinstance(value, dict):
+        return {k: null_non_finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [null_non_finite(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def dumps_strict(value: Any, **kwargs: Any) -> str:
+    """Standard JSON (no NaN or Infinity tokens, which other parsers refuse): non-finite numbers become null."""
+    return json.dumps(null_non_finite(value), allow_nan=False, **kwargs)

@@ -12,8 +12,13 @@ is `start_seed(seed, f_index, i, k)` (a 63-bit hash, distinct per (task, k)). Ev
 resumes on rerun with nothing lost or duplicated, and another command into the same folder is refused
 (`BatchMismatchError`, or `DatasetMismatchError` once the dataset is finished). Per task the best successful
 start (lowest objective) is kept with the statistics of all K starts; the format is in
-`training.dataset_store`. The shards are written first, `metadata.json` last; then `runs/` is deleted unless
-`keep_runs` (it holds every start's x and multipliers as JSON: about 8 kB per start).
+`training.dataset_store`. The shards are written first, `metadata.json` last (by rename); then `runs/` is
+deleted unless `keep_runs` (it holds every start's x and multipliers as JSON: about 8 kB per start).
+
+The folder is owned (`training.owned_folder`, docs/data-safety.md): `.mol_env-dataset.json` lists every file the
+tool wrote, and only those are ever overwritten or deleted; a non-empty folder without it is refused unless
+`force`. One lock (`.mol_env-dataset.lock`) is held from the first check to the last write, so a second run into
+the same folder is refused (`FolderBusyError`) instead of racing this one.
 """
 
 from __future__ import annotations

@@ -11,13 +11,13 @@ epoch).
 from __future__ import annotations
 
 import json
-import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from solvers.atomic import atomic_path, write_text_atomic
+from solvers.jsonio import dumps_strict
 from training.checkpoint import save_checkpoint
 from training.dataset_store import Dataset
 from training.errors import DatasetError
@@ -120,16 +120,11 @@ def _write_model(
         "wall_time_s": result.wall_time_s,
         "versions": package_versions(),
         "dataset": dataset,
-        "history": [{k: _finite_or_none(v) for k, v in row.items()} for row in result.history],
+        "history": result.history,  # a NaN validation loss (none to validate on) is written as null
     }
-    write_text_atomic(out / TRAIN_FILE, json.dumps(summary, indent=1, allow_nan=False))
+    write_text_atomic(out / TRAIN_FILE, dumps_strict(summary, indent=1))
     plot_loss(result, out / "loss.png")
     return summary
-
-
-def _finite_or_none(v: Any) -> Any:
-    """JSON has no NaN or inf: a loss that is not finite (no validation tasks) is null."""
-    return None if isinstance(v, float) and not math.isfinite(v) else v
 
 
 def plot_loss(result: TrainResult, path: Path) -> Path:

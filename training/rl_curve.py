@@ -16,7 +16,6 @@ Two series:
 
 from __future__ import annotations
 
-import json
 import time
 from collections import defaultdict
 from collections.abc import Sequence
@@ -27,6 +26,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from solvers.atomic import atomic_path, write_text_atomic
+from solvers.jsonio import dumps_strict
 
 CURVE_SCHEMA = "mol_env.rl_curve/1"
 EVAL_SEED = 1_000_003  # tasks of the fixed evaluation set: seeds EVAL_SEED + k, apart from training draws
@@ -178,7 +178,7 @@ class CurveCallback(BaseCallback):
         }
 
     def _write(self) -> None:
-        write_text_atomic(self.path, json.dumps(self.document(), indent=2))
+        write_text_atomic(self.path, dumps_strict(self.document(), indent=2))
 
 
 def plot_curve(curve: dict[str, Any], path: str | Path) -> None:

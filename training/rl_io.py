@@ -30,7 +30,7 @@ import numpy as np
 
 from mol_env.encoding import ENCODING_VERSION, OBS_SIZE
 from solvers.atomic import atomic_path, write_text_atomic
-from solvers.jsonio import read_json
+from solvers.jsonio import dumps_strict, read_json
 from training.rl_env import POSTURE_ACTION_SIZE, action_space, observation_space
 from training.rl_errors import PolicyMismatchError, RLConfigError
 
@@ -109,8 +109,26 @@ def save_policy(model: Any, out_dir: str | Path, meta: dict[str, Any]) -> tuple[
         "versions": package_versions(),
         "policy_sha256": sha256_file(zip_path),
     }
-    write_text_atomic(side_path, json.dumps(sidecar, indent=2))
+    write_text_atomic(side_path, dumps_strict(sidecar, indent=2))
     return zip_path, side_path
+
+
+POLICY_FOLDER_FILES = (POLICY_FILE, SIDECAR_FILE, "curve.json", "curve.png", "compare.json")  # what train-rl writes
+
+
+def policy_folder(out_dir: str | Path) -> Any:
+    """The output folder of `mol-env train-rl` as it owns it (`training.owned_folder`): a folder of an earlier
+    version is recognised by its sidecar's schema."""
+    from training.owned_folder import OwnedFolder
+
+    def legacy(folder: Path) -> list[str] | None:
+        try:
+            doc = json.loads((folder / SIDECAR_FILE).read_text())
+        except (OSError, UnicodeDecodeError, ValueError):
+            return None
+        return list(POLICY_FOLDER_FILES) if isinstance(doc, dict) and doc.get("schema") == SIDECAR_SCHEMA else None
+
+    return OwnedFolder(out_dir, "policy", legacy=legacy)
 
 
 def _major_minor(version: str) -> str:

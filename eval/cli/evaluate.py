@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated
 
@@ -12,6 +11,7 @@ import typer
 from eval.cli.app import app
 from eval.cli.common import check_output, fail
 from solvers.atomic import write_text_atomic
+from solvers.jsonio import dumps_strict
 
 BACKENDS = ("process", "serial", "ray")
 RANGES = ("default", "wide", "held_out")
@@ -97,5 +97,5 @@ def evaluate(
         for path in plot_evaluation(summary, plots):
             typer.echo(f"wrote {path}")
     if json_out is not None:
-        write_text_atomic(json_out, json.dumps(summary, indent=1))
+        write_text_atomic(json_out, dumps_strict(summary, indent=1))
         typer.echo(f"wrote {json_out}")

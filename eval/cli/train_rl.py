@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated
 
@@ -11,6 +10,7 @@ import typer
 from eval.cli.app import app
 from eval.cli.common import fail
 from solvers.atomic import check_output_path, write_text_atomic
+from solvers.jsonio import dumps_strict
 
 ALGOS = ("ppo", "sac")
 
@@ -34,8 +34,13 @@ def train_rl(
     max_minutes: Annotated[float, typer.Option(min=0, help="stop the RL loop after this wall time (0 = none)")] = 0,
     tensorboard: Annotated[Path | None, typer.Option(help="TensorBoard log folder (needs tensorboard)")] = None,
     progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
+    force: Annotated[
+        bool, typer.Option("--force", help="write into a non-empty folder mol-env did not write (deletes none of it)")
+    ] = False,
 ) -> None:
-    """Train a PPO or SAC warm-start policy on mol_env/WarmStart-v0 (one policy for the chosen families)."""
+    """Train a PPO or SAC warm-start policy on mol_env/WarmStart-v0 (one policy for the chosen families).
+
+    --out is a folder mol-env owns: new, empty, or one train-rl wrote (its policy files are replaced)."""
     from solvers.sampling import family_names
 
     if algo not in ALGOS:
@@ -56,6 +61,33 @@ def train_rl(
         if importlib.util.find_spec("tensorboard") is None:
             fail("--tensorboard needs the tensorboard package (pip install tensorboard)")
 
+    from training.rl_io import POLICY_FOLDER_FILES, policy_folder
+
+    folder = policy_folder(out)
+    folder.check(force)
+    with folder.locked():  # the whole run: another train-rl into this folder is refused
+        folder.claim()
+        for name in POLICY_FOLDER_FILES:
+            folder.will_write(name)
+        _train_and_report(out, names, timesteps, algo, seed, n_envs, bc, bc_teacher, eval_tasks, compare, max_minutes,
+                          tensorboard, progress)  # fmt: skip
+
+
+def _train_and_report(
+    out: Path,
+    names: list[str],
+    timesteps: int,
+    algo: str,
+    seed: int,
+    n_envs: int,
+    bc: bool,
+    bc_teacher: str,
+    eval_tasks: int,
+    compare: int,
+    max_minutes: float,
+    tensorboard: Path | None,
+    progress: bool,
+) -> None:
     from training.rl import RLSettings
     from training.rl import train_rl as run
 
@@ -97,5 +129,5 @@ def train_rl(
         guesser = PolicyGuesser.load(out)
         summary = compare_starts({"random": "random", "rl": guesser}, result.families, n_tasks=compare, seed=seed)
         typer.echo(format_comparison(summary))
-        write_text_atomic(out / "compare.json", json.dumps(summary, indent=2))
+        write_text_atomic(out / "compare.json", dumps_strict(summary, indent=2))
         typer.echo(f"wrote {out / 'compare.json'}")

@@ -173,3 +173,15 @@ def test_the_rl_hint_names_train_rl(tmp_path):
         run_cli("solve", "--task", "standing", "--init", "rl", "--model", str(tmp_path / "model"))
     )
     assert "mol-env train-rl --out" in line
+
+
+def test_train_rl_refuses_a_folder_it_did_not_write(tmp_path):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "policy.zip").write_bytes(b"my own policy")
+    before = snapshot(out)
+    line = assert_one_line_error(run_cli("train-rl", "--out", str(out), "--timesteps", "8", "--no-progress"))
+    assert "is not empty" in line and snapshot(out) == before
+    line = assert_one_line_error(run_cli("train-rl", "--out", str(out), "--timesteps", "8", "--no-progress", "--force"))
+    assert "mol-env did not write it" in line
+    assert {k: v for k, v in snapshot(out).items() if not k.startswith(".mol_env-")} == before
