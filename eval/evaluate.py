@@ -29,7 +29,7 @@ All solves go through `solvers.batch.solve_many` (resumable with `out_dir`).
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -163,6 +163,7 @@ def evaluate_methods(
     backend: str = "process",
     out_dir: str | os.PathLike[str] | None = None,
     progress: bool = True,
+    on_estimate: Callable[[Any], None] | None = None,
 ) -> dict[str, Any]:
     """Evaluate `methods` (name → provider, None for the random start) as the module docstring says; returns the
     summary (schema `EVALUATE_SCHEMA`): "methods" for the first range setting (the headline table), "ranges"
@@ -188,6 +189,10 @@ def evaluate_methods(
         for j, (r, f, i, t) in enumerate(tasks)
         for k in range(1, reference_starts + 1)
     ]
+    if on_estimate is not None:  # every input checked: the run's size, before its first solve
+        from training.run_estimate import evaluation_estimate
+
+        on_estimate(evaluation_estimate(len(jobs), len(ref_jobs), 1 if backend == "serial" else workers))
     base = None if out_dir is None else Path(out_dir)
     kw: dict[str, Any] = {"workers": workers, "backend": backend, "progress": progress}
     results = solve_many(jobs, keep=("solution",), out_dir=None if base is None else base / "methods", **kw)

@@ -60,14 +60,13 @@ def dataset_estimate(n_families: int, n_tasks: int, starts: int, workers: int | 
     return RunEstimate(solves, w, solves * CORE_S_PER_SOLVE / w, disk)
 
 
-def evaluation_estimate(n_tasks: int, n_ranges: int, n_methods: int, reference_starts: int, workers: int | None):
-    """The size of `eval.evaluate.evaluate_methods`' run: one solve per (task, method), `reference_starts` more per
-    task (a learned start's fallback can add one); on disk only with --out (a method's record keeps the solution,
-    about 10 kB; a reference record about 1 kB)."""
-    solves = n_tasks * n_ranges * (n_methods + reference_starts)
+def evaluation_estimate(method_solves: int, reference_solves: int, workers: int | None) -> RunEstimate:
+    """The size of `eval.evaluate.evaluate_methods`' run: one solve per (task, method) (a learned start's fallback
+    can add one) and the reference starts; on disk only with --out (a method's record keeps the solution, about
+    10 kB; a reference record about 1 kB)."""
+    solves = method_solves + reference_solves
     w = _workers(workers)
-    disk = n_tasks * n_ranges * (n_methods * 10_000 + reference_starts * 1_000)
-    return RunEstimate(solves, w, solves * CORE_S_PER_SOLVE / w, disk)
+    return RunEstimate(solves, w, solves * CORE_S_PER_SOLVE / w, method_solves * 10_000 + reference_solves * 1_000)
 
 
 def check_disk(estimate: RunEstimate, folder: str | os.PathLike[str], option: str = "--out") -> None:

@@ -71,11 +71,6 @@ def evaluate(
     families = family or learned.families
     if bad := [f for f in families if f not in learned.families]:
         fail(f"--family {bad}: the model knows only {learned.families}")
-    if not quiet:  # before the solves: how long this will take (progress bars follow, one per batch)
-        from training.run_estimate import evaluation_estimate
-
-        size = evaluation_estimate(n_tasks, len(settings), len(methods), reference_starts, workers)
-        typer.echo(size.format("on disk with --out"), err=True)
     summary = evaluate_methods(
         methods,  # type: ignore[arg-type]
         n_tasks=n_tasks,
@@ -87,7 +82,8 @@ def evaluate(
         workers=workers,
         backend=backend,
         out_dir=out,
-        progress=not quiet,
+        progress=not quiet,  # a size estimate before the solves, then progress bars
+        on_estimate=None if quiet else lambda size: typer.echo(size.format("on disk with --out"), err=True),
     )
     summary["model"] = str(model) if model is not None else "shipped"
     typer.echo(format_evaluation(summary))
