@@ -346,6 +346,10 @@ def _generate(
     from solvers.sampling import TaskSampler, family_names
 
     names, n_tasks, starts, ranges, seed = (config[k] for k in ("families", "n_tasks", "starts", "ranges", "seed"))
+    runs = folder.will_write(RUNS)
+    for f in names:
+        folder.will_write(f"{f}.npz")  # before any work: a file of that name that is not mol-env's is refused now
+    folder.will_write(METADATA_FILE)
     index = {f: family_names().index(f) for f in names}
     layouts = {f: family_layout(f) for f in names}
     tasks = {f: [TaskSampler(f, ranges).sample(task_rng(seed, index[f], i)) for i in range(n_tasks)] for f in names}
@@ -356,10 +360,6 @@ def _generate(
             jobs += [SolveJob(f"{f}/{i}/{k}", d, VARIANT, start_seed(seed, index[f], i, k)) for k in range(starts)]
     if len({j.seed for j in jobs}) != len(jobs):  # a 63-bit collision: never seen, but a dataset must not hide one
         raise DatasetError("two random starts drew the same seed; choose another --seed")
-    runs = folder.will_write(RUNS)
-    for f in names:
-        folder.will_write(f"{f}.npz")  # before any solve: a file of that name that is not mol-env's is refused now
-    folder.will_write(METADATA_FILE)
     solved: list[int] = []
     try:
         records = solve_many(
