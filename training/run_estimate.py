@@ -17,6 +17,8 @@ from pathlib import Path
 from training.errors import DatasetError
 
 CORE_S_PER_SOLVE = 0.06  # [s] one core's time per variant-III solve, start included (idle machine)
+LOADED_FACTOR = 3.0  # a machine shared with other jobs: up to 3x (15 min instead of 4.5 for the full dataset)
+STARTUP_S = 3.0  # [s] imports, sampling, spawning the workers
 RUN_BYTES_PER_SOLVE = 8_000  # [bytes] one start's record with x and multipliers in runs/
 SHARD_BYTES_PER_TASK = 10_000  # [bytes] one task's row of a shard, without its starts
 SHARD_BYTES_PER_START = 250  # [bytes] one start's statistics in a shard
@@ -32,11 +34,11 @@ class RunEstimate:
     disk_bytes: int  # the most the run holds on disk at once
 
     def format(self, disk: str = "on disk") -> str:
-        minutes = self.wall_s / 60
-        when = f"{minutes:.0f} min" if minutes >= 1 else f"{self.wall_s:.0f} s"
+        low, high = STARTUP_S + self.wall_s, STARTUP_S + LOADED_FACTOR * self.wall_s
+        when = f"{low / 60:.0f}–{high / 60:.0f} min" if low >= 60 else f"{low:.0f}–{high:.0f} s"
         return (
-            f"estimate: {self.solves} solves, about {when} on {self.workers} worker(s) of an idle machine, up to "
-            f"{_size(self.disk_bytes)} {disk}"
+            f"estimate: {self.solves} solves, about {when} on {self.workers} worker(s) (idle to loaded machine), "
+            f"up to {_size(self.disk_bytes)} {disk}"
         )
 
 
