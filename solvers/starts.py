@@ -287,10 +287,10 @@ def given_start(
     return Start(k, x0, checked_multipliers(problem.stages[k].nlp, multipliers), "warm")
 
 
-def _stage_of(problem: StagedProblem, x: np.ndarray, what: str) -> int:
-    """The index of the stage whose variables `x` holds, or a `MolEnvError`."""
+def _stage_of(problem: StagedProblem, x: np.ndarray, what: str, finite: bool = True) -> int:
+    """The index of the stage whose variables `x` holds (finite ones, with `finite`), or a `MolEnvError`."""
     sizes = [s.nlp.n_variables for s in problem.stages]
-    if x.size not in sizes or not np.all(np.isfinite(x)):
+    if x.size not in sizes or (finite and not np.all(np.isfinite(x))):
         raise MolEnvError(
             f"an initial vector must hold the finite variables of a stage ({' or '.join(map(str, sizes))} "
             f"numbers){what}"
@@ -414,13 +414,20 @@ def candidates_of(init: Any, problem: StagedProblem, task: Task) -> tuple[list[I
     dt = init.predict_time_s if isinstance(init, Prediction) else time.perf_counter() - t0
     if not out or not all(isinstance(g, InitialGuess) for g in out):
         raise MolEnvError("a guess provider must return one or more InitialGuess objects")
+    sources = "+".join(sorted({g.source for g in out}))
+    finite = []
     for g in out:
         x = np.asarray(g.x, dtype=float).reshape(-1)
-        k = _stage_of(problem, x, f"; the {g.source!r} guess has {x.size}")
-        if g.multipliers is not None:
-            checked_multipliers(problem.stages[k].nlp, g.multipliers)
-    sources = sorted({g.source for g in out})
-    return out, "+".join(sources), dt
+        k = _stage_of(problem, x, f"; the {g.source!r} guess has {x.size}", finite=False)
+        lam = g.multipliers
+        if not np.all(np.isfinite(x)) or (lam is not None and not all(np.all(np.isfinite(v)) for v in lam.values())):
+            continue  # a prediction that is not finite (e.g. a model with NaN weights) is no start: dropped
+        if lam is not None:
+            checked_multipliers(problem.stages[k].nlp, lam)
+        finite.append(g)
+    if not finite:
+        raise GuessUnavailableError(f"its prediction was not finite ({len(out)} candidate(s) of NaN or inf)")
+    return finite, sources, dt
 
 
 def predict_many(problem: StagedProblem, tasks: Sequence[Task], init: Any, strict: bool = False) -> list[Any]:

@@ -43,7 +43,7 @@ class PolicyGuesser:
         cls, model_dir: str | Path, robot: RobotModel | None = None, check_versions: bool = True, stage: int = 0
     ) -> PolicyGuesser:
         """The policy saved in `model_dir`, checked against `robot` (default `coman()`) and this code
-        (`training.rl_io.read_sidecar`; `PolicyMismatchError` on a mismatch); nothing is unpickled. `stage`: the
+        (`training.rl.io.read_sidecar`; `PolicyMismatchError` on a mismatch); nothing is unpickled. `stage`: the
         stage its actions are decoded for (0 the first; -1 the last, which skips stage II of variant III)."""
         model, side = load_policy(model_dir, (robot or coman()).name, check_versions)
         return cls(model, side, stage)
