@@ -25,24 +25,12 @@ from solvers.batch.jobs import (
     KEEP_FIELDS,
     SolveJob,
     check_jobs,
-    random_start_jobs,
-    result_record,
     solve_chunk,
-    solve_job,
 )
 from solvers.batch.store import ChunkStore, OnCorrupt
 from solvers.errors import MolEnvError, WorkerCrashError
 
-__all__ = [
-    "KEEP_FIELDS",
-    "SolveJob",
-    "check_jobs",
-    "random_start_jobs",
-    "result_record",
-    "solve_chunk",
-    "solve_job",
-    "solve_many",
-]
+__all__ = ["solve_many"]  # the jobs' names are `solvers.batch.jobs`'s, all of them on `solvers.batch`
 
 Backend = Literal["process", "serial", "ray"]
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")

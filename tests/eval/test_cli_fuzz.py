@@ -70,17 +70,20 @@ def paths(doc: Any, prefix: tuple = ()) -> list[tuple]:
     return out
 
 
-@st.composite
-def mutated(draw: st.DrawFn, base: Any) -> bytes:
-    """`base` as a file after 1 to 3 random changes, or random bytes."""
-    if draw(st.integers(0, 9)) == 0:
+def mutate(draw: st.DrawFn, base: Any, one_in: int = 10, shallow: int = 0) -> bytes:
+    """`base` as a file after 1 to 3 random changes (a key dropped, a value replaced by a `weird` one or wrapped
+    in a list), cut short one time in `one_in`, or random bytes one time in `one_in`; with `shallow` > 0 a
+    change goes to a field at most `shallow` keys deep four times in five."""
+    if draw(st.integers(0, one_in - 1)) == 0:
         return draw(st.binary(max_size=64))
     doc = copy.deepcopy(base)
     for _ in range(draw(st.integers(1, 3))):
-        all_paths = paths(doc)
-        if not all_paths:
+        every = paths(doc)
+        near = [p for p in every if len(p) <= shallow]
+        pool = near if near and draw(st.integers(0, 4)) else every
+        if not pool:
             break
-        path = draw(st.sampled_from(all_paths))
+        path = draw(st.sampled_from(pool))
         parent = doc
         for key in path[:-1]:
             parent = parent[key]
@@ -92,9 +95,15 @@ def mutated(draw: st.DrawFn, base: Any) -> bytes:
         else:
             parent[path[-1]] = [parent[path[-1]]]
     text = json.dumps(doc)
-    if draw(st.integers(0, 9)) == 0:
+    if draw(st.integers(0, one_in - 1)) == 0:
         text = text[: draw(st.integers(0, len(text)))]
     return text.encode()
+
+
+@st.composite
+def mutated(draw: st.DrawFn, base: Any) -> bytes:
+    """`base` as a file after 1 to 3 random changes, or random bytes (`mutate`)."""
+    return mutate(draw, base)
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,6 @@ towards the top-level fields that the tools read, and given to the real CLI in-p
 
 from __future__ import annotations
 
-import copy
 import json
 import os
 import shutil
@@ -21,7 +20,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from tests.eval.cli_run import assert_one_line_error, run_cli
-from tests.eval.test_cli_fuzz import paths, weird
+from tests.eval.test_cli_fuzz import mutate, weird
 from tests.training.safety_data import snapshot, tiny_dataset
 
 EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "60"))
@@ -40,30 +39,7 @@ def _settings(n: int) -> Any:
 @st.composite
 def mutated(draw: st.DrawFn, base: Any) -> bytes:
     """`base` after 1 to 3 changes, mostly of fields at most 3 keys deep; sometimes cut short or random bytes."""
-    if draw(st.integers(0, 14)) == 0:
-        return draw(st.binary(max_size=64))
-    doc = copy.deepcopy(base)
-    for _ in range(draw(st.integers(1, 3))):
-        every = paths(doc)
-        shallow = [p for p in every if len(p) <= 3]
-        pool = shallow if shallow and draw(st.integers(0, 4)) else every
-        if not pool:
-            break
-        path = draw(st.sampled_from(pool))
-        parent = doc
-        for key in path[:-1]:
-            parent = parent[key]
-        op = draw(st.sampled_from(["drop", "replace", "replace", "wrap"]))
-        if op == "drop":
-            del parent[path[-1]]
-        elif op == "replace":
-            parent[path[-1]] = draw(weird)
-        else:
-            parent[path[-1]] = [parent[path[-1]]]
-    text = json.dumps(doc)
-    if draw(st.integers(0, 14)) == 0:
-        text = text[: draw(st.integers(0, len(text)))]
-    return text.encode()
+    return mutate(draw, base, one_in=15, shallow=3)
 
 
 @pytest.fixture(scope="module")
