@@ -4,16 +4,22 @@ It knows an NLP only by its layout (`NLPLayout`): the CasADi symbols and express
 lbx, ubx, lbg, ubg, and the named blocks of the variables and constraints. Units are the NLP's own
 (normalised for the posture models); times are seconds.
 
-* `build_stage(nlp, options)`: one IPOPT instance for an NLP (`expand`, IPOPT's own timing recorded);
+* `build_stage(nlp, options, jit=False)`: one IPOPT instance for an NLP (`expand`, IPOPT's own timing recorded;
+  `jit`: the NLP's functions compiled to C, when a compiler is found, else the interpreted instance);
 * `run_stage(stage, x0, p, lam, start)`: a cold solve, or when `lam` holds IPOPT's multipliers a warm solve on a
   second instance with `WARM_IPOPT` (built on first use), falling back on the cold one if it fails;
+* `call(nlp, solver, x0, p, duals)`: one IPOPT call and its result (the bounds are converted to CasADi once per
+  NLP, not per call);
 * `nlp_layout(nlp)`: the named blocks that decide whether a solution's multipliers fit an NLP.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import shutil
 import time
+import weakref
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Generic, Protocol, TypeVar
@@ -39,7 +45,11 @@ DEFAULT_IPOPT: dict[str, Any] = {
 # Added to the options of the warm-start instance, used when an init carries IPOPT's multipliers: start at the
 # given primal-dual point and do not push it away from its active bounds (IPOPT's defaults would move it by up
 # to 1e-2 relative). mu_init only acts with the monotone strategy (IPOPT's documentation), so under the adaptive
-# strategy it is inert; the monotone strategy on the warm instance took 1-12 more iterations per neighbour.
+# strategy it is inert; the monotone strategy on the warm instance took 1-12 more iterations per neighbour, and
+# with mu_init 1e-9 it saves 2 of 8 median iterations from a learned guess but reaches the best optimum less
+# often on held_out tasks (94.8 % against 95.5 %; docs/speed.md). MUMPS without its automatic (permuting)
+# scaling: the same iterations, successes and optima on 1200 learned and 1200 neighbour warm starts, 0.92-0.95x
+# the wall time of the solve (docs/speed.md, `python -m eval.bench.warm_paths`).
 WARM_IPOPT: dict[str, Any] = {
     "warm_start_init_point": "yes",
     "mu_init": 1e-6,
@@ -48,7 +58,12 @@ WARM_IPOPT: dict[str, Any] = {
     "warm_start_slack_bound_push": 1e-9,
     "warm_start_slack_bound_frac": 1e-9,
     "warm_start_mult_bound_push": 1e-9,
+    "mumps_permuting_scaling": 0,
+    "mumps_scaling": 0,
 }
+# `jit=True`: CasADi's C code of the NLP functions, compiled with the system's compiler (2-3.5 s per instance;
+# 0.96x the wall time of a warm solve, 0.89-0.91x with the MUMPS options above).
+JIT_OPTIONS: dict[str, Any] = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
 MERIT_PENALTY = 10.0  # weight of the violations in `merit` (as Posture-v0's default penalty)
 TIMING_KEYS = ("status", "iterations", "solve_time_s", "ipopt_time_s")  # what a failed warm attempt keeps
 SUMMARY_KEYS = (*TIMING_KEYS, "success", "max_residual", "objective", "start")  # a stage's entry in `stages`
@@ -80,30 +95,49 @@ N = TypeVar("N", bound=NLPLayout)
 
 @dataclass
 class IpoptStage(Generic[N]):
-    """One NLP with its IPOPT instance; `options` is the caller's option dict (read again for the warm one)."""
+    """One NLP with its IPOPT instance; `options` is the caller's option dict (read again for the warm one);
+    `jit`: whether the instances are asked to compile the NLP functions (`JIT_OPTIONS`)."""
 
     nlp: N
     options: dict[str, Any]
     solver: ca.Function
     warm_solver: ca.Function | None = None  # built on the first warm start, then kept
     fg: ca.Function | None = None  # (w, p) -> (f, g), built on the first `merit` call, then kept
+    jit: bool = False
 
 
-def nlpsol(nlp: NLPLayout, ipopt: dict[str, Any]) -> ca.Function:
-    """An IPOPT instance for `nlp` (SX expanded, IPOPT's timing recorded, a failure is a status)."""
+def c_compiler() -> str | None:
+    """The C compiler CasADi's JIT would call (`$CC`, else gcc, else cc), or None when there is none."""
+    for name in (os.environ.get("CC"), "gcc", "cc"):
+        if name and shutil.which(name):
+            return name
+    return None
+
+
+def nlpsol(nlp: NLPLayout, ipopt: dict[str, Any], *, jit: bool = False) -> ca.Function:
+    """An IPOPT instance for `nlp` (SX expanded, IPOPT's timing recorded, a failure is a status). With `jit`, its
+    functions are compiled to C (`JIT_OPTIONS`) when a compiler is found and compiles them; otherwise, without a
+    word, the interpreted instance: JIT changes the time, never the result."""
+    problem = {"x": nlp.w, "p": nlp.p, "f": nlp.f, "g": nlp.g}
     opts = {"expand": True, "print_time": False, "record_time": True, "error_on_fail": False, "ipopt": ipopt}
-    return ca.nlpsol("posture", "ipopt", {"x": nlp.w, "p": nlp.p, "f": nlp.f, "g": nlp.g}, opts)
+    if jit and c_compiler() is not None:
+        try:
+            return ca.nlpsol("posture", "ipopt", problem, {**opts, **JIT_OPTIONS})
+        except RuntimeError:  # the compiler failed: fall back on the interpreted instance
+            pass
+    return ca.nlpsol("posture", "ipopt", problem, opts)
 
 
-def build_stage(nlp: N, options: dict[str, Any]) -> IpoptStage[N]:
-    """The stage of `nlp` with its cold instance built now (IPOPT `options`, e.g. `DEFAULT_IPOPT`)."""
-    return IpoptStage(nlp, options, nlpsol(nlp, options))
+def build_stage(nlp: N, options: dict[str, Any], *, jit: bool = False) -> IpoptStage[N]:
+    """The stage of `nlp` with its cold instance built now (IPOPT `options`, e.g. `DEFAULT_IPOPT`; `jit`: see
+    `nlpsol`)."""
+    return IpoptStage(nlp, options, nlpsol(nlp, options, jit=jit), jit=jit)
 
 
 def warm_solver(stage: IpoptStage[Any]) -> ca.Function:
     """The stage's second IPOPT instance, with `WARM_IPOPT` (built once, on first use; not an NLP build)."""
     if stage.warm_solver is None:
-        stage.warm_solver = nlpsol(stage.nlp, {**stage.options, **WARM_IPOPT})
+        stage.warm_solver = nlpsol(stage.nlp, {**stage.options, **WARM_IPOPT}, jit=stage.jit)
     return stage.warm_solver
 
 
@@ -152,6 +186,27 @@ def run_stage(
     }
 
 
+_BOUNDS: dict[int, tuple[weakref.ref[Any], tuple[np.ndarray, ...], list[ca.DM]]] = {}
+
+
+def _dm_bounds(nlp: NLPLayout) -> list[ca.DM]:
+    """lbx, ubx, lbg, ubg of `nlp` as CasADi matrices, converted once (about 30 µs each) and kept while `nlp` lives
+    and its bound arrays hold the same numbers."""
+    arrays = (nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg)
+    key = id(nlp)
+    hit = _BOUNDS.get(key)
+    if hit is not None and hit[0]() is nlp and all(np.array_equal(a, b) for a, b in zip(hit[1], arrays, strict=True)):
+        return hit[2]
+    dms = [ca.DM(np.asarray(a, dtype=float)) for a in arrays]
+    _BOUNDS[key] = (weakref.ref(nlp, lambda _, k=key: _BOUNDS.pop(k, None)), tuple(np.array(a) for a in arrays), dms)
+    return dms
+
+
+def _flat(value: ca.DM) -> np.ndarray:
+    """A CasADi column as a flat array (twice as fast as `np.asarray`)."""
+    return np.array(value.nonzeros(), dtype=float) if value.is_dense() else np.asarray(value, dtype=float).ravel()
+
+
 def call(
     nlp: NLPLayout, solver: ca.Function, x0: np.ndarray, p: np.ndarray, duals: dict[str, np.ndarray]
 ) -> dict[str, Any]:
@@ -159,11 +214,12 @@ def call(
     iterations, solve_time_s (wall, this process), ipopt_time_s (IPOPT's own), objective, max_residual,
     residuals per constraint block, and the multipliers lam_g, lam_x."""
     t0 = time.perf_counter()
-    r = solver(x0=x0, p=p, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, **duals)
+    lbx, ubx, lbg, ubg = _dm_bounds(nlp)
+    r = solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **duals)
     dt = time.perf_counter() - t0
     stats = solver.stats()
-    x = np.asarray(r["x"]).reshape(-1)
-    g = np.asarray(r["g"]).reshape(-1)
+    x = _flat(r["x"])
+    g = _flat(r["g"])
     viol = np.maximum(np.maximum(nlp.lbg - g, g - nlp.ubg), 0.0)
     residuals = {name: float(viol[sl].max()) for name, sl in nlp.constraints.blocks.items()}
     max_res = float(viol.max()) if viol.size else 0.0
@@ -178,8 +234,8 @@ def call(
         "objective": float(r["f"]),
         "max_residual": max_res,
         "residuals": residuals,
-        "lam_g": np.asarray(r["lam_g"]).reshape(-1),
-        "lam_x": np.asarray(r["lam_x"]).reshape(-1),
+        "lam_g": _flat(r["lam_g"]),
+        "lam_x": _flat(r["lam_x"]),
     }
 
 

@@ -7,7 +7,8 @@ Per family and range setting, `--tasks` unseen tasks (`eval.evaluate.run.evaluat
 shipped model was trained on seed 0) are solved on variant III's joint-limited stage from the shipped network's
 guess with its multipliers (`training.pretrained.learned_provider(robot).guesses(problem, task)[0]`), by every
 path, the paths of one task in a shuffled order (the load of a shared machine hits all alike). A path is a set of
-IPOPT options added to the warm instance's (`solvers.ipopt.WARM_IPOPT`), optionally with the guess projected
+IPOPT options added to the warm instance's before this benchmark's change ("today": `solvers.ipopt.WARM_IPOPT`
+without the MUMPS options; "shipped" is `WARM_IPOPT` itself), optionally with the guess projected
 onto the equality constraints first (`solvers.vector.feasible.feasible_guess`, its time counted) and optionally
 JIT-compiled NLP functions (`--jit`, needs a C compiler; the build time is reported). As in
 `solvers.ipopt.run_stage`, a failed warm solve falls back on the cold instance (today's options, no multipliers)
@@ -47,6 +48,10 @@ from solvers.vector.feasible import feasible_guess
 
 REL_TOL = 1e-6  # "best_rel": objective within this relative distance of the best known
 MONOTONE = {"mu_strategy": "monotone", "mu_init": 1e-9}
+MUMPS_NO_SCALING = {"mumps_permuting_scaling": 0, "mumps_scaling": 0}  # MUMPS' defaults: 7 and 77 (automatic)
+# "today": the warm instance's options before docs/speed.md made the MUMPS options default (every path adds its
+# options to these, so the recorded runs keep their meaning); "shipped" is `WARM_IPOPT` as it is now
+TODAY_WARM = {k: v for k, v in WARM_IPOPT.items() if k not in MUMPS_NO_SCALING}
 
 
 @dataclass(frozen=True)
@@ -63,14 +68,20 @@ PATHS: dict[str, WarmPath] = {
     p.name: p
     for p in (
         WarmPath("today"),
+        WarmPath("shipped"),
         WarmPath("tuned", MONOTONE),
         WarmPath("project", {}, project=True),
         WarmPath("tuned+project", MONOTONE, project=True),
         WarmPath("tuned+noscale", {**MONOTONE, "nlp_scaling_method": "none"}),
-        WarmPath("tuned+mumps", {**MONOTONE, "mumps_permuting_scaling": 0, "mumps_scaling": 0}),
+        WarmPath("tuned+mumps", {**MONOTONE, **MUMPS_NO_SCALING}),
         WarmPath("tuned+brf0", {**MONOTONE, "bound_relax_factor": 0.0}),
         WarmPath("tuned+jit", MONOTONE, jit=True),
         WarmPath("mu1e-9", {"mu_init": 1e-9}),  # adaptive strategy: mu_init is inert (a control)
+        WarmPath("today+mumps", MUMPS_NO_SCALING),
+        WarmPath("today+noscale", {"nlp_scaling_method": "none"}),
+        WarmPath("today+mumps+noscale", {**MUMPS_NO_SCALING, "nlp_scaling_method": "none"}),
+        WarmPath("today+jit", {}, jit=True),
+        WarmPath("today+mumps+jit", MUMPS_NO_SCALING, jit=True),
         WarmPath("monotone1e-6", {"mu_strategy": "monotone", "mu_init": 1e-6}),
     )
 }
@@ -84,7 +95,7 @@ def build_solver(stage: IpoptStage[Any], path: WarmPath) -> tuple[ca.Function, f
         "print_time": False,
         "record_time": True,
         "error_on_fail": False,
-        "ipopt": {**stage.options, **WARM_IPOPT, **path.ipopt},
+        "ipopt": {**stage.options, **(WARM_IPOPT if path.name == "shipped" else TODAY_WARM), **path.ipopt},
     }
     if path.jit:
         opts |= {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
