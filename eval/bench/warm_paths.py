@@ -62,6 +62,7 @@ class WarmPath:
     ipopt: dict[str, Any] = field(default_factory=dict)
     project: bool = False
     jit: bool = False
+    legacy_call: bool = False  # the IPOPT call as before docs/speed.md: numpy bounds converted on every call
 
 
 PATHS: dict[str, WarmPath] = {
@@ -69,6 +70,7 @@ PATHS: dict[str, WarmPath] = {
     for p in (
         WarmPath("today"),
         WarmPath("shipped"),
+        WarmPath("shipped+legacy_call", legacy_call=True),
         WarmPath("tuned", MONOTONE),
         WarmPath("project", {}, project=True),
         WarmPath("tuned+project", MONOTONE, project=True),
@@ -95,13 +97,35 @@ def build_solver(stage: IpoptStage[Any], path: WarmPath) -> tuple[ca.Function, f
         "print_time": False,
         "record_time": True,
         "error_on_fail": False,
-        "ipopt": {**stage.options, **(WARM_IPOPT if path.name == "shipped" else TODAY_WARM), **path.ipopt},
+        "ipopt": {**stage.options, **(WARM_IPOPT if path.name.startswith("shipped") else TODAY_WARM), **path.ipopt},
     }
     if path.jit:
         opts |= {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
     t0 = time.perf_counter()
     solver = ca.nlpsol("posture", "ipopt", {"x": nlp.w, "p": nlp.p, "f": nlp.f, "g": nlp.g}, opts)
     return solver, time.perf_counter() - t0
+
+
+def legacy_call(
+    nlp: Any, solver: ca.Function, x0: np.ndarray, p: np.ndarray, duals: dict[str, np.ndarray]
+) -> dict[str, Any]:
+    """`solvers.ipopt.call` as it was: every bound converted from numpy on each call, outputs via np.asarray."""
+    r = solver(x0=x0, p=p, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, **duals)
+    stats = solver.stats()
+    x = np.asarray(r["x"]).reshape(-1)
+    g = np.asarray(r["g"]).reshape(-1)
+    viol = np.maximum(np.maximum(nlp.lbg - g, g - nlp.ubg), 0.0)
+    _ = {name: float(viol[sl].max()) for name, sl in nlp.constraints.blocks.items()}
+    max_res = float(viol.max()) if viol.size else 0.0
+    return {
+        "x": x,
+        "success": bool(stats.get("success", False)) and max_res <= 1e-5 and bool(np.all(np.isfinite(x))),
+        "iterations": int(stats.get("iter_count", 0)),
+        "ipopt_time_s": float(stats.get("t_wall_total", math.nan)),
+        "objective": float(r["f"]),
+        "lam_g": np.asarray(r["lam_g"]).reshape(-1),
+        "lam_x": np.asarray(r["lam_x"]).reshape(-1),
+    }
 
 
 def run_path(
@@ -112,7 +136,9 @@ def run_path(
     t0 = time.perf_counter()
     if path.project:
         x0 = feasible_guess(stage.nlp, problem.robot, task, x0)
-    r = call(stage.nlp, solver, x0, p, {"lam_g0": lam["lam_g"], "lam_x0": lam["lam_x"]})
+    r = (legacy_call if path.legacy_call else call)(
+        stage.nlp, solver, x0, p, {"lam_g0": lam["lam_g"], "lam_x0": lam["lam_x"]}
+    )
     out = {"iterations": r["iterations"], "ipopt_s": r["ipopt_time_s"], "fallback": False}
     if not r["success"]:
         c = call(stage.nlp, stage.solver, x0, p, {})
@@ -244,7 +270,8 @@ def floor(families: Sequence[str], n_tasks: int, paths: Sequence[str], repeats: 
             for rep in range(repeats):
                 for k in np.random.default_rng([seed, rep]).permutation(len(paths)):
                     t0 = time.perf_counter()
-                    r = call(stage.nlp, built[paths[k]], sol.x, p, duals)
+                    fn = legacy_call if PATHS[paths[k]].legacy_call else call
+                    r = fn(stage.nlp, built[paths[k]], sol.x, p, duals)
                     rec[paths[k]].append((time.perf_counter() - t0, r["ipopt_time_s"], r["iterations"]))
         out[f] = {
             name: {
