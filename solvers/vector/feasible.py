@@ -241,7 +241,7 @@ def feasible_guess(nlp: PostureNLP, robot: RobotModel, task: Task, x: np.ndarray
     guess's multipliers are not touched (pass them on with the projected vector).
 
     Any other NLP (the joint-space formulation) gets `x` back unchanged (a copy). `task` has the structure `nlp`
-    was built for; about 0.1 ms per call.
+    was built for; about 1 ms per call on the loaded 2-core benchmark machine (docs/speed.md).
     """
     x = np.array(x, dtype=float).reshape(-1)
     if x.size != nlp.n_variables:
