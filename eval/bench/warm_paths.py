@@ -83,6 +83,10 @@ PATHS: dict[str, WarmPath] = {
         WarmPath("today+noscale", {"nlp_scaling_method": "none"}),
         WarmPath("today+mumps+noscale", {**MUMPS_NO_SCALING, "nlp_scaling_method": "none"}),
         WarmPath("today+jit", {}, jit=True),
+        WarmPath("shipped+loqo", {"mu_oracle": "loqo"}),
+        WarmPath("shipped+probing", {"mu_oracle": "probing"}),
+        WarmPath("shipped+never_monotone", {"adaptive_mu_globalization": "never-monotone-mode"}),
+        WarmPath("shipped+no_soc", {"max_soc": 0}),
         WarmPath("today+mumps+jit", MUMPS_NO_SCALING, jit=True),
         WarmPath("monotone1e-6", {"mu_strategy": "monotone", "mu_init": 1e-6}),
     )
