@@ -82,6 +82,7 @@ bench: $(STAMP)
 	$(VENV)/bin/mol-env bench verify --json out/bench_verify.json
 	$(VENV)/bin/mol-env bench families --n-tasks 100 --json out/bench_families.json
 	$(VENV)/bin/mol-env bench env --json out/bench_env.json
+	$(VENV)/bin/mol-env bench wall --n-tasks 20 --batch 100 --json out/bench_wall.json
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache
