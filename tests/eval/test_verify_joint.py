@@ -16,6 +16,7 @@ from tests.solvers.statics_check import statics_failures
 def test_best_joint_space_optimum_holds(name: str) -> None:
     sol = best("joint", name)
     assert sol.model == "joint"
+    assert statics_failures(json.loads(sol.to_json())) == []  # an equilibrium on paper, checked independently
     rep = verify_solution(sol)
     assert rep.passed, rep.summary() + "\n" + "\n".join(f"{c.name}: {c.value} ({c.detail})" for c in rep.criteria)
 

@@ -71,6 +71,9 @@ def test_joint_and_vector_models_share_the_best_objective(robot, name):
         assert data["model"] == "joint" and data["variant"] == "II"
         assert statics_failures(data) == []
         assert Solution.from_dict(data).model == "joint"
+    for sol in vector:  # agreement of two models on shared terms is no physics check: each is checked alone
+        if sol.success:
+            assert statics_failures(json.loads(sol.to_json())) == []
 
 
 def test_variant_i_bounds_are_the_robot_ranges(robot):
@@ -150,6 +153,8 @@ def test_variant_iii_passes_the_statics_check_within_the_ranges(robot, name):
     ],
 )
 def test_variant_iii_random_starts_reach_the_vector_models_best_objective(name):
+    for model in ("joint", "vector"):  # both optima are equilibria, not merely equal to each other
+        assert statics_failures(json.loads(best(model, name).to_json())) == [], model
     assert abs(best("joint", name).objective - best("vector", name).objective) < OBJECTIVE_TOL
 
 
@@ -163,6 +168,7 @@ def test_each_models_best_variant_iii_optimum_is_an_optimum_of_the_other(robot, 
         cold = replace(ref, x=None, lam_g=None, lam_x=None, nlp_layout=None)
         sol = make_problem(robot, task, "I", model=model).solve(init=cold)
         assert sol.success and sol.start == "cold", sol.status
+        assert statics_failures(json.loads(sol.to_json())) == [], model
         assert abs(sol.objective - ref.objective) < OBJECTIVE_TOL, (model, sol.objective, ref.objective)
 
 
