@@ -112,6 +112,12 @@ def _load_robot(pb: Any, client: int, robot: RobotModel, post: Posture) -> tuple
     return urdf, body, local_com
 
 
+def in_plane_displacement(d: np.ndarray, normal: np.ndarray) -> float:
+    """|d − n (d·n)| [m]: the part of a contact point's displacement d [m] in the surface plane of unit normal n
+    (the slip; sinking into or lifting off the surface is not slip)."""
+    return float(np.linalg.norm(d - normal * float(d @ normal)))
+
+
 def _angle_between(Ra: np.ndarray, Rb: np.ndarray) -> float:
     """Rotation angle [rad] of Ra⁻¹·Rb."""
     c = (np.trace(Ra.T @ Rb) - 1.0) / 2.0
@@ -329,8 +335,7 @@ def simulate_hold(
             ends = sim.end_positions()
             for n in contact_limbs:
                 nz = np.asarray(sol.limbs[n].surface_frame)[2]
-                d = ends[n] - p0[n]
-                max_slip[n] = max(max_slip[n], float(np.linalg.norm(d - nz * float(d @ nz))))
+                max_slip[n] = max(max_slip[n], in_plane_displacement(ends[n] - p0[n], nz))
             seen = dict.fromkeys(contact_limbs, False)
             per_limb = {n: np.zeros(3) for n in contact_limbs}
             total = np.zeros(3)
