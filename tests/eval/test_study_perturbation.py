@@ -7,6 +7,7 @@ import pytest
 
 from eval.study.convergence import UNIQUE_STD
 from eval.study.perturbation import (
+    DEFAULT_SCALE,
     PERTURBATION_SCHEMA,
     nominal_posture,
     perturbation_jobs,
@@ -122,3 +123,31 @@ def test_perturbation_command(tmp_path) -> None:
     )
     assert r.returncode == 0, r.stderr
     assert "single_support" in r.stdout and PERTURBATION_SCHEMA in out.read_text()
+
+
+def test_the_perturbation_is_ten_percent_exactly() -> None:
+    """Trial k reproduced by hand from the module docstring, draws in its order from default_rng([seed, k]):
+    b' = b + 0.1 (hi − lo) U(−1, 1)³; R' = the polar factor (nearest rotation) of R + 0.1 U(−1, 1)^{3×3};
+    x' = normalise(x + 0.1 U(−1, 1)³) for x1 then x2 of each limb. Over 200 trials the largest base move on
+    each axis comes within 3 % of the bound 0.1 (hi − lo) (a uniform draw's maximum of 200 is > 0.97 with
+    probability 1 − 0.985^200 > 0.95 per axis; measured here: above 0.99 on every axis), so 5 % or 20 % fails."""
+    from scipy.linalg import polar
+
+    assert DEFAULT_SCALE == 0.1
+    robot, task = coman(), canonical_task("quadruped_asym")
+    lo, hi = base_box(robot, task)
+    box = (hi - lo) / robot.height
+    nominal = nominal_posture(robot, task, seed=4)
+    largest = np.zeros(3)
+    for k in range(200):
+        p = perturbed(nominal, box, np.random.default_rng([4, k]))
+        rng = np.random.default_rng([4, k])
+        assert np.allclose(p.base, nominal.base + 0.1 * box * rng.uniform(-1, 1, 3), rtol=0, atol=1e-15)
+        frame = polar(nominal.frame + 0.1 * rng.uniform(-1, 1, (3, 3)))[0]
+        assert np.allclose(p.frame, frame, rtol=0, atol=1e-12)
+        for n in LIMB_NAMES:
+            for x, x_new in zip(nominal.limbs[n], p.limbs[n], strict=True):
+                y = x + 0.1 * rng.uniform(-1, 1, 3)
+                assert np.allclose(x_new, y / np.linalg.norm(y), rtol=0, atol=1e-15)
+        largest = np.maximum(largest, np.abs(p.base - nominal.base) / (0.1 * box))
+    assert np.all(largest <= 1.0 + 1e-12) and np.all(largest > 0.97), largest

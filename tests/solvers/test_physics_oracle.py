@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from solvers import PostureProblem, Task, contact, coman, reach
+from solvers import PostureProblem, Task, coman, contact, reach
 
 ROBOT = coman()
 G = 9.81  # [m/s²]
