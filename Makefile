@@ -5,8 +5,9 @@ PY     := $(VENV)/bin/python
 PIP    := $(PY) -m pip
 STAMP  := $(VENV)/.installed
 DEVSTAMP := $(VENV)/.installed-dev
+MUTSTAMP := $(VENV)/.installed-mutation
 
-.PHONY: install dev demo test lint bench train train-rl evaluate clean
+.PHONY: install dev demo test lint mutation bench train train-rl evaluate clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -21,6 +22,10 @@ $(STAMP): pyproject.toml | $(PY)
 
 $(DEVSTAMP): pyproject.toml $(STAMP)
 	$(PIP) install --quiet -e '.[dev]'
+	touch $@
+
+$(MUTSTAMP): pyproject.toml $(DEVSTAMP)
+	$(PIP) install --quiet -e '.[dev,mutation]'
 	touch $@
 
 install: $(STAMP)
@@ -51,6 +56,13 @@ test: $(DEVSTAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 	$(PY) -m pytest
+
+# Mutation testing of the core modules (targets and their tests: tools/mutation.toml; scores and the mutants
+# judged equivalent: docs/mutation.md). Slow (about an hour on two cores), one worker, lowest priority; not part of
+# `make test`. Some targets only: `make mutation TARGETS="encoding checkpoint"`.
+TARGETS ?=
+mutation: $(MUTSTAMP)
+	nice -n 19 $(PY) tools/mutation.py $(TARGETS)
 
 lint: $(DEVSTAMP)
 	$(VENV)/bin/ruff check .
