@@ -41,7 +41,11 @@ def test_task_json_is_a_valid_task_file_and_solves(tmp_path):
     assert run("plot", str(sol_path), str(again)).returncode == 0 and again.exists()
     grid = tmp_path / "grid.png"
     assert run("plot", str(sol_path), str(sol_path), str(grid)).returncode == 0 and grid.exists()
-    assert run("plot", str(sol_path)).returncode == 2
+    usage = run("plot", str(sol_path))
+    assert (
+        usage.returncode == 2
+        and usage.stderr.strip() == "error: usage: mol-env plot SOLUTION.json [MORE.json ...] OUT.png"
+    )
 
 
 def test_robot_json():
@@ -123,7 +127,11 @@ def test_verify_solution_file_exit_codes(tmp_path):
     assert json.loads(report.read_text())["passed"] is True
     bad = run("verify", "--solution", str(sol_path), "--no-feedforward", "--duration", "1.0")
     assert bad.returncode == 1 and "pd_share" in bad.stderr
-    assert run("verify").returncode == 2
+    neither = run("verify")
+    assert (
+        neither.returncode == 2
+        and neither.stderr.strip() == "error: give exactly one of --task NAME|all or --solution FILE"
+    )
 
 
 def test_verify_inconsistent_solution_file_exits_2(tmp_path):

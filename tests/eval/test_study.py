@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from eval.cli import main
 from eval.study.convergence import STUDY_SCHEMA, convergence_jobs, distinct_objectives, run_convergence
 from eval.study.sizes import PAPER_TABLE_I, table_i
 from solvers import MolEnvError
+from tests.eval.cli_run import assert_one_line_error, run_cli
 
 
 def test_table_i_next_to_the_paper() -> None:
@@ -52,9 +52,8 @@ def test_convergence_summary_finds_unique_and_tied_postures() -> None:
 def test_bad_study_input() -> None:
     with pytest.raises(MolEnvError, match="trials"):
         convergence_jobs(["standing"], ["vector"], ["II"], 0)
-    with pytest.raises(SystemExit) as exc:
-        main(["study", "convergence", "--trials", "1", "--model", "quaternion"])
-    assert exc.value.code == 2
+    line = assert_one_line_error(run_cli("study", "convergence", "--trials", "1", "--model", "quaternion"))
+    assert line == "error: --model must be vector or joint, got ['quaternion']"
 
 
 def test_distinct_objectives_do_not_chain() -> None:

@@ -6,7 +6,7 @@ import pytest
 
 from eval.study.objective import CONFIGS, OBJECTIVE_SCHEMA, objective_jobs, run_objective
 from solvers import MolEnvError, ObjectiveWeights
-from tests.eval.cli_run import run_cli
+from tests.eval.cli_run import assert_one_line_error, run_cli
 
 
 def test_configurations_are_the_papers() -> None:
@@ -41,7 +41,8 @@ def test_bad_objective_input(tmp_path) -> None:
         objective_jobs(["standing"], ["G"], ["II"], 1)
     with pytest.raises(MolEnvError, match="trials"):
         objective_jobs(["standing"], ["A"], ["II"], 0)
-    assert run_cli("study", "objective", "--trials", "1", "--config", "Z").returncode == 2
+    line = assert_one_line_error(run_cli("study", "objective", "--trials", "1", "--config", "Z"))
+    assert line == "error: --config must be among A, B, C, D, E, F, got ['Z']"
     out = tmp_path / "o.json"
     r = run_cli(
         "study",

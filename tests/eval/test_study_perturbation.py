@@ -20,7 +20,7 @@ from solvers.joint.coordinates import N_BASE, limb_vectors, torso_rotation
 from solvers.joint.nlp import build_joint_nlp
 from solvers.robot import LIMB_NAMES
 from solvers.vector.initial import base_box, random_initial_guess
-from tests.eval.cli_run import run_cli
+from tests.eval.cli_run import assert_one_line_error, run_cli
 
 
 def test_the_nominal_start_is_one_posture_for_both_models() -> None:
@@ -99,8 +99,10 @@ def test_bad_perturbation_input() -> None:
         perturbation_jobs(["standing"], ["vector"], ["II"], 1, scale=2.0)
     with pytest.raises(MolEnvError, match="model"):
         perturbation_jobs(["standing"], ["quaternion"], ["II"], 1)
-    assert run_cli("study", "perturbation", "--trials", "1", "--scale", "1.5").returncode == 2
-    assert run_cli("study", "perturbation", "--trials", "1", "--variant", "IV").returncode == 2
+    bad_scale = run_cli("study", "perturbation", "--trials", "1", "--scale", "1.5")  # typer's own range check
+    assert bad_scale.returncode == 2 and "Invalid value for '--scale'" in bad_scale.stderr
+    line = assert_one_line_error(run_cli("study", "perturbation", "--trials", "1", "--variant", "IV"))
+    assert line == "error: --variant must be I, II or III, got ['IV']"
 
 
 def test_perturbation_command(tmp_path) -> None:

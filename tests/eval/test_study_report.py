@@ -16,7 +16,7 @@ from eval.study.perturbation import run_perturbation
 from eval.study.report import FIGURES, build_report, load_results
 from eval.study.sizes import sizes_summary
 from solvers.errors import StudyInputError
-from tests.eval.cli_run import run_cli
+from tests.eval.cli_run import assert_one_line_error, run_cli
 
 
 def test_summary_from_a_run_folder_and_an_unfinished_one(tmp_path: Path) -> None:
@@ -32,7 +32,8 @@ def test_summary_from_a_run_folder_and_an_unfinished_one(tmp_path: Path) -> None
         summary_from_chunks(tmp_path / "run")
     with pytest.raises(StudyInputError, match="no manifest"):
         summary_from_chunks(tmp_path)
-    assert run_cli("study", "convergence", "--from-chunks", str(tmp_path / "run")).returncode == 2
+    line = assert_one_line_error(run_cli("study", "convergence", "--from-chunks", str(tmp_path / "run")))
+    assert "did not finish" in line
 
 
 def test_missing_inputs_name_the_command_that_writes_them(tmp_path: Path) -> None:

@@ -27,7 +27,7 @@ def test_write_replaces_and_is_readable(tmp_path):
 def test_failed_write_keeps_the_old_file(tmp_path):
     path = tmp_path / "out.png"
     path.write_text("old")
-    with pytest.raises(RuntimeError), atomic_path(path) as tmp:
+    with pytest.raises(RuntimeError, match="crash while writing"), atomic_path(path) as tmp:
         tmp.write_text("half")
         raise RuntimeError("crash while writing")
     assert path.read_text() == "old"

@@ -205,7 +205,7 @@ def test_bad_jobs_are_refused_before_any_work(tmp_path):
         with pytest.raises(error, match=match):
             solve_many(jobs, backend="serial", out_dir=out, progress=False)
         assert not out.exists()  # refused before the folder or any solve
-    with pytest.raises(InvalidJobError) as info:
+    with pytest.raises(InvalidJobError, match="init must hold") as info:
         solve_many([*good, SolveJob.make("bad", TASKS[0], "II", init=[0.0] * 7)], progress=False)
     assert info.value.job_id == "bad"
 
@@ -237,7 +237,7 @@ def test_unexpected_worker_exception_is_reported_with_its_chunk():
     chunks = [[{"id": "broken"}]]  # not a job: only reachable past check_jobs, i.e. a bug in a worker
     with pytest.raises(WorkerCrashError, match=r"chunk 0.*'broken'.*InvalidJobError"):
         _run_process(chunks, [0], [], 1, lambda k, r: None)
-    with pytest.raises(InvalidJobError):
+    with pytest.raises(InvalidJobError, match="a job needs 'id' and 'task'"):
         solve_chunk(chunks[0], [])
 
 

@@ -119,11 +119,11 @@ def test_bad_task_raises_typed_error(data, message):
 def test_huge_numbers_give_no_numpy_warning():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        for d in (
-            _task_dict(target=[1e308, 0.0, 0.0]),
-            _task_dict(surface_frame=[[1e308, 0, 0], [0, 1, 0], [0, 0, 1]]),
+        for d, message in (
+            (_task_dict(target=[1e308, 0.0, 0.0]), "target .* is out of range: every coordinate must lie within"),
+            (_task_dict(surface_frame=[[1e308, 0, 0], [0, 1, 0], [0, 0, 1]]), "surface_frame rows must be unit"),
         ):
-            with pytest.raises(InvalidTaskError):
+            with pytest.raises(InvalidTaskError, match=message):
                 Task.from_dict(d)
 
 

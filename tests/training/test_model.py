@@ -99,8 +99,12 @@ def test_a_checkpoint_of_another_encoding_or_robot_is_refused(checkpoint, tmp_pa
 def test_bad_network_settings_are_typed_errors():
     from solvers.errors import MolEnvError
 
-    for bad in ({"hidden": []}, {"candidates": 0}, {"activation": "sigmoid"}):
-        with pytest.raises(MolEnvError):
+    for bad, message in (
+        ({"hidden": []}, "hidden must be one or more positive widths"),
+        ({"candidates": 0}, "candidates must be >= 1, got 0"),
+        ({"activation": "sigmoid"}, "activation must be one of .*, got 'sigmoid'"),
+    ):
+        with pytest.raises(MolEnvError, match=message):
             NetConfig.from_dict(bad)
     with pytest.raises(MolEnvError, match="unknown network settings"):
         NetConfig.from_dict({"width": 3})
