@@ -4,7 +4,11 @@ Output paths are checked before any work."""
 from __future__ import annotations
 
 import os
+import re
+import shutil
 import stat
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -56,12 +60,50 @@ def test_output_path_check_refuses_what_cannot_be_written(tmp_path):
         assert str(info.value).startswith(f"--json {path}")
 
 
-def test_output_path_check_refuses_a_folder_we_may_not_write(tmp_path, monkeypatch):
-    locked = tmp_path / "locked"
+_UNPRIVILEGED_CHECK = """
+import sys
+from pathlib import Path
+from solvers.atomic import check_output_path
+locked, open_ = Path(sys.argv[1]), Path(sys.argv[2])
+try:
+    (locked / "probe").write_text("")
+    print("write allowed")
+except PermissionError:
+    print("write denied")
+check_output_path(open_ / "out.json", "--json")
+print("open folder accepted")
+check_output_path(locked / "sub" / "out.json", "--json")
+"""
+
+
+def test_output_path_check_refuses_a_folder_we_may_not_write(tmp_path):
+    """A real unprivileged case, no mock: a folder without write permission (mode 0o555). The tests usually run
+    as root, who may write anywhere; then the check runs in a subprocess whose capability bounding set lacks
+    CAP_DAC_OVERRIDE (`setpriv`), so the kernel enforces the mode bits for it as for any user, and the test first
+    shows that a real write there fails. Skipped only as root without `setpriv` (util-linux)."""
+    locked, open_ = tmp_path / "locked", tmp_path / "open"
     locked.mkdir()
-    if os.geteuid() == 0:  # root may write anywhere: only the decision is testable, with os.access mocked
-        monkeypatch.setattr(os, "access", lambda path, mode: Path(path) != locked)
-    else:
-        locked.chmod(0o500)
-    with pytest.raises(OutputPathError, match=f"cannot create files in {locked} \\(not writable\\)"):
-        check_output_path(locked / "sub" / "out.json", "--json")
+    open_.mkdir()
+    locked.chmod(0o555)
+    message = f"cannot create files in {locked} \\(not writable\\)"
+    if os.geteuid() != 0:
+        with pytest.raises(PermissionError):
+            (locked / "probe").write_text("")
+        check_output_path(open_ / "out.json", "--json")
+        with pytest.raises(OutputPathError, match=message):
+            check_output_path(locked / "sub" / "out.json", "--json")
+        return
+    setpriv = shutil.which("setpriv")
+    if setpriv is None:
+        pytest.skip("running as root without setpriv: no unprivileged process to test the check in")
+    root = Path(__file__).resolve().parents[2]
+    drop = "--bounding-set=-dac_override,-dac_read_search"
+    res = subprocess.run(
+        [setpriv, drop, "--", sys.executable, "-c", _UNPRIVILEGED_CHECK, str(locked), str(open_)],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(root)},
+        timeout=60,
+    )
+    assert res.stdout.splitlines() == ["write denied", "open folder accepted"], res.stdout + res.stderr
+    assert res.returncode == 1 and re.search(f"OutputPathError: --json .*{message}", res.stderr), res.stderr
