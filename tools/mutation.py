@@ -82,7 +82,8 @@ def prepare(target: dict[str, Any], work: Path) -> None:
     lines += ["only_mutate =", *(f"    {m}" for m in target["modules"])]
     lines += ["pytest_add_cli_args_test_selection =", *(f"    {t}" for t in target["tests"])]
     lines += ["pytest_add_cli_args =", "    -p", "    no:cacheprovider", "    -x"]
-    lines += [f"process_isolation = {target.get('isolation', 'fork')}", "use_git_change_detection = false", ""]
+    lines += [f"process_isolation = {target.get('isolation', 'fork')}", "use_git_change_detection = false"]
+    lines += [f"forkserver_warmup = {target.get('warmup', 'collect')}", ""]
     (work / "setup.cfg").write_text("\n".join(lines))
 
 

@@ -110,3 +110,73 @@ def test_each_family_encodes_to_the_hand_computed_numbers(name: str) -> None:
     assert expected.shape == (OBS_SIZE,)
     code = encode_task(canonical_task(name))
     np.testing.assert_allclose(code, expected, rtol=0, atol=2e-7)  # float32 of numbers below 1
+
+
+def test_the_layout_names_every_block_in_order() -> None:
+    from mol_env.encoding import OBSERVATION_LAYOUT, layout_table
+
+    names = [name for name, _, _ in OBSERVATION_LAYOUT]
+    blocks = ("mode", "target", "normal", "tangent", "friction", "patch")
+    assert names == [f"{limb}.{b}" for limb in ("rleg", "lleg", "rarm", "larm") for b in blocks] + ["reference"]
+    sizes = [sl.stop - sl.start for _, sl, _ in OBSERVATION_LAYOUT]
+    assert sizes == [3, 3, 3, 3, 1, 1] * 4 + [3] and OBSERVATION_LAYOUT[-1][1] == slice(56, 59)
+    assert OBSERVATION_LAYOUT[-1][2] == "reference point / H (world)"
+    assert layout_table().splitlines() == [
+        "| block | size | content |",
+        "|---|---|---|",
+        "| `<limb>.mode` | 3 | one-hot: free, reach, contact |",
+        "| `<limb>.target` | 3 | (P − reference) / H |",
+        "| `<limb>.normal` | 3 | Nz, the outward surface normal (world) |",
+        '| `<limb>.tangent` | 3 | Nx, the sagittal ("toe") direction on the surface (world) |',
+        "| `<limb>.friction` | 1 | μ |",
+        "| `<limb>.patch` | 1 | 1 for a patch contact (a sole), else 0 |",
+        "| `reference` | 3 | reference point / H (world) |",
+    ]
+
+
+def test_decoding_is_exact_in_float64_and_keeps_the_name() -> None:
+    """decode(v): P = reference·H + target·H, computed in float64 from the float32 code."""
+    from mol_env.encoding import decode_task
+
+    code = encode_task(canonical_task("stairs_walls"))
+    back = decode_task(code)
+    assert back.name == "decoded" and decode_task(code, name="mine").name == "mine"
+    v = code.astype(np.float64)
+    ref = v[56:59] * H
+    for i, limb in enumerate(("rleg", "lleg", "rarm", "larm")):
+        expected = ref + v[14 * i + 3 : 14 * i + 6] * H
+        assert np.array_equal(back.limbs[limb].point, expected), limb
+    assert np.array_equal(decode_task(code.reshape(1, -1)).limbs["rleg"].point, back.limbs["rleg"].point)
+
+
+def test_decoding_thresholds_and_errors() -> None:
+    """A contact's normal must have norm ≥ 0.5 (exactly 0.5 is still a normal); patch > 0.5 means a sole."""
+    from mol_env.encoding import bounded_encoding, decode_task
+    from solvers import InvalidTaskError
+
+    code = encode_task(canonical_task("standing")).astype(np.float64)
+    code[6:9] = (0.0, 0.0, 0.5)  # rleg.normal, half length: re-normalised
+    code[13] = 0.5  # rleg.patch exactly at the threshold: a point contact
+    back = decode_task(code)
+    assert back.limbs["rleg"].frame[2] == pytest.approx((0.0, 0.0, 1.0))
+    assert back.limbs["rleg"].contact_type == "point" and back.limbs["lleg"].contact_type == "patch"
+    code[6:9] = (0.0, 0.0, 0.499)
+    with pytest.raises(InvalidTaskError, match="limb 'rleg': an encoded contact needs a unit normal") as err:
+        decode_task(code)
+    assert err.value.limb == "rleg"
+    with pytest.raises(InvalidTaskError, match=r"an encoded task has 59 numbers, got shape \(3, 2\)"):
+        decode_task(np.zeros((3, 2)))
+    with pytest.raises(InvalidTaskError, match=r"an encoded task must be finite \(it has NaN or inf\)"):
+        decode_task(np.full(59, np.inf))
+    with pytest.raises(InvalidTaskError, match=r"encode_task needs a solvers\.Task, got dict"):
+        encode_task({"name": "x"})
+    # bounded: within ±bound passes unchanged; beyond it, refused with the distance in metres (bound · H)
+    task = canonical_task("standing")
+    assert np.array_equal(bounded_encoding(task, 1.0), encode_task(task))  # the unit normals: the largest entries
+    with pytest.raises(
+        InvalidTaskError, match=r"task 'standing' encodes outside ±0.99 \(contacts more than 1.0 m"
+    ) as e:
+        bounded_encoding(task, 0.99, height=1.0)
+    assert "friction above it); translate the task towards the origin" in str(e.value)
+    with pytest.raises(InvalidTaskError, match=r"more than 2\.4 m from the world origin"):
+        bounded_encoding(task, 0.99, height=2.4)

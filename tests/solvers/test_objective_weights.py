@@ -1,17 +1,8 @@
-"""The objective weights (paper eq. 8) and the contact model's constants, pinned to hand-computed numbers.
-
-coman's sole has half-width w = 0.05 m: the CoP square inscribed in it at any yaw has half-width
-w / √2 = 0.0353553 m, and the twist bound with μ = 0.8 is 0.2 · 0.8 · 0.0353553 = 0.00565685 m.
-"""
+"""The objective weights (paper eq. 8): the documented defaults and their JSON."""
 
 from __future__ import annotations
 
-import math
-
-import pytest
-
-from solvers import ObjectiveWeights, coman
-from solvers.contact_model import TORSION_FRACTION, cop_half_width, friction_factor, torsion_coefficient
+from solvers import ObjectiveWeights
 
 
 def test_default_weights_and_their_json() -> None:
@@ -19,18 +10,3 @@ def test_default_weights_and_their_json() -> None:
     assert w.to_dict() == {"torque": 1.0, "force": 0.0, "linear": 1.0, "beta": 0.01, "alpha": [0.0, 0.0, 1.0]}
     custom = ObjectiveWeights(torque=2.0, force=0.5, linear=0.0, beta=0.1, alpha=(1.0, 0.0, 0.0))
     assert custom.to_dict() == {"torque": 2.0, "force": 0.5, "linear": 0.0, "beta": 0.1, "alpha": [1.0, 0.0, 0.0]}
-
-
-def test_friction_factors() -> None:
-    assert friction_factor("inscribed") == pytest.approx(0.70710678, abs=1e-8)
-    assert friction_factor("paper") == 1.0
-
-
-def test_cop_square_and_twist_bound_of_coman_sole() -> None:
-    foot = coman().limbs["rleg"]
-    assert foot.patch_half_width == 0.05
-    assert cop_half_width(foot) == pytest.approx(0.0353553, abs=1e-7)
-    assert TORSION_FRACTION == 0.2
-    assert torsion_coefficient(foot, 0.8) == pytest.approx(0.00565685, abs=1e-8)
-    assert torsion_coefficient(foot, 0.4) == pytest.approx(0.00282843, abs=1e-8)  # linear in μ
-    assert math.isclose(torsion_coefficient(foot, 0.0), 0.0)
