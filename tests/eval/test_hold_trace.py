@@ -1,0 +1,106 @@
+"""The raw measurements of the PyBullet hold (eval.verify.hold) on a posture whose answer is known: standing,
+solved to a true static equilibrium, simulated at rest. Every figure of the trace has its expected value: the
+contacts carry the solution's forces (the sum: the weight W = 294.3 N), nothing else touches, the posture
+does not move (sub-millimetre), the feed-forward alone balances it (open loop), and without feed-forward
+the PD applies all of the torque (its share is exactly 1)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from eval.verify import posture_from_solution, pybullet_joint_positions, scene_surfaces
+from eval.verify.hold import HoldSettings, simulate_hold, simulate_open_loop
+from eval.verify.urdf import joint_names
+from solvers import PostureProblem, canonical_task, coman
+
+ROBOT = coman()
+W = ROBOT.weight
+
+
+@pytest.fixture(scope="module")
+def standing() -> tuple[Any, Any, list, dict, dict]:
+    sol = PostureProblem(ROBOT, canonical_task("standing"), variant="III").solve(seed=0)
+    assert sol.success, sol.status
+    post = posture_from_solution(sol, ROBOT)
+    surfaces = scene_surfaces(sol, ROBOT, {k: v for k, v in post.link_frames.items() if k.endswith("_foot")})
+    st = HoldSettings()
+    hold = simulate_hold(sol, ROBOT, post, surfaces, duration_s=1.0, feedforward=True, friction_scale=1.0, settings=st)
+    ol = simulate_open_loop(sol, ROBOT, post, surfaces, friction_scale=1.0, settings=st)
+    return sol, post, surfaces, hold, ol
+
+
+def test_the_hold_trace_of_an_equilibrium(standing) -> None:
+    sol, post, _, m, _ = standing
+    names = joint_names(ROBOT)
+    assert m["n_steps"] == 2000 and Path(m["urdf"]).is_file() and m["sim_wall_time_s"] > 0
+    assert m["mu_used"] == {"rleg": 0.8, "lleg": 0.8}
+    assert 0 < m["final_base_drift_m"] <= m["base_drift_m"] < 1e-3
+    assert 0 < m["final_base_rotation_deg"] <= m["base_rotation_deg"] < 0.05
+    assert set(m["slip_m"]) == {"rleg", "lleg"} and max(m["slip_m"].values()) < 1e-4
+    assert m["contact_fraction"] == {"rleg": 1.0, "lleg": 1.0} and m["contact_lost_at_s"] == {}
+    assert m["unexpected_contacts"] == [] and m["saturated_joints"] == []
+    assert 0 < m["pd_share"] < 0.05
+    for n in ("rleg", "lleg"):  # each sole carries the solution's force, about half the weight
+        assert np.linalg.norm(np.asarray(m["pybullet_forces"][n]) - sol.limbs[n].force) < 0.02 * W
+        assert m["pybullet_forces"][n][2] == pytest.approx(W / 2, rel=0.05)
+    assert np.linalg.norm(np.asarray(m["total_force"]) - [0.0, 0.0, W]) < 0.01 * W
+    assert m["normal_force_sum"] == pytest.approx(W, rel=0.01)
+    assert list(m["final_angles"]) == names and list(m["final_pd_torques"]) == names
+    for j in names:
+        assert m["final_angles"][j] == pytest.approx(post.angles[j], abs=5e-3), j
+        assert abs(m["final_pd_torques"][j]) < 3.0, j  # 600 N·m/rad × < 5 mrad
+
+
+def test_the_open_loop_phase_of_an_equilibrium(standing) -> None:
+    _, post, _, _, ol = standing
+    names = joint_names(ROBOT)
+    limits = {j: ROBOT.limbs[j.split("_")[0]].torque_limit for j in names}
+    ff = sum(min(abs(post.feedforward[j]), limits[j]) for j in names)
+    assert ol["feedforward_abs_sum_nm"] == pytest.approx(ff, rel=1e-12) and ff > 5.0  # 8.1 N·m
+    assert list(ol["unbalanced_torques_nm"]) == names
+    assert ol["unbalanced_share"] == pytest.approx(sum(abs(v) for v in ol["unbalanced_torques_nm"].values()) / ff)
+    assert ol["unbalanced_share"] < 0.01
+    assert ol["max_joint_excursion_rad"] < 1e-3 and ol["max_base_drift_m"] < 1e-4
+
+
+def test_without_feedforward_the_pd_applies_all_of_the_torque(standing) -> None:
+    sol, post, surfaces, _, _ = standing
+    st = HoldSettings()
+    m = simulate_hold(sol, ROBOT, post, surfaces, duration_s=0.3, feedforward=False, friction_scale=0.5, settings=st)
+    assert m["pd_share"] == 1.0 and m["n_steps"] == 600
+    assert m["mu_used"] == {"rleg": 0.4, "lleg": 0.4}
+    ol = simulate_open_loop(sol, ROBOT, post, surfaces, feedforward=False, friction_scale=1.0, settings=st)
+    assert ol["feedforward_abs_sum_nm"] == 0.0 and math.isinf(ol["unbalanced_share"])
+    assert ol["max_joint_excursion_rad"] > 1e-3  # unpowered, the joints give way at once
+
+
+def test_pybullet_places_the_joints_where_the_solution_has_them(standing) -> None:
+    sol, post, _, _, _ = standing
+    pos = pybullet_joint_positions(post, ROBOT)
+    for limb, ls in sol.limbs.items():
+        assert np.abs(pos[limb] - ls.joints).max() < 1e-3, limb
+
+
+def test_an_image_of_the_final_state(standing, tmp_path: Path) -> None:
+    sol, post, surfaces, _, _ = standing
+    image = tmp_path / "final.png"
+    m = simulate_hold(
+        sol,
+        ROBOT,
+        post,
+        surfaces,
+        duration_s=0.01,
+        feedforward=True,
+        friction_scale=1.0,
+        settings=HoldSettings(),
+        image=image,
+    )
+    assert m["image"] == str(image) and image.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    from matplotlib import image as mpimg
+
+    assert mpimg.imread(image).shape[:2] == (480, 640)
