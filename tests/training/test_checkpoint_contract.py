@@ -51,3 +51,88 @@ def test_a_checkpoint_with_edited_metadata_is_refused(saved: Path, tmp_path: Pat
     path = _edited(saved, tmp_path / "edited.pt", edit)
     with pytest.raises(CheckpointError, match="modified after it was saved"):
         load_checkpoint(path)
+
+
+def _resigned(src: Path, dst: Path, edit) -> Path:
+    """An edited payload whose content hash is recomputed: a consistent file that only the later checks judge."""
+    from training.checkpoint import _content_hash
+
+    payload = torch.load(src, weights_only=True)
+    edit(payload)
+    payload["content_sha256"] = _content_hash(payload["meta"], payload["state_dict"])
+    torch.save(payload, dst)
+    return dst
+
+
+def test_what_a_checkpoint_records(saved: Path) -> None:
+    from solvers import coman
+    from training.versions import PACKAGES, robot_fingerprint
+
+    payload = torch.load(saved, weights_only=True)
+    assert set(payload) == {"meta", "state_dict", "content_sha256"} and len(payload["content_sha256"]) == 64
+    meta = payload["meta"]
+    layout, sizes = family_layout("standing")
+    assert meta["heads"] == {"standing": {"n_x": sizes["n_variables"], "n_g": sizes["n_constraints"], "layout": layout}}
+    assert meta["robot"] == "coman" and meta["robot_fingerprint"] == robot_fingerprint(coman())
+    assert meta["encoding_version"] == 1 and set(meta["versions"]) == set(PACKAGES)
+    assert meta["net_config"] == NetConfig(hidden=(8,), candidates=1).to_dict()
+    net, loaded = load_checkpoint(saved)
+    assert not net.training and loaded == meta
+    assert set(net.state_dict()) == set(payload["state_dict"])
+    for key, t in net.state_dict().items():
+        assert torch.equal(t, payload["state_dict"][key]), key
+
+
+def test_defaults_when_saved_without_config_or_extra(tmp_path: Path) -> None:
+    layout, sizes = family_layout("standing")
+    net = WarmStartNet(
+        NetConfig(hidden=(4,)), {"standing": HeadSpec(sizes["n_variables"], sizes["n_constraints"], layout)}
+    )
+    path = save_checkpoint(tmp_path / "plain.pt", net, extra={"pair": (1, 2)})
+    meta = torch.load(path, weights_only=True)["meta"]
+    assert meta["train_config"] == {} and meta["extra"] == {"pair": [1, 2]}  # JSON-normalised
+    assert load_checkpoint(path)[1]["extra"] == {"pair": [1, 2]}
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda p: p.clear() or p.update(a=1), "is not a mol_env warm-start checkpoint"),
+        (lambda p: p.pop("content_sha256"), r"no meta/state_dict/content_sha256"),
+        (lambda p: p["meta"].update(schema="mol_env.warmstart_net/0"), "schema 'mol_env.warmstart_net/0' is not"),
+        (lambda p: p.update(meta=[1]), "schema None is not 'mol_env.warmstart_net/1'"),
+        (lambda p: p.update(state_dict={"w": [1.0]}), "its state_dict is not a mapping of tensors"),
+        (lambda p: p.update(state_dict=[1]), "its state_dict is not a mapping of tensors"),
+        (lambda p: p["meta"].pop("robot_fingerprint"), r"its metadata lacks \['robot_fingerprint'\]"),
+        (lambda p: p["meta"].pop("heads"), r"its metadata lacks \['heads'\]"),
+    ],
+)
+def test_a_file_that_is_not_an_intact_checkpoint_is_refused(saved: Path, tmp_path: Path, edit, message: str) -> None:
+    payload = torch.load(saved, weights_only=True)
+    edit(payload)
+    torch.save(payload, tmp_path / "bad.pt")
+    with pytest.raises(CheckpointError, match=message):
+        load_checkpoint(tmp_path / "bad.pt")
+
+
+def test_a_consistent_checkpoint_of_other_code_is_a_mismatch(saved: Path, tmp_path: Path) -> None:
+    from dataclasses import replace
+
+    from solvers import coman
+    from training.errors import CheckpointMismatchError
+
+    with pytest.raises(
+        CheckpointMismatchError, match="trained for robot 'coman' with other parameters than this 'coman'"
+    ):
+        load_checkpoint(saved, robot=replace(coman(), height=1.2))
+    with pytest.raises(CheckpointMismatchError, match="trained for robot 'other'"):
+        load_checkpoint(_resigned(saved, tmp_path / "r.pt", lambda p: p["meta"].update(robot="other")))
+    path = _resigned(saved, tmp_path / "e.pt", lambda p: p["meta"].update(encoding_version=0))
+    with pytest.raises(CheckpointMismatchError, match="uses task encoding version 0, this code has 1"):
+        load_checkpoint(path)
+    path = _resigned(saved, tmp_path / "l.pt", lambda p: p["meta"]["heads"]["standing"]["layout"].update(x=1))
+    with pytest.raises(CheckpointMismatchError, match="the solver layout of family 'standing' is not this code's"):
+        load_checkpoint(path)
+    path = _resigned(saved, tmp_path / "c.pt", lambda p: p["meta"]["net_config"].update(hidden=[9]))
+    with pytest.raises(CheckpointError, match="the weights do not fit the stored network config"):
+        load_checkpoint(path)
