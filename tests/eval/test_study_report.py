@@ -90,7 +90,12 @@ def test_report_from_small_studies(tmp_path: Path) -> None:
     text = paths["report"].read_text()
     for heading in ("The claims, paper vs here", "Fig. 5", "Fig. 6", "Fig. 7", "Table I", "PyBullet", "τ ∈ R^16"):
         assert heading in text
-    assert "10–20×" in text and "vector 1 of 1, joint 1 of 1" in text  # the ratio claim; both optima hold
+    assert "vector 1 of 1, joint 1 of 1" in text  # both optima hold
+    # the ratio claim: the paper's "about 10–20×" next to the ratio measured in this run, joint / vector median
+    runs = {(r["model"], r["variant"]): r["tasks"]["quadruped_sym"] for r in studies["convergence"]["runs"]}
+    measured = runs[("joint", "III")]["median_time_s"] / runs[("vector", "III")]["median_time_s"]
+    claim = next(line for line in text.splitlines() if "joint / vector time, variant III" in line)
+    assert "about 10–20×" in claim and f"{measured:.2f}× (per task {measured:.2f}–{measured:.2f}×)" in claim
     for key, name in FIGURES.items():
         assert f"({name})" in text and paths[key].name == name
         with Image.open(paths[key]) as im:
