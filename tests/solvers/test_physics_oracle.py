@@ -130,3 +130,102 @@ def test_friction_limited_stance_on_a_slope(mu: float, friction: str, feasible: 
     for n in ("rleg", "lleg"):
         f = sol.limbs[n].force
         assert abs(f @ nx) <= k * mu * (f @ nz) + 1e-6
+
+
+def _single_support(weights=None, robot=ROBOT, torque_limits: bool = False):
+    task = Task("one_sole", {"lleg": contact((0.0, 0.073, 0.0), contact_type="patch")})
+    return PostureProblem(robot, task, variant="II", weights=weights, torque_limits=torque_limits).solve(seed=0)
+
+
+@pytest.mark.parametrize(("alpha", "com_xy", "cop"), [((1.0, 0.0, 0.0), (0.0354, 0.073), (0.0, -1.0)),
+                                                      ((-1.0, 0.0, 0.0), (-0.0354, 0.073), (0.0, 1.0)),
+                                                      ((0.0, 1.0, 0.0), (0.0354, 0.1084), (1.0, -1.0))])  # fmt: skip
+def test_pushing_the_base_out_puts_the_com_over_the_edge_of_the_cop_square(alpha, com_xy, cop) -> None:
+    """One sole (half-width w = 0.05 m) at (0, 0.073, 0) and an objective that pays for moving the base along α
+    (-αᵀb): the base leaves as far as the support allows, so the CoM ends over the edge of the CoP square,
+    w / √2 = 0.03536 m from the sole's centre along α (along +y the optimum also takes the front corner). The
+    contact torque then holds the whole weight W = 294.3 N at that lever: |T_x|, |T_y| = 294.3 × 0.03536 =
+    10.405 N·m, with signs from T = r × F (r the CoP offset, F = W ẑ): T = W (r_y, -r_x, 0)."""
+    from solvers import ObjectiveWeights
+
+    sol = _single_support(ObjectiveWeights(alpha=alpha))
+    assert sol.success, sol.status
+    assert sol.com[:2] == pytest.approx(com_xy, abs=2e-4)
+    foot = sol.limbs["lleg"]
+    assert foot.force == pytest.approx([0.0, 0.0, 294.3], abs=1e-5)
+    assert foot.contact_torque[:2] == pytest.approx([10.405 * cop[0], 10.405 * cop[1]], abs=0.02)  # 0.07 mm of CoP
+
+
+def test_a_torque_limit_binds_at_its_value() -> None:
+    """Standing on one sole needs 16.4 N·m at the hip (9.5 at the knee) on this optimum; with every joint limited
+    to |t| ≤ 3 N·m the optimum moves until both stance-leg joints sit at the limit, 3.000 N·m."""
+    from dataclasses import replace
+
+    free = _single_support(torque_limits=True)
+    assert float(np.linalg.norm(free.limbs["lleg"].joint_torques[0])) > 10.0  # 40 N·m limits do not bind
+    weak = replace(ROBOT, limbs={n: replace(limb, torque_limit=3.0) for n, limb in ROBOT.limbs.items()})
+    sol = _single_support(robot=weak, torque_limits=True)
+    assert sol.success, sol.status
+    norms = [float(np.linalg.norm(t)) for ls in sol.limbs.values() for t in ls.joint_torques]
+    assert max(norms) <= 3.0 + 1e-5
+    assert [float(np.linalg.norm(t)) for t in sol.limbs["lleg"].joint_torques] == pytest.approx([3.0, 3.0], abs=1e-5)
+
+
+@pytest.mark.parametrize(("torque", "force", "beta"), [(1.0, 0.0, 0.01), (0.5, 2.0, 0.3)])
+def test_the_objective_is_eq_8_of_the_solution(torque: float, force: float, beta: float) -> None:
+    """Eq. 8 recomputed from the solution's SI figures: Q_τ Σ|t / (M g H)|² + Q_F Σ|F / (M g)|²
+    + Q_lin (-αᵀ b / H + β Σ_contacts σ (x1 - x2)ᵀ Nx), M g = 294.3 N, H = 0.95 m, σ = -1 for the legs (knees point
+    forward), +1 for the arms; a quadruped, so that legs and arms both count in the β sum."""
+    from solvers import ObjectiveWeights, canonical_task
+
+    w = ObjectiveWeights(torque=torque, force=force, beta=beta)
+    sol = PostureProblem(ROBOT, canonical_task("quadruped_sym"), variant="II", weights=w).solve(seed=0)
+    assert sol.success, sol.status
+    mgh = 294.3 * 0.95
+    tau = sum(float(np.sum((ls.joint_torques / mgh) ** 2)) for ls in sol.limbs.values())
+    forces = sum(float(np.sum((ls.force / 294.3) ** 2)) for ls in sol.limbs.values())
+    lin = -sol.base[2] / 0.95
+    for name, ls in sol.limbs.items():
+        x1, x2 = ls.directions
+        sigma = -1.0 if name.endswith("leg") else 1.0
+        lin += beta * sigma * float((x1 - x2) @ np.asarray(ls.surface_frame)[0])
+    assert sol.objective == pytest.approx(torque * tau + force * forces + lin, abs=1e-9)
+
+
+def test_the_constraint_blocks_and_bounds_of_a_single_sole() -> None:
+    """The constraint blocks in order, each with its size: the unit and handedness rows of the torso, per limb
+    its unit rows (2), task (3), friction pyramid (5), CoP square (4), twist (2), in-front row (1, lower bound
+    sin 20° = 0.34202: the shank leaves the surface at 20° at least) and joint moments (3 + 3); then ΣF and ΣM
+    (3 each). A single *point* contact drops ΣM's vertical row (2 rows); the torque limits add 2 rows per limb,
+    bounded by 1 (they are scaled by the limit)."""
+    from solvers import build_posture_nlp
+    from solvers.ipopt import nlp_layout
+
+    task = Task("one_sole", {"lleg": contact((0.0, 0.073, 0.0), contact_type="patch")})
+    nlp = build_posture_nlp(ROBOT, task, joint_limits=False)
+    blocks = nlp_layout(nlp)["constraints"]
+    free = lambda n: [f"{n}.unit", f"{n}.t2", f"{n}.t1"]  # noqa: E731
+    sole = [
+        "lleg.unit",
+        "lleg.task",
+        "lleg.friction",
+        "lleg.cop",
+        "lleg.torsion",
+        "lleg.in_front",
+        "lleg.t2",
+        "lleg.t1",
+    ]
+    names = ["torso.unit", "torso.handed", *free("rleg"), *sole, *free("rarm"), *free("larm")]
+    assert list(blocks) == [*names, "static.force", "static.moment"]
+    sizes = {k: b - a for k, (a, b) in blocks.items()}
+    assert [sizes[k] for k in sole] == [2, 3, 5, 4, 2, 1, 3, 3] and sizes["static.moment"] == 3
+    a, _ = blocks["lleg.in_front"]
+    assert nlp.lbg[a] == pytest.approx(0.3420201, abs=1e-7) and nlp.ubg[a] == math.inf
+    a, b = blocks["lleg.cop"]
+    assert np.all(nlp.lbg[a:b] == 0.0) and np.all(nlp.ubg[a:b] == math.inf)
+    point = build_posture_nlp(ROBOT, _one_foot_and_a_reach(), joint_limits=False)
+    a, b = nlp_layout(point)["constraints"]["static.moment"]
+    assert b - a == 2
+    limited = build_posture_nlp(ROBOT, task, joint_limits=False, torque_limits=True)
+    a, b = nlp_layout(limited)["constraints"]["lleg.torque_limit"]
+    assert b - a == 2 and np.all(limited.ubg[a:b] == 1.0) and np.all(limited.lbg[a:b] == -math.inf)
