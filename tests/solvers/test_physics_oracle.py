@@ -88,11 +88,11 @@ def test_symmetric_two_point_stance_splits_the_weight_in_half() -> None:
     assert sol.com[:2] == pytest.approx([0.0, 0.0], abs=1e-6)
 
 
-def _ramp(mu: float) -> Task:
-    """Both point feet on a 20° slope (rising along +x): normal (sin 20°, 0, cos 20°), the sagittal direction Nx
-    along the slope."""
+def _ramp(mu: float, axis: str = "x") -> Task:
+    """Both point feet on a 20° slope rising along +x (normal (sin 20°, 0, cos 20°): the sagittal direction Nx
+    along the slope) or along +y (normal (0, sin 20°, cos 20°): Ny = Nz × Nx along the slope)."""
     a = math.radians(20.0)
-    normal = (math.sin(a), 0.0, math.cos(a))
+    normal = (math.sin(a), 0.0, math.cos(a)) if axis == "x" else (0.0, math.sin(a), math.cos(a))
     return Task(
         "ramp20",
         {
@@ -102,6 +102,7 @@ def _ramp(mu: float) -> Task:
     )
 
 
+@pytest.mark.parametrize("axis", ["x", "y"])
 @pytest.mark.parametrize(
     ("mu", "friction", "feasible"),
     [
@@ -110,26 +111,29 @@ def _ramp(mu: float) -> Task:
         (0.55, "inscribed", True),  # 0.55 / √2 = 0.389 > 0.364
     ],
 )
-def test_friction_limited_stance_on_a_slope(mu: float, friction: str, feasible: bool) -> None:
+def test_friction_limited_stance_on_a_slope(mu: float, friction: str, feasible: bool, axis: str) -> None:
     """The total contact force must be M g ẑ (nothing else pushes). In the slope's frame its normal part is
-    W cos 20° = 276.55 N and its part along Nx is -W sin 20° = -100.66 N (it points downhill-to-uphill against
-    gravity's slope component): a ratio tan 20° = 0.3640 that no distribution over the two feet can lower, since
-    both share the frame (no lateral force helps along Nx). The "inscribed" model bounds |F·Nx| by μ/√2 · fn,
-    "paper" by μ · fn: the stance exists iff tan 20° ≤ k μ."""
-    sol = _solve(_ramp(mu), friction)
+    W cos 20° = 276.55 N and its part along the slope (Nx for the x slope, Ny for the y slope) is
+    -W sin 20° = -100.66 N: a ratio tan 20° = 0.3640 that no distribution over the two feet can lower, since both
+    share the frame. The "inscribed" model bounds each tangential axis by μ/√2 · fn, "paper" by μ · fn: the
+    stance exists iff tan 20° ≤ k μ, on either axis of the pyramid."""
+    sol = _solve(_ramp(mu, axis), friction)
     assert sol.success == feasible, sol.status
     if not feasible:
         assert sol.status == "Infeasible_Problem_Detected"
         return
     a = math.radians(20.0)
-    nx, nz = np.array([math.cos(a), 0.0, -math.sin(a)]), np.array([math.sin(a), 0.0, math.cos(a)])
+    if axis == "x":
+        along, nz = np.array([math.cos(a), 0.0, -math.sin(a)]), np.array([math.sin(a), 0.0, math.cos(a)])
+    else:
+        along, nz = np.array([0.0, math.cos(a), -math.sin(a)]), np.array([0.0, math.sin(a), math.cos(a)])
     total = sol.limbs["rleg"].force + sol.limbs["lleg"].force
     assert total == pytest.approx([0.0, 0.0, 294.3], abs=1e-5)
-    assert total @ nz == pytest.approx(276.55, abs=0.01) and total @ nx == pytest.approx(-100.66, abs=0.01)
+    assert total @ nz == pytest.approx(276.55, abs=0.01) and total @ along == pytest.approx(-100.66, abs=0.01)
     k = 1.0 / math.sqrt(2.0) if friction == "inscribed" else 1.0
     for n in ("rleg", "lleg"):
         f = sol.limbs[n].force
-        assert abs(f @ nx) <= k * mu * (f @ nz) + 1e-6
+        assert abs(f @ along) <= k * mu * (f @ nz) + 1e-6
 
 
 def _single_support(weights=None, robot=ROBOT, torque_limits: bool = False):
@@ -226,6 +230,7 @@ def test_the_constraint_blocks_and_bounds_of_a_single_sole() -> None:
     point = build_posture_nlp(ROBOT, _one_foot_and_a_reach(), joint_limits=False)
     a, b = nlp_layout(point)["constraints"]["static.moment"]
     assert b - a == 2
+    assert point.parameters.to_dict() == {"rleg.P": [0, 3], "rleg.N": [3, 12], "rleg.mu": [12, 13], "rarm.P": [13, 16]}
     limited = build_posture_nlp(ROBOT, task, joint_limits=False, torque_limits=True)
     a, b = nlp_layout(limited)["constraints"]["lleg.torque_limit"]
     assert b - a == 2 and np.all(limited.ubg[a:b] == 1.0) and np.all(limited.lbg[a:b] == -math.inf)
