@@ -104,3 +104,19 @@ def test_an_image_of_the_final_state(standing, tmp_path: Path) -> None:
     from matplotlib import image as mpimg
 
     assert mpimg.imread(image).shape[:2] == (480, 640)
+
+
+def test_rotation_angle_survives_rounding_at_0_and_180_degrees() -> None:
+    """The angle of Ra⁻¹·Rb from its trace, (tr − 1) / 2 clamped to [−1, 1]: for Ra = Rb the rounded cosine often
+    reads 1 + 2e-16 (and −1 − 2e-16 at a half turn), which acos refuses unclamped. Rotation.random's 6th, 13th
+    and 14th draws (seed 1) are such cases."""
+    from scipy.spatial.transform import Rotation
+
+    from eval.verify.hold import _angle_between
+
+    half_turn = Rotation.from_rotvec([0.0, 0.0, math.pi]).as_matrix()
+    for R in Rotation.random(20, random_state=1).as_matrix():
+        assert _angle_between(R, R) == pytest.approx(0.0, abs=1e-7)
+        assert _angle_between(R, R @ half_turn) == pytest.approx(math.pi, abs=1e-7)
+        tilt = Rotation.from_rotvec([0.0, 0.3, 0.0]).as_matrix()
+        assert _angle_between(R, R @ tilt) == pytest.approx(0.3, abs=1e-12)
