@@ -122,7 +122,9 @@ def module_of(mutant: str) -> str:
     return (match.group(1) if match else mutant.rsplit(".", 1)[0]).replace(".", "/") + ".py"
 
 
-def score_table(targets: list[dict[str, Any]], equivalent: dict[str, str]) -> dict[str, Any]:
+def score_table(targets: list[dict[str, Any]], equivalent: dict[str, str], diffs: bool = True) -> dict[str, Any]:
+    """Scores per module of `targets` from their last runs; with `diffs`, the survivors' diffs are written to
+    out/mutation/<target>/survivors.diff (one `mutmut show` each: slow)."""
     summary: dict[str, Any] = {"modules": {}, "stale_equivalent": []}
     seen: set[str] = set()
     for t in targets:
@@ -145,7 +147,7 @@ def score_table(targets: list[dict[str, Any]], equivalent: dict[str, str]) -> di
                 "counts": dict(counts),
                 "score": detected / denominator if denominator > 0 else None,
             }
-            if survivors:
+            if survivors and diffs:
                 with open(work / "survivors.diff", "a" if module != t["modules"][0] else "w") as f:
                     for m in survivors:
                         f.write(_mutmut(work, "show", m, capture_output=True).stdout + "\n")
@@ -186,7 +188,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.report:
         for t in chosen:
             run_target(t)
-    summary = score_table(chosen, equivalent)
+    summary = score_table(chosen, equivalent, diffs=not args.report)
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "summary.json").write_text(json.dumps(summary, indent=2))
     print_summary(summary)
