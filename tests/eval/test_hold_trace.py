@@ -120,3 +120,45 @@ def test_rotation_angle_survives_rounding_at_0_and_180_degrees() -> None:
         assert _angle_between(R, R @ half_turn) == pytest.approx(math.pi, abs=1e-7)
         tilt = Rotation.from_rotvec([0.0, 0.3, 0.0]).as_matrix()
         assert _angle_between(R, R @ tilt) == pytest.approx(0.3, abs=1e-12)
+
+
+def _trace(robot, task_name: str, duration_s: float) -> tuple[Any, dict]:
+    sol = PostureProblem(robot, canonical_task(task_name), variant="III").solve(seed=0)
+    assert sol.success, sol.status
+    post = posture_from_solution(sol, robot)
+    surfaces = scene_surfaces(sol, robot, {k: v for k, v in post.link_frames.items() if k.endswith("_foot")})
+    st = HoldSettings()
+    return sol, simulate_hold(
+        sol, robot, post, surfaces, duration_s=duration_s, feedforward=True, friction_scale=1.0, settings=st
+    )
+
+
+def test_every_contact_force_component_is_read_friction_included() -> None:
+    """stairs_walls: the hands hold on the side walls by friction (tangential 7.7 N and 8.4 N on the left hand);
+    each PyBullet contact force, normal and both friction directions summed, matches the solution's within 1 N,
+    and their sum is the weight."""
+    sol, m = _trace(ROBOT, "stairs_walls", 0.5)
+    for n in ("rleg", "lleg", "rarm", "larm"):
+        assert np.abs(np.asarray(m["pybullet_forces"][n]) - sol.limbs[n].force).max() < 1.0, n
+    assert np.linalg.norm(sol.limbs["larm"].force[[0, 2]]) > 10.0  # a real friction load on the left hand
+    assert np.linalg.norm(np.asarray(m["total_force"]) - [0.0, 0.0, W]) < 0.01 * W
+    assert m["unexpected_contacts"] == [] and m["saturated_joints"] == [] and m["contact_lost_at_s"] == {}
+
+
+def test_a_forearm_in_the_wall_is_recorded_as_an_unexpected_contact() -> None:
+    """Without the 20° surface-angle margin the stairs forearm lies in its wall: from the first sample
+    (t = 1 step = 0.5 ms) the forearm link `rarm_lower` touches `rarm_surface`, a contact no limb expects. The
+    posture is then thrown off: the contacts are lost at the first sample after the 10 ms settling time
+    (t = 21 steps = 10.5 ms, samples every 4 steps) and joints saturate."""
+    from dataclasses import replace
+
+    flat_robot = ROBOT.with_changes(limbs={n: replace(lb, min_surface_angle=0.0) for n, lb in ROBOT.limbs.items()})
+    _, m = _trace(flat_robot, "stairs_walls", 0.5)
+    wall = [u for u in m["unexpected_contacts"] if (u["link"], u["surface"]) == ("rarm_lower", "rarm_surface")]
+    assert len(wall) == 1 and set(wall[0]) == {"link", "surface", "first_time_s", "max_normal_force"}
+    assert wall[0]["first_time_s"] == pytest.approx(0.0005) and wall[0]["max_normal_force"] > 0.1
+    assert m["unexpected_contacts"] == sorted(m["unexpected_contacts"], key=lambda u: (u["link"], u["surface"]))
+    assert m["contact_lost_at_s"]["rleg"] == pytest.approx(0.0105)
+    assert all(t > 0.01 for t in m["contact_lost_at_s"].values())
+    assert m["saturated_joints"] and m["saturated_joints"] == sorted(set(m["saturated_joints"]))
+    assert set(m["saturated_joints"]) <= set(joint_names(flat_robot))
