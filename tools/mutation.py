@@ -3,6 +3,7 @@
     make mutation                                   # every target of tools/mutation.toml
     python tools/mutation.py encoding checkpoint    # some targets, by name
     python tools/mutation.py --report               # the scores of the last runs, without running
+    python tools/mutation.py --survivors hold       # re-test what the last run of a target left, new tests
 
 The targets (modules and the tests aimed at them) and the surviving mutants judged equivalent are listed in
 tools/mutation.toml, the one place to edit when a module moves. Each target runs in its own scratch copy of the
@@ -97,9 +98,46 @@ def run_target(target: dict[str, Any]) -> None:
     prepare(target, work)
     print(f"== {target['name']}: mutmut on {', '.join(target['modules'])} with {', '.join(target['tests'])}")
     with open(work / "mutmut.log", "w") as log:
+        # first the coverage statistics alone (a mutant name that matches none), then every mutant
+        _mutmut(work, "run", "--max-children", "1", "no_mutant_has_this_name", stdout=log, stderr=subprocess.STDOUT)
+        if (work / "mutants" / "mutmut-stats.json").is_file():
+            widen_test_selection(work)
         r = _mutmut(work, "run", "--max-children", "1", stdout=log, stderr=subprocess.STDOUT)
     if r.returncode != 0:
         print(f"   mutmut exited {r.returncode}; see {work / 'mutmut.log'}")
+
+
+def widen_test_selection(work: Path) -> None:
+    """Give every mutated function all the tests of each test file that reaches it. mutmut maps a function to the
+    tests during which it ran, and a module-scoped fixture runs during its module's first test only: a later test
+    that checks the fixture's result would never be run on a mutant."""
+    path = work / "mutants" / "mutmut-stats.json"
+    stats = json.loads(path.read_text())
+    by_file: dict[str, set[str]] = {}
+    for test in stats["duration_by_test"]:
+        by_file.setdefault(test.split("::")[0], set()).add(test)
+    for function, tests in stats["tests_by_mangled_function_name"].items():
+        files = {t.split("::")[0] for t in tests}
+        stats["tests_by_mangled_function_name"][function] = sorted(set().union(*(by_file.get(f, set()) for f in files)))
+    path.write_text(json.dumps(stats))
+
+
+def rerun_survivors(target: dict[str, Any], equivalent: dict[str, str]) -> None:
+    """Re-test only the mutants not killed in the target's last run, with the current tests (new test functions
+    get their coverage collected; the mutated modules must not have changed since that run)."""
+    work = OUT / target["name"]
+    left = [m for m, s in results(work).items() if s not in DETECTED and m not in equivalent]
+    if not left:
+        return
+    for module in target["modules"]:
+        if (ROOT / module).read_bytes() != (work / module).read_bytes():
+            raise SystemExit(f"error: {module} changed since the last run of {target['name']!r}; run it in full")
+    shutil.rmtree(work / "tests")
+    shutil.copytree(ROOT / "tests", work / "tests", ignore=shutil.ignore_patterns("__pycache__"))
+    print(f"== {target['name']}: {len(left)} mutants not killed, tested again with the current tests")
+    widen_test_selection(work)
+    with open(work / "mutmut.log", "a") as log:
+        _mutmut(work, "run", "--max-children", "1", *left, stdout=log, stderr=subprocess.STDOUT)
 
 
 def results(work: Path) -> dict[str, str]:
@@ -176,6 +214,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("names", nargs="*", help="targets to run (default: all)")
     parser.add_argument("--report", action="store_true", help="only print the scores of the last runs")
+    parser.add_argument("--survivors", action="store_true", help="re-test only the mutants the last run left")
     args = parser.parse_args(argv)
     targets, equivalent = load_targets()
     unknown = set(args.names) - {t["name"] for t in targets}
@@ -185,7 +224,10 @@ def main(argv: list[str] | None = None) -> int:
     chosen = [t for t in targets if not args.names or t["name"] in args.names]
     for t in chosen:
         check_paths(t)
-    if not args.report:
+    if args.survivors:
+        for t in chosen:
+            rerun_survivors(t, equivalent)
+    elif not args.report:
         for t in chosen:
             run_target(t)
     summary = score_table(chosen, equivalent, diffs=not args.report)
