@@ -149,6 +149,12 @@ def test_decoding_is_exact_in_float64_and_keeps_the_name() -> None:
     assert np.array_equal(decode_task(code.reshape(1, -1)).limbs["rleg"].point, back.limbs["rleg"].point)
 
 
+OUTSIDE = (
+    r"^task 'standing' encodes outside ±0.99 \(contacts more than 1.0 m from the world origin, or friction above "
+    r"it\); translate the task towards the origin$"
+)
+
+
 def test_decoding_thresholds_and_errors() -> None:
     """A contact's normal must have norm ≥ 0.5 (exactly 0.5 is still a normal); patch > 0.5 means a sole."""
     from mol_env.encoding import bounded_encoding, decode_task
@@ -161,22 +167,25 @@ def test_decoding_thresholds_and_errors() -> None:
     assert back.limbs["rleg"].frame[2] == pytest.approx((0.0, 0.0, 1.0))
     assert back.limbs["rleg"].contact_type == "point" and back.limbs["lleg"].contact_type == "patch"
     code[6:9] = (0.0, 0.0, 0.499)
-    with pytest.raises(InvalidTaskError, match="limb 'rleg': an encoded contact needs a unit normal") as err:
+    with pytest.raises(InvalidTaskError, match=r"^limb 'rleg': an encoded contact needs a unit normal$") as err:
         decode_task(code)
     assert err.value.limb == "rleg"
-    with pytest.raises(InvalidTaskError, match=r"an encoded task has 59 numbers, got shape \(3, 2\)"):
+    with pytest.raises(InvalidTaskError, match=r"^an encoded task has 59 numbers, got shape \(3, 2\)$"):
         decode_task(np.zeros((3, 2)))
-    with pytest.raises(InvalidTaskError, match=r"an encoded task must be finite \(it has NaN or inf\)"):
+    with pytest.raises(InvalidTaskError, match=r"^an encoded task must be finite \(it has NaN or inf\)$"):
         decode_task(np.full(59, np.inf))
-    with pytest.raises(InvalidTaskError, match=r"encode_task needs a solvers\.Task, got dict"):
+    with pytest.raises(InvalidTaskError, match=r"^encode_task needs a solvers\.Task, got dict$"):
         encode_task({"name": "x"})
     # bounded: within ±bound passes unchanged; beyond it, refused with the distance in metres (bound · H)
     task = canonical_task("standing")
     assert np.array_equal(bounded_encoding(task, 1.0), encode_task(task))  # the unit normals: the largest entries
     with pytest.raises(
-        InvalidTaskError, match=r"task 'standing' encodes outside ±0.99 \(contacts more than 1.0 m"
+        InvalidTaskError,
+        match=OUTSIDE,
     ) as e:
         bounded_encoding(task, 0.99, height=1.0)
     assert "friction above it); translate the task towards the origin" in str(e.value)
+    assert np.array_equal(bounded_encoding(task, 1.0, height=1.0), encode_task(task, height=1.0))
+    assert not np.array_equal(encode_task(task, height=1.0), encode_task(task))  # H divides the targets
     with pytest.raises(InvalidTaskError, match=r"more than 2\.4 m from the world origin"):
         bounded_encoding(task, 0.99, height=2.4)
