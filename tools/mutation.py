@@ -160,6 +160,14 @@ def module_of(mutant: str) -> str:
     return (match.group(1) if match else mutant.rsplit(".", 1)[0]).replace(".", "/") + ".py"
 
 
+def _in(mutant: str, functions: list[str] | None) -> bool:
+    """Whether `mutant` mutates one of `functions` (all when None); names as in the source (`read_shard`)."""
+    if functions is None:
+        return True
+    name = re.sub(r"__mutmut_\d+$", "", mutant).rsplit(".", 1)[-1]
+    return name.removeprefix("x_").split("ǁ")[-1] in functions
+
+
 def score_table(targets: list[dict[str, Any]], equivalent: dict[str, str], diffs: bool = True) -> dict[str, Any]:
     """Scores per module of `targets` from their last runs; with `diffs`, the survivors' diffs are written to
     out/mutation/<target>/survivors.diff (one `mutmut show` each: slow)."""
@@ -170,7 +178,8 @@ def score_table(targets: list[dict[str, Any]], equivalent: dict[str, str], diffs
         status = results(work)
         seen |= set(status)
         for module in t["modules"]:
-            mine = {m: s for m, s in status.items() if module_of(m) == module}
+            functions = t.get("functions")  # only these functions of the module count (the others: elsewhere)
+            mine = {m: s for m, s in status.items() if module_of(m) == module and _in(m, functions)}
             counts = Counter(mine.values())
             eq = sorted(m for m, s in mine.items() if m in equivalent and s not in DETECTED)
             survivors = {m: s for m, s in sorted(mine.items()) if s not in DETECTED and m not in equivalent}
