@@ -200,3 +200,58 @@ def test_check_compatible(tmp_path: Path) -> None:
     with pytest.raises(DatasetMismatchError, match=r"robot None fingerprint None.*; task encoding version None"):
         check_compatible({}, CURRENT)
     assert regenerate_hint({}) == "regenerate with: mol-env data generate ... (into an empty --out)"
+
+
+def test_every_documented_array_is_in_the_spec() -> None:
+    """The 22 keys of the module's table, in its order (a reader and a writer that both follow a misspelt spec
+    would agree with each other, not with the documented format)."""
+    assert list(shard_spec(1, 1, 1, 1)) == [
+        *("task_index", "task_json", "encoding", "success", "objective", "status", "best_start", "best_seed"),
+        *("x", "lam_g", "lam_x", "base", "torso_frame", "joints"),
+        *("start_seed", "start_success", "start_objective", "start_iterations", "start_ipopt_time_s"),
+        *("start_solve_time_s", "start_status", "at_best"),
+    ]
+
+
+def test_metadata_is_indented_json(tmp_path: Path) -> None:
+    meta = _dataset(tmp_path)
+    assert (tmp_path / METADATA_FILE).read_text() == json.dumps(meta, indent=2)
+
+
+def test_a_shard_needing_pickle_or_not_an_npz_is_refused_even_with_its_checksum(tmp_path: Path) -> None:
+    meta = _dataset(tmp_path)
+    shard = tmp_path / "standing.npz"
+    arrays = _arrays()
+    arrays["task_json"] = np.array([{"a": 1}, {"b": 2}], dtype=object)  # loads only with pickle
+    np.savez(shard, **arrays)
+    meta["families"]["standing"]["sha256"] = file_sha256(shard)
+    with pytest.raises(CorruptDatasetError, match=r"standing\.npz cannot be read as \.npz \(ValueError: .*pickle"):
+        read_shard(tmp_path, "standing", meta, LAYOUT)
+    shard.write_bytes(b"not a zip file at all")
+    meta["families"]["standing"]["sha256"] = file_sha256(shard)
+    with pytest.raises(CorruptDatasetError, match=r"cannot be read as \.npz \((BadZipFile|ValueError|OSError): "):
+        read_shard(tmp_path, "standing", meta, LAYOUT)
+
+
+def test_the_messages_quote_twelve_hex_digits_and_the_sizes(tmp_path: Path) -> None:
+    meta = _dataset(tmp_path)
+    shard = tmp_path / "standing.npz"
+    size = shard.stat().st_size
+    shard.write_bytes(shard.read_bytes()[:-1])
+    digest, recorded = file_sha256(shard), meta["families"]["standing"]["sha256"]
+    with pytest.raises(CorruptDatasetError) as err:
+        read_shard(tmp_path, "standing", meta, LAYOUT)
+    assert str(err.value) == (
+        f"{shard} is corrupt or truncated (sha256 {digest[:12]}…, metadata {recorded[:12]}…, {size - 1} bytes, "
+        f"metadata {size}); regenerate with: mol-env data generate --out X --n-tasks 2 (into an empty --out)"
+    )
+    other = {**meta, "robot": {"name": "coman", "fingerprint": "0123456789abcdef" * 4}}
+    with pytest.raises(DatasetMismatchError) as err:
+        check_compatible(other, CURRENT)
+    assert str(err.value).startswith(
+        "dataset does not fit this code: robot 'coman' fingerprint 0123456789ab… is not this code's 'coman' "
+        "ffffffffffff… (the robot model changed); regenerate with:"
+    )
+    with pytest.raises(CorruptDatasetError) as err:
+        read_metadata(tmp_path / "sub" if (tmp_path / "sub").mkdir() is None else tmp_path)
+    assert str(err.value).endswith("rerun its `mol-env data generate ... --out` command to resume it")
