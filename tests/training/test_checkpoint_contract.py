@@ -136,3 +136,67 @@ def test_a_consistent_checkpoint_of_other_code_is_a_mismatch(saved: Path, tmp_pa
     path = _resigned(saved, tmp_path / "c.pt", lambda p: p["meta"]["net_config"].update(hidden=[9]))
     with pytest.raises(CheckpointError, match="the weights do not fit the stored network config"):
         load_checkpoint(path)
+
+
+class _Payload:
+    """A pickle that runs code when unpickled (it writes a marker file)."""
+
+    def __init__(self, marker: str) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (Path.write_text, (Path(self.marker), "code ran"))
+
+
+def test_a_pickle_with_code_in_it_is_never_run(tmp_path: Path) -> None:
+    marker = tmp_path / "ran.txt"
+    torch.save({"meta": _Payload(str(marker)), "state_dict": {}, "content_sha256": ""}, tmp_path / "evil.pt")
+    with pytest.raises(CheckpointError, match=rf"^{tmp_path / 'evil.pt'} is not a readable checkpoint \(Unpickling"):
+        load_checkpoint(tmp_path / "evil.pt")
+    assert not marker.exists()  # weights_only: the file's code was not executed
+    with pytest.raises(CheckpointError) as err:
+        load_checkpoint(tmp_path / "missing.pt")
+    assert (
+        str(err.value)
+        == f"no checkpoint at {tmp_path / 'missing.pt'}; train one with `mol-env train --data DIR --out DIR`"
+    )
+    (tmp_path / "short.pt").write_bytes(b"PK\x03\x04 not a whole zip")
+    with pytest.raises(CheckpointError) as err:
+        load_checkpoint(tmp_path / "short.pt")
+    assert str(err.value).startswith(f"{tmp_path / 'short.pt'} is not a readable checkpoint (")
+    assert str(err.value).endswith("); retrain it or restore the original file") and "\n" not in str(err.value)
+
+
+def test_the_hash_ignores_key_order_but_not_tensor_shapes(saved: Path, tmp_path: Path) -> None:
+    payload = torch.load(saved, weights_only=True)
+    payload["meta"] = dict(reversed(list(payload["meta"].items())))  # same content, other order
+    torch.save(payload, tmp_path / "reordered.pt")
+    net, _ = load_checkpoint(tmp_path / "reordered.pt")
+    layout, _ = family_layout("standing")
+    assert net.heads["standing"].layout == layout  # the stored layout comes back with the head
+    payload = torch.load(saved, weights_only=True)
+    key = next(k for k, t in payload["state_dict"].items() if t.dim() == 2 and t.shape[0] != t.shape[1])
+    payload["state_dict"][key] = payload["state_dict"][key].reshape(payload["state_dict"][key].shape[::-1])
+    torch.save(payload, tmp_path / "reshaped.pt")  # the same bytes in another shape
+    with pytest.raises(CheckpointError, match="modified after it was saved"):
+        load_checkpoint(tmp_path / "reshaped.pt")
+
+
+def test_mismatch_messages_say_what_to_do(saved: Path, tmp_path: Path) -> None:
+    from dataclasses import replace
+
+    from solvers import coman
+    from training.errors import CheckpointMismatchError
+
+    with pytest.raises(CheckpointMismatchError) as err:
+        load_checkpoint(saved, robot=replace(coman(), height=1.2))
+    assert str(err.value).endswith(
+        "retrain it on a dataset of this robot (`mol-env data generate`, then `mol-env train`)"
+    )
+    path = _resigned(saved, tmp_path / "e.pt", lambda p: p["meta"].update(encoding_version=0))
+    with pytest.raises(CheckpointMismatchError) as err:
+        load_checkpoint(path)
+    assert str(err.value) == f"{path} uses task encoding version 0, this code has 1; retrain it (`mol-env train`)"
+    path = _resigned(saved, tmp_path / "l.pt", lambda p: p["meta"]["heads"]["standing"]["layout"].update(x=1))
+    with pytest.raises(CheckpointMismatchError, match=rf"^{path}: the solver layout of family 'standing'"):
+        load_checkpoint(path)
