@@ -255,3 +255,24 @@ def test_the_messages_quote_twelve_hex_digits_and_the_sizes(tmp_path: Path) -> N
     with pytest.raises(CorruptDatasetError) as err:
         read_metadata(tmp_path / "sub" if (tmp_path / "sub").mkdir() is None else tmp_path)
     assert str(err.value).endswith("rerun its `mol-env data generate ... --out` command to resume it")
+
+
+@pytest.mark.parametrize(
+    ("drop", "message"),
+    [
+        (("n_tasks",), r"array 'task_index' is \(2,\) int64, the metadata's layout needs \(-1,\)"),
+        (("sizes",), r"array 'x' is \(2, 4\) float64, the metadata's layout needs \(2, -1\)"),
+    ],
+)
+def test_an_entry_without_its_sizes_is_a_typed_refusal(tmp_path: Path, drop: tuple[str, ...], message: str) -> None:
+    """A metadata entry without n_tasks or sizes matches no shard (the sizes read as -1), refused with the typed
+    error, not a TypeError."""
+    meta = _dataset(tmp_path)
+    for key in drop:
+        meta["families"]["standing"].pop(key)
+    with pytest.raises(DatasetMismatchError, match=message):
+        read_shard(tmp_path, "standing", meta, LAYOUT)
+    meta["families"]["standing"]["sizes"] = {"n_variables": NX}  # n_constraints missing: lam_g cannot fit
+    meta["families"]["standing"]["n_tasks"] = N
+    with pytest.raises(DatasetMismatchError, match=r"array 'lam_g' is \(2, 5\) float64, .* needs \(2, -1\)"):
+        read_shard(tmp_path, "standing", meta, LAYOUT)
