@@ -198,7 +198,8 @@ def score_table(targets: list[dict[str, Any]], equivalent: dict[str, str], diffs
                 with open(work / "survivors.diff", "a" if module != t["modules"][0] else "w") as f:
                     for m in survivors:
                         f.write(_mutmut(work, "show", m, capture_output=True).stdout + "\n")
-    summary["stale_equivalent"] = sorted(set(equivalent) - seen) if seen else []
+    modules = {m for t in targets for m in t["modules"]}  # only the chosen targets' equivalents can be judged
+    summary["stale_equivalent"] = sorted(m for m in set(equivalent) - seen if module_of(m) in modules) if seen else []
     return summary
 
 
