@@ -5,6 +5,7 @@ PY     := $(VENV)/bin/python
 PIP    := $(PY) -m pip
 STAMP  := $(VENV)/.installed
 DEVSTAMP := $(VENV)/.installed-dev
+MUTSTAMP := $(VENV)/.installed-mutation
 
 # bash for `pipefail`: a pipeline fails when pip fails, not only when its filter does (below).
 SHELL := /bin/bash
@@ -24,7 +25,7 @@ EDITABLE_NOTE_OFF = PYTHONWARNINGS="$${PYTHONWARNINGS:+$$PYTHONWARNINGS,}ignore:
 # $(call pip_install,ARGS): shows `pip install --quiet ARGS`, then runs it through the filters above
 pip_install = @echo "$(PIP) install --quiet $(1)"; $(EDITABLE_NOTE_OFF) $(PIP) install --quiet $(1) 2>&1 | $(QUIET_PIP)
 
-.PHONY: install dev demo test lint bench train train-rl evaluate clean
+.PHONY: install dev demo test lint mutation bench train train-rl evaluate clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -39,6 +40,10 @@ $(STAMP): pyproject.toml | $(PY)
 
 $(DEVSTAMP): pyproject.toml $(STAMP)
 	$(call pip_install,-e '.[dev]')
+	touch $@
+
+$(MUTSTAMP): pyproject.toml $(DEVSTAMP)
+	$(call pip_install,-e '.[dev,mutation]')
 	touch $@
 
 install: $(STAMP)
@@ -69,6 +74,13 @@ test: $(DEVSTAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 	$(PY) -m pytest
+
+# Mutation testing of the core modules (targets and their tests: tools/mutation.toml; scores and the mutants
+# judged equivalent: docs/mutation.md). Slow (about an hour on two cores), one worker, lowest priority; not part of
+# `make test`. Some targets only: `make mutation TARGETS="encoding checkpoint"`.
+TARGETS ?=
+mutation: $(MUTSTAMP)
+	nice -n 19 $(PY) tools/mutation.py $(TARGETS)
 
 lint: $(DEVSTAMP)
 	$(VENV)/bin/ruff check .

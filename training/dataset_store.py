@@ -197,8 +197,13 @@ def read_shard(folder: Path, family: str, meta: Mapping[str, Any], layout: Mappi
             arrays = {key: npz[key] for key in npz.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as e:
         raise CorruptDatasetError(f"{path} cannot be read as .npz ({type(e).__name__}: {e}); {hint}") from None
-    sizes = entry["sizes"]
-    spec = shard_spec(entry["n_tasks"], meta["config"]["starts"], sizes["n_variables"], sizes["n_constraints"])
+    sizes = entry.get("sizes") or {}  # read_metadata checked them; a caller's own dict may lack them: no shard fits
+    spec = shard_spec(
+        int(entry.get("n_tasks", -1)),
+        meta["config"]["starts"],
+        sizes.get("n_variables", -1),
+        sizes.get("n_constraints", -1),
+    )
     if missing := sorted(set(spec) - set(arrays)):
         raise DatasetMismatchError(f"{path} lacks the arrays {missing}; {hint}")
     for key, (shape, kind) in spec.items():

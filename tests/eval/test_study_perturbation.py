@@ -7,6 +7,7 @@ import pytest
 
 from eval.study.convergence import UNIQUE_STD
 from eval.study.perturbation import (
+    DEFAULT_SCALE,
     PERTURBATION_SCHEMA,
     nominal_posture,
     perturbation_jobs,
@@ -19,7 +20,7 @@ from solvers.joint.coordinates import N_BASE, limb_vectors, torso_rotation
 from solvers.joint.nlp import build_joint_nlp
 from solvers.robots.model import LIMB_NAMES
 from solvers.vector.initial import base_box, random_initial_guess
-from tests.eval.cli_run import run_cli
+from tests.eval.cli_run import assert_one_line_error, run_cli
 
 
 def test_the_nominal_start_is_one_posture_for_both_models() -> None:
@@ -98,8 +99,10 @@ def test_bad_perturbation_input() -> None:
         perturbation_jobs(["standing"], ["vector"], ["II"], 1, scale=2.0)
     with pytest.raises(MolEnvError, match="model"):
         perturbation_jobs(["standing"], ["quaternion"], ["II"], 1)
-    assert run_cli("study", "perturbation", "--trials", "1", "--scale", "1.5").returncode == 2
-    assert run_cli("study", "perturbation", "--trials", "1", "--variant", "IV").returncode == 2
+    bad_scale = run_cli("study", "perturbation", "--trials", "1", "--scale", "1.5")  # typer's own range check
+    assert bad_scale.returncode == 2 and "Invalid value for '--scale'" in bad_scale.stderr
+    line = assert_one_line_error(run_cli("study", "perturbation", "--trials", "1", "--variant", "IV"))
+    assert line == "error: --variant must be I, II or III, got ['IV']"
 
 
 def test_perturbation_command(tmp_path) -> None:
@@ -122,3 +125,31 @@ def test_perturbation_command(tmp_path) -> None:
     )
     assert r.returncode == 0, r.stderr
     assert "single_support" in r.stdout and PERTURBATION_SCHEMA in out.read_text()
+
+
+def test_the_perturbation_is_ten_percent_exactly() -> None:
+    """Trial k reproduced by hand from the module docstring, draws in its order from default_rng([seed, k]):
+    b' = b + 0.1 (hi − lo) U(−1, 1)³; R' = the polar factor (nearest rotation) of R + 0.1 U(−1, 1)^{3×3};
+    x' = normalise(x + 0.1 U(−1, 1)³) for x1 then x2 of each limb. Over 200 trials the largest base move on
+    each axis comes within 3 % of the bound 0.1 (hi − lo) (a uniform draw's maximum of 200 is > 0.97 with
+    probability 1 − 0.985^200 > 0.95 per axis; measured here: above 0.99 on every axis), so 5 % or 20 % fails."""
+    from scipy.linalg import polar
+
+    assert DEFAULT_SCALE == 0.1
+    robot, task = coman(), canonical_task("quadruped_asym")
+    lo, hi = base_box(robot, task)
+    box = (hi - lo) / robot.height
+    nominal = nominal_posture(robot, task, seed=4)
+    largest = np.zeros(3)
+    for k in range(200):
+        p = perturbed(nominal, box, np.random.default_rng([4, k]))
+        rng = np.random.default_rng([4, k])
+        assert np.allclose(p.base, nominal.base + 0.1 * box * rng.uniform(-1, 1, 3), rtol=0, atol=1e-15)
+        frame = polar(nominal.frame + 0.1 * rng.uniform(-1, 1, (3, 3)))[0]
+        assert np.allclose(p.frame, frame, rtol=0, atol=1e-12)
+        for n in LIMB_NAMES:
+            for x, x_new in zip(nominal.limbs[n], p.limbs[n], strict=True):
+                y = x + 0.1 * rng.uniform(-1, 1, 3)
+                assert np.allclose(x_new, y / np.linalg.norm(y), rtol=0, atol=1e-15)
+        largest = np.maximum(largest, np.abs(p.base - nominal.base) / (0.1 * box))
+    assert np.all(largest <= 1.0 + 1e-12) and np.all(largest > 0.97), largest

@@ -1,0 +1,164 @@
+"""The raw measurements of the PyBullet hold (eval.verify.hold) on a posture whose answer is known: standing,
+solved to a true static equilibrium, simulated at rest. Every figure of the trace has its expected value: the
+contacts carry the solution's forces (the sum: the weight W = 294.3 N), nothing else touches, the posture
+does not move (sub-millimetre), the feed-forward alone balances it (open loop), and without feed-forward
+the PD applies all of the torque (its share is exactly 1)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from eval.verify import posture_from_solution, pybullet_joint_positions, scene_surfaces
+from eval.verify.hold import HoldSettings, simulate_hold, simulate_open_loop
+from eval.verify.urdf import joint_names
+from solvers import PostureProblem, canonical_task, coman
+
+ROBOT = coman()
+W = ROBOT.weight
+
+
+@pytest.fixture(scope="module")
+def standing() -> tuple[Any, Any, list, dict, dict]:
+    sol = PostureProblem(ROBOT, canonical_task("standing"), variant="III").solve(seed=0)
+    assert sol.success, sol.status
+    post = posture_from_solution(sol, ROBOT)
+    surfaces = scene_surfaces(sol, ROBOT, {k: v for k, v in post.link_frames.items() if k.endswith("_foot")})
+    st = HoldSettings()
+    hold = simulate_hold(sol, ROBOT, post, surfaces, duration_s=1.0, feedforward=True, friction_scale=1.0, settings=st)
+    ol = simulate_open_loop(sol, ROBOT, post, surfaces, friction_scale=1.0, settings=st)
+    return sol, post, surfaces, hold, ol
+
+
+def test_the_hold_trace_of_an_equilibrium(standing) -> None:
+    sol, post, _, m, _ = standing
+    names = joint_names(ROBOT)
+    assert m["n_steps"] == 2000 and Path(m["urdf"]).is_file() and m["sim_wall_time_s"] > 0
+    assert m["mu_used"] == {"rleg": 0.8, "lleg": 0.8}
+    assert 0 < m["final_base_drift_m"] <= m["base_drift_m"] < 1e-3
+    assert 0 < m["final_base_rotation_deg"] <= m["base_rotation_deg"] < 0.05
+    assert set(m["slip_m"]) == {"rleg", "lleg"} and max(m["slip_m"].values()) < 1e-4
+    assert m["contact_fraction"] == {"rleg": 1.0, "lleg": 1.0} and m["contact_lost_at_s"] == {}
+    assert m["unexpected_contacts"] == [] and m["saturated_joints"] == []
+    assert 0 < m["pd_share"] < 0.05
+    for n in ("rleg", "lleg"):  # each sole carries the solution's force, about half the weight
+        assert np.linalg.norm(np.asarray(m["pybullet_forces"][n]) - sol.limbs[n].force) < 0.02 * W
+        assert m["pybullet_forces"][n][2] == pytest.approx(W / 2, rel=0.05)
+    assert np.linalg.norm(np.asarray(m["total_force"]) - [0.0, 0.0, W]) < 0.01 * W
+    assert m["normal_force_sum"] == pytest.approx(W, rel=0.01)
+    assert list(m["final_angles"]) == names and list(m["final_pd_torques"]) == names
+    for j in names:
+        assert m["final_angles"][j] == pytest.approx(post.angles[j], abs=5e-3), j
+        assert abs(m["final_pd_torques"][j]) < 3.0, j  # 600 N·m/rad × < 5 mrad
+
+
+def test_the_open_loop_phase_of_an_equilibrium(standing) -> None:
+    _, post, _, _, ol = standing
+    names = joint_names(ROBOT)
+    limits = {j: ROBOT.limbs[j.split("_")[0]].torque_limit for j in names}
+    ff = sum(min(abs(post.feedforward[j]), limits[j]) for j in names)
+    assert ol["feedforward_abs_sum_nm"] == pytest.approx(ff, rel=1e-12) and ff > 5.0  # 8.1 N·m
+    assert list(ol["unbalanced_torques_nm"]) == names
+    assert ol["unbalanced_share"] == pytest.approx(sum(abs(v) for v in ol["unbalanced_torques_nm"].values()) / ff)
+    assert ol["unbalanced_share"] < 0.01
+    assert ol["max_joint_excursion_rad"] < 1e-3 and ol["max_base_drift_m"] < 1e-4
+
+
+def test_without_feedforward_the_pd_applies_all_of_the_torque(standing) -> None:
+    sol, post, surfaces, _, _ = standing
+    st = HoldSettings()
+    m = simulate_hold(sol, ROBOT, post, surfaces, duration_s=0.3, feedforward=False, friction_scale=0.5, settings=st)
+    assert m["pd_share"] == 1.0 and m["n_steps"] == 600
+    assert m["mu_used"] == {"rleg": 0.4, "lleg": 0.4}
+    ol = simulate_open_loop(sol, ROBOT, post, surfaces, feedforward=False, friction_scale=1.0, settings=st)
+    assert ol["feedforward_abs_sum_nm"] == 0.0 and math.isinf(ol["unbalanced_share"])
+    assert ol["max_joint_excursion_rad"] > 1e-3  # unpowered, the joints give way at once
+
+
+def test_pybullet_places_the_joints_where_the_solution_has_them(standing) -> None:
+    sol, post, _, _, _ = standing
+    pos = pybullet_joint_positions(post, ROBOT)
+    for limb, ls in sol.limbs.items():
+        assert np.abs(pos[limb] - ls.joints).max() < 1e-3, limb
+
+
+def test_an_image_of_the_final_state(standing, tmp_path: Path) -> None:
+    sol, post, surfaces, _, _ = standing
+    image = tmp_path / "final.png"
+    m = simulate_hold(
+        sol,
+        ROBOT,
+        post,
+        surfaces,
+        duration_s=0.01,
+        feedforward=True,
+        friction_scale=1.0,
+        settings=HoldSettings(),
+        image=image,
+    )
+    assert m["image"] == str(image) and image.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    from matplotlib import image as mpimg
+
+    assert mpimg.imread(image).shape[:2] == (480, 640)
+
+
+def test_rotation_angle_survives_rounding_at_0_and_180_degrees() -> None:
+    """The angle of Ra⁻¹·Rb from its trace, (tr − 1) / 2 clamped to [−1, 1]: for Ra = Rb the rounded cosine often
+    reads 1 + 2e-16 (and −1 − 2e-16 at a half turn), which acos refuses unclamped. Rotation.random's 6th, 13th
+    and 14th draws (seed 1) are such cases."""
+    from scipy.spatial.transform import Rotation
+
+    from eval.verify.hold import _angle_between
+
+    half_turn = Rotation.from_rotvec([0.0, 0.0, math.pi]).as_matrix()
+    for R in Rotation.random(20, random_state=1).as_matrix():
+        assert _angle_between(R, R) == pytest.approx(0.0, abs=1e-7)
+        assert _angle_between(R, R @ half_turn) == pytest.approx(math.pi, abs=1e-7)
+        tilt = Rotation.from_rotvec([0.0, 0.3, 0.0]).as_matrix()
+        assert _angle_between(R, R @ tilt) == pytest.approx(0.3, abs=1e-12)
+
+
+def _trace(robot, task_name: str, duration_s: float) -> tuple[Any, dict]:
+    sol = PostureProblem(robot, canonical_task(task_name), variant="III").solve(seed=0)
+    assert sol.success, sol.status
+    post = posture_from_solution(sol, robot)
+    surfaces = scene_surfaces(sol, robot, {k: v for k, v in post.link_frames.items() if k.endswith("_foot")})
+    st = HoldSettings()
+    return sol, simulate_hold(
+        sol, robot, post, surfaces, duration_s=duration_s, feedforward=True, friction_scale=1.0, settings=st
+    )
+
+
+def test_every_contact_force_component_is_read_friction_included() -> None:
+    """stairs_walls: the hands hold on the side walls by friction (tangential 7.7 N and 8.4 N on the left hand);
+    each PyBullet contact force, normal and both friction directions summed, matches the solution's within 1 N,
+    and their sum is the weight."""
+    sol, m = _trace(ROBOT, "stairs_walls", 0.5)
+    for n in ("rleg", "lleg", "rarm", "larm"):
+        assert np.abs(np.asarray(m["pybullet_forces"][n]) - sol.limbs[n].force).max() < 1.0, n
+    assert np.linalg.norm(sol.limbs["larm"].force[[0, 2]]) > 10.0  # a real friction load on the left hand
+    assert np.linalg.norm(np.asarray(m["total_force"]) - [0.0, 0.0, W]) < 0.01 * W
+    assert m["unexpected_contacts"] == [] and m["saturated_joints"] == [] and m["contact_lost_at_s"] == {}
+
+
+def test_a_forearm_in_the_wall_is_recorded_as_an_unexpected_contact() -> None:
+    """Without the 20° surface-angle margin the stairs forearm lies in its wall: from the first sample
+    (t = 1 step = 0.5 ms) the forearm link `rarm_lower` touches `rarm_surface`, a contact no limb expects. The
+    posture is then thrown off: the contacts are lost at the first sample after the 10 ms settling time
+    (t = 21 steps = 10.5 ms, samples every 4 steps) and joints saturate."""
+    from dataclasses import replace
+
+    flat_robot = ROBOT.with_changes(limbs={n: replace(lb, min_surface_angle=0.0) for n, lb in ROBOT.limbs.items()})
+    _, m = _trace(flat_robot, "stairs_walls", 0.5)
+    wall = [u for u in m["unexpected_contacts"] if (u["link"], u["surface"]) == ("rarm_lower", "rarm_surface")]
+    assert len(wall) == 1 and set(wall[0]) == {"link", "surface", "first_time_s", "max_normal_force"}
+    assert wall[0]["first_time_s"] == pytest.approx(0.0005) and wall[0]["max_normal_force"] > 0.1
+    assert m["unexpected_contacts"] == sorted(m["unexpected_contacts"], key=lambda u: (u["link"], u["surface"]))
+    assert m["contact_lost_at_s"]["rleg"] == pytest.approx(0.0105)
+    assert all(t > 0.01 for t in m["contact_lost_at_s"].values())
+    assert m["saturated_joints"] and m["saturated_joints"] == sorted(set(m["saturated_joints"]))
+    assert set(m["saturated_joints"]) <= set(joint_names(flat_robot))
