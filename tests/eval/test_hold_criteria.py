@@ -21,7 +21,8 @@ import pytest
 import eval.verify.pipeline as verify_module  # where verify_solution looks the simulations up
 from eval.verify import Thresholds, format_report_table, verify_solution
 from eval.verify.hold import in_plane_displacement
-from solvers import PostureProblem, Solution, Task, canonical_task, coman, contact
+from solvers import PostureProblem, Solution, canonical_task, coman
+from tests.eval.ramp import feet_on_a_ramp
 
 ROBOT = coman()
 TH = Thresholds()
@@ -165,16 +166,7 @@ def test_feet_sliding_down_a_ramp_fail_the_slip_criterion() -> None:
     0.16, and the robot slides down the slope on its soles, which stay on the surface (no motion along the
     normal, measured: < 0.1 mm): the slip, measured in the surface plane, reads about 2 cm in 0.5 s, four times
     the 5 mm threshold. (At 10 % of μ it falls off the ramp instead.)"""
-    a = math.radians(10.0)
-    normal = (math.sin(a), 0.0, math.cos(a))
-    task = Task(
-        "ramp",
-        {
-            "rleg": contact((0.0, -0.073, 0.0), normal=normal, contact_type="patch"),
-            "lleg": contact((0.0, 0.073, 0.0), normal=normal, contact_type="patch"),
-        },
-    )
-    sol = PostureProblem(ROBOT, task, variant="III").solve(seed=0)
+    sol = PostureProblem(ROBOT, feet_on_a_ramp(10.0), variant="III").solve(seed=0)
     assert sol.success, sol.status
     rep = verify_solution(sol, friction_scale=0.2, duration_s=0.5)
     assert "slip" in rep.failed and "contacts_kept" not in rep.failed  # sliding, not lifting off

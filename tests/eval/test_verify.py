@@ -24,6 +24,7 @@ from eval.verify import (
 from eval.verify.sensitivity import UnscaledSolutionFails, detection_threshold, scaled_feedforward
 from solvers import PostureProblem, Solution, Task, canonical_task, canonical_task_names, coman, contact
 from solvers.errors import InvalidSolutionError, MolEnvError
+from tests.eval.ramp import feet_on_a_ramp
 
 ROBOT = coman()
 
@@ -249,16 +250,7 @@ def test_fails_a_solution_the_solver_reported_as_failed(solutions: dict[str, Sol
 
 
 def test_both_feet_on_a_ramp_through_the_ground_hold() -> None:
-    a = np.radians(10.0)
-    normal = (np.sin(a), 0.0, np.cos(a))
-    task = Task(
-        "ramp",
-        {
-            "rleg": contact((0.0, -0.073, 0.0), normal=normal, contact_type="patch"),
-            "lleg": contact((0.0, 0.073, 0.0), normal=normal, contact_type="patch"),
-        },
-    )
-    sol = PostureProblem(ROBOT, task, variant="III").solve(seed=0)
+    sol = PostureProblem(ROBOT, feet_on_a_ramp(10.0), variant="III").solve(seed=0)
     assert sol.success, sol.status
     rep = verify_solution(sol)
     assert rep.passed, rep.summary() + str([(c.name, c.detail) for c in rep.criteria if not c.passed])
