@@ -166,11 +166,7 @@ class LearnedGuesser:
     def guesses(self, problem: PostureProblem, task: Task) -> list[InitialGuess]:
         """The K candidates of the task's family's head (of every head of its structure when its family is not
         known, `families_of`)."""
-        out = []
-        for fam in families_of(task, self.families):
-            x, lam_g, lam_x = self._predict(task, fam)
-            out += _guesses(problem, self.net.heads[fam].layout, x, lam_g, lam_x, self.source)
-        return out
+        return list(self.predictions(problem, [task])[0].guesses)
 
     def predictions(self, problem: PostureProblem, tasks: Sequence[Task]) -> list[Prediction]:
         """`guesses(problem, task)` of every task as `Prediction`s, from one network call per family head and
@@ -183,14 +179,9 @@ class LearnedGuesser:
             for fam in families_of(task, self.families):
                 groups.setdefault(fam, []).append(i)
         for fam, idx in groups.items():
-            enc = torch.as_tensor(np.stack([encode_task(tasks[i]) for i in idx]))
-            with _inference():
-                y = self.net(enc, fam)
-            x, lam_g, lam_x = self.net.unpack(y, fam)
+            x, lam_g, lam_x = self._forward([tasks[i] for i in idx], fam)
             n, k = x.shape[0], x.shape[1]
-            if self.primal_only or lam_g is None or lam_x is None:
-                lam_g = lam_x = None
-            else:
+            if lam_g is not None and lam_x is not None:
                 lam_g, lam_x = lam_g.reshape(n * k, -1), lam_x.reshape(n * k, -1)
             rows = _guesses(problem, self.net.heads[fam].layout, x.reshape(n * k, -1), lam_g, lam_x, self.source)
             for b, i in enumerate(idx):
@@ -199,12 +190,19 @@ class LearnedGuesser:
         return [Prediction(g, self.source, share) for g in out]
 
     def _predict(self, task: Task, fam: str) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+        x, lam_g, lam_x = self._forward([task], fam)
+        return x[0], None if lam_g is None else lam_g[0], None if lam_x is None else lam_x[0]
+
+    def _forward(self, tasks: Sequence[Task], fam: str) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """(x, lam_g, lam_x), each (len(tasks), K, ·) in solver units, unprojected, from `fam`'s head in one
+        network call; the multipliers None when `primal_only` or the network has none."""
+        enc = torch.as_tensor(np.stack([encode_task(t) for t in tasks]))
         with _inference():
-            y = self.net(torch.as_tensor(encode_task(task))[None, :], fam)
+            y = self.net(enc, fam)
         x, lam_g, lam_x = self.net.unpack(y, fam)
-        if self.primal_only or lam_g is None:
-            return x[0], None, None
-        return x[0], lam_g[0], lam_x[0]
+        if self.primal_only or lam_g is None or lam_x is None:
+            return x, None, None
+        return x, lam_g, lam_x
 
 
 class NearestNeighbourGuesser:
