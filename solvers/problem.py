@@ -209,7 +209,20 @@ class PostureProblem:
             a `Solution`; a solver failure is reported in `status`/`success`, never raised.
         """
         t0 = time.perf_counter()
-        task = self._checked(task)
+        return self._solve(self._checked(task), init, seed, init_multipliers, select, fallback, strict, t0)
+
+    def _solve(
+        self,
+        task: Task,
+        init: Any,
+        seed: int | None,
+        init_multipliers: Mapping[str, Any] | None,
+        select: Select,
+        fallback: bool,
+        strict: bool,
+        t0: float,
+    ) -> Solution:
+        """`solve` for a checked `task`; `t0`: when the call began (`Solution.timings["plan_s"]` counts from it)."""
         p = parameter_vector(self.stages[0].nlp, task)  # the parameters do not depend on the stage
         plan = plan_starts(self, task, p, init, seed, init_multipliers, select=select, fallback=fallback, strict=strict)
         t1 = time.perf_counter()
@@ -240,8 +253,8 @@ class PostureProblem:
         if len(seeds) != len(checked):
             raise MolEnvError(f"give one seed per task: {len(checked)} tasks, {len(seeds)} seeds")
         inits = predict_many(self, checked, init, strict)
-        return [
-            self.solve(task=t, init=i, seed=s, select=select, fallback=fallback, strict=strict)
+        return [  # the tasks are checked above: each is solved without checking it again
+            self._solve(t, i, s, None, select, fallback, strict, time.perf_counter())
             for t, i, s in zip(checked, inits, seeds, strict=True)
         ]
 
