@@ -162,3 +162,77 @@ def test_a_forearm_in_the_wall_is_recorded_as_an_unexpected_contact() -> None:
     assert all(t > 0.01 for t in m["contact_lost_at_s"].values())
     assert m["saturated_joints"] and m["saturated_joints"] == sorted(set(m["saturated_joints"]))
     assert set(m["saturated_joints"]) <= set(joint_names(flat_robot))
+
+
+class _CameraSpy:
+    """The real pybullet module, with the camera matrices and the image request of `_render` recorded."""
+
+    def __init__(self, pb: Any) -> None:
+        self._pb = pb
+        self.view: np.ndarray | None = None
+        self.proj: np.ndarray | None = None
+        self.request: tuple[tuple, dict] | None = None
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._pb, name)
+
+    def computeViewMatrixFromYawPitchRoll(self, *args: Any, **kwargs: Any) -> Any:
+        out = self._pb.computeViewMatrixFromYawPitchRoll(*args, **kwargs)
+        self.view = np.asarray(out).reshape(4, 4).T  # PyBullet's matrices are column-major
+        return out
+
+    def computeProjectionMatrixFOV(self, *args: Any, **kwargs: Any) -> Any:
+        out = self._pb.computeProjectionMatrixFOV(*args, **kwargs)
+        self.proj = np.asarray(out).reshape(4, 4).T
+        return out
+
+    def getCameraImage(self, *args: Any, **kwargs: Any) -> Any:
+        self.request = (args, kwargs)
+        return self._pb.getCameraImage(*args, **kwargs)
+
+
+def test_the_picture_is_taken_by_the_documented_camera(standing, tmp_path: Path) -> None:
+    """`_render` looks at the CoM's point at 0.8 of its height (at least 0.2 m up) from 1.5 m, at yaw 140° and
+    pitch −20° (from above), with z up and no roll, through a 45° vertical field of view, 4:3, clipping at 0.05
+    and 10 m, and writes a 640 × 480 opaque PNG with the robot in the middle. The expected matrices are derived by
+    hand: the eye sits at target + d·(sin ψ cos θ, −cos ψ cos θ, −sin θ) (PyBullet's yaw ψ / pitch θ convention),
+    and an OpenGL perspective matrix has f = 1/tan(fov/2) on its diagonal."""
+    from matplotlib import image as mpimg
+
+    from eval.verify._pybullet import load_pybullet
+    from eval.verify.hold import _render, _simulation
+
+    sol, post, surfaces, _, _ = standing
+    spy = _CameraSpy(load_pybullet())
+    path = tmp_path / "camera.png"
+    settings = HoldSettings()
+    with _simulation(sol, ROBOT, post, surfaces, feedforward=True, friction_scale=1.0, settings=settings) as sim:
+        _render(spy, sim.client, sol, path)
+    target = np.array([sol.com[0], sol.com[1], max(0.8 * sol.com[2], 0.2)])
+    yaw, pitch = math.radians(140.0), math.radians(-20.0)
+    eye = target + 1.5 * np.array([math.sin(yaw) * math.cos(pitch), -math.cos(yaw) * math.cos(pitch), -math.sin(pitch)])
+    world_from_camera = np.linalg.inv(spy.view)
+    np.testing.assert_allclose(world_from_camera[:3, 3], eye, atol=1e-6)
+    forward = (target - eye) / 1.5  # the camera looks along its −z axis
+    np.testing.assert_allclose(-world_from_camera[:3, 2], forward, atol=1e-6)
+    assert world_from_camera[2, 0] == pytest.approx(0.0, abs=1e-7)  # no roll: the image's x axis is horizontal
+    assert world_from_camera[2, 1] > 0.9  # and its y axis points up
+    f, near, far = 1.0 / math.tan(math.radians(22.5)), 0.05, 10.0
+    expected = np.zeros((4, 4))
+    expected[0, 0], expected[1, 1] = f / (640 / 480), f
+    expected[2, 2], expected[2, 3] = -(far + near) / (far - near), -2 * far * near / (far - near)
+    expected[3, 2] = -1.0
+    np.testing.assert_allclose(spy.proj, expected, rtol=1e-6, atol=1e-7)
+    args, kwargs = spy.request
+    assert args[:2] == (640, 480) and kwargs["renderer"] == spy.ER_TINY_RENDERER
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    rgba = mpimg.imread(path)  # matplotlib writes RGBA; the picture is opaque
+    assert rgba.shape == (480, 640, 4) and (rgba[:, :, 3] == 1.0).all()
+    rgb = rgba[:, :, :3]
+    # the robot is in the middle of the picture: pixels unlike both the sky (top corner) and the ground (bottom
+    # corner) cover 8 % of it, centred (measured: 8.2 %, centroid at x 320, y 198 of 640 × 480)
+    sky, ground = rgb[:20, :20].reshape(-1, 3).mean(axis=0), rgb[-20:, :20].reshape(-1, 3).mean(axis=0)
+    robot = (np.abs(rgb - sky).max(axis=2) > 0.1) & (np.abs(rgb - ground).max(axis=2) > 0.1)
+    rows, cols = np.nonzero(robot)
+    assert 0.04 < robot.mean() < 0.2
+    assert abs(cols.mean() - 320) < 30 and abs(rows.mean() - 240) < 80
