@@ -236,3 +236,26 @@ def test_the_picture_is_taken_by_the_documented_camera(standing, tmp_path: Path)
     rows, cols = np.nonzero(robot)
     assert 0.04 < robot.mean() < 0.2
     assert abs(cols.mean() - 320) < 30 and abs(rows.mean() - 240) < 80
+
+
+def test_a_robot_too_weak_for_the_posture_saturates_and_sags(standing) -> None:
+    """The same standing posture on a robot whose leg joints give at most 1.2 N·m: the ankle pitches need 1.58 N·m
+    (every other joint ≤ 1.05 N·m), so their torque is clipped from the first step, they are listed as
+    saturated, and the robot cannot keep the posture; the open loop applies the clipped feed-forward."""
+    import dataclasses
+
+    sol, post, surfaces, _, _ = standing
+    legs = {n: dataclasses.replace(limb, torque_limit=1.2) for n, limb in ROBOT.limbs.items() if n.endswith("leg")}
+    weak = dataclasses.replace(ROBOT, limbs=ROBOT.limbs | legs)
+    over = sorted(j for j in joint_names(ROBOT) if j.split("_")[0].endswith("leg") and abs(post.feedforward[j]) > 1.2)
+    assert over == ["lleg_end_pitch", "rleg_end_pitch"]
+    st = HoldSettings()
+    m = simulate_hold(sol, weak, post, surfaces, duration_s=0.5, feedforward=True, friction_scale=1.0, settings=st)
+    assert set(over) <= set(m["saturated_joints"])
+    assert m["base_rotation_deg"] > 5.0 and m["base_drift_m"] > 0.05  # it falls (10.9°, 0.23 m; coman: 0.05°, 1 mm)
+    ol = simulate_open_loop(sol, weak, post, surfaces, friction_scale=1.0, settings=st)
+    limit = {j: (1.2 if j.split("_")[0].endswith("leg") else 40.0) for j in joint_names(ROBOT)}
+    clipped = sum(min(abs(post.feedforward[j]), limit[j]) for j in joint_names(ROBOT))
+    assert ol["feedforward_abs_sum_nm"] == pytest.approx(clipped, rel=1e-12)
+    assert clipped < sum(abs(v) for v in post.feedforward.values()) - 0.7  # 2 × 0.38 N·m clipped away
+    assert ol["unbalanced_share"] > 0.1  # the clipped ankles leave their deficit unbalanced (15.5 %)
