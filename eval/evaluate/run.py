@@ -137,6 +137,12 @@ def _stats(records: Sequence[Mapping[str, Any]], best: Mapping[str, float]) -> d
     return out
 
 
+def speedup(base: float, median: float) -> float | None:
+    """base / median: how many times fewer iterations (or less time) than random; None (JSON null, "inf" in the
+    table) when the method's median is 0, e.g. starts at the optimum, which IPOPT accepts before an iteration."""
+    return base / median if median > 0 else None
+
+
 def _summarise(
     records: Sequence[dict[str, Any]], methods: Sequence[str], best: Mapping[str, float], families: Sequence[str]
 ) -> dict:
@@ -150,9 +156,9 @@ def _summarise(
     if "random" in out:
         base = out["random"]
         for s in out.values():
-            s["iteration_speedup"] = base["median_iterations"] / max(s["median_iterations"], 1e-12)
-            s["time_speedup"] = base["median_time_s"] / max(s["median_time_s"], 1e-12)
-            s["time_speedup_with_predict"] = base["median_time_s"] / max(s["median_time_with_predict_s"], 1e-12)
+            s["iteration_speedup"] = speedup(base["median_iterations"], s["median_iterations"])
+            s["time_speedup"] = speedup(base["median_time_s"], s["median_time_s"])
+            s["time_speedup_with_predict"] = speedup(base["median_time_s"], s["median_time_with_predict_s"])
     return out
 
 
@@ -188,7 +194,7 @@ def wall_times(
         }
     if "random" in out:
         for s in out.values():
-            s["wall_speedup"] = out["random"]["median_wall_s"] / max(s["median_wall_s"], 1e-12)
+            s["wall_speedup"] = speedup(out["random"]["median_wall_s"], s["median_wall_s"])
     return out
 
 
@@ -280,6 +286,11 @@ def evaluate_methods(
     }
 
 
+def _times(ratio: float | None) -> str:
+    """A speed-up in the table: "inf" for a zero median (`speedup`'s None)."""
+    return "inf" if ratio is None else f"{ratio:.2f}"
+
+
 def format_evaluation(summary: Mapping[str, Any]) -> str:
     """A plain-text table per range setting: one row per method."""
     lines = []
@@ -295,11 +306,11 @@ def format_evaluation(summary: Mapping[str, Any]) -> str:
             lines.append(
                 f"{m:16s} {100 * s['success_rate']:7.1f}% {100 * s['best_rate']:6.1f}% {s['median_iterations']:7.1f}"
                 f" {s['p90_iterations']:7.1f} {1e3 * s['median_time_s']:7.1f} {1e3 * s['p90_time_s']:7.1f}"
-                f" {s.get('iteration_speedup', 1.0):6.2f} {s.get('time_speedup', 1.0):6.2f}"
-                f" {s.get('time_speedup_with_predict', 1.0):7.2f}"
+                f" {_times(s.get('iteration_speedup', 1.0)):>6s} {_times(s.get('time_speedup', 1.0)):>6s}"
+                f" {_times(s.get('time_speedup_with_predict', 1.0)):>7s}"
                 f" {100 * s['fallback_rate']:7.1f}% {100 * s.get('default_rate', 0.0):6.1f}% {hold}"
                 + (
-                    f" {1e3 * s['median_wall_s']:8.2f} {s.get('wall_speedup', 1.0):6.2f}"
+                    f" {1e3 * s['median_wall_s']:8.2f} {_times(s.get('wall_speedup', 1.0)):>6s}"
                     if "median_wall_s" in s
                     else ""
                 )

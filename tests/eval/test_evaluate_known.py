@@ -14,7 +14,7 @@ import json
 import numpy as np
 import pytest
 
-from eval.evaluate.run import BEST_TOL, EVALUATE_SCHEMA, evaluate_methods, evaluation_tasks
+from eval.evaluate.run import BEST_TOL, EVALUATE_SCHEMA, evaluate_methods, evaluation_tasks, format_evaluation
 from solvers import PostureProblem, coman
 from solvers.starts import InitialGuess
 
@@ -87,8 +87,10 @@ def test_the_optimum_start_converges_at_once_and_its_speedup_is_the_ratio_of_med
     its = [r["iterations"] for r in run["records"] if r["method"] == "optimum"]
     assert its == [0, 0]  # warm, at the solution: IPOPT stops before its first iteration
     assert opt["median_iterations"] == 0.0 and opt["p90_iterations"] == 0.0
-    # the ratio of medians, its denominator floored at 1e-12 (so a zero median reads as a huge speed-up)
-    assert opt["iteration_speedup"] == pytest.approx(random["median_iterations"] / 1e-12)
+    # the ratio of medians; against a zero median it is undefined: null in the JSON, "inf" in the table
+    assert opt["iteration_speedup"] is None and random["median_iterations"] > 0
+    row = next(line for line in format_evaluation(run).splitlines() if line.startswith("optimum"))
+    assert row.split()[7] == "inf"  # the "it ×" column
     assert opt["time_speedup"] == pytest.approx(random["median_time_s"] / opt["median_time_s"])
     assert opt["median_predict_time_s"] > 0 and opt["p90_predict_time_s"] >= opt["median_predict_time_s"]
     assert run["ranges"]["default"]["methods"] == run["methods"]
