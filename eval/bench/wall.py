@@ -31,6 +31,7 @@ from tqdm import tqdm
 
 from eval.bench.solve import moved_task
 from eval.evaluate.run import BEST_TOL, SEED_STRIDE
+from eval.timed_call import call_parts, timed_solve
 from solvers.errors import MolEnvError
 from solvers.problem import PostureProblem
 from solvers.robots.model import RobotModel, coman
@@ -43,27 +44,14 @@ NEIGHBOUR_M = 0.02  # [m] how far "warm_2cm" moves one target
 
 
 def _record(sol: Solution, wall_s: float) -> dict[str, Any]:
-    t = sol.timings or {}
-    plan, stages = t["plan_s"], t["stages_s"]
     return {
-        "wall_s": wall_s,
         "ipopt_s": sol.ipopt_time_s,
         "iterations": sol.iterations,
         "success": bool(sol.success),
         "objective": float(sol.objective),
         "start": sol.start,
-        "plan_s": plan,
-        "predict_s": t.get("predict_s", 0.0),
-        "select_s": t.get("select_s", 0.0),
-        "stages_s": stages,
-        "assemble_s": wall_s - plan - stages,
+        **call_parts(sol, wall_s),
     }
-
-
-def _timed(problem: PostureProblem, **kwargs: Any) -> tuple[Solution, float]:
-    t0 = time.perf_counter()
-    sol = problem.solve(**kwargs)
-    return sol, time.perf_counter() - t0
 
 
 def _task_records(
@@ -75,13 +63,13 @@ def _task_records(
     neighbour = moved_task(task, NEIGHBOUR_M, rng)
     for method in order:
         if method in ("random", "learned", "knn"):
-            sol, wall = _timed(problem, task=task, init=method, seed=seed)
+            sol, wall = timed_solve(problem, task=task, init=method, seed=seed)
             if method == "learned":
                 learned = sol
         else:
             assert learned is not None, "warm_2cm and floor start from the learned solution"
             target = neighbour if method == "warm_2cm" else task
-            sol, wall = _timed(problem, task=target, init=learned)
+            sol, wall = timed_solve(problem, task=target, init=learned)
         out[method] = _record(sol, wall)
     return out
 

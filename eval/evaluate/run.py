@@ -32,7 +32,6 @@ is random's median wall time over the method's.
 from __future__ import annotations
 
 import os
-import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -41,6 +40,7 @@ import numpy as np
 from tqdm import tqdm
 
 from eval.study.convergence import SAME_OBJECTIVE_TOL
+from eval.timed_call import call_parts, timed_solve
 from solvers.batch import SolveJob, solve_many
 from solvers.errors import MolEnvError
 from solvers.problem import PostureProblem
@@ -176,11 +176,9 @@ def wall_times(
     for j, (_, fam, _, task) in enumerate(tqdm(tasks, desc="wall time", disable=not progress, leave=False)):
         for m in names[j % len(names) :] + names[: j % len(names)]:
             provider = methods[m]
-            t0 = time.perf_counter()
-            sol = problems[fam].solve(task=task, init="random" if provider is None else provider, seed=SEED_STRIDE * j)
-            wall = time.perf_counter() - t0
-            t = sol.timings or {}
-            rows[m].append((wall, t.get("plan_s", np.nan), t.get("stages_s", np.nan)))
+            init = "random" if provider is None else provider
+            parts = call_parts(*timed_solve(problems[fam], task=task, init=init, seed=SEED_STRIDE * j))
+            rows[m].append((parts["wall_s"], parts["plan_s"], parts["stages_s"]))
     out = {}
     for m, rr in rows.items():
         a = np.array(rr)
