@@ -238,13 +238,40 @@ def _source_of(init: Any) -> str:
     return str(getattr(init, "source", None) or type(init).__name__)
 
 
+def guess_record(
+    source: str,
+    select: Select,
+    predict_s: float,
+    *,
+    candidates: int = 0,
+    selected: str | None = None,
+    tried: list[int] | None = None,
+    merits: list[float] | None = None,
+    default_merit: float | None = None,
+    fallback: bool = False,
+) -> dict[str, Any]:
+    """`Solution.guess`: where the candidates came from (`source`) and how many, which was `selected` (None: set
+    once solved; "default": the default start), the indices `tried`, their `merits` and the default start's,
+    the `select` mode, the prediction and selection time [s], and whether the default start stood in
+    (`fallback`)."""
+    return {
+        "source": source,
+        "candidates": candidates,
+        "selected": selected,
+        "tried": tried or [],
+        "merits": merits or [],
+        "default_merit": default_merit,
+        "select": select,
+        "predict_time_s": predict_s,
+        "fallback": fallback,
+    }
+
+
 def _default_plan(
     problem: StagedProblem, task: Task, seed: int | None, select: Select, source: str, spent_s: float, reason: str
 ) -> StartPlan:
     """The default start in place of a predicted start that is not there (`reason`, e.g. "is unavailable: ...")."""
-    info: dict[str, Any] = {"source": source, "candidates": 0, "selected": "default", "tried": [], "merits": [],
-                            "default_merit": None, "select": select, "predict_time_s": spent_s, "fallback": True,
-                            "unavailable": reason}  # fmt: skip
+    info = guess_record(source, select, spent_s, selected="default", fallback=True) | {"unavailable": reason}
     return StartPlan(
         [random_start(problem, task, seed)], None, info, timings={"predict_s": spent_s}, unavailable=reason
     )
@@ -318,17 +345,15 @@ def _guess_plan(
     default_m = merit(problem.stages[0], default.x, p) if default is not None else math.inf
     select_s = time.perf_counter() - t0
     predict_s = provider_s + select_s  # the prediction and its merit selection, as `choose_guess` counts
-    info: dict[str, Any] = {
-        "source": source,
-        "candidates": len(guesses),
-        "selected": None,
-        "tried": [int(i) for i in tried],
-        "merits": [float(m) for m in merits],
-        "default_merit": default_m if math.isfinite(default_m) else None,
-        "select": select,
-        "predict_time_s": predict_s,
-        "fallback": False,
-    }
+    info = guess_record(
+        source,
+        select,
+        predict_s,
+        candidates=len(guesses),
+        tried=[int(i) for i in tried],
+        merits=[float(m) for m in merits],
+        default_merit=default_m if math.isfinite(default_m) else None,
+    )
     timings = {"predict_s": provider_s, "select_s": select_s}
     if default is not None and select == "merit" and default_m < merits[order[0]]:  # the default looks better
         info |= {"selected": "default", "tried": [], "default_merit": default_m}
