@@ -75,12 +75,12 @@ test: $(DEVSTAMP)
 	$(VENV)/bin/ruff format --check .
 	$(PY) -m pytest
 
-# Mutation testing of the core modules (targets and their tests: tools/mutation.toml; scores and the mutants
+# Mutation testing of the core modules (targets and their tests: tests/mutation/targets.toml; scores and the mutants
 # judged equivalent: docs/mutation.md). Slow (about an hour on two cores), one worker, lowest priority; not part of
 # `make test`. Some targets only: `make mutation TARGETS="encoding checkpoint"`.
 TARGETS ?=
 mutation: $(MUTSTAMP)
-	nice -n 19 $(PY) tools/mutation.py $(TARGETS)
+	nice -n 19 $(PY) tests/mutation/run.py $(TARGETS)
 
 lint: $(DEVSTAMP)
 	$(VENV)/bin/ruff check .

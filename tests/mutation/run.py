@@ -1,12 +1,12 @@
 """Mutation testing of the core modules with mutmut, one target at a time, each with its own tests.
 
-    make mutation                                   # every target of tools/mutation.toml
-    python tools/mutation.py encoding checkpoint    # some targets, by name
-    python tools/mutation.py --report               # the scores of the last runs, without running
-    python tools/mutation.py --survivors hold       # re-test what the last run of a target left, new tests
+    make mutation                                   # every target of tests/mutation/targets.toml
+    python tests/mutation/run.py encoding checkpoint    # some targets, by name
+    python tests/mutation/run.py --report               # the scores of the last runs, without running
+    python tests/mutation/run.py --survivors hold       # re-test what the last run of a target left, new tests
 
 The targets (modules and the tests aimed at them) and the surviving mutants judged equivalent are listed in
-tools/mutation.toml, the one place to edit when a module moves. Each target runs in its own scratch copy of the
+tests/mutation/targets.toml, the one place to edit when a module moves. Each target runs in its own scratch copy of the
 repository, out/mutation/<name>/ (mutmut writes its mutated copy and its results there, never into the source
 tree), with one worker. The score of a module is (killed + timeout) / (mutants − equivalent − skipped).
 Results go to out/mutation/summary.json; the diffs of the survivors to out/mutation/<name>/survivors.diff.
@@ -27,8 +27,8 @@ from typing import Any
 
 import tomllib
 
-ROOT = Path(__file__).resolve().parent.parent
-TARGETS_FILE = ROOT / "tools" / "mutation.toml"
+ROOT = Path(__file__).resolve().parents[2]
+TARGETS_FILE = Path(__file__).resolve().parent / "targets.toml"
 OUT = ROOT / "out" / "mutation"
 SOURCE_PACKAGES = ("solvers", "mol_env", "training", "eval")
 COPIED = (*SOURCE_PACKAGES, "tests", "pyproject.toml", "README.md")
@@ -215,7 +215,7 @@ def print_summary(summary: dict[str, Any]) -> None:
         for m, status in row["not_killed"].items():
             print(f"   not killed: {m} ({status})")
     if summary["stale_equivalent"]:
-        print("equivalent mutants listed in tools/mutation.toml that no longer exist (update the list):")
+        print("equivalent mutants listed in tests/mutation/targets.toml that no longer exist (update the list):")
         for m in summary["stale_equivalent"]:
             print(f"   {m}")
 
