@@ -27,6 +27,8 @@ from typing import Any
 
 import tomllib
 
+from solvers.atomic import write_text_atomic
+
 ROOT = Path(__file__).resolve().parents[2]
 TARGETS_FILE = Path(__file__).resolve().parent / "targets.toml"
 OUT = ROOT / "out" / "mutation"
@@ -242,7 +244,7 @@ def main(argv: list[str] | None = None) -> int:
             run_target(t)
     summary = score_table(chosen, equivalent, diffs=not args.report)
     OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / "summary.json").write_text(json.dumps(summary, indent=2))
+    write_text_atomic(OUT / "summary.json", json.dumps(summary, indent=2))
     print_summary(summary)
     return 0
 
