@@ -145,3 +145,19 @@ def test_table_formats_each_column_and_marks_failures() -> None:
     widths = [len(x) for x in lines[0].split("  ")]
     assert all(len(line.rstrip()) <= sum(widths) + 2 * (len(widths) - 1) for line in lines)
     assert lines[2].index("1.23") == lines[0].index("drift [mm]")  # columns are aligned
+
+
+def test_a_passing_report_and_a_held_failure_keep_their_two_verdicts() -> None:
+    """`passed` (every criterion) and `solution_success` (the solver's own verdict) are separate: a passing
+    report has both True; a solved posture that PyBullet does not hold has True and False. Both survive the JSON
+    as booleans, and the table reads each figure at its scale (a PD share of 50 % is "50.0%")."""
+    held = [Criterion("pd_share", 0.5, 0.6, True)]
+    for passed, success in ((True, True), (False, True)):
+        rep = _report(passed=passed, solution_success=success, criteria=held)
+        data = rep.to_dict()
+        assert data["passed"] is passed and data["solution_success"] is success
+        back = VerifyReport.from_dict(json.loads(json.dumps(data)))
+        assert back.passed is passed and back.solution_success is success
+    lines = format_report_table({"standing": _report(passed=True, criteria=held)}).splitlines()
+    assert lines[0].startswith("task      drift [mm]")  # headers left-aligned in their columns
+    assert lines[2].split()[:6] == ["standing", "-", "-", "-", "-", "50.0%"] and lines[2].rstrip().endswith("PASS")
