@@ -22,7 +22,9 @@ SHELL := /bin/bash
 LOCAL_INDEX_NOTE := ^WARNING: Location 'file://[^']*' is ignored: it is neither a file nor a directory\.$$
 QUIET_PIP = { grep -v -E "$(LOCAL_INDEX_NOTE)" >&2 || [ $$? -eq 1 ]; }
 EDITABLE_NOTE_OFF = PYTHONWARNINGS="$${PYTHONWARNINGS:+$$PYTHONWARNINGS,}ignore:Editable installation:UserWarning"
-# $(call pip_install,ARGS): shows `pip install --quiet ARGS`, then runs it through the filters above
+comma := ,
+# $(call pip_install,ARGS): shows `pip install --quiet ARGS`, then runs it through the filters above (a comma in
+# ARGS is written $(comma): a bare one would end the argument)
 pip_install = @echo "$(PIP) install --quiet $(1)"; $(EDITABLE_NOTE_OFF) $(PIP) install --quiet $(1) 2>&1 | $(QUIET_PIP)
 
 .PHONY: install dev demo test lint mutation bench train train-rl evaluate clean
@@ -43,7 +45,7 @@ $(DEVSTAMP): pyproject.toml $(STAMP)
 	touch $@
 
 $(MUTSTAMP): pyproject.toml $(DEVSTAMP)
-	$(call pip_install,-e '.[dev,mutation]')
+	$(call pip_install,-e '.[dev$(comma)mutation]')
 	touch $@
 
 install: $(STAMP)

@@ -21,6 +21,7 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+import pytest
 import typer.main
 
 from eval.cli import app
@@ -368,3 +369,31 @@ def test_broken_links_and_a_long_readme_are_reported(tmp_path):
     assert len(problems) == 2 and "missing.md" in problems[0] and "#no-such-heading" in problems[1], problems
     assert check_length("x\n" * 250) == []
     assert check_length("x\n" * 251) != []
+
+
+def recipe_syntax_errors(makefile: Path, target: str) -> list[str]:
+    """The lines of `target`'s recipe, and of every prerequisite's (`make -n -B`: printed, not run), that bash
+    cannot parse (`bash -n`); e.g. a comma inside `$(call ...)` that splits an argument in two."""
+    shown = subprocess.run(
+        ["make", "-n", "-B", "-f", str(makefile), target], cwd=makefile.parent, capture_output=True, text=True
+    )
+    if shown.returncode != 0:
+        return [f"make -n {target}: {shown.stderr.strip()}"]
+    bad = []
+    for line in shown.stdout.splitlines():
+        r = subprocess.run(["bash", "-n", "-o", "pipefail", "-c", line], capture_output=True, text=True)
+        if r.returncode != 0:
+            bad.append(f"{target}: {line[:80]}… ({r.stderr.strip()})")
+    return bad
+
+
+@pytest.mark.parametrize("target", sorted(make_targets() - {".PHONY"}))
+def test_every_make_recipe_is_valid_shell(target):
+    assert recipe_syntax_errors(ROOT / "Makefile", target) == []
+
+
+def test_a_comma_split_recipe_is_reported(tmp_path):
+    makefile = tmp_path / "Makefile"
+    makefile.write_text("say = echo $(1)\nok:\n\t$(call say,'a b')\nbroken:\n\t$(call say,'a,b')\n")
+    assert recipe_syntax_errors(makefile, "ok") == []
+    assert len(recipe_syntax_errors(makefile, "broken")) == 1
