@@ -22,6 +22,7 @@ import typer
 
 from eval.cli import (  # noqa: F401  (registers the commands)
     bench,
+    bench_tasks,
     data,
     evaluate,
     info,

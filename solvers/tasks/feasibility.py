@@ -18,8 +18,9 @@ solve) and the proof by a solve (`prove_feasible`), and the structure key of any
 
 from __future__ import annotations
 
+import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -74,21 +75,34 @@ def folded_length(robot: RobotModel, name: str) -> float:
     return math.sqrt(max(u * u + low * low + 2.0 * u * low * math.cos(bend), 0.0))
 
 
-def _screen_orientations(task: Task) -> list[np.ndarray]:
-    """Torso orientations the screen tries: yaws about the feet's heading, pitches forward, rolls."""
+def _pitch_roll() -> list[tuple[float, np.ndarray]]:
+    """(|pitch| + |roll| [deg], Ry(pitch) Rx(roll)) of the screen's poses, the upright ones first."""
+    poses = sorted(itertools.product(SCREEN_PITCH_DEG, SCREEN_ROLL_DEG), key=lambda p: (abs(p[0]) + abs(p[1]), p))
+    return [
+        (
+            abs(p) + abs(r),
+            rotation(np.array([0.0, 1.0, 0.0]), math.radians(p)) @ rotation(np.array([1.0, 0.0, 0.0]), math.radians(r)),
+        )
+        for p, r in poses
+    ]
+
+
+def _screen_orientations(task: Task) -> Iterator[np.ndarray]:
+    """Torso orientations the screen tries, lazily, the upright ones first (most tasks pass there, and the screen
+    stops): yaws about the feet's heading, pitches forward, rolls."""
     headings = [lt.frame[0][:2] for n, lt in task.limbs.items() if lt.mode == "contact" and n.endswith("leg")]
     mean = np.sum(headings, axis=0) if headings else np.zeros(2)
     if np.linalg.norm(mean) > 1e-9:
-        yaws = [math.atan2(mean[1], mean[0]) + math.radians(d) for d in SCREEN_YAW_DEG]
+        heading = math.atan2(mean[1], mean[0])
+        yaws = [rotation_z(heading + math.radians(d)) for d in sorted(SCREEN_YAW_DEG, key=abs)]
     else:
-        yaws = [k * math.pi / 4 for k in range(8)]
-    out = []
-    for yaw in yaws:
-        for pitch in SCREEN_PITCH_DEG:
-            for roll in SCREEN_ROLL_DEG:
-                r = rotation_z(yaw) @ rotation(np.array([0.0, 1.0, 0.0]), math.radians(pitch))
-                out.append(r @ rotation(np.array([1.0, 0.0, 0.0]), math.radians(roll)))
-    return out
+        yaws = [rotation_z(k * math.pi / 4) for k in range(8)]
+    for _, tilt in _PITCH_ROLL:
+        for yaw in yaws:
+            yield yaw @ tilt
+
+
+_PITCH_ROLL = _pitch_roll()
 
 
 def _apart_reason(task: Task, robot: RobotModel) -> str | None:

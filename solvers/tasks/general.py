@@ -69,9 +69,9 @@ import numpy as np
 
 from solvers.errors import MolEnvError
 from solvers.robots.model import UP, RobotModel
-from solvers.tasks.feasibility import MIN_CONTACT_GAP, screen_reason, structure_key
 from solvers.tasks.feasibility import rotation as _rot
 from solvers.tasks.feasibility import rotation_z as _rz
+from solvers.tasks.feasibility import screen_reason, structure_key
 from solvers.tasks.task import FREE, LimbTask, Task, contact, reach
 
 Split = Literal["train", "held_out"]
@@ -81,6 +81,7 @@ HAND_MODES: tuple[str, ...] = ("f", "r", "c")
 HELD_OUT_STRUCTURES: frozenset[str] = frozenset({"pf_cc", "fp_cc", "pp_cr", "pp_rc"})
 KINDS: tuple[str, ...] = ("both_feet", "one_foot", "feet_hand", "feet_two_hands", "quadruped", "one_foot_hands")
 SUPPORTS: tuple[str, ...] = ("wall", "table", "handle")
+MIN_FEET_SPACING = 2.8  # [sole half-widths] between the feet centres (coman(): 0.14 m, the soles 4 cm apart)
 
 
 @dataclass(frozen=True)
@@ -328,7 +329,7 @@ class GeneralTaskSampler:
         sc, tr, ho = self.scale, TRAIN, HELD_OUT
         points: dict[str, np.ndarray] = {}
         if legs == "pp":
-            spacing = max(_band(rng, tr.feet_spacing) * 2 * sc.hip_half, 2 * sc.sole + MIN_CONTACT_GAP + 0.01)
+            spacing = max(_band(rng, tr.feet_spacing) * 2 * sc.hip_half, MIN_FEET_SPACING * sc.sole)
             stagger = _signed(rng, 0.0, tr.feet_stagger) * sc.leg
             step = _signed(rng, tr.step, ho.step) if novelty == "step" else _signed(rng, 0.0, tr.step)
             stepped = "rleg" if rng.random() < 0.5 else "lleg"
