@@ -139,6 +139,11 @@ def read_metadata(folder: str | os.PathLike[str]) -> dict[str, Any]:
             f"{path} cannot be read as JSON ({e}); regenerate the dataset into an empty folder with "
             f"`mol-env data generate --out {folder} ...` and its original options"
         ) from None
+    if isinstance(meta, dict) and meta.get("schema") == "mol_env.general_dataset/1":
+        raise DatasetMismatchError(
+            f"{folder} is a general dataset (tasks of every structure, `--family general`), not a family dataset; "
+            "load it with training.general_store.load_general_dataset"
+        )
     if not isinstance(meta, dict) or meta.get("schema") != DATASET_SCHEMA:
         found = meta.get("schema") if isinstance(meta, dict) else type(meta).__name__
         raise DatasetMismatchError(f"{path}: schema {found!r} is not {DATASET_SCHEMA!r}; regenerate with this code")
