@@ -29,30 +29,33 @@ class DatasetSummary:
 
     def format(self) -> str:
         c = self.config
+        general = c["families"] == ["general"]  # training.general_dataset: blocks of tasks of every structure
         head = (
-            f"dataset {self.out_dir}: {len(c['families'])} families × {c['n_tasks']} tasks × {c['starts']} starts "
+            f"general dataset {self.out_dir}: {c['n_tasks']} tasks × {c['starts']} starts (variant {c['variant']}, "
+            f"split {c['ranges']}, seed {c['seed']}, blocks of {c.get('block_tasks')})"
+            if general
+            else f"dataset {self.out_dir}: {len(c['families'])} families × {c['n_tasks']} tasks × {c['starts']} starts "
             f"(variant {c['variant']}, ranges {c['ranges']}, seed {c['seed']})"
         )
+        unit = "blocks" if general else "chunks"
         if self.already_complete:
             tail = "already complete: nothing solved"
         else:
             runs = "kept" if self.runs_kept else "deleted"
             tail = (
-                f"wall time {self.wall_time_s:.1f} s ({self.chunks_solved} of {self.chunks_total} chunks solved now), "
+                f"wall time {self.wall_time_s:.1f} s ({self.chunks_solved} of {self.chunks_total} {unit} solved now), "
                 f"solver time {self.solve_time_s:.1f} s, runs/ {self.runs_bytes / 1e6:.1f} MB {runs}"
             )
-        return "\n".join([head, format_stats(self.families), tail])
+        return "\n".join([head, format_stats(self.families, "structure" if general else "family"), tail])
 
 
-def format_stats(stats: dict[str, dict[str, Any]]) -> str:
-    """A table of `FamilyData.stats()` per family."""
+def format_stats(stats: dict[str, dict[str, Any]], label: str = "family") -> str:
+    """A table of `FamilyData.stats()` per family (or per structure: `label`)."""
 
     def f(v: float | None, fmt: str) -> str:
         return "-" if v is None or not math.isfinite(v) else format(v, fmt)
 
-    head = (
-        f"{'family':16s} {'tasks':>5s} {'solved':>7s} {'starts ok':>9s} {'at best':>7s} {'med it':>6s} {'med ms':>7s}"
-    )
+    head = f"{label:16s} {'tasks':>5s} {'solved':>7s} {'starts ok':>9s} {'at best':>7s} {'med it':>6s} {'med ms':>7s}"
     rows = [head, "-" * len(head)]
     for fam, s in stats.items():
         t = s["median_start_ipopt_time_s"]

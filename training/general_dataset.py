@@ -57,12 +57,13 @@ SUMMARY_KEYS = ("structure", "success", "objective", "at_best", "start_success",
 SUMMARY_KEYS += ("start_ipopt_time_s", "start_objective", "start_solve_time_s")
 
 
-def general_tasks(split: str, seed: int, first: int, n: int) -> list[Any]:
-    """Tasks first … first + n − 1 of the general generator's `split` for coman() (module docstring)."""
+def general_tasks(split: str, seed: int, first: int, n: int, robot: Any = None) -> list[Any]:
+    """Tasks first … first + n − 1 of the general generator's `split` (module docstring) for `robot` (default
+    coman(), the robot of the datasets); another `seed` than a dataset's gives unseen tasks of the same split."""
     from solvers import coman
     from solvers.tasks.general import GeneralTaskSampler
 
-    sampler = GeneralTaskSampler(coman(), split)  # type: ignore[arg-type]
+    sampler = GeneralTaskSampler(robot or coman(), split)  # type: ignore[arg-type]
     return [sampler.sample(task_rng(seed, SPLIT_INDEX[split], i)) for i in range(first, first + n)]
 
 

@@ -176,7 +176,7 @@ def _general_info(path: Path, json_out: Path | None) -> None:
         f"{len(meta['shards'])} shards of up to {c['block_tasks']} tasks; all shards verified"
     )
     stats = ds.stats()
-    typer.echo(format_stats(stats))
+    typer.echo(format_stats(stats, "structure"))
     counts = meta["counts"]
     typer.echo(f"{counts['n_success']} of {counts['n_tasks']} tasks solved ({counts['n_solves']} solves)")
     if json_out is not None:
