@@ -148,7 +148,7 @@ def kind_structures(kind: str) -> list[str]:
     """Every structure key of a kind (both splits)."""
     if kind not in KINDS:
         raise MolEnvError(f"unknown kind {kind!r}; choose one of {list(KINDS)}")
-    legs = ("pp",) if kind in ("both_feet", "feet_hand", "feet_two_hands", "quadruped") else ("pf", "fp")
+    legs = LEG_SETS[:1] if kind in ("both_feet", "feet_hand", "feet_two_hands", "quadruped") else LEG_SETS[1:]
     n_contacts = {"both_feet": {0}, "one_foot": {0}, "feet_hand": {1}, "one_foot_hands": {1, 2}}.get(kind, {2})
     return [
         f"{leg}_{a}{b}" for leg in legs for a in HAND_MODES for b in HAND_MODES if (a == "c") + (b == "c") in n_contacts
@@ -220,8 +220,9 @@ class GeneralTaskSampler:
         self.structures = split_structures(split)
 
     def sample(self, rng: np.random.Generator, structure: str | None = None, kind: str | None = None) -> Task:
-        """A screened random task; `structure` and/or `kind` fix what is drawn (else a kind uniformly, then one of
-        its structures). `task.extra`: family "general", split, kind, structure, novelty, params, tries."""
+        """A screened random task; `structure` and/or `kind` fix what is drawn (else as the module docstring says).
+        `task.extra`: family "general", split, kind, structure, novelty (held-out: "structure", "slope" or "step";
+        train: None), params (what was drawn, in robot units and degrees) and tries (draws until the screen passed)."""
         kind, structure, novelty = self._choose(rng, structure, kind)
         for tries in range(1, self.max_tries + 1):
             drawn = self._draw(rng, kind, structure, novelty)
@@ -294,20 +295,18 @@ class GeneralTaskSampler:
         bent = kind == "quadruped" or (kind in ("feet_hand", "one_foot_hands") and rng.random() < 0.3)
         params["stance"] = "bent" if bent else "upright"
         shoulders = self._shoulders(rng, structure[:2], feet, params)
-        ground_hands = {}
         for arm, mode, side in (("rarm", structure[3], -1.0), ("larm", structure[4], 1.0)):
             if mode == "f":
                 limbs[arm] = FREE
                 continue
             if bent:
-                point, hand_params = self._near_ground(rng, arm, mode, side, feet, normal)
-                ground_hands[arm] = point
+                point, hand_params = self._near_ground(rng, mode, side, feet, normal)
             else:
                 point, hand_params = self._upright_hand(rng, mode, side, shoulders[arm])
                 if point is None:
                     return None
             params[arm] = hand_params
-            limbs[arm] = self._hand_limb(mode, point, normal if bent else None, hand_params, rng)
+            limbs[arm] = self._hand_limb(rng, mode, point, hand_params)
         if not bent and any(
             lt.mode != "free" and float(normal @ lt.point) < 0.1 * sc.leg
             for n, lt in limbs.items()
@@ -416,7 +415,6 @@ class GeneralTaskSampler:
     def _near_ground(
         self,
         rng: np.random.Generator,
-        arm: str,
         mode: str,
         side: float,
         feet: dict[str, np.ndarray],
@@ -435,14 +433,9 @@ class GeneralTaskSampler:
             return point + lift * normal, {"target": "reach", "gap": gap / span, "lift": lift / sc.leg}
         return point, {"support": "ground", "gap": gap / span, "normal": normal.tolist()}
 
-    def _hand_limb(
-        self,
-        mode: str,
-        point: np.ndarray,
-        ground: np.ndarray | None,
-        hand_params: dict[str, Any],
-        rng: np.random.Generator,
-    ) -> LimbTask:
+    @staticmethod
+    def _hand_limb(rng: np.random.Generator, mode: str, point: np.ndarray, hand_params: dict[str, Any]) -> LimbTask:
+        """A reach, or a point contact on the drawn support (its normal in `hand_params`; μ drawn here)."""
         if mode == "r":
             return reach(point)
         support = hand_params["support"]

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from solvers import MolEnvError, Task, canonical_task, canonical_task_names, coman, contact, reach, validate_task
-from solvers.robots.model import Limb, Segment
+from solvers.robots.model import LIMB_NAMES, Limb, Segment
 from solvers.tasks.feasibility import prove_feasible, reach_screen, screen_reason, structure_key
 from solvers.tasks.general import (
     HELD_OUT_STRUCTURES,
@@ -175,3 +175,21 @@ def test_a_small_sample_solves() -> None:
         report = prove_feasible(tasks, ROBOT, starts=2)
         assert report.rejection_rate <= 2 / 12, (split, report.to_dict())
         assert sum(e["n"] for e in report.per_structure.values()) == 12
+
+
+def test_a_urdf_robot_gets_tasks_of_its_size_that_solve() -> None:
+    """The G1 (leg reach 0.66 m against coman's 0.43 m): its tasks are screened with its own limbs and solve."""
+    pytest.importorskip("pinocchio")
+    from solvers.robots import load_robot
+
+    g1 = load_robot("g1")
+    tasks = [GeneralTaskSampler(g1).sample(np.random.default_rng([5, i])) for i in range(6)]
+    assert all(reach_screen(t, g1) for t in tasks)
+    small = [GeneralTaskSampler(ROBOT).sample(np.random.default_rng([5, i])) for i in range(6)]
+    spread = [max(np.ptp([t.limbs[n].point for n in LIMB_NAMES if t.limbs[n].mode != "free"], axis=0)) for t in tasks]
+    spread_small = [
+        max(np.ptp([t.limbs[n].point for n in LIMB_NAMES if t.limbs[n].mode != "free"], axis=0)) for t in small
+    ]
+    assert np.mean(spread) > 1.2 * np.mean(spread_small)
+    report = prove_feasible(tasks, g1, starts=2)
+    assert report.rejection_rate <= 1 / 6, report.to_dict()
