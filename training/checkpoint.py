@@ -4,7 +4,8 @@ mismatched files.
     save_checkpoint("model/warmstart.pt", result.net, train_config, extra={"dataset": ...})
     net, meta = load_checkpoint("model/warmstart.pt")          # CheckpointError / CheckpointMismatchError
 
-A checkpoint is one torch file holding only tensors and JSON-like values: `schema`, the `state_dict`, the
+`write_payload` / `read_payload` are the file format of any network's checkpoint (the general warm-starter's
+too, `training.general.model`). A checkpoint is one torch file holding only tensors and JSON-like values: `schema`, the `state_dict`, the
 network config (`NetConfig`), the training config, the per-family heads (n_x, n_g and the solver layout of
 the stage they predict), the robot's name and fingerprint, the task encoding's version, the package versions
 (mol_env, torch, numpy, casadi) and `extra` (e.g. the dataset's metadata). `content_sha256` covers all of it
@@ -63,8 +64,13 @@ def save_checkpoint(
         "versions": package_versions(),
         "extra": json.loads(json.dumps(dict(extra or {}))),
     }
-    state = {k: v.detach().cpu().clone() for k, v in net.state_dict().items()}
-    payload = {"meta": meta, "state_dict": state, "content_sha256": _content_hash(meta, state)}
+    return write_payload(path, meta, net.state_dict())
+
+
+def write_payload(path: str | os.PathLike[str], meta: Mapping[str, Any], state: Mapping[str, torch.Tensor]) -> Path:
+    """Write {meta, state_dict, content_sha256} to `path` atomically (any network's checkpoint); returns the path."""
+    state = {k: v.detach().cpu().clone() for k, v in state.items()}
+    payload = {"meta": dict(meta), "state_dict": state, "content_sha256": _content_hash(meta, state)}
     path = Path(path)
     with atomic_path(path) as tmp:
         torch.save(payload, tmp)
@@ -78,30 +84,9 @@ def load_checkpoint(
     checkpoint and `CheckpointMismatchError` for one made for another robot or task encoding."""
     robot = robot or coman()
     path = Path(path)
-    if not path.is_file():
-        raise CheckpointError(f"no checkpoint at {path}; train one with `mol-env train --data DIR --out DIR`")
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as e:  # a truncated zip, a pickle with code in it, ...: never trusted
-        first = (str(e).splitlines() or [""])[0][:200]  # a 0-byte file raises with an empty message
-        size = path.stat().st_size
-        raise CheckpointError(
-            f"{path} is not a readable checkpoint ({size} bytes; {type(e).__name__}{': ' + first if first else ''}); "
-            "retrain it or restore the original file"
-        ) from None
-    if not isinstance(payload, dict) or not {"meta", "state_dict", "content_sha256"} <= set(payload):
-        raise CheckpointError(f"{path} is not a mol_env warm-start checkpoint (no meta/state_dict/content_sha256)")
-    meta, state = payload["meta"], payload["state_dict"]
-    if not isinstance(meta, dict) or meta.get("schema") != CHECKPOINT_SCHEMA:
-        schema = meta.get("schema") if isinstance(meta, dict) else None
-        raise CheckpointError(f"{path}: schema {schema!r} is not {CHECKPOINT_SCHEMA!r}")
-    if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
-        raise CheckpointError(f"{path}: its state_dict is not a mapping of tensors")
-    missing = {"robot", "robot_fingerprint", "encoding_version", "heads", "net_config"} - set(meta)
-    if missing:
-        raise CheckpointError(f"{path}: its metadata lacks {sorted(missing)}")
-    if _content_hash(meta, state) != payload["content_sha256"]:
-        raise CheckpointError(f"{path} was modified after it was saved (content hash mismatch); retrain or restore it")
+    meta, state = read_payload(
+        path, CHECKPOINT_SCHEMA, ("robot", "robot_fingerprint", "encoding_version", "heads", "net_config")
+    )
     if meta["robot"] != robot.name or meta["robot_fingerprint"] != robot_fingerprint(robot):
         raise CheckpointMismatchError(
             f"{path} was trained for robot {meta['robot']!r} with other parameters than this {robot.name!r} model; "
@@ -121,3 +106,36 @@ def load_checkpoint(
         raise CheckpointError(f"{path}: the weights do not fit the stored network config ({e})") from None
     net.eval()
     return net, meta
+
+
+def read_payload(
+    path: str | os.PathLike[str], schema: str, required: tuple[str, ...]
+) -> tuple[dict[str, Any], dict[str, torch.Tensor]]:
+    """(meta, state_dict) of a checkpoint file of `schema` whose metadata has the keys `required`, loaded with
+    `torch.load(weights_only=True)` and its content hash checked; `CheckpointError` otherwise."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"no checkpoint at {path}; train one with `mol-env train --data DIR --out DIR`")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # a truncated zip, a pickle with code in it, ...: never trusted
+        first = (str(e).splitlines() or [""])[0][:200]  # a 0-byte file raises with an empty message
+        size = path.stat().st_size
+        raise CheckpointError(
+            f"{path} is not a readable checkpoint ({size} bytes; {type(e).__name__}{': ' + first if first else ''}); "
+            "retrain it or restore the original file"
+        ) from None
+    if not isinstance(payload, dict) or not {"meta", "state_dict", "content_sha256"} <= set(payload):
+        raise CheckpointError(f"{path} is not a mol_env warm-start checkpoint (no meta/state_dict/content_sha256)")
+    meta, state = payload["meta"], payload["state_dict"]
+    if not isinstance(meta, dict) or meta.get("schema") != schema:
+        found = meta.get("schema") if isinstance(meta, dict) else None
+        raise CheckpointError(f"{path}: schema {found!r} is not {schema!r}")
+    if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
+        raise CheckpointError(f"{path}: its state_dict is not a mapping of tensors")
+    missing = set(required) - set(meta)
+    if missing:
+        raise CheckpointError(f"{path}: its metadata lacks {sorted(missing)}")
+    if _content_hash(meta, state) != payload["content_sha256"]:
+        raise CheckpointError(f"{path} was modified after it was saved (content hash mismatch); retrain or restore it")
+    return meta, state

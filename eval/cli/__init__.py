@@ -9,8 +9,8 @@ that `mol-env --help` stays fast.
 
 Commands live in one module per group: `eval.cli.info` (tasks, robot), `eval.cli.solve` (solve, plot, demo),
 `eval.cli.verify` (verify), `eval.cli.bench` (bench ...), `eval.cli.study` (study ...), `eval.cli.data` (data
-generate, data info), `eval.cli.train` (train), `eval.cli.evaluate` (evaluate) and `eval.cli.train_rl`
-(train-rl); each is thin, the logic is in the library.
+generate, data info), `eval.cli.train` (train), `eval.cli.evaluate` (evaluate), `eval.cli.general`
+(general data, train, evaluate) and `eval.cli.train_rl` (train-rl); each is thin, the logic is in the library.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from eval.cli import (  # noqa: F401  (registers the commands)
     bench,
     data,
     evaluate,
+    general,
     info,
     solve,
     study,

@@ -20,7 +20,10 @@ def solve(
     variant: Annotated[str, typer.Option(help="I, II or III")] = "III",
     seed: Annotated[int, typer.Option(min=0, help="seed of the random start (and of the fallback start)")] = 0,
     init: Annotated[
-        str, typer.Option(help="random (the paper's), learned (the network), knn (nearest neighbour) or rl (policy)")
+        str,
+        typer.Option(
+            help="random (the paper's), learned (the network), knn (nearest neighbour), rl (policy), general (any)"
+        ),
     ] = "random",
     model: Annotated[
         Path | None, typer.Option(help="model folder of `mol-env train` for --init learned/knn (default: shipped)")
@@ -76,7 +79,7 @@ def solve(
         fail(f"solver failed on {t.name}: {sol.status}", code=1)
 
 
-INITS = ("random", "learned", "knn", "rl")
+INITS = ("random", "learned", "knn", "rl", "general")
 
 
 def _provider(init: str, model: Path | None) -> object:
@@ -97,9 +100,11 @@ class _Deferred:
 
     def guesses(self, problem: object, task: object) -> object:
         if self._loaded is None:
+            from training.general.guesser import general_provider
             from training.pretrained import knn_provider, learned_provider, rl_provider
 
-            load = {"learned": learned_provider, "knn": knn_provider, "rl": rl_provider}[self.source]
+            loaders = {"learned": learned_provider, "knn": knn_provider, "rl": rl_provider, "general": general_provider}
+            load = loaders[self.source]
             self._loaded = load(robot=problem.robot, model_dir=self.model)  # type: ignore[attr-defined]
         return self._loaded.guesses(problem, task)  # type: ignore[attr-defined]
 

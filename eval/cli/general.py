@@ -1,0 +1,113 @@
+"""`mol-env general ...`: the general warm-starter for every contact structure (logic in `training.general` and
+`eval.evaluate.general`): data, train, evaluate."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from eval.cli.app import app
+from eval.cli.common import check_output, fail
+
+general_app = typer.Typer(no_args_is_help=True, help="The general warm-starter (any contact structure).")
+app.add_typer(general_app, name="general")
+
+
+@general_app.command("data")
+def data(
+    out: Annotated[Path, typer.Option(help="data folder (general.npz; a rerun of the same command resumes it)")],
+    per_family: Annotated[int, typer.Option(min=0, help="tasks per family (default ranges)")] = 200,
+    per_structure: Annotated[int, typer.Option(min=0, help="tasks per hand-made training structure")] = 150,
+    starts: Annotated[int, typer.Option(min=1, help="random starts per task (the best is kept)")] = 2,
+    seed: Annotated[int, typer.Option(min=0, help="task seed")] = 0,
+    workers: Annotated[int | None, typer.Option(min=1, help="worker processes (default: all cores)")] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
+    force: Annotated[bool, typer.Option("--force", help="write into a non-empty folder mol-env did not write")] = False,
+) -> None:
+    """Solve tasks of the six families and of the hand-made structures, keep each best optimum in limbwise form."""
+    if out.exists() and not out.is_dir():
+        fail(f"--out {out} is a file; give a folder")
+    from training.general.data import general_tasks, generate_general
+
+    tasks = general_tasks(seed, per_family, per_structure)
+    if not tasks:
+        fail("give --per-family or --per-structure > 0")
+    config = {"per_family": per_family, "per_structure": per_structure, "ranges": "default"}
+    path = generate_general(out, tasks, starts, seed, config, workers, not quiet, force)
+    typer.echo(f"wrote {path}")
+
+
+@general_app.command("train")
+def train(
+    data: Annotated[Path, typer.Option(help="folder (or general.npz) of `mol-env general data`")],
+    out: Annotated[Path, typer.Option(help="model folder to write (general.pt, train.json)")],
+    hidden: Annotated[str, typer.Option(help="hidden layer widths, comma-separated")] = "256,256",
+    epochs: Annotated[int, typer.Option(min=1)] = 1500,
+    patience: Annotated[int, typer.Option(min=1)] = 150,
+    lr: Annotated[float, typer.Option(min=1e-8, help="AdamW learning rate")] = 1e-3,
+    fraction: Annotated[float, typer.Option(min=0.01, max=1.0, help="train on this share of the tasks")] = 1.0,
+    seed: Annotated[int, typer.Option(min=0)] = 0,
+    force: Annotated[bool, typer.Option("--force", help="write into a non-empty folder mol-env did not write")] = False,
+) -> None:
+    """Train the one network that predicts a limbwise start for any contact structure."""
+    try:
+        widths = tuple(int(w) for w in hidden.split(","))
+    except ValueError:
+        widths = ()
+    if not widths or min(widths) < 1:
+        fail(f"--hidden must be comma-separated positive widths such as 256,256, got {hidden!r}")
+    import torch
+
+    from training.general.model import GeneralConfig
+    from training.general.pipeline import train_general_model
+    from training.train import TrainConfig
+
+    torch.set_num_threads(1)
+    cfg = TrainConfig(epochs=epochs, patience=patience, lr=lr, seed=seed)
+    s = train_general_model(data, out, GeneralConfig(hidden=widths), cfg, force=force, fraction=fraction)
+    typer.echo(
+        f"trained on {s['n_train']} tasks ({s['n_val']} validation): best epoch {s['best_epoch']}, "
+        f"val loss {s['best_val_loss']:.4f}, {s['wall_time_s']:.0f} s; wrote {out}"
+    )
+
+
+@general_app.command("evaluate")
+def evaluate(
+    model: Annotated[Path | None, typer.Option(help="general model folder (default: shipped)")] = None,
+    per_family_model: Annotated[
+        Path | None,
+        typer.Option(help="model folder of `mol-env train` for the learned/knn baselines (default: shipped)"),
+    ] = None,
+    n_per: Annotated[int, typer.Option(min=1, help="tasks per family and per structure in each split")] = 20,
+    seed: Annotated[int, typer.Option(min=1, help="task seed (the training data's is 0)")] = 7,
+    reference_starts: Annotated[int, typer.Option(min=0, help="random starts per task for the best known")] = 4,
+    workers: Annotated[int | None, typer.Option(min=1, help="worker processes for the reference solves")] = None,
+    json_out: Annotated[Path | None, typer.Option("--json", help="write the summary JSON here")] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", help="no progress bars")] = False,
+) -> None:
+    """Random vs per-family learned vs kNN vs general starts on unseen tasks of known and new structures."""
+    check_output(json_out, "--json")
+    import json
+
+    import torch
+
+    from eval.evaluate.general import evaluate_general, format_general
+    from solvers.atomic import write_text_atomic
+    from training.general.guesser import general_provider
+    from training.pretrained import knn_provider, learned_provider
+
+    torch.set_num_threads(1)
+    methods = {
+        "random": None,
+        "learned": learned_provider(model_dir=per_family_model),
+        "knn": knn_provider(model_dir=per_family_model),
+        "general": general_provider(model_dir=model),
+    }
+    summary = evaluate_general(
+        methods, n_per, seed, reference_starts=reference_starts, workers=workers, progress=not quiet
+    )
+    typer.echo(format_general(summary))
+    if json_out is not None:
+        write_text_atomic(json_out, json.dumps(summary, indent=1))

@@ -1,0 +1,88 @@
+"""The general network as a guess provider for every contact structure (`init="general"`).
+
+    provider = general_provider(coman())                 # the shipped model, training/pretrained/general/
+    sol = problem.solve(task=task, init=provider, seed=0)
+    sol = problem.solve(task=task, init="general", seed=0)   # entry point of group mol_env.guess_providers
+
+For a task of any structure: its family-free encoding → one network call → the limbwise solution in the task
+frame → back to the world frame at the task's reference point → mapped into the problem's last stage layout
+(variant III: the joint-limited stage; entries the network never trained on get the representation's defaults,
+`training.general.limbwise`) → projected (`mol_env.projection`). The guess carries the multipliers (the warm
+path) unless `primal_only`. It cannot serve a formulation whose variables are not the limbwise blocks (the joint
+model: `GuessUnavailableError`) nor a robot it was not trained for (its load raises `CheckpointMismatchError`);
+the solve then runs the default start and says why.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mol_env.projection import project_vector
+from solvers.robots.model import RobotModel
+from solvers.starts import InitialGuess, Prediction
+from solvers.tasks.task import Task
+from training.general.encoding import general_encoding, reference_n
+from training.general.limbwise import Limbwise, from_limbwise, from_task_frame
+from training.general.model import GeneralNet, load_general_checkpoint
+from training.guessers import _inference
+
+GENERAL_FILE = "general.pt"
+GENERAL_DIR = "general"  # inside training/pretrained: the shipped model
+
+
+class GeneralGuesser:
+    """See the module docstring."""
+
+    source = "general"
+
+    def __init__(self, net: GeneralNet, primal_only: bool = False, meta: Mapping[str, Any] | None = None) -> None:
+        self.net, self.primal_only, self.meta = net.eval(), primal_only, dict(meta or {})
+
+    @classmethod
+    def load(
+        cls, path: str | os.PathLike[str], robot: RobotModel | None = None, primal_only: bool = False
+    ) -> GeneralGuesser:
+        net, meta = load_general_checkpoint(path, robot)
+        return cls(net, primal_only, meta)
+
+    def limbwise(self, tasks: Sequence[Task]) -> Limbwise:
+        """The network's limbwise solutions of `tasks` (world frame); masks: the entries it was trained on."""
+        enc = np.stack([general_encoding(t) for t in tasks])
+        with _inference():
+            x, lam_x, lam_g, tx, tg = self.net.predict(enc)
+        n = len(tasks)
+        lw = Limbwise(x, lam_x, lam_g, np.broadcast_to(tx, x.shape), np.broadcast_to(tg, lam_g.shape))
+        return from_task_frame(lw, np.stack([reference_n(t) for t in tasks]).reshape(n, 3))
+
+    def guesses(self, problem: Any, task: Task) -> list[InitialGuess]:
+        return list(self.predictions(problem, [task])[0].guesses)
+
+    def predictions(self, problem: Any, tasks: Sequence[Task]) -> list[Prediction]:
+        """One candidate per task, from one network call; each task's `predict_time_s` is an equal share."""
+        t0 = time.perf_counter()
+        nlp = problem.stages[-1].nlp
+        x, lam_g, lam_x = from_limbwise(nlp, self.limbwise(tasks))
+        x = project_vector(x, nlp.variables)
+        out = []
+        for k in range(len(tasks)):
+            g = InitialGuess(x[k], source=self.source)
+            if not self.primal_only:
+                g = InitialGuess(x[k], lam_g[k], lam_x[k], self.source)
+            out.append(g)
+        share = (time.perf_counter() - t0) / max(len(tasks), 1)
+        return [Prediction([g], self.source, share) for g in out]
+
+
+def general_provider(
+    robot: RobotModel | None = None, model_dir: str | os.PathLike[str] | None = None, primal_only: bool = False
+) -> GeneralGuesser:
+    """The general network of `model_dir` (default: the shipped one, training/pretrained/general.pt)."""
+    from training.pretrained import _file
+
+    return GeneralGuesser.load(_file(None if model_dir is None else Path(model_dir), GENERAL_FILE), robot, primal_only)

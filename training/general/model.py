@@ -1,0 +1,187 @@
+"""The general warm-start network: the family-free task encoding → the limbwise solution, one MLP for every
+contact structure, and its checkpoint.
+
+    net = GeneralNet(GeneralConfig(hidden=(256, 256)))
+    net.set_stats(encodings, targets, masks)            # per-entry standardisation over the rows that have it
+    x, lam_x, lam_g, trained = net.predict(encodings)   # universal blocks, task frame, solver units
+    save_general_checkpoint("model/general.pt", net, ...); net, meta = load_general_checkpoint(path)
+
+Output: [x (n_x), lam_x (n_x), lam_g (n_g)] of `training.general.limbwise.UNIVERSAL` in the task's reference
+frame (`to_task_frame`), each entry standardised by the mean and standard deviation of the training rows whose
+source layout had it (`masked_stats`). The loss (`masked_loss`) is the MSE over the entries a row has (its
+mask), the multipliers weighted `multiplier_weight`: a free hand's absent wrench, or a stage's absent joint
+limits, never train. An entry no training row had is `trained` False; the guesser reads it as the
+representation's default (`from_limbwise`), never as an untrained output.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from solvers.errors import MolEnvError
+from solvers.robots.model import RobotModel, coman
+from training.checkpoint import read_payload, write_payload
+from training.errors import CheckpointError, CheckpointMismatchError
+from training.general.encoding import GENERAL_ENCODING_VERSION, GENERAL_SIZE
+from training.general.limbwise import UNIVERSAL
+from training.model import ACTIVATIONS, MAX_TRUNK_PARAMETERS, STD_FLOOR
+from training.versions import package_versions, robot_fingerprint
+
+GENERAL_SCHEMA = "mol_env.general_net/1"
+N_OUT = 2 * UNIVERSAL.n_x + UNIVERSAL.n_g
+
+
+@dataclass(frozen=True)
+class GeneralConfig:
+    """Network and loss settings (JSON-able, stored in checkpoints)."""
+
+    hidden: tuple[int, ...] = (256, 256)
+    activation: str = "silu"
+    multiplier_weight: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not self.hidden or any(
+            isinstance(h, bool) or not isinstance(h, (int, np.integer)) or h < 1 for h in self.hidden
+        ):
+            raise MolEnvError(f"hidden must be one or more positive integer widths, got {self.hidden!r}")
+        if sum(a * b for a, b in itertools.pairwise((GENERAL_SIZE, *self.hidden))) > MAX_TRUNK_PARAMETERS:
+            raise MolEnvError(f"hidden {list(self.hidden)} is too large; use widths such as 256,256")
+        if self.activation not in ACTIVATIONS:
+            raise MolEnvError(f"activation must be one of {sorted(ACTIVATIONS)}, got {self.activation!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self) | {"hidden": list(self.hidden)}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> GeneralConfig:
+        if unknown := set(d) - set(cls.__dataclass_fields__):
+            raise MolEnvError(f"unknown network settings {sorted(unknown)}")
+        return cls(**(dict(d) | {"hidden": tuple(int(h) for h in d.get("hidden", (256, 256)))}))
+
+
+def masked_stats(targets: np.ndarray, masks: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(mean, std, trained) per entry over the rows whose mask holds it; entries no row has: 0, 1, False."""
+    m = np.asarray(masks, dtype=float)
+    count = m.sum(0)
+    mean = (targets * m).sum(0) / np.maximum(count, 1.0)
+    var = (((targets - mean) ** 2) * m).sum(0) / np.maximum(count, 1.0)
+    return mean, np.maximum(np.sqrt(var), STD_FLOOR), count > 0
+
+
+def masked_loss(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+    """Σ mask·w·(pred − target)² / Σ mask·w over a batch (batch, N_OUT)."""
+    w = mask * weights
+    return (w * (pred - target) ** 2).sum() / w.sum().clamp_min(1e-12)
+
+
+class GeneralNet(nn.Module):
+    """See the module docstring."""
+
+    def __init__(self, config: GeneralConfig) -> None:
+        super().__init__()
+        self.config = config
+        act = ACTIVATIONS[config.activation]
+        layers: list[nn.Module] = []
+        width = GENERAL_SIZE
+        for h in config.hidden:
+            layers += [nn.Linear(width, int(h)), act()]
+            width = int(h)
+        layers.append(nn.Linear(width, N_OUT))
+        self.mlp = nn.Sequential(*layers)
+        for name, size, fill in (("in_mean", GENERAL_SIZE, 0.0), ("in_std", GENERAL_SIZE, 1.0)):
+            self.register_buffer(name, torch.full((size,), fill))
+        for name, fill in (("out_mean", 0.0), ("out_std", 1.0), ("out_trained", 0.0)):
+            self.register_buffer(name, torch.full((N_OUT,), fill))
+
+    def set_stats(self, encodings: np.ndarray, targets: np.ndarray, masks: np.ndarray) -> None:
+        e = np.asarray(encodings, dtype=float)
+        self.in_mean.copy_(torch.as_tensor(e.mean(0), dtype=torch.float32))
+        self.in_std.copy_(torch.as_tensor(np.maximum(e.std(0), STD_FLOOR), dtype=torch.float32))
+        mean, std, trained = masked_stats(np.asarray(targets, dtype=float), masks)
+        for buf, v in ((self.out_mean, mean), (self.out_std, std), (self.out_trained, trained)):
+            buf.copy_(torch.as_tensor(v, dtype=torch.float32))
+
+    def standardise(self, targets: np.ndarray) -> torch.Tensor:
+        t = torch.as_tensor(np.asarray(targets, dtype=np.float32))
+        return (t - self.out_mean) / self.out_std
+
+    def forward(self, encoding: torch.Tensor) -> torch.Tensor:
+        """(batch, N_OUT) standardised outputs of `encoding` (batch, GENERAL_SIZE)."""
+        return self.mlp((encoding - self.in_mean) / self.in_std)
+
+    def loss_weights(self) -> torch.Tensor:
+        w = torch.ones(N_OUT)
+        w[UNIVERSAL.n_x :] = self.config.multiplier_weight
+        return w
+
+    def predict(self, encodings: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(x, lam_x, lam_g, trained x mask, trained g mask) in solver units, task frame, for (batch, 56) encodings."""
+        with torch.no_grad():
+            y = self(torch.as_tensor(np.asarray(encodings, dtype=np.float32)))
+        v = (y * self.out_std + self.out_mean).numpy().astype(float)
+        trained = self.out_trained.numpy() > 0.5
+        nx = UNIVERSAL.n_x
+        return v[:, :nx], v[:, nx : 2 * nx], v[:, 2 * nx :], trained[:nx], trained[2 * nx :]
+
+
+def targets_of(x: np.ndarray, lam_x: np.ndarray, lam_g: np.ndarray) -> np.ndarray:
+    """The output rows [x, lam_x, lam_g] of universal arrays (n, ·)."""
+    return np.concatenate([x, lam_x, lam_g], axis=1)
+
+
+def save_general_checkpoint(
+    path: str | os.PathLike[str],
+    net: GeneralNet,
+    train_config: Mapping[str, Any] | None = None,
+    extra: Mapping[str, Any] | None = None,
+    robot: RobotModel | None = None,
+) -> Path:
+    """Write `net` with its metadata (`training.checkpoint.write_payload`: content hash, no pickles)."""
+    robot = robot or coman()
+    meta = {
+        "schema": GENERAL_SCHEMA,
+        "net_config": net.config.to_dict(),
+        "train_config": dict(train_config or {}),
+        "universal": UNIVERSAL.to_dict(),
+        "robot": robot.name,
+        "robot_fingerprint": robot_fingerprint(robot),
+        "encoding_version": GENERAL_ENCODING_VERSION,
+        "versions": package_versions(),
+        "extra": json.loads(json.dumps(dict(extra or {}))),
+    }
+    return write_payload(path, meta, net.state_dict())
+
+
+def load_general_checkpoint(
+    path: str | os.PathLike[str], robot: RobotModel | None = None
+) -> tuple[GeneralNet, dict[str, Any]]:
+    """(network in eval mode, metadata); `CheckpointError` for a file that is not an intact general checkpoint,
+    `CheckpointMismatchError` (an unavailable guess for a solve) for another robot, encoding or universal layout."""
+    robot = robot or coman()
+    required = ("robot", "robot_fingerprint", "encoding_version", "universal", "net_config")
+    meta, state = read_payload(path, GENERAL_SCHEMA, required)
+    if meta["robot"] != robot.name or meta["robot_fingerprint"] != robot_fingerprint(robot):
+        raise CheckpointMismatchError(
+            f"{path} was trained for robot {meta['robot']!r} with other parameters than this {robot.name!r} model; "
+            "retrain it on data of this robot (`mol-env general data`, then `mol-env general train`)"
+        )
+    if meta["encoding_version"] != GENERAL_ENCODING_VERSION or meta["universal"] != UNIVERSAL.to_dict():
+        raise CheckpointMismatchError(
+            f"{path} uses another task encoding or limbwise layout than this code; retrain it (`mol-env general train`)"
+        )
+    net = GeneralNet(GeneralConfig.from_dict(meta["net_config"]))
+    try:
+        net.load_state_dict(state)
+    except RuntimeError as e:
+        raise CheckpointError(f"{path}: the weights do not fit the stored network config ({e})") from None
+    return net.eval(), meta

@@ -1,0 +1,104 @@
+"""Training of the general network on limbwise data (`training.general.data`).
+
+    result = train_general(data, GeneralConfig(), TrainConfig(epochs=1500))
+    result.net, result.history, result.best_epoch
+
+Targets are the task-frame limbwise rows (`to_task_frame` at each task's reference point); the validation split
+is `val_fraction` of the rows (seeded); AdamW on the masked loss (`training.general.model.masked_loss`), the
+weights of the epoch with the lowest validation loss kept, early stopping after `patience` epochs without one.
+The optimiser settings are `training.train.TrainConfig`'s.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from training.errors import TrainingError
+from training.general.data import GeneralData
+from training.general.limbwise import Limbwise, to_task_frame
+from training.general.model import GeneralConfig, GeneralNet, masked_loss, targets_of
+from training.train import TrainConfig, split
+
+
+@dataclass
+class GeneralTrainResult:
+    net: GeneralNet
+    history: list[dict[str, float]] = field(default_factory=list)
+    best_epoch: int = 0
+    best_val_loss: float = math.inf
+    n_train: int = 0
+    n_val: int = 0
+    wall_time_s: float = 0.0
+
+
+def training_rows(data: GeneralData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(encodings, task-frame targets, masks) of every row of `data`."""
+    a = data.arrays
+    lw = to_task_frame(Limbwise(a["x"], a["lam_x"], a["lam_g"], a["x_mask"], a["g_mask"]), a["reference"])
+    targets = targets_of(lw.x, lw.lam_x, lw.lam_g)
+    masks = np.concatenate([a["x_mask"], a["x_mask"], a["g_mask"]], axis=1)
+    if not (np.all(np.isfinite(targets)) and np.all(np.isfinite(a["encoding"]))):
+        raise TrainingError("the general data holds NaN or inf; regenerate it")
+    return np.asarray(a["encoding"], dtype=np.float32), targets, masks
+
+
+def train_general(
+    data: GeneralData, net_config: GeneralConfig | None = None, config: TrainConfig | None = None
+) -> GeneralTrainResult:
+    """Train a `GeneralNet` on `data` (module docstring)."""
+    net_config, config = net_config or GeneralConfig(), config or TrainConfig()
+    if len(data) < 2:
+        raise TrainingError("training needs at least two solved tasks")
+    torch.manual_seed(config.seed)
+    enc, targets, masks = training_rows(data)
+    tr, va = split(len(data), config.val_fraction, np.random.default_rng(config.seed))
+    net = GeneralNet(net_config)
+    net.set_stats(enc[tr], targets[tr], masks[tr])
+    weights = net.loss_weights()
+    tensors = {
+        name: (
+            torch.as_tensor(enc[rows]),
+            net.standardise(targets[rows]),
+            torch.as_tensor(masks[rows], dtype=torch.float32),
+        )
+        for name, rows in (("train", tr), ("val", va))
+    }
+    opt = torch.optim.AdamW(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    result = GeneralTrainResult(net, n_train=len(tr), n_val=len(va))
+    best_state, since, t0 = copy.deepcopy(net.state_dict()), 0, time.perf_counter()
+    e_tr, y_tr, m_tr = tensors["train"]
+    for epoch in range(config.epochs):
+        net.train()
+        total = 0.0
+        for rows in torch.randperm(e_tr.shape[0]).split(config.batch_size):
+            loss = masked_loss(net(e_tr[rows]), y_tr[rows], m_tr[rows], weights)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += loss.item() * rows.numel()
+        net.eval()
+        with torch.no_grad():
+            e_va, y_va, m_va = tensors["val"]
+            val = float(masked_loss(net(e_va), y_va, m_va, weights)) if len(va) else math.nan
+        row = {"epoch": epoch, "train_loss": total / len(tr), "val_loss": val}
+        result.history.append(row)
+        score = val if len(va) else row["train_loss"]
+        if score < result.best_val_loss:
+            result.best_val_loss, result.best_epoch, since = score, epoch, 0
+            best_state = copy.deepcopy(net.state_dict())
+        else:
+            since += 1
+        if since >= config.patience:
+            break
+    if not math.isfinite(result.best_val_loss):
+        raise TrainingError(f"training diverged (no finite loss in {len(result.history)} epochs); lower the lr")
+    net.load_state_dict(best_state)
+    result.wall_time_s = time.perf_counter() - t0
+    net.eval()
+    return result
