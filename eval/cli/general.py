@@ -80,6 +80,11 @@ def evaluate(
         Path | None,
         typer.Option(help="model folder of `mol-env train` for the learned/knn baselines (default: shipped)"),
     ] = None,
+    data: Annotated[
+        Path | None, typer.Option(help="data of `mol-env general data`: adds knn_general (kNN in the same form)")
+    ] = None,
+    split: Annotated[list[str] | None, typer.Option(help="splits (default all four)")] = None,
+    baselines: Annotated[bool, typer.Option(help="include the per-family learned and knn models")] = True,
     n_per: Annotated[int, typer.Option(min=1, help="tasks per family and per structure in each split")] = 20,
     seed: Annotated[int, typer.Option(min=1, help="task seed (the training data's is 0)")] = 7,
     reference_starts: Annotated[int, typer.Option(min=0, help="random starts per task for the best known")] = 4,
@@ -89,24 +94,31 @@ def evaluate(
 ) -> None:
     """Random vs per-family learned vs kNN vs general starts on unseen tasks of known and new structures."""
     check_output(json_out, "--json")
+    from eval.evaluate.general import SPLITS
+
+    splits = split or list(SPLITS)
+    if bad := [s for s in splits if s not in SPLITS]:
+        fail(f"--split must be among {', '.join(SPLITS)}, got {bad}")
     import json
 
     import torch
 
     from eval.evaluate.general import evaluate_general, format_general
     from solvers.atomic import write_text_atomic
-    from training.general.guesser import general_provider
+    from training.general.data import load_general
+    from training.general.guesser import LimbwiseNearestGuesser, general_provider
     from training.pretrained import knn_provider, learned_provider
 
     torch.set_num_threads(1)
-    methods = {
-        "random": None,
-        "learned": learned_provider(model_dir=per_family_model),
-        "knn": knn_provider(model_dir=per_family_model),
-        "general": general_provider(model_dir=model),
-    }
+    methods: dict[str, object] = {"random": None}
+    if baselines:
+        methods["learned"] = learned_provider(model_dir=per_family_model)
+        methods["knn"] = knn_provider(model_dir=per_family_model)
+    if data is not None:
+        methods["knn_general"] = LimbwiseNearestGuesser(load_general(data))
+    methods["general"] = general_provider(model_dir=model)
     summary = evaluate_general(
-        methods, n_per, seed, reference_starts=reference_starts, workers=workers, progress=not quiet
+        methods, n_per, seed, splits, reference_starts=reference_starts, workers=workers, progress=not quiet
     )
     typer.echo(format_general(summary))
     if json_out is not None:

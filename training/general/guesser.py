@@ -79,10 +79,41 @@ class GeneralGuesser:
         return [Prediction([g], self.source, share) for g in out]
 
 
+class LimbwiseNearestGuesser:
+    """The kNN baseline in the same representation: the stored optimum (limbwise, task frame) of the nearest
+    training task of any structure, by Euclidean distance between standardised general encodings, moved to the
+    query's reference point and mapped into the problem's layout (entries the neighbour lacks: defaults)."""
+
+    source = "knn_general"
+
+    def __init__(self, data: Any, primal_only: bool = False) -> None:
+        from training.general.train import training_rows
+
+        enc, targets, masks = training_rows(data)
+        self.mean, self.std = enc.mean(0), np.maximum(enc.std(0), 1e-6)
+        self.keys = (enc - self.mean) / self.std
+        self.targets, self.masks, self.primal_only = targets, masks.astype(bool), primal_only
+
+    def guesses(self, problem: Any, task: Task) -> list[InitialGuess]:
+        from training.general.limbwise import UNIVERSAL
+
+        q = (general_encoding(task) - self.mean) / self.std
+        i = int(np.argmin(np.einsum("ij,ij->i", self.keys - q, self.keys - q)))
+        nx, t, m = UNIVERSAL.n_x, self.targets[i][None], self.masks[i][None]
+        lw = Limbwise(t[:, :nx], t[:, nx : 2 * nx], t[:, 2 * nx :], m[:, :nx], m[:, 2 * nx :])
+        nlp = problem.stages[-1].nlp
+        x, lam_g, lam_x = from_limbwise(nlp, from_task_frame(lw, reference_n(task)[None]))
+        x = project_vector(x, nlp.variables)
+        if self.primal_only:
+            return [InitialGuess(x[0], source=self.source)]
+        return [InitialGuess(x[0], lam_g[0], lam_x[0], self.source)]
+
+
 def general_provider(
     robot: RobotModel | None = None, model_dir: str | os.PathLike[str] | None = None, primal_only: bool = False
 ) -> GeneralGuesser:
-    """The general network of `model_dir` (default: the shipped one, training/pretrained/general.pt)."""
-    from training.pretrained import _file
+    """The general network of `model_dir` (default: the shipped one, training/pretrained/general/general.pt)."""
+    from training.pretrained import PRETRAINED_DIR, _file
 
-    return GeneralGuesser.load(_file(None if model_dir is None else Path(model_dir), GENERAL_FILE), robot, primal_only)
+    folder = PRETRAINED_DIR / GENERAL_DIR if model_dir is None else Path(model_dir)
+    return GeneralGuesser.load(_file(folder, GENERAL_FILE), robot, primal_only)
