@@ -1,0 +1,30 @@
+"""The general harness on a few real solves: splits, the never-refuse path counted as the default start, and
+rates that add up."""
+
+from __future__ import annotations
+
+from eval.evaluate.general import evaluate_general, format_general, general_eval_tasks
+from training.general.guesser import general_provider
+from training.pretrained import learned_provider
+
+
+def test_splits_hold_what_they_say():
+    tasks = general_eval_tasks(1, 7)
+    groups = {s: sorted({g for split, g, _ in tasks if split == s}) for s in ("structures", "new_structures")}
+    assert groups["new_structures"] == ["foot_wall", "table_both", "wall_pick"]
+    assert "foot_wall" not in groups["structures"] and len(groups["structures"]) == 7
+    assert sum(split == "families_held_out" for split, _, _ in tasks) == 6
+
+
+def test_a_small_run_counts_the_unserved_tasks_as_default_starts():
+    methods = {"random": None, "learned": learned_provider(), "general": general_provider()}
+    summary = evaluate_general(methods, n_per=1, splits=["new_structures"], reference_starts=0, progress=False)
+    block = summary["splits"]["new_structures"]
+    assert block["random"]["iteration_speedup"] == 1.0 and block["general"]["default_rate"] < 1.0
+    rec = {(r["group"], r["method"]): r for r in summary["records"]}
+    assert rec[("foot_wall", "learned")]["unavailable"]  # no family has one foot and a hand: never refused
+    assert rec[("foot_wall", "learned")]["iterations"] == rec[("foot_wall", "random")]["iterations"]
+    assert not rec[("foot_wall", "general")]["unavailable"]
+    for s in block.values():
+        assert 0.0 <= s["best_rate"] <= s["success_rate"] <= 1.0
+    assert "| general |" in format_general(summary)
