@@ -44,6 +44,7 @@ def train(
     data: Annotated[Path, typer.Option(help="folder (or general.npz) of `mol-env general data`")],
     out: Annotated[Path, typer.Option(help="model folder to write (general.pt, train.json)")],
     hidden: Annotated[str, typer.Option(help="hidden layer widths, comma-separated")] = "256,256",
+    architecture: Annotated[str, typer.Option(help="limbs (per-limb encoder and decoders) or mlp")] = "limbs",
     epochs: Annotated[int, typer.Option(min=1)] = 1500,
     patience: Annotated[int, typer.Option(min=1)] = 150,
     lr: Annotated[float, typer.Option(min=1e-8, help="AdamW learning rate")] = 1e-3,
@@ -66,7 +67,10 @@ def train(
 
     torch.set_num_threads(1)
     cfg = TrainConfig(epochs=epochs, patience=patience, lr=lr, seed=seed)
-    s = train_general_model(data, out, GeneralConfig(hidden=widths), cfg, force=force, fraction=fraction)
+    if architecture not in ("limbs", "mlp"):
+        fail(f"--architecture must be limbs or mlp, got {architecture!r}")
+    net_config = GeneralConfig(hidden=widths, architecture=architecture)
+    s = train_general_model(data, out, net_config, cfg, force=force, fraction=fraction)
     typer.echo(
         f"trained on {s['n_train']} tasks ({s['n_val']} validation): best epoch {s['best_epoch']}, "
         f"val loss {s['best_val_loss']:.4f}, {s['wall_time_s']:.0f} s; wrote {out}"

@@ -6,6 +6,12 @@ contact structure, and its checkpoint.
     x, lam_x, lam_g, trained = net.predict(encodings)   # universal blocks, task frame, solver units
     save_general_checkpoint("model/general.pt", net, ...); net, meta = load_general_checkpoint(path)
 
+Architecture (`GeneralConfig.architecture`): "limbs" (default, `LimbsBody`): a shared embedding of each limb's
+14 encoded numbers and its identity, their mean as the context, the torso's blocks decoded from the context and
+each limb's blocks from its embedding and the context (shared weights); or "mlp", one MLP on the whole encoding.
+On the held-out structures "limbs" measured 2.78× fewer iterations than random against 2.31× for "mlp", and a
+best-optimum rate of 86.7 % against 70.0 % (random 83.3 %), on the same 60 tasks (docs/general-warm-start.md).
+
 Output: [x (n_x), lam_x (n_x), lam_g (n_g)] of `training.general.limbwise.UNIVERSAL` in the task's reference
 frame (`to_task_frame`), each entry standardised by the mean and standard deviation of the training rows whose
 source layout had it (`masked_stats`). The loss (`masked_loss`) is the MSE over the entries a row has (its
@@ -39,6 +45,8 @@ from training.versions import package_versions, robot_fingerprint
 
 GENERAL_SCHEMA = "mol_env.general_net/1"
 N_OUT = 2 * UNIVERSAL.n_x + UNIVERSAL.n_g
+ARCHITECTURES = ("mlp", "limbs")
+N_LIMBS, LIMB_CODE = 4, GENERAL_SIZE // 4  # the encoding's per-limb blocks (14 each)
 
 
 @dataclass(frozen=True)
@@ -48,6 +56,7 @@ class GeneralConfig:
     hidden: tuple[int, ...] = (256, 256)
     activation: str = "silu"
     multiplier_weight: float = 0.5
+    architecture: str = "limbs"  # "limbs": per-limb encoder and decoders (`LimbsBody`); "mlp": one MLP
 
     def __post_init__(self) -> None:
         if not self.hidden or any(
@@ -58,6 +67,8 @@ class GeneralConfig:
             raise MolEnvError(f"hidden {list(self.hidden)} is too large; use widths such as 256,256")
         if self.activation not in ACTIVATIONS:
             raise MolEnvError(f"activation must be one of {sorted(ACTIVATIONS)}, got {self.activation!r}")
+        if self.architecture not in ARCHITECTURES:
+            raise MolEnvError(f"architecture must be one of {list(ARCHITECTURES)}, got {self.architecture!r}")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self) | {"hidden": list(self.hidden)}
@@ -91,13 +102,10 @@ class GeneralNet(nn.Module):
         super().__init__()
         self.config = config
         act = ACTIVATIONS[config.activation]
-        layers: list[nn.Module] = []
-        width = GENERAL_SIZE
-        for h in config.hidden:
-            layers += [nn.Linear(width, int(h)), act()]
-            width = int(h)
-        layers.append(nn.Linear(width, N_OUT))
-        self.mlp = nn.Sequential(*layers)
+        if config.architecture == "limbs":
+            self.mlp: nn.Module = LimbsBody(config.hidden, act)
+        else:
+            self.mlp = _mlp((GENERAL_SIZE, *config.hidden, N_OUT), act)
         for name, size, fill in (("in_mean", GENERAL_SIZE, 0.0), ("in_std", GENERAL_SIZE, 1.0)):
             self.register_buffer(name, torch.full((size,), fill))
         for name, fill in (("out_mean", 0.0), ("out_std", 1.0), ("out_trained", 0.0)):
@@ -132,6 +140,54 @@ class GeneralNet(nn.Module):
         trained = self.out_trained.numpy() > 0.5
         nx = UNIVERSAL.n_x
         return v[:, :nx], v[:, nx : 2 * nx], v[:, 2 * nx :], trained[:nx], trained[2 * nx :]
+
+
+def _mlp(widths: tuple[int, ...], act: type[nn.Module]) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    for a, b in itertools.pairwise(widths):
+        layers += [nn.Linear(int(a), int(b)), act()]
+    return nn.Sequential(*layers[:-1])  # no activation after the last layer
+
+
+def _native_order() -> np.ndarray:
+    """perm with universal_output[j] = native[perm[j]], native = [torso (x, lam_x, g), limb k (x, lam_x, g) …]."""
+    tx, tg = 12, 12  # the torso's variables (b, e1, e2, e3) and constraints (4 blocks of 3)
+    lx, lg = (UNIVERSAL.n_x - tx) // N_LIMBS, (UNIVERSAL.n_g - tg) // N_LIMBS
+    torso, limb = 2 * tx + tg, 2 * lx + lg
+
+    def limb_at(k: int, offset: int, n: int) -> list[int]:
+        return list(range(torso + k * limb + offset, torso + k * limb + offset + n))
+
+    x = list(range(tx)) + [i for k in range(N_LIMBS) for i in limb_at(k, 0, lx)]
+    lam_x = list(range(tx, 2 * tx)) + [i for k in range(N_LIMBS) for i in limb_at(k, lx, lx)]
+    g = list(range(2 * tx, torso)) + [i for k in range(N_LIMBS) for i in limb_at(k, 2 * lx, lg)]
+    return np.array(x + lam_x + g, dtype=np.int64)
+
+
+class LimbsBody(nn.Module):
+    """Per limb: an embedding of its 14 encoded numbers and its identity (shared weights); the context is the
+    mean of the four embeddings; the torso's blocks are decoded from the context, each limb's blocks from its
+    embedding and the context (shared weights), so a limb's contact says the same wherever it appears."""
+
+    def __init__(self, hidden: tuple[int, ...], act: type[nn.Module]) -> None:
+        super().__init__()
+        w = int(hidden[0])
+        tx, tg = 12, 12
+        lx, lg = (UNIVERSAL.n_x - tx) // N_LIMBS, (UNIVERSAL.n_g - tg) // N_LIMBS
+        self.embed = _mlp((LIMB_CODE + N_LIMBS, *hidden), act)
+        self.torso = _mlp((w, w, 2 * tx + tg), act)
+        self.limb = _mlp((2 * w, w, 2 * lx + lg), act)
+        self.register_buffer("order", torch.as_tensor(_native_order()))
+        self.register_buffer("ids", torch.eye(N_LIMBS))
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        n = z.shape[0]
+        per = torch.cat([z.reshape(n, N_LIMBS, LIMB_CODE), self.ids.expand(n, -1, -1)], dim=-1)
+        h = torch.nn.functional.silu(self.embed(per))  # (n, 4, w)
+        c = h.mean(1)
+        t = self.torso(c)
+        limbs = self.limb(torch.cat([h, c[:, None, :].expand_as(h)], dim=-1)).reshape(n, -1)
+        return torch.cat([t, limbs], dim=1)[:, self.order]
 
 
 def targets_of(x: np.ndarray, lam_x: np.ndarray, lam_g: np.ndarray) -> np.ndarray:
