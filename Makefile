@@ -25,7 +25,7 @@ EDITABLE_NOTE_OFF = PYTHONWARNINGS="$${PYTHONWARNINGS:+$$PYTHONWARNINGS,}ignore:
 # $(call pip_install,ARGS): shows `pip install --quiet ARGS`, then runs it through the filters above
 pip_install = @echo "$(PIP) install --quiet $(1)"; $(EDITABLE_NOTE_OFF) $(PIP) install --quiet $(1) 2>&1 | $(QUIET_PIP)
 
-.PHONY: install dev demo test lint mutation bench train train-rl evaluate clean
+.PHONY: install dev demo test lint mutation bench train train-general train-rl evaluate clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -60,6 +60,13 @@ TRAIN_DATA ?= data/train
 train: $(STAMP)
 	$(VENV)/bin/mol-env data generate --out $(TRAIN_DATA) --family all --n-tasks 400 --starts 4 --seed 0
 	$(VENV)/bin/mol-env train --data $(TRAIN_DATA) --out training/pretrained
+
+# The shipped general warm-starter (training/pretrained/general/, any contact structure): 2250 tasks of the six
+# families and seven hand-made structures, 2 random starts each (resumable), then the per-limb network.
+GENERAL_DATA ?= data/general
+train-general: $(STAMP)
+	$(VENV)/bin/mol-env general data --out $(GENERAL_DATA) --per-family 200 --per-structure 150 --starts 2 --seed 0
+	$(VENV)/bin/mol-env general train --data $(GENERAL_DATA) --out training/pretrained/general
 
 # The shipped SB3 baseline (training/pretrained/rl/): PPO with behaviour cloning, a fixed step budget.
 train-rl: $(STAMP)

@@ -87,6 +87,9 @@ def evaluate(
     data: Annotated[
         Path | None, typer.Option(help="data of `mol-env general data`: adds knn_general (kNN in the same form)")
     ] = None,
+    data_fraction: Annotated[
+        float, typer.Option(min=0.01, max=1.0, help="knn_general remembers this share of --data (seed 0)")
+    ] = 1.0,
     split: Annotated[list[str] | None, typer.Option(help="splits (default all four)")] = None,
     baselines: Annotated[bool, typer.Option(help="include the per-family learned and knn models")] = True,
     n_per: Annotated[int, typer.Option(min=1, help="tasks per family and per structure in each split")] = 20,
@@ -119,7 +122,7 @@ def evaluate(
         methods["learned"] = learned_provider(model_dir=per_family_model)
         methods["knn"] = knn_provider(model_dir=per_family_model)
     if data is not None:
-        methods["knn_general"] = LimbwiseNearestGuesser(load_general(data))
+        methods["knn_general"] = LimbwiseNearestGuesser(load_general(data).fraction(data_fraction))
     methods["general"] = general_provider(model_dir=model)
     summary = evaluate_general(
         methods, n_per, seed, splits, reference_starts=reference_starts, workers=workers, progress=not quiet

@@ -189,6 +189,13 @@ class GeneralData:
     def select(self, rows: np.ndarray) -> GeneralData:
         return GeneralData({k: v[rows] for k, v in self.arrays.items()}, self.meta)
 
+    def fraction(self, share: float, seed: int = 0) -> GeneralData:
+        """A seeded share of the rows (at least 2), in their order: the data-efficiency curve's training sets."""
+        if share >= 1.0:
+            return self
+        rows = np.random.default_rng(seed).permutation(len(self))[: max(2, round(share * len(self)))]
+        return self.select(np.sort(rows))
+
     @staticmethod
     def concat(parts: Sequence[GeneralData]) -> GeneralData:
         keys = parts[0].arrays.keys()

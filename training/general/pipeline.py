@@ -35,13 +35,8 @@ def train_general_model(
 ) -> dict[str, Any]:
     """Train on `data_path` (a `general.npz` or its folder) and write the model folder; returns train.json's
     content. `fraction` < 1 trains on that share of the tasks (seeded; the data-efficiency curve)."""
-    import numpy as np
-
     net_config, config = net_config or GeneralConfig(), config or TrainConfig(epochs=1500, patience=150)
-    data = load_general(data_path)
-    if fraction < 1.0:
-        rows = np.sort(np.random.default_rng(config.seed).permutation(len(data))[: max(2, round(fraction * len(data)))])
-        data = data.select(rows)
+    data = load_general(data_path).fraction(fraction, config.seed)
     folder = OwnedFolder(out_dir, "general-model")
     folder.check(force)
     with folder.locked():

@@ -42,6 +42,22 @@ def test_masked_loss_does_not_train_absent_entries():
     assert pred.grad is not None and float(pred.grad[:, 1].abs().sum()) == 0.0
 
 
+@pytest.mark.parametrize("architecture", ["limbs", "mlp"])
+def test_a_limbs_input_moves_its_outputs(architecture):
+    """A change of one limb's input moves that limb's outputs (the per-limb decoders read their own limb)."""
+    torch.manual_seed(0)
+    net = GeneralNet(GeneralConfig(hidden=(16,), architecture=architecture)).eval()
+    z = torch.zeros(2, 56)
+    z[1, 28:42] = 1.0  # rarm's 14 numbers
+    with torch.no_grad():
+        y = net(z)
+    assert y.shape == (2, N_OUT)
+    from training.general.limbwise import UNIVERSAL
+
+    rarm = UNIVERSAL.variables["rarm.x1"]
+    assert float((y[1, rarm] - y[0, rarm]).abs().sum()) > 0
+
+
 def _net() -> GeneralNet:
     torch.manual_seed(0)
     net = GeneralNet(GeneralConfig(hidden=(16,)))
@@ -63,7 +79,8 @@ def test_checkpoint_round_trip_and_refusals(tmp_path):
     with pytest.raises(CheckpointMismatchError, match="trained for robot"):
         load_general_checkpoint(path, heavier)
     payload = torch.load(path, weights_only=True)
-    payload["state_dict"]["mlp.0.bias"] += 1.0  # edited in place: the hash no longer fits
+    key = next(k for k in payload["state_dict"] if k.endswith("bias"))
+    payload["state_dict"][key] += 1.0  # edited in place: the hash no longer fits
     torch.save(payload, path)
     with pytest.raises(CheckpointError, match="modified after it was saved"):
         load_general_checkpoint(path)
