@@ -6,11 +6,11 @@ mismatched files.
 
 `write_payload` / `read_payload` are the file format of any network's checkpoint (the general warm-starter's
 too, `training.general.model`). A checkpoint is one torch file holding only tensors and JSON-like values:
-`schema`, the `state_dict`, the network config (`NetConfig`), the training config, the per-family heads (n_x, n_g and the solver layout of
-the stage they predict), the robot's name and fingerprint, the task encoding's version, the package versions
-(mol_env, torch, numpy, casadi) and `extra` (e.g. the dataset's metadata). `content_sha256` covers all of it
-(the JSON of the metadata and the bytes of every tensor), so a file edited in place is refused even when it
-still loads. Written atomically (a temp file, then a rename).
+`schema`, the `state_dict`, the network config (`NetConfig`), the training config, the per-family heads (n_x,
+n_g and the solver layout of the stage they predict), the robot's name and fingerprint, the task encoding's
+version, the package versions (mol_env, torch, numpy, casadi) and `extra` (e.g. the dataset's metadata).
+`content_sha256` covers all of it (the JSON of the metadata and the bytes of every tensor), so a file edited in
+place is refused even when it still loads. Written atomically (a temp file, then a rename).
 """
 
 from __future__ import annotations
