@@ -27,7 +27,7 @@ comma := ,
 # ARGS is written $(comma): a bare one would end the argument)
 pip_install = @echo "$(PIP) install --quiet $(1)"; $(EDITABLE_NOTE_OFF) $(PIP) install --quiet $(1) 2>&1 | $(QUIET_PIP)
 
-.PHONY: install dev demo test lint mutation bench train train-rl evaluate clean
+.PHONY: install dev demo test lint mutation bench train train-general train-rl evaluate clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -62,6 +62,13 @@ TRAIN_DATA ?= data/train
 train: $(STAMP)
 	$(VENV)/bin/mol-env data generate --out $(TRAIN_DATA) --family all --n-tasks 400 --starts 4 --seed 0
 	$(VENV)/bin/mol-env train --data $(TRAIN_DATA) --out training/pretrained
+
+# The shipped general warm-starter (training/pretrained/general/, any contact structure): 2250 tasks of the six
+# families and seven hand-made structures, 2 random starts each (resumable), then the per-limb network.
+GENERAL_DATA ?= data/general
+train-general: $(STAMP)
+	$(VENV)/bin/mol-env general data --out $(GENERAL_DATA) --per-family 200 --per-structure 150 --starts 2 --seed 0
+	$(VENV)/bin/mol-env general train --data $(GENERAL_DATA) --out training/pretrained/general
 
 # The shipped SB3 baseline (training/pretrained/rl/): PPO with behaviour cloning, a fixed step budget.
 train-rl: $(STAMP)
