@@ -20,21 +20,27 @@ def data(
     out: Annotated[Path, typer.Option(help="data folder (general.npz; a rerun of the same command resumes it)")],
     per_family: Annotated[int, typer.Option(min=0, help="tasks per family (default ranges)")] = 200,
     per_structure: Annotated[int, typer.Option(min=0, help="tasks per hand-made training structure")] = 150,
+    general: Annotated[
+        int, typer.Option(min=0, help="tasks of the general generator's training split (solvers.tasks.general)")
+    ] = 0,
     starts: Annotated[int, typer.Option(min=1, help="random starts per task (the best is kept)")] = 2,
     seed: Annotated[int, typer.Option(min=0, help="task seed")] = 0,
     workers: Annotated[int | None, typer.Option(min=1, help="worker processes (default: all cores)")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
     force: Annotated[bool, typer.Option("--force", help="write into a non-empty folder mol-env did not write")] = False,
 ) -> None:
-    """Solve tasks of the six families and of the hand-made structures, keep each best optimum in limbwise form."""
+    """Solve tasks of the six families, of the hand-made structures and of the general generator; keep each best
+    optimum in limbwise form."""
     if out.exists() and not out.is_dir():
         fail(f"--out {out} is a file; give a folder")
-    from training.general.data import general_tasks, generate_general
+    from training.general.data import general_tasks, generate_general, generator_tasks
 
-    tasks = general_tasks(seed, per_family, per_structure)
+    tasks = general_tasks(seed, per_family, per_structure) + generator_tasks(seed, general, "train")
     if not tasks:
-        fail("give --per-family or --per-structure > 0")
+        fail("give --per-family, --per-structure or --general > 0")
     config = {"per_family": per_family, "per_structure": per_structure, "ranges": "default"}
+    if general:
+        config["general"] = general
     path = generate_general(out, tasks, starts, seed, config, workers, not quiet, force)
     typer.echo(f"wrote {path}")
 
@@ -90,9 +96,12 @@ def evaluate(
     data_fraction: Annotated[
         float, typer.Option(min=0.01, max=1.0, help="knn_general remembers this share of --data (seed 0)")
     ] = 1.0,
-    split: Annotated[list[str] | None, typer.Option(help="splits (default all four)")] = None,
+    split: Annotated[list[str] | None, typer.Option(help="splits (default: all)")] = None,
     baselines: Annotated[bool, typer.Option(help="include the per-family learned and knn models")] = True,
     n_per: Annotated[int, typer.Option(min=1, help="tasks per family and per structure in each split")] = 20,
+    n_general: Annotated[
+        int, typer.Option(min=1, help="tasks in each general_* split (the general generator's train / held_out)")
+    ] = 100,
     seed: Annotated[int, typer.Option(min=1, help="task seed (the training data's is 0)")] = 7,
     reference_starts: Annotated[int, typer.Option(min=0, help="random starts per task for the best known")] = 4,
     workers: Annotated[int | None, typer.Option(min=1, help="worker processes for the reference solves")] = None,
@@ -125,7 +134,14 @@ def evaluate(
         methods["knn_general"] = LimbwiseNearestGuesser(load_general(data).fraction(data_fraction))
     methods["general"] = general_provider(model_dir=model)
     summary = evaluate_general(
-        methods, n_per, seed, splits, reference_starts=reference_starts, workers=workers, progress=not quiet
+        methods,
+        n_per,
+        seed,
+        splits,
+        reference_starts=reference_starts,
+        workers=workers,
+        progress=not quiet,
+        n_general=n_general,
     )
     typer.echo(format_general(summary))
     if json_out is not None:

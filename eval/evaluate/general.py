@@ -9,7 +9,9 @@ Splits (task seed `seed`, never the training data's 0):
 * `families_default` / `families_held_out`: `n_per` tasks per family of the `default` (training) and
   `held_out` ranges (`eval.evaluate.run.evaluation_tasks`);
 * `structures`: `n_per` tasks per training structure of `training.general.structures`, new geometry;
-* `new_structures`: `n_per` tasks per held-out structure, whose structure no model saw.
+* `new_structures`: `n_per` tasks per held-out structure, whose structure no model saw;
+* `general_train` / `general_held_out`: `n_general` tasks of the general generator's (`solvers.tasks.general`)
+  training split and of its held-out split (structures and slope / step ranges the training split never draws).
 
 Each method solves each task once through the public call `problem.solve(task=..., init=..., seed=...)` in this
 process (variant III, one built problem per structure), timed around it ("wall": prediction, merit selection,
@@ -37,19 +39,23 @@ from solvers.problem import PostureProblem
 from solvers.robots.model import coman
 from solvers.tasks.task import Task
 
-SPLITS = ("families_default", "families_held_out", "structures", "new_structures")
+SPLITS = ("families_default", "families_held_out", "structures", "new_structures", "general_train", "general_held_out")
 SEED_STRIDE = 10_000
 
 
-def general_eval_tasks(n_per: int, seed: int, splits: Sequence[str] = SPLITS) -> list[tuple[str, str, Task]]:
+def general_eval_tasks(
+    n_per: int, seed: int, splits: Sequence[str] = SPLITS, n_general: int = 100
+) -> list[tuple[str, str, Task]]:
     """(split, group, task) for the splits of the module docstring."""
     from solvers.tasks.sampling import family_names
-    from training.general.data import general_tasks
+    from training.general.data import general_tasks, generator_tasks
     from training.general.structures import HELD_OUT_STRUCTURES, TRAIN_STRUCTURES
 
     out: list[tuple[str, str, Task]] = []
     for split in splits:
-        if split.startswith("families_"):
+        if split.startswith("general_"):
+            out += [(split, g, t) for g, t in generator_tasks(seed, n_general, split.removeprefix("general_"))]
+        elif split.startswith("families_"):
             ranges = split.removeprefix("families_")
             out += [(split, f, t) for f, _, t in evaluation_tasks(n_per * len(family_names()), seed, ranges)]
         else:
@@ -82,10 +88,11 @@ def evaluate_general(
     reference_starts: int = 4,
     workers: int | None = None,
     progress: bool = True,
+    n_general: int = 100,
 ) -> dict[str, Any]:
     """Evaluate `methods` (name → provider, None for the random start) as the module docstring says."""
     robot = coman()
-    tasks = general_eval_tasks(n_per, seed, splits)
+    tasks = general_eval_tasks(n_per, seed, splits, n_general)
     problems: dict[Any, PostureProblem] = {}
     records: list[dict[str, Any]] = []
     names = list(methods)

@@ -66,6 +66,21 @@ def general_tasks(
     return out
 
 
+GENERATOR_STREAM = 1000  # the general generator's task i is drawn by default_rng([seed, 1000, split's index, i])
+
+
+def generator_tasks(seed: int, n: int, split: str = "train", robot: Any = None) -> list[tuple[str, Task]]:
+    """(structure key, task): `n` tasks of the general generator (`solvers.tasks.general.GeneralTaskSampler`) on
+    `split` ("train" or "held_out") for `robot` (default `coman()`), task i drawn by
+    default_rng([seed, GENERATOR_STREAM, split's index, i])."""
+    from solvers.tasks.general import SPLITS, GeneralTaskSampler
+
+    sampler = GeneralTaskSampler(robot or coman(), split)  # type: ignore[arg-type]
+    k = SPLITS.index(split)
+    tasks = [sampler.sample(np.random.default_rng([seed, GENERATOR_STREAM, k, i])) for i in range(n)]
+    return [(str(t.extra["structure"]), t) for t in tasks]
+
+
 def final_layout(task: Task) -> dict[str, Any]:
     """The `nlp_layout` of variant III's final (joint-limited) stage for `task`'s structure."""
     return _layouts(task.structure, task)
