@@ -11,12 +11,12 @@ k)` (`training.dataset`). Each task is solved in variant III from `starts` rando
 
 Blocks of `block_tasks` consecutive tasks are generated, solved, written as one shard and forgotten, one after the
 other: a block's jobs, records and arrays are the run's largest objects, so the peak memory does not grow with
-`n_tasks` (the summary keeps ~100 bytes of statistics per task). Block b's chunk store is `runs/block-NNNNN`;
-after its shard `general-NNNNN.npz` is written (atomically), `runs/block-NNNNN.json` records it, then the chunk
-store is deleted. A rerun skips the recorded blocks, resumes the block in progress from its chunks (also after
-`kill -9`), and refuses a folder of another command (`runs/general.json` holds the config). `metadata.json` is
-written last; then `runs/` is deleted unless `keep_runs`. The folder rules (owned, one lock) are the family
-datasets' (`training.dataset`).
+`n_tasks` (the summary keeps 37 bytes of statistics per task and 33 per start). Block b's chunk store is
+`runs/block-NNNNN`; after its shard `general-NNNNN.npz` is written (atomically), `runs/block-NNNNN.json` records
+it, then the chunk store is deleted. A rerun skips the recorded blocks, resumes the block in progress from its
+chunks (also after `kill -9`), and refuses a folder of another command (`runs/general.json` holds the config).
+`metadata.json` is written last; then `runs/` is deleted unless `keep_runs`. The folder rules (owned, one lock)
+are the family datasets' (`training.dataset`).
 """
 
 from __future__ import annotations

@@ -108,9 +108,11 @@ def read_block(folder: Path, entry: Mapping[str, Any], meta: Mapping[str, Any]) 
     n = int(entry.get("n_tasks", -1))
     if len(arrays.get("task_index", [])) != n or len(arrays.get("x_offset", [])) != n + 1:
         raise DatasetMismatchError(f"{path}: its arrays do not hold the metadata's {n} tasks; {hint}")
-    sizes = {k: v["sizes"] for k, v in meta["structures"].items()}
-    nx = np.array([sizes[str(s)]["n_variables"] for s in arrays["structure"]], dtype=np.int64)
-    ng = np.array([sizes[str(s)]["n_constraints"] for s in arrays["structure"]], dtype=np.int64)
+    sizes = {k: v.get("sizes") or {} for k, v in meta["structures"].items() if isinstance(v, dict)}
+    if missing := sorted({str(s) for s in arrays.get("structure", [])} - set(sizes)):
+        raise CorruptDatasetError(f"{path}: structure {missing[0]!r} has no layout in the metadata; {hint}")
+    nx = np.array([sizes[str(s)].get("n_variables", -1) for s in arrays["structure"]], dtype=np.int64)
+    ng = np.array([sizes[str(s)].get("n_constraints", -1) for s in arrays["structure"]], dtype=np.int64)
     if not (np.array_equal(np.diff(arrays["x_offset"]), nx) and np.array_equal(np.diff(arrays["lam_g_offset"]), ng)):
         raise DatasetMismatchError(f"{path}: the ragged x / lam_g rows do not fit their structures' sizes; {hint}")
     return arrays
@@ -157,8 +159,12 @@ class GeneralDataset:
     def layout(self, structure: str) -> dict[str, Any]:
         return self.metadata["structures"][structure]["layout"]
 
-    def rows(self, structure: str) -> np.ndarray:
-        return np.flatnonzero(self.arrays["structure"] == structure)
+    def rows(self, structure: str | None = None, successful: bool = False) -> np.ndarray:
+        """Row indices of `structure` (None: every structure); `successful`: only the tasks some start solved."""
+        mask = np.ones(len(self), bool) if structure is None else self.arrays["structure"] == structure
+        if successful:
+            mask &= np.asarray(self.arrays["success"], dtype=bool)
+        return np.flatnonzero(mask)
 
     def structures(self) -> dict[str, int]:
         """{structure key: tasks}, most frequent first."""

@@ -66,6 +66,8 @@ def test_a_tiny_general_dataset_holds_every_task_in_its_own_layout(reference):
         else:
             assert np.isnan(ds.x(i)).all()
     assert ds["success"].sum() >= N - 1
+    assert ds.rows(successful=True).tolist() == np.flatnonzero(ds["success"]).tolist()
+    assert sorted(i for key in ds.structures() for i in ds.rows(key)) == list(range(N))
     assert sum(len(b["task_index"]) for b in iter_blocks(reference)) == N
 
 
