@@ -3,6 +3,14 @@ ragged x and multipliers in each structure's layout, resumable, typed refusals, 
 
 from __future__ import annotations
 
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -18,6 +26,7 @@ from training.errors import CorruptDatasetError, DatasetMismatchError
 from training.general_dataset import SPLIT_INDEX, general_tasks, generate_general_dataset
 from training.general_store import iter_blocks, load_general_dataset
 
+ROOT = Path(__file__).resolve().parents[2]
 N, K, BLOCK = 5, 2, 2
 TIMING = ("start_ipopt_time_s", "start_solve_time_s")
 
@@ -135,3 +144,25 @@ def test_cli_generate_and_info(reference, tmp_path):
     assert info.returncode == 0, info.stderr
     assert "split train" in info.stdout and "tasks solved" in info.stdout
     assert all(key in info.stdout for key in load_general_dataset(reference).structures())
+
+
+def test_resume_after_kill_9_inside_a_block(tmp_path):
+    """The CLI SIGKILLed once its first chunk is written, rerun: every task once, equal to an uninterrupted run."""
+    out = tmp_path / "killed"
+    args = ["data", "generate", "--family", "general", "--n-tasks", "4", "--starts", "1", "--block-tasks", "2",
+            "--chunk-size", "1", "--workers", "1", "--keep-runs", "--quiet", "--out", str(out)]  # fmt: skip
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([sys.executable, "-m", "eval.cli", *args], cwd=ROOT, env=env, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not list(out.glob("runs/block-*/chunk-*.json")) and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.005)
+    os.killpg(proc.pid, signal.SIGKILL)  # the CLI and its worker (its own session)
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL and not (out / METADATA_FILE).exists()
+    res = run_cli(*args)
+    assert res.returncode == 0, res.stderr
+    ids = [r["id"] for p in sorted(out.glob("runs/block-*/chunk-*.json")) for r in json.loads(p.read_text())["results"]]
+    assert ids == [f"general/{i}/0" for i in range(4)]  # each exactly once
+    ref = tmp_path / "ref"
+    _generate(ref, n_tasks=4, starts=1)
+    _same(load_general_dataset(ref), load_general_dataset(out))
