@@ -47,7 +47,7 @@ def data(
 
 @general_app.command("train")
 def train(
-    data: Annotated[Path, typer.Option(help="folder (or general.npz) of `mol-env general data`")],
+    data: Annotated[list[Path], typer.Option(help="folder (or general.npz) of `mol-env general data`; repeat to join")],
     out: Annotated[Path, typer.Option(help="model folder to write (general.pt, train.json)")],
     hidden: Annotated[str, typer.Option(help="hidden layer widths, comma-separated")] = "256,256",
     architecture: Annotated[str, typer.Option(help="limbs (per-limb encoder and decoders) or mlp")] = "limbs",

@@ -213,8 +213,22 @@ class GeneralData:
 
     @staticmethod
     def concat(parts: Sequence[GeneralData]) -> GeneralData:
+        """The rows of every part in order; the metadata of the first, with every part's config and the counts
+        per group summed. Parts of another robot or universal layout are refused (`DatasetMismatchError`)."""
+        first = parts[0].meta
+        for p in parts[1:]:
+            for key in ("robot_fingerprint", "universal"):
+                if p.meta.get(key) != first.get(key):
+                    raise DatasetMismatchError(f"general data parts differ in their {key!r}: they cannot be joined")
+        counts: dict[str, int] = {}
+        for p in parts:
+            for group, n in (p.meta.get("counts") or {}).items():
+                counts[group] = counts.get(group, 0) + int(n)
+        meta = (
+            first | {"counts": counts} | ({"config": [p.meta.get("config") for p in parts]} if len(parts) > 1 else {})
+        )
         keys = parts[0].arrays.keys()
-        return GeneralData({k: np.concatenate([p.arrays[k] for p in parts]) for k in keys}, parts[0].meta)
+        return GeneralData({k: np.concatenate([p.arrays[k] for p in parts]) for k in keys}, meta)
 
 
 def _read(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:

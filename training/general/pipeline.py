@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from solvers.atomic import write_text_atomic
-from training.general.data import load_general
+from training.general.data import GeneralData, load_general
 from training.general.guesser import GENERAL_FILE
 from training.general.model import GeneralConfig, save_general_checkpoint
 from training.general.train import train_general
@@ -26,17 +27,18 @@ TRAIN_FILE = "train.json"
 
 
 def train_general_model(
-    data_path: str | os.PathLike[str],
+    data_path: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
     out_dir: str | os.PathLike[str],
     net_config: GeneralConfig | None = None,
     config: TrainConfig | None = None,
     force: bool = False,
     fraction: float = 1.0,
 ) -> dict[str, Any]:
-    """Train on `data_path` (a `general.npz` or its folder) and write the model folder; returns train.json's
-    content. `fraction` < 1 trains on that share of the tasks (seeded; the data-efficiency curve)."""
+    """Train on `data_path` (a `general.npz` or its folder, or several, joined) and write the model folder; returns
+    train.json's content. `fraction` < 1 trains on that share of the tasks (seeded; the data-efficiency curve)."""
     net_config, config = net_config or GeneralConfig(), config or TrainConfig(epochs=1500, patience=150)
-    data = load_general(data_path).fraction(fraction, config.seed)
+    paths = [data_path] if isinstance(data_path, (str, os.PathLike)) else list(data_path)
+    data = GeneralData.concat([load_general(p) for p in paths]).fraction(fraction, config.seed)
     folder = OwnedFolder(out_dir, "general-model")
     folder.check(force)
     with folder.locked():
