@@ -14,10 +14,10 @@ best-optimum rate of 86.7 % against 70.0 % (random 83.3 %), on the same 60 tasks
 
 Output: [x (n_x), lam_x (n_x), lam_g (n_g)] of `training.general.limbwise.UNIVERSAL` in the task's reference
 frame (`to_task_frame`), each entry standardised by the mean and standard deviation of the training rows whose
-source layout had it (`masked_stats`). The loss (`masked_loss`) is the MSE over the entries a row has (its
-mask), the multipliers weighted `multiplier_weight`: a free hand's absent wrench, or a stage's absent joint
-limits, never train. An entry no training row had is `trained` False; the guesser reads it as the
-representation's default (`from_limbwise`), never as an untrained output.
+source layout had it (`masked_stats`; a multiplier's at least `MULTIPLIER_STD_FLOOR`). The loss (`masked_loss`)
+is the MSE over the entries a row has (its mask), the multipliers weighted `multiplier_weight`: a free hand's
+absent wrench, or a stage's absent joint limits, never train. An entry no training row had is `trained` False;
+the guesser reads it as the representation's default (`from_limbwise`), never as an untrained output.
 """
 
 from __future__ import annotations
@@ -46,6 +46,10 @@ from training.versions import package_versions, robot_fingerprint
 GENERAL_SCHEMA = "mol_env.general_net/1"
 N_OUT = 2 * UNIVERSAL.n_x + UNIVERSAL.n_g
 ARCHITECTURES = ("mlp", "limbs")
+# [normalised multiplier units] an inequality's multiplier that is ~0 on every training row (inactive) but not on
+# a new one would otherwise weigh 1e6 in the standardised loss: with a floor of 1e-6 the validation loss of a
+# half-data model read 29.0 where 0.15 was typical, from one such friction multiplier
+MULTIPLIER_STD_FLOOR = 1e-3
 N_LIMBS, LIMB_CODE = 4, GENERAL_SIZE // 4  # the encoding's per-limb blocks (14 each)
 
 
@@ -116,6 +120,7 @@ class GeneralNet(nn.Module):
         self.in_mean.copy_(torch.as_tensor(e.mean(0), dtype=torch.float32))
         self.in_std.copy_(torch.as_tensor(np.maximum(e.std(0), STD_FLOOR), dtype=torch.float32))
         mean, std, trained = masked_stats(np.asarray(targets, dtype=float), masks)
+        std[UNIVERSAL.n_x :] = np.maximum(std[UNIVERSAL.n_x :], MULTIPLIER_STD_FLOOR)
         for buf, v in ((self.out_mean, mean), (self.out_std, std), (self.out_trained, trained)):
             buf.copy_(torch.as_tensor(v, dtype=torch.float32))
 
