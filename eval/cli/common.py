@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
@@ -38,7 +38,9 @@ def objective_weights(q_tau: float, q_f: float, q_lin: float, beta: float) -> Ob
     return ObjectiveWeights(torque=q_tau, force=q_f, linear=q_lin, beta=beta)
 
 
-def load_task(task: str | None, task_file: Path | None) -> Task:
+def load_task(task: str | None, task_file: Path | None, robot: Any = None) -> Task:
+    """The task of `--task NAME` (a canonical task placed for `robot`, a `RobotModel`; None: coman()'s) or of
+    `--task-file FILE` (as written)."""
     from solvers import InvalidTaskError, Task, canonical_task
     from solvers.jsonio import read_json
 
@@ -46,7 +48,7 @@ def load_task(task: str | None, task_file: Path | None) -> Task:
         fail("give exactly one of --task NAME or --task-file FILE")
     if task_file is not None:
         return Task.from_dict(read_json(task_file, "task file", InvalidTaskError))
-    return canonical_task(str(task))
+    return canonical_task(str(task), robot)
 
 
 def check_output(path: Path | None, what: str, formats: Sequence[str] | None = None) -> None:

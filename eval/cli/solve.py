@@ -52,8 +52,8 @@ def solve(
         fail(f"--model {model} is not a folder; give the --out folder of `mol-env train`")
     check_output(json_out, "--json")
     check_output(plot, "--plot", PLOT_FORMATS)
-    t = load_task(task, task_file)
     robot_model = load_robot(robot)
+    t = load_task(task, task_file, robot_model)  # a canonical task placed in the robot's dimensions
     problem = PostureProblem(
         robot_model,
         t,

@@ -131,7 +131,9 @@ class TaskSampler:
     Args:
         family: one of `family_names()`.
         ranges: "default", "wide" or "held_out".
-        robot: the robot whose reach the feasibility filter uses (default `coman()`).
+        robot: the robot the family is placed for (`canonical_task(family, robot)`: the nominal task in the
+            robot's dimensions, the step height and wall distance drawn around its own) and whose reach the
+            feasibility filter uses (default `coman()`, whose families are unchanged). The bands stay in [m].
         max_tries: draws before `sample` gives up with `MolEnvError`.
     """
 
@@ -148,7 +150,9 @@ class TaskSampler:
         self.bands = RANGES[ranges]
         self.robot = robot or coman()
         self.max_tries = max_tries
-        self.nominal = canonical_task(family)
+        self.nominal = canonical_task(family, self.robot)  # placed in the robot's dimensions
+        self.nominal_step = float(self.nominal.limbs["lleg"].point[2]) if family == "stairs_walls" else None
+        self.nominal_wall = abs(float(self.nominal.limbs["larm"].point[1])) if family == "stairs_walls" else None
 
     @property
     def structure(self) -> tuple[tuple[str, str, str | None], ...]:
@@ -197,8 +201,8 @@ class TaskSampler:
     def _draw(self, rng: np.random.Generator) -> tuple[Task, dict[str, Any]]:
         b = self.bands
         params: dict[str, Any] = {}
-        step = NOMINAL_STEP + float(b.step.draw(rng)) if self.family == "stairs_walls" else None
-        wall = NOMINAL_WALL + float(b.wall.draw(rng)) if self.family == "stairs_walls" else None
+        step = self.nominal_step + float(b.step.draw(rng)) if self.nominal_step is not None else None
+        wall = self.nominal_wall + float(b.wall.draw(rng)) if self.nominal_wall is not None else None
         if step is not None:
             params |= {"step_height": step, "wall_distance": wall}
         limbs: dict[str, LimbTask] = {}

@@ -111,9 +111,18 @@ def test_bad_arguments_and_unreachable_families() -> None:
         TaskSampler("cartwheel")
     with pytest.raises(MolEnvError, match="ranges"):
         TaskSampler("standing", "huge")  # type: ignore[arg-type]
+    # 4 cm limbs, hips 1 m apart: the family is placed in the robot's dimensions (feet 1.23 hip widths apart,
+    # as coman()'s), which 4 cm legs cannot spread to
     short = ROBOT.with_changes(
         limbs={
-            n: replace(lb, upper=replace(lb.upper, length=0.02), lower=replace(lb.lower, length=0.02))
+            n: replace(
+                lb,
+                upper=replace(lb.upper, length=0.02),
+                lower=replace(lb.lower, length=0.02),
+                root_offset=(0.0, 0.5 * np.sign(lb.root_offset[1]), 0.0)
+                if lb.end_effector == "foot"
+                else lb.root_offset,
+            )
             for n, lb in ROBOT.limbs.items()
         }
     )
