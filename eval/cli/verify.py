@@ -26,11 +26,19 @@ def verify(
     json_out: Annotated[Path | None, typer.Option("--json", help="write the report JSON here")] = None,
     image: Annotated[Path | None, typer.Option(help="offscreen render (.png) of the final state")] = None,
     gui: Annotated[bool, typer.Option(help="open PyBullet's GUI (needs a display)")] = False,
+    robot: Annotated[
+        str,
+        typer.Option(help="coman (embedded) or a URDF robot (catalog name or path): verified on its own URDF"),
+    ] = "coman",
 ) -> None:
-    """Check in PyBullet that a posture holds statically; exit 0 only when every criterion passes."""
+    """Check in PyBullet that a posture holds statically; exit 0 only when every criterion passes.
+
+    With a URDF robot (--robot g1, talos or a path), the task is placed in the robot's dimensions, solved on its
+    lumped model and held on the robot's original URDF (eval.verify.original_verify; docs/robots.md)."""
     import os
 
-    from solvers import PostureProblem, Solution, canonical_task, canonical_task_names, coman
+    from solvers import PostureProblem, Solution, canonical_task, canonical_task_names
+    from solvers.robots import load_robot, load_urdf_robot, resolve_robot
 
     if (task is None) == (solution is None):
         fail("give exactly one of --task NAME|all or --solution FILE")
@@ -44,6 +52,10 @@ def verify(
             "give a shorter one (the default is 2 s)"
         )
     names = [] if task is None else canonical_task_names() if task == "all" else [canonical_task(task).name]
+    lumped = None if resolve_robot(robot).urdf is None else load_urdf_robot(robot)
+    if lumped is not None and gui:
+        fail("--gui is for coman; a URDF robot is verified in DIRECT mode (use --image)")
+    model = lumped.model if lumped is not None else load_robot(robot)
     check_output(json_out, "--json")
     check_output(image, "--image", (".png",))
     if image is not None and len(names) > 1:
@@ -51,10 +63,13 @@ def verify(
             check_output(image.with_name(f"{image.stem}_{name}{image.suffix}"), "--image")
     if solution is not None:
         sols = {"solution": Solution.from_json(solution)}
+        if lumped is not None and sols["solution"].robot != model.name:
+            fail(f"--solution is for robot {sols['solution'].robot!r}, not --robot {robot!r}")
     else:
         sols = {}
         for name in names:
-            sol = PostureProblem(coman(), canonical_task(name), variant=variant).solve(seed=seed)  # type: ignore[arg-type]
+            problem = PostureProblem(model, canonical_task(name, model), variant=variant)  # type: ignore[arg-type]
+            sol = problem.solve(seed=seed)
             if not sol.success:
                 fail(f"solver failed on {name}: {sol.status}", code=1)
             sols[name] = sol
@@ -65,9 +80,14 @@ def verify(
         img = image
         if image is not None and len(sols) > 1:
             img = image.with_name(f"{image.stem}_{name}{image.suffix}")
-        reports[sol.task if name == "solution" else name] = verify_solution(
-            sol, duration_s=duration, feedforward=not no_feedforward, friction_scale=friction_scale, image=img, gui=gui
-        )
+        common = {"duration_s": duration, "feedforward": not no_feedforward, "friction_scale": friction_scale}
+        if lumped is not None:
+            from eval.verify.original_verify import verify_on_original
+
+            report = verify_on_original(lumped, sol, **common, image=img)  # type: ignore[arg-type]
+        else:
+            report = verify_solution(sol, **common, image=img, gui=gui)  # type: ignore[arg-type]
+        reports[sol.task if name == "solution" else name] = report
     typer.echo(format_report_table(reports))
     if json_out is not None:
         payload = (

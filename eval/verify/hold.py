@@ -162,6 +162,10 @@ class _Sim:
         states = self.pb.getJointStates(self.body, self.jidx, physicsClientId=self.client)
         return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
+    def owner(self, link: int, other: int) -> str | None:
+        """The contact limb whose expected contact is (robot link `link`, body `other`), or None."""
+        return next((n for n, (li, sb) in self.expected.items() if li == link and sb == other), None)
+
     def apply(self, tau: np.ndarray) -> None:
         self.pb.setJointMotorControlArray(
             self.body, self.jidx, self.pb.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=self.client
@@ -294,101 +298,117 @@ def simulate_hold(
         gui=gui,
         ignore_collisions=ignore_collisions,
     ) as sim:
-        pb, client, body, names = sim.pb, sim.client, sim.body, sim.names
-        q_ref, tau_ff, limits = sim.q_ref, sim.tau_ff, sim.limits
-        kp = np.where(sim.contact_ankle, settings.ankle_kp, settings.kp)
-        kd = np.where(sim.contact_ankle, settings.ankle_kd, settings.kd)
-        contact_limbs = [n for n in LIMB_NAMES if sol.limbs[n].mode == "contact"]
-        expected, link_name, surface_name = sim.expected, sim.link_name, sim.surface_name
-        b0, R0 = sim.base_pose()
-        p0 = sim.end_positions()
-        n_steps = max(1, round(duration_s / settings.dt))
-        window_start = n_steps - max(1, round(settings.window / settings.dt))
-        max_drift = max_rot = 0.0
-        max_slip = dict.fromkeys(contact_limbs, 0.0)
-        force_acc = {n: np.zeros(3) for n in contact_limbs}
-        total_acc = np.zeros(3)
-        normal_acc = 0.0
-        present = dict.fromkeys(contact_limbs, 0)
-        lost_at: dict[str, float] = {}
-        unexpected: dict[tuple[str, str], dict[str, float]] = {}
-        n_samples = 0
-        pd_abs = applied_abs = 0.0
-        saturated: set[str] = set()
-        for step in range(n_steps):
-            q, qd = sim.joint_states()
-            tau_pd = kp * (q_ref - q) - kd * qd
-            tau = np.clip(tau_ff + tau_pd, -limits, limits)
-            for k in np.flatnonzero(np.abs(tau_ff + tau_pd) > limits):
-                saturated.add(names[k])
-            sim.apply(tau)
-            in_window = step >= window_start
-            if in_window:
-                pd_abs += float(np.abs(tau_pd).sum())
-                applied_abs += float(np.abs(tau_ff + tau_pd).sum())
-            if step % settings.sample_every and step != n_steps - 1:
-                continue
-            t = (step + 1) * settings.dt
-            b, R = sim.base_pose()
-            max_drift = max(max_drift, float(np.linalg.norm(b - b0)))
-            max_rot = max(max_rot, _angle_between(R0, R))
-            ends = sim.end_positions()
-            for n in contact_limbs:
-                nz = np.asarray(sol.limbs[n].surface_frame)[2]
-                max_slip[n] = max(max_slip[n], in_plane_displacement(ends[n] - p0[n], nz))
-            seen = dict.fromkeys(contact_limbs, False)
-            per_limb = {n: np.zeros(3) for n in contact_limbs}
-            total = np.zeros(3)
-            normal_sum = 0.0
-            for c in pb.getContactPoints(bodyA=body, physicsClientId=client):
-                link, other, fn = c[3], c[2], c[9]
-                f = fn * np.asarray(c[7]) + c[10] * np.asarray(c[11]) + c[12] * np.asarray(c[13])
-                total += f
-                normal_sum += fn
-                owner = next((n for n, (li, sb) in expected.items() if li == link and sb == other), None)
-                if owner is not None:
-                    per_limb[owner] += f
-                    seen[owner] = seen[owner] or fn > 0
-                elif fn > unexpected_force_n or c[8] < -1e-3:
-                    key = (link_name.get(link, str(link)), surface_name.get(other, str(other)))
-                    rec = unexpected.setdefault(key, {"first_time_s": t, "max_normal_force": 0.0})
-                    rec["max_normal_force"] = max(rec["max_normal_force"], float(fn))
-            for n in contact_limbs:
-                if not seen[n] and n not in lost_at and t > settings.settle_s:
-                    lost_at[n] = t
-            if in_window:
-                n_samples += 1
-                total_acc += total
-                normal_acc += normal_sum
-                for n in contact_limbs:
-                    force_acc[n] += per_limb[n]
-                    present[n] += int(seen[n])
+        return run_hold(sim, sol, duration_s, settings, image, unexpected_force_n, t_wall)
+
+
+def run_hold(
+    sim: _Sim,
+    sol: Solution,
+    duration_s: float,
+    settings: HoldSettings,
+    image: str | Path | None,
+    unexpected_force_n: float,
+    t_wall: float,
+) -> dict[str, Any]:
+    """The hold run in a prepared simulation `sim` (`simulate_hold`; also the original URDF's verifier)."""
+    pb, client, body, names = sim.pb, sim.client, sim.body, sim.names
+    q_ref, tau_ff, limits = sim.q_ref, sim.tau_ff, sim.limits
+    kp = np.where(sim.contact_ankle, settings.ankle_kp, settings.kp)
+    kd = np.where(sim.contact_ankle, settings.ankle_kd, settings.kd)
+    kd_cap = getattr(sim, "kd_cap", None)  # per joint, where a simulation bounds the explicit damping
+    if kd_cap is not None:
+        kd = np.minimum(kd, kd_cap)
+    contact_limbs = [n for n in LIMB_NAMES if sol.limbs[n].mode == "contact"]
+    link_name, surface_name = sim.link_name, sim.surface_name
+    b0, R0 = sim.base_pose()
+    p0 = sim.end_positions()
+    n_steps = max(1, round(duration_s / settings.dt))
+    window_start = n_steps - max(1, round(settings.window / settings.dt))
+    max_drift = max_rot = 0.0
+    max_slip = dict.fromkeys(contact_limbs, 0.0)
+    force_acc = {n: np.zeros(3) for n in contact_limbs}
+    total_acc = np.zeros(3)
+    normal_acc = 0.0
+    present = dict.fromkeys(contact_limbs, 0)
+    lost_at: dict[str, float] = {}
+    unexpected: dict[tuple[str, str], dict[str, float]] = {}
+    n_samples = 0
+    pd_abs = applied_abs = 0.0
+    saturated: set[str] = set()
+    for step in range(n_steps):
+        q, qd = sim.joint_states()
+        tau_pd = kp * (q_ref - q) - kd * qd
+        tau = np.clip(tau_ff + tau_pd, -limits, limits)
+        for k in np.flatnonzero(np.abs(tau_ff + tau_pd) > limits):
+            saturated.add(names[k])
+        sim.apply(tau)
+        in_window = step >= window_start
+        if in_window:
+            pd_abs += float(np.abs(tau_pd).sum())
+            applied_abs += float(np.abs(tau_ff + tau_pd).sum())
+        if step % settings.sample_every and step != n_steps - 1:
+            continue
+        t = (step + 1) * settings.dt
         b, R = sim.base_pose()
-        out: dict[str, Any] = {
-            "urdf": str(sim.urdf),
-            "n_steps": n_steps,
-            "mu_used": sim.mu_used,
-            "base_drift_m": max_drift,
-            "final_base_drift_m": float(np.linalg.norm(b - b0)),
-            "base_rotation_deg": math.degrees(max_rot),
-            "final_base_rotation_deg": math.degrees(_angle_between(R0, R)),
-            "slip_m": max_slip,
-            "contact_fraction": {n: present[n] / max(n_samples, 1) for n in contact_limbs},
-            "contact_lost_at_s": lost_at,
-            "unexpected_contacts": [{"link": k[0], "surface": k[1], **v} for k, v in sorted(unexpected.items())],
-            "pd_share": pd_abs / max(applied_abs, 1e-12),
-            "pybullet_forces": {n: (force_acc[n] / max(n_samples, 1)).tolist() for n in contact_limbs},
-            "total_force": (total_acc / max(n_samples, 1)).tolist(),
-            "normal_force_sum": normal_acc / max(n_samples, 1),
-            "saturated_joints": sorted(saturated),
-            "final_pd_torques": dict(zip(names, map(float, tau_pd), strict=True)),
-            "final_angles": dict(zip(names, map(float, sim.joint_states()[0]), strict=True)),
-        }
-        if image is not None:
-            _render(pb, client, sol, Path(image))
-            out["image"] = str(image)
-        out["sim_wall_time_s"] = time.perf_counter() - t_wall
-        return out
+        max_drift = max(max_drift, float(np.linalg.norm(b - b0)))
+        max_rot = max(max_rot, _angle_between(R0, R))
+        ends = sim.end_positions()
+        for n in contact_limbs:
+            nz = np.asarray(sol.limbs[n].surface_frame)[2]
+            max_slip[n] = max(max_slip[n], in_plane_displacement(ends[n] - p0[n], nz))
+        seen = dict.fromkeys(contact_limbs, False)
+        per_limb = {n: np.zeros(3) for n in contact_limbs}
+        total = np.zeros(3)
+        normal_sum = 0.0
+        for c in pb.getContactPoints(bodyA=body, physicsClientId=client):
+            link, other, fn = c[3], c[2], c[9]
+            f = fn * np.asarray(c[7]) + c[10] * np.asarray(c[11]) + c[12] * np.asarray(c[13])
+            total += f
+            normal_sum += fn
+            owner = sim.owner(link, other)
+            if owner is not None:
+                per_limb[owner] += f
+                seen[owner] = seen[owner] or fn > 0
+            elif fn > unexpected_force_n or c[8] < -1e-3:
+                key = (link_name.get(link, str(link)), surface_name.get(other, str(other)))
+                rec = unexpected.setdefault(key, {"first_time_s": t, "max_normal_force": 0.0})
+                rec["max_normal_force"] = max(rec["max_normal_force"], float(fn))
+        for n in contact_limbs:
+            if not seen[n] and n not in lost_at and t > settings.settle_s:
+                lost_at[n] = t
+        if in_window:
+            n_samples += 1
+            total_acc += total
+            normal_acc += normal_sum
+            for n in contact_limbs:
+                force_acc[n] += per_limb[n]
+                present[n] += int(seen[n])
+    b, R = sim.base_pose()
+    out: dict[str, Any] = {
+        "urdf": str(sim.urdf),
+        "n_steps": n_steps,
+        "mu_used": sim.mu_used,
+        "base_drift_m": max_drift,
+        "final_base_drift_m": float(np.linalg.norm(b - b0)),
+        "base_rotation_deg": math.degrees(max_rot),
+        "final_base_rotation_deg": math.degrees(_angle_between(R0, R)),
+        "slip_m": max_slip,
+        "contact_fraction": {n: present[n] / max(n_samples, 1) for n in contact_limbs},
+        "contact_lost_at_s": lost_at,
+        "unexpected_contacts": [{"link": k[0], "surface": k[1], **v} for k, v in sorted(unexpected.items())],
+        "pd_share": pd_abs / max(applied_abs, 1e-12),
+        "pybullet_forces": {n: (force_acc[n] / max(n_samples, 1)).tolist() for n in contact_limbs},
+        "total_force": (total_acc / max(n_samples, 1)).tolist(),
+        "normal_force_sum": normal_acc / max(n_samples, 1),
+        "saturated_joints": sorted(saturated),
+        "final_pd_torques": dict(zip(names, map(float, tau_pd), strict=True)),
+        "final_angles": dict(zip(names, map(float, sim.joint_states()[0]), strict=True)),
+    }
+    if image is not None:
+        _render(pb, client, sol, Path(image))
+        out["image"] = str(image)
+    out["sim_wall_time_s"] = time.perf_counter() - t_wall
+    return out
 
 
 def _render(pb: Any, client: int, sol: Solution, path: Path, size: tuple[int, int] = (640, 480)) -> None:
@@ -474,33 +494,38 @@ def simulate_open_loop(
         settings=settings,
         ignore_collisions=ignore_collisions,
     ) as sim:
-        pb, client, body = sim.pb, sim.client, sim.body
-        M = np.asarray(pb.calculateMassMatrix(body, sim.q_ref.tolist(), physicsClientId=client))
-        n_steps = max(2, round(settings.open_loop_s / settings.dt))
-        b0, _ = sim.base_pose()
-        tau = np.clip(sim.tau_ff, -sim.limits, sim.limits)
-        t, v = [], []
-        max_dq = max_db = 0.0
-        for step in range(n_steps):
-            sim.apply(tau)
-            q, qd = sim.joint_states()
-            b, R = sim.base_pose()
-            lin, ang = pb.getBaseVelocity(body, physicsClientId=client)
-            t.append((step + 1) * settings.dt)
-            v.append(np.concatenate([R.T @ np.asarray(ang), R.T @ np.asarray(lin), qd]))
-            max_dq = max(max_dq, float(np.abs(q - sim.q_ref).max()))
-            max_db = max(max_db, float(np.linalg.norm(b - b0)))
-        t_arr, v_arr = np.asarray(t), np.asarray(v)
-        fit = t_arr >= min(settings.open_loop_fit_from_s, t_arr[-2])
-        design = np.column_stack([np.ones(int(fit.sum())), t_arr[fit]])
-        accel = np.linalg.lstsq(design, v_arr[fit], rcond=None)[0][1]
-        unbalanced = (M @ accel)[6:]
-        ff_abs = float(np.abs(tau).sum())
-        share = float(np.abs(unbalanced).sum()) / ff_abs if ff_abs > 0 else math.inf
-        return {
-            "unbalanced_torques_nm": dict(zip(sim.names, map(float, unbalanced), strict=True)),
-            "unbalanced_share": share,
-            "max_joint_excursion_rad": max_dq,
-            "max_base_drift_m": max_db,
-            "feedforward_abs_sum_nm": ff_abs,
-        }
+        return run_open_loop(sim, settings)
+
+
+def run_open_loop(sim: _Sim, settings: HoldSettings) -> dict[str, Any]:
+    """The open-loop phase in a prepared simulation `sim` (`simulate_open_loop`)."""
+    pb, client, body = sim.pb, sim.client, sim.body
+    M = np.asarray(pb.calculateMassMatrix(body, sim.q_ref.tolist(), physicsClientId=client))
+    n_steps = max(2, round(settings.open_loop_s / settings.dt))
+    b0, _ = sim.base_pose()
+    tau = np.clip(sim.tau_ff, -sim.limits, sim.limits)
+    t, v = [], []
+    max_dq = max_db = 0.0
+    for step in range(n_steps):
+        sim.apply(tau)
+        q, qd = sim.joint_states()
+        b, R = sim.base_pose()
+        lin, ang = pb.getBaseVelocity(body, physicsClientId=client)
+        t.append((step + 1) * settings.dt)
+        v.append(np.concatenate([R.T @ np.asarray(ang), R.T @ np.asarray(lin), qd]))
+        max_dq = max(max_dq, float(np.abs(q - sim.q_ref).max()))
+        max_db = max(max_db, float(np.linalg.norm(b - b0)))
+    t_arr, v_arr = np.asarray(t), np.asarray(v)
+    fit = t_arr >= min(settings.open_loop_fit_from_s, t_arr[-2])
+    design = np.column_stack([np.ones(int(fit.sum())), t_arr[fit]])
+    accel = np.linalg.lstsq(design, v_arr[fit], rcond=None)[0][1]
+    unbalanced = (M @ accel)[6:]
+    ff_abs = float(np.abs(tau).sum())
+    share = float(np.abs(unbalanced).sum()) / ff_abs if ff_abs > 0 else math.inf
+    return {
+        "unbalanced_torques_nm": dict(zip(sim.names, map(float, unbalanced), strict=True)),
+        "unbalanced_share": share,
+        "max_joint_excursion_rad": max_dq,
+        "max_base_drift_m": max_db,
+        "feedforward_abs_sum_nm": ff_abs,
+    }

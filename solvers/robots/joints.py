@@ -46,7 +46,8 @@ class UrdfLimb:
     reference; "bounding_box": no root joint has that role at the reference, `box_ranges` is used; "mapping":
     given by the mapping file), the bounding
     box of the model angles over the URDF's root ranges, the model angles at the reference [rad], and the sole
-    rectangle (x_min, x_max, y_min, y_max) [m] around the end point in the torso frame (None: unknown), and the
+    rectangle (x_min, x_max, y_min, y_max) [m] around the end point in the torso frame (None: unknown) and the
+    half-width of the largest square around the end point inside its support polygon (`sole_half_width`), the
     z axis of the end link (legs: the sole's normal) in the torso frame at the reference, and the root, middle
     and end points there [m] (torso frame, origin at the root link's)."""
 
@@ -61,6 +62,7 @@ class UrdfLimb:
     sole: tuple[float, float, float, float] | None
     sole_normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
     points: tuple[tuple[float, float, float], ...] = ()
+    sole_half_width: float | None = None
 
 
 def urdf_limb(
@@ -107,7 +109,10 @@ def urdf_limb(
     root_axes = (joints[0].role, joints[1].role, joints[2].role)
     normal = tuple(float(v) for v in g["end_z"])
     points = tuple(tuple(float(v) for v in g[k]) for k in ("root", "middle", "end"))
-    return UrdfLimb(chain, tuple(joints), root_axes, raw, method, box, ref, g["end_link"], g["sole"], normal, points)  # type: ignore[arg-type]
+    return UrdfLimb(
+        chain, tuple(joints), root_axes, raw, method, box, ref, g["end_link"], g["sole"], normal, points,  # type: ignore[arg-type]
+        g.get("sole_square"),
+    )  # fmt: skip
 
 
 def urdf_range(model: Any, j: int) -> tuple[float, float]:

@@ -146,13 +146,18 @@ class RealPosture:
     """A solved posture on the real robot (pinocchio's model of the original URDF, the root link placed where
     the solution puts the torso). `q`: URDF joint angles [rad]; `misses`: see `joint_configuration`;
     `com`: the real whole-body CoM and `com_shift` its distance from the solution's [m]; `point_gaps`: per
-    limb, how far the real middle and end points lie from the solution's [m] (world frame)."""
+    limb, how far the real middle and end points lie from the solution's [m] (world frame);
+    `contact_points`: per limb, the contact point in the frame of the body that carries it (the last chain
+    joint's) [m], the one `real_statics` applies the solved wrench at (None: the model's end point);
+    `placement_errors`: with placed contacts, the distance [m] left between each placed point and its target."""
 
     q: dict[str, float]
     misses: dict[str, float]
     com: tuple[float, float, float]
     com_shift: float
     point_gaps: dict[str, tuple[float, float]]
+    contact_points: dict[str, tuple[float, float, float]] | None = None
+    placement_errors: dict[str, float] | None = None
 
 
 @functools.lru_cache(maxsize=8)
@@ -164,10 +169,29 @@ def free_flyer_model(path: str) -> Any:
     return pinocchio.buildModelFromUrdf(path, pinocchio.JointModelFreeFlyer())
 
 
-def real_posture(lumped: Any, solution: Any, place_contacts: bool = False) -> RealPosture:
+def model_contact_points(lumped: Any) -> dict[str, tuple[float, float, float]]:
+    """Per limb, the model's end point (sole or hand) in the frame of the last chain joint's body [m]."""
+    model = free_flyer_model(lumped.source)
+    out = {}
+    for name, info in lumped.limbs.items():
+        body = model.getJointId(info.chain.joints[-1])
+        at_ref = placement_at_reference(model, lumped, body)
+        local = at_ref.actInv(np.asarray(lumped.torso_axes).T @ np.asarray(info.points[2]))
+        out[name] = (float(local[0]), float(local[1]), float(local[2]))
+    return out
+
+
+def real_posture(
+    lumped: Any,
+    solution: Any,
+    place_contacts: bool = False,
+    contact_points: dict[str, tuple[float, float, float]] | None = None,
+) -> RealPosture:
     """The real robot at the solved posture: joint angles, CoM and joint positions against the solution's.
     With `place_contacts`, each contact limb then moves to put its real contact point on the solution's
-    (`solvers.robots.contacts`); the misses stay those of the orientation mapping."""
+    (`solvers.robots.contacts`); the misses stay those of the orientation mapping. `contact_points` replaces
+    the model's end points (`model_contact_points`) for the limbs it names, in the end bodies' frames [m]
+    (e.g. the lowest point of a hand's collision geometry)."""
     import pinocchio
 
     from solvers.robots.contacts import place_contacts as place
@@ -176,13 +200,14 @@ def real_posture(lumped: Any, solution: Any, place_contacts: bool = False) -> Re
     model = free_flyer_model(lumped.source)
     data = model.createData()
     q = free_flyer_configuration(model, lumped, solution, q_map)
+    points = model_contact_points(lumped) | (contact_points or {})
+    errors = None
     if place_contacts:
-        body_points = {}
-        for name, info in lumped.limbs.items():
-            body = model.getJointId(info.chain.joints[-1])
-            at_ref = placement_at_reference(model, lumped, body)
-            body_points[name] = (body, at_ref.actInv(np.asarray(lumped.torso_axes).T @ np.asarray(info.points[2])))
-        q, _ = place(model, lumped, solution, q, body_points)
+        body_points = {
+            name: (model.getJointId(info.chain.joints[-1]), np.asarray(points[name]))
+            for name, info in lumped.limbs.items()
+        }
+        q, errors = place(model, lumped, solution, q, body_points)
         q_map = {name: float(q[model.joints[model.getJointId(name)].idx_q]) for name in q_map}
     com = pinocchio.centerOfMass(model, data, q)  # also places every joint (data.oMi)
     gaps = {}
@@ -192,7 +217,7 @@ def real_posture(lumped: Any, solution: Any, place_contacts: bool = False) -> Re
         end = real_point(model, lumped, data, model.getJointId(info.chain.joints[-1]), info.points[2])
         gaps[name] = (float(np.linalg.norm(knee - solved[1])), float(np.linalg.norm(end - solved[2])))
     shift = float(np.linalg.norm(com - np.asarray(solution.com)))
-    return RealPosture(q_map, misses, (float(com[0]), float(com[1]), float(com[2])), shift, gaps)
+    return RealPosture(q_map, misses, (float(com[0]), float(com[1]), float(com[2])), shift, gaps, points, errors)
 
 
 @dataclass(frozen=True)
@@ -202,16 +227,25 @@ class RealStatics:
     the lumped model's torque on each limb joint (`model_torques`: the solution's Cartesian joint torque along
     the real axis, root and middle joints), and the wrench left on
     the floating base (`base_force` [N], `base_moment` [N·m] about the root link origin, world axes): zero when
-    the solved forces hold the real robot, else the gap the model leaves."""
+    the solved forces hold the real robot, else the gap the model leaves; `wrenches`: per contact, the force [N]
+    and the torque about the contact point [N·m] applied; `wrench_change`: their change from the solution's
+    (force change / weight, torque change [N·m]), zero unless balanced."""
 
     torques: dict[str, float]
     model_torques: dict[str, float]
     base_force: tuple[float, float, float]
     base_moment: tuple[float, float, float]
+    wrenches: dict[str, tuple[float, ...]] | None = None
+    wrench_change: dict[str, tuple[float, float]] | None = None
 
 
-def real_statics(lumped: Any, solution: Any, posture: RealPosture | None = None) -> RealStatics:
-    """Inverse statics of the original URDF (pinocchio) at `real_posture(lumped, solution)`."""
+def real_statics(lumped: Any, solution: Any, posture: RealPosture | None = None, balance: bool = False) -> RealStatics:
+    """Inverse statics of the original URDF (pinocchio) at `real_posture(lumped, solution)`.
+
+    With `balance`, the solved contact wrenches are first changed as little as possible (forces [N], and
+    contact torques [N·m] counted per `BALANCE_LEVER` [m]) so that they hold the real robot: its floating-base
+    rows then vanish, and `wrench_change` says by how much each contact's wrench moved (force change over the
+    weight, torque change [N·m]). Without it the base rows are the gap the model leaves."""
     import pinocchio
 
     posture = posture or real_posture(lumped, solution)
@@ -222,17 +256,31 @@ def real_statics(lumped: Any, solution: Any, posture: RealPosture | None = None)
     tau = pinocchio.computeGeneralizedGravity(model, data, q).copy()
     pinocchio.computeJointJacobians(model, data, q)
     pinocchio.updateFramePlacements(model, data)
+    maps, x0, patch = {}, {}, {}
     for name, info in lumped.limbs.items():
         ls = solution.limbs[name]
         if ls.mode != "contact":
             continue
         body = model.getJointId(info.chain.joints[-1])
         origin = data.oMi[body].translation
-        point = real_point(model, lumped, data, body, info.points[2])
-        force, moment = np.asarray(ls.force, dtype=float), np.asarray(ls.contact_torque, dtype=float)
-        wrench = np.concatenate([force, moment + np.cross(point - origin, force)])
+        if posture.contact_points is not None:
+            point = data.oMi[body].act(np.asarray(posture.contact_points[name]))
+        else:
+            point = real_point(model, lumped, data, body, info.points[2])
         J = pinocchio.getJointJacobian(model, data, body, pinocchio.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        tau -= J.T @ wrench
+        to_origin = np.eye(6)  # (force, torque about the point) -> (force, moment about the body origin)
+        to_origin[3:, :3] = _skew(point - origin)
+        maps[name] = J.T @ to_origin
+        x0[name] = np.concatenate([np.asarray(ls.force, dtype=float), np.asarray(ls.contact_torque, dtype=float)])
+        patch[name] = ls.contact_type == "patch"
+    applied = _balanced(maps, x0, patch, tau) if balance and maps else x0
+    for name, x in applied.items():
+        tau -= maps[name] @ x
+    weight = float(np.linalg.norm(solution.gravity)) * float(sum(i.mass for i in model.inertias))
+    change = {
+        name: (float(np.linalg.norm(x[:3] - x0[name][:3])) / weight, float(np.linalg.norm(x[3:] - x0[name][3:])))
+        for name, x in applied.items()
+    }
     torques = {
         model.names[j]: float(tau[model.joints[j].idx_v]) for j in range(2, model.njoints) if model.joints[j].nv == 1
     }
@@ -246,8 +294,41 @@ def real_statics(lumped: Any, solution: Any, posture: RealPosture | None = None)
     base_force = data.oMi[1].rotation @ tau[:3]
     base_moment = data.oMi[1].rotation @ tau[3:6]
     return RealStatics(
-        torques, model_torques, tuple(float(v) for v in base_force), tuple(float(v) for v in base_moment)
+        torques,
+        model_torques,
+        tuple(float(v) for v in base_force),
+        tuple(float(v) for v in base_moment),
+        {n: tuple(float(v) for v in x) for n, x in applied.items()},
+        change,
     )
+
+
+BALANCE_LEVER = 0.1  # [m] a contact torque change of 1 N·m weighs like a force change of 10 N
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def _balanced(
+    maps: dict[str, np.ndarray], x0: dict[str, np.ndarray], patch: dict[str, bool], gravity: np.ndarray
+) -> dict[str, np.ndarray]:
+    """The contact wrenches nearest to `x0` (weighted, see `real_statics`) whose generalized forces balance
+    `gravity` on the floating base (its first 6 rows); point contacts keep a zero torque."""
+    names = list(maps)
+    cols = [maps[n][:6] if patch[n] else maps[n][:6, :3] for n in names]
+    A = np.hstack(cols)
+    w_inv = np.concatenate([np.r_[np.ones(3), np.full(3, BALANCE_LEVER**2)] if patch[n] else np.ones(3) for n in names])
+    start = np.concatenate([x0[n] if patch[n] else x0[n][:3] for n in names])
+    residual = gravity[:6] - A @ start
+    step = w_inv * (A.T @ np.linalg.lstsq((A * w_inv) @ A.T, residual, rcond=None)[0])
+    out, k = {}, 0
+    for n in names:
+        size = 6 if patch[n] else 3
+        x = start[k : k + size] + step[k : k + size]
+        out[n] = x if patch[n] else np.concatenate([x, x0[n][3:]])
+        k += size
+    return out
 
 
 def _local_axis_of(joint: Any) -> np.ndarray:

@@ -50,7 +50,8 @@ from solvers.robots.lumping import lump_segment, lump_torso
 from solvers.robots.model import LIMB_NAMES, MIN_SURFACE_ANGLE, JointRange, Limb, RobotModel, Segment
 from solvers.robots.urdf_xml import Defect, find_defects, primitive_points, read_links
 
-SOLE_BAND = 0.005  # [m] collision points this close above the lowest one make up the sole
+SOLE_BAND = 0.001  # [m] collision points this close above the lowest one make up the sole (a sphere's
+# bottom point, not its equator: with 5 mm the G1's 5 mm corner spheres widened its sole by their radius)
 DEFAULT_SOLE_HALF_WIDTH = 0.05  # [m] when the foot has no collision primitives (meshes are not read)
 SEGMENT_RADIUS = {"leg": 0.03, "arm": 0.02}  # [m] capsule radii (not read from the URDF; coman()'s values)
 REVOLUTE = ("RX", "RY", "RZ", "RevoluteUnaligned", "RUBX", "RUBY", "RUBZ", "RevoluteUnboundedUnaligned")
@@ -274,7 +275,7 @@ def _limb_geometry(pin: Any, model: Any, data: Any, links: Any, chain: LimbChain
             "not about the torso's lateral axis; a knee or elbow must be lateral"
         )
     ankle = _end_joint_point(lines, chain)
-    end, end_link, sole = _end_point(pin, model, data, links, chain, ankle if ankle is not None else pm)
+    end, end_link, sole, square = _end_point(pin, model, data, links, chain, ankle if ankle is not None else pm)
     if np.linalg.norm(middle - root) < 1e-3 or np.linalg.norm(end - middle) < 1e-3:
         raise InvalidRobotError(f"{chain.limb}: a segment of {list(chain.joints)} has no length at the reference")
     root_offsets = [distance_to_line(root, *lines[j]) for j in chain.root]
@@ -302,6 +303,7 @@ def _limb_geometry(pin: Any, model: Any, data: Any, links: Any, chain: LimbChain
         "lines": lines,
         "end_link": end_link,
         "sole": sole,
+        "sole_square": square,
         "end_z": _end_z(pin, model, data, chain, end_link),
         "fid_upper": fid_upper,
         "fid_lower": fid_lower,
@@ -330,8 +332,9 @@ def _end_joint_point(lines: dict[str, tuple[np.ndarray, np.ndarray]], chain: Lim
 
 def _end_point(
     pin: Any, model: Any, data: Any, links: Any, chain: LimbChain, ankle: np.ndarray
-) -> tuple[np.ndarray, str, tuple[float, float, float, float] | None]:
-    """(end point, end link, sole rectangle) of a limb: see the module docstring."""
+) -> tuple[np.ndarray, str, tuple[float, float, float, float] | None, float | None]:
+    """(end point, end link, sole rectangle, half-width of the largest square around the end point inside the
+    sole's support polygon) of a limb: see the module docstring."""
     last = model.getJointId(chain.joints[-1])
     subtree = set(model.subtrees[last])
     bodies = [f for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint in subtree]
@@ -343,7 +346,7 @@ def _end_point(
         named = [model.frames[model.getFrameId(chain.end_link)]]
     else:
         named = [f for w in words for f in (attached + bodies) if w in f.name.lower()]
-    sole = None
+    sole, square = None, None
     if limb_kind(chain.limb) == "leg":
         points = []
         for f in attached:
@@ -365,10 +368,25 @@ def _end_point(
                 float(band[:, 1].min() - end[1]),
                 float(band[:, 1].max() - end[1]),
             )
-        return end, named[0].name if named else "", sole
+            square = square_in_support(band[:, :2] - end[:2])
+        return end, named[0].name if named else "", sole, square
     if named:
-        return data.oMf[model.getFrameId(named[0].name)].translation.copy(), named[0].name, None
-    return ankle.copy(), "", None
+        return data.oMf[model.getFrameId(named[0].name)].translation.copy(), named[0].name, None, None
+    return ankle.copy(), "", None, None
+
+
+def square_in_support(points: np.ndarray) -> float | None:
+    """Half-width [m] of the largest axis-aligned square centred at the origin inside the convex hull of the
+    2-D `points` (the sole's support polygon around the end point); None when they span no area. Each hull
+    edge n·p + d ≤ 0 bounds the square's corners (±h, ±h): h ≤ −d / (|n_x| + |n_y|)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        hull = ConvexHull(points)
+    except (QhullError, ValueError):
+        return None
+    n, d = hull.equations[:, :2], hull.equations[:, 2]
+    return float(max(0.0, np.min(-d / np.abs(n).sum(axis=1))))
 
 
 def _limb(
@@ -394,8 +412,8 @@ def _limb(
         raise InvalidRobotError(f"{limb}: joints {list(chain.joints[:4])} need positive effort limits, got {efforts}")
     mid = fitted["middle"]
     half_width = DEFAULT_SOLE_HALF_WIDTH
-    if kind == "leg" and info.sole is not None and min(-info.sole[0], info.sole[1], -info.sole[2], info.sole[3]) > 0:
-        half_width = min(-info.sole[0], info.sole[1], -info.sole[2], info.sole[3])
+    if kind == "leg" and info.sole_half_width is not None and info.sole_half_width > 0:
+        half_width = info.sole_half_width  # the largest square around the end point inside the support polygon
     root = g["root"] - base
     return Limb(
         name=limb,

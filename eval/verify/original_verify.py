@@ -1,0 +1,397 @@
+"""The verifier's hold test on the robot's own URDF: `verify_on_original(lumped, solution)` → `VerifyReport`.
+
+The same test as `eval.verify.verify_solution` (scene, open-loop phase, hold run, criteria, report), with the
+robot's original file in PyBullet instead of a URDF generated from the lumped model:
+
+* **posture** (`solvers.robots.posture.real_posture`, contacts placed): the solution's segment orientations
+  mapped onto the URDF's joints in its own axis order, then each contact limb moved (within its URDF ranges)
+  to put its contact point on the target, a sole flat on its surface. The other joints sit at the reference;
+* **contact points from the collision geometry** (`contact_geometry`): with the robot placed in PyBullet, the
+  signed distance of each contact limb's collision shapes (the end body and everything fixed to it) to its
+  surface. Where they reach through it or stop short of it by more than `GEOMETRY_TOL`, the contact point moves
+  to the geometry: a sole along its normal by the distance, a hand to the point of its shapes nearest to the
+  surface; the limb is placed again (at most `GEOMETRY_PASSES` times);
+* **feed-forward**: the real robot's inverse statics at that configuration with the solved contact wrenches
+  applied at those points (`real_statics`: g(q) − Σ Jᵀ w, pinocchio), on every joint, locked ones too;
+* **scene**: `eval.verify.scene` (ground, slabs for contacts off z = 0, walls), each sole's slab turned with
+  the real foot; the expected contacts are any collision shape of the limb's end body or a link fixed to it;
+* **torque limits**: each joint's own URDF effort (the hold clips to it, the report lists joints over it);
+* **criteria and thresholds**: `eval.verify.criteria.hold_criteria`, `Thresholds()`, unchanged; the joint
+  range check reads the real angles against the URDF's ranges.
+
+The report's `figures["model_to_robot"]` is the model-to-robot gap at the verified posture: the real CoM's
+distance from the solution's, the wrench the solved forces leave on the real floating base, the real joint
+torques against the lumped model's along the same axes, the contact points' placement errors and geometry
+shifts. Units: [m], [N], [N·m], [rad] unless a key says otherwise.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import tempfile
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from eval.verify._pybullet import connect, load_pybullet
+from eval.verify.criteria import hold_criteria
+from eval.verify.hold import HoldSettings, _Sim, run_hold, run_open_loop
+from eval.verify.original import OriginalRobot, load_original, place_robot
+from eval.verify.pipeline import Simulation, build_report
+from eval.verify.report import Thresholds, VerifyReport
+from eval.verify.scene import Surface, create_scene, scene_surfaces
+
+GEOMETRY_TOL = 0.002  # [m] a contact's collision geometry may sit this far off its surface at the placement
+GEOMETRY_PASSES = 3  # placements with the contact points moved to the geometry
+KD_STABILITY = 0.5  # explicit damping: each joint's kd·dt / (its mass-matrix diagonal) stays below this (< 2)
+PROBE_DISTANCE = 0.3  # [m] PyBullet's closest-point search radius
+# every link, as in the generated URDF's verifier: no damping, no restitution, no rolling or spinning friction
+CONTACT_DYNAMICS = {"linearDamping": 0.0, "angularDamping": 0.0, "lateralFriction": 1.0, "restitution": 0.0,
+                    "rollingFriction": 0.0, "spinningFriction": 0.0}  # fmt: skip
+
+
+@dataclass
+class OriginalPosture:
+    """The verified posture on the original URDF, in the shape `hold_criteria` and `build_report` read:
+    `angles` every movable joint [rad], `feedforward` [N·m], `range_violations` the excess over the URDF's
+    ranges [rad], and the real posture and statics behind them (`solvers.robots.posture`)."""
+
+    angles: dict[str, float]
+    feedforward: dict[str, float]
+    range_violations: dict[str, float]
+    real: Any
+    statics: Any
+    solution: Any
+    root_position: np.ndarray
+    root_rotation: np.ndarray
+    sole_frames: dict[str, np.ndarray]
+
+
+@dataclass
+class _OriginalSim(_Sim):
+    """A `_Sim` of the original file: contacts of any link of a limb's end subtree count as the limb's, the base
+    point is the model's b on the root link, end positions are the contact points."""
+
+    robot: OriginalRobot
+    contact_links: dict[str, tuple[int, ...]]
+    contact_points: dict[str, tuple[int, np.ndarray]]
+    base_point_in_root: np.ndarray
+    kd_cap: np.ndarray | None = None
+
+    def owner(self, link: int, other: int) -> str | None:
+        for n, (_, surface) in self.expected.items():
+            if surface == other and link in self.contact_links[n]:
+                return n
+        return None
+
+    def base_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        pos, orn = self.pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
+        R = np.asarray(self.pb.getMatrixFromQuaternion(orn)).reshape(3, 3)  # the base's inertial frame
+        R_in = np.asarray(self.pb.getMatrixFromQuaternion(self.robot.base_inertial_orn)).reshape(3, 3)
+        R_root = R @ R_in.T
+        root = np.asarray(pos) - R_root @ np.asarray(self.robot.base_inertial_pos)
+        return root + R_root @ self.base_point_in_root, R
+
+    def end_positions(self) -> dict[str, np.ndarray]:
+        out = {}
+        for n, (link, local) in self.contact_points.items():
+            st = self.pb.getLinkState(self.body, link, computeForwardKinematics=1, physicsClientId=self.client)
+            R = np.asarray(self.pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)
+            out[n] = np.asarray(st[4]) + R @ local
+        return out
+
+
+def _subtree_links(pb: Any, robot: OriginalRobot, joint: str) -> tuple[int, ...]:
+    """PyBullet link indices of the child link of `joint` and every link below it."""
+    n = pb.getNumJoints(robot.body, physicsClientId=robot.client)
+    parent = {j: pb.getJointInfo(robot.body, j, physicsClientId=robot.client)[16] for j in range(n)}
+    top = robot.joints[joint]
+    out = []
+    for j in range(n):
+        k = j
+        while k not in (-1, top):
+            k = parent[k]
+        if k == top:
+            out.append(j)
+    return tuple(out)
+
+
+def _posture(lumped: Any, solution: Any, points: dict[str, tuple[float, float, float]] | None) -> OriginalPosture:
+    """The placed real posture with contact points `points` (None: the model's), its statics and placements."""
+    import pinocchio
+
+    from solvers.robots.contacts import placement_at_reference
+    from solvers.robots.posture import free_flyer_configuration, free_flyer_model, real_posture, real_statics
+
+    real = real_posture(lumped, solution, place_contacts=True, contact_points=points)
+    statics = real_statics(lumped, solution, real, balance=True)
+    model = free_flyer_model(lumped.source)
+    data = model.createData()
+    pinocchio.forwardKinematics(model, data, free_flyer_configuration(model, lumped, solution, real.q))
+    torso_axes = np.asarray(lumped.torso_axes).T  # columns e1, e2, e3 in the root link frame
+    soles = {}
+    for name, info in lumped.limbs.items():  # the sole's frame: the torso frame at the reference, carried by the foot
+        if info.chain.limb.endswith("leg"):
+            body = model.getJointId(info.chain.joints[-1])
+            soles[name] = data.oMi[body].rotation @ placement_at_reference(model, lumped, body).rotation.T @ torso_axes
+    violations = {}
+    for info in lumped.limbs.values():
+        for j in info.joints:
+            lo, hi = j.urdf_range
+            excess = max(lo - real.q[j.name], real.q[j.name] - hi, 0.0)
+            if excess > 0:
+                violations[j.name] = float(excess)
+    return OriginalPosture(
+        angles=dict(real.q),
+        feedforward=dict(statics.torques),
+        range_violations=violations,
+        real=real,
+        statics=statics,
+        solution=solution,
+        root_position=data.oMi[1].translation.copy(),
+        root_rotation=data.oMi[1].rotation.copy(),
+        sole_frames=soles,
+    )
+
+
+@contextlib.contextmanager
+def _original_simulation(
+    lumped: Any,
+    solution: Any,
+    post: OriginalPosture,
+    surfaces: list[Surface],
+    *,
+    feedforward_scale: float,
+    friction_scale: float,
+    settings: HoldSettings,
+) -> Iterator[_OriginalSim]:
+    """A PyBullet client with the scene and the original URDF placed at `post`, at rest, motors off."""
+    pb = load_pybullet()
+    client = connect()
+    if client < 0:
+        raise RuntimeError("cannot connect to PyBullet")
+    work = tempfile.TemporaryDirectory()
+    try:
+        pb.resetSimulation(physicsClientId=client)
+        pb.setGravity(0.0, 0.0, -lumped.model.gravity, physicsClientId=client)
+        pb.setPhysicsEngineParameter(
+            fixedTimeStep=settings.dt,
+            numSubSteps=0,
+            enableConeFriction=1,
+            numSolverIterations=settings.solver_iterations,
+            deterministicOverlappingPairs=1,
+            physicsClientId=client,
+        )
+        scene_ids = create_scene(pb, client, surfaces)
+        robot = load_original(client, lumped, work.name)
+        body = robot.body
+        place_robot(robot, post.root_position, post.root_rotation, post.angles)
+        names = sorted(robot.joints, key=robot.joints.__getitem__)  # PyBullet's order (its mass matrix's)
+        jidx = [robot.joints[n] for n in names]
+        if not settings.joint_limits:
+            for j in jidx:
+                pb.changeDynamics(body, j, jointLowerLimit=-10.0, jointUpperLimit=10.0, physicsClientId=client)
+        pb.setJointMotorControlArray(body, jidx, pb.VELOCITY_CONTROL, forces=[0.0] * len(jidx), physicsClientId=client)
+        n_links = pb.getNumJoints(body, physicsClientId=client)
+        for link in range(-1, n_links):
+            pb.changeDynamics(body, link, physicsClientId=client, **CONTACT_DYNAMICS)
+        info = [pb.getJointInfo(body, j, physicsClientId=client) for j in range(n_links)]
+        link_index = {i[12].decode(): i[0] for i in info}
+        effort = np.array([info[j][10] for j in jidx])
+        contact_links, end_links, points = {}, {}, {}
+        for name, limb in lumped.limbs.items():
+            last = limb.chain.joints[-1]
+            end_links[name] = robot.joints[last]
+            contact_links[name] = _subtree_links(pb, robot, last)
+            points[name] = (robot.joints[last], np.asarray(post.real.contact_points[name]))
+        expected, mu_used = {}, {}
+        for s in surfaces:
+            for n in s.limbs:
+                expected[n] = (end_links[n], scene_ids[s.name])
+                mu_used[n] = float(solution.limbs[n].friction) * friction_scale
+                for li in contact_links[n]:
+                    pb.changeDynamics(body, li, lateralFriction=mu_used[n], physicsClientId=client)
+            for n in s.clear_of:
+                for li in contact_links[n]:
+                    pb.setCollisionFilterPair(body, scene_ids[s.name], li, -1, 0, physicsClientId=client)
+        q_all = np.array([post.angles.get(n, 0.0) for n in names])
+        inertia = np.diag(np.asarray(pb.calculateMassMatrix(body, q_all.tolist(), physicsClientId=client)))[6:]
+        feet = {
+            j.name
+            for n, limb in lumped.limbs.items()
+            if n.endswith("leg") and solution.limbs[n].mode == "contact"
+            for j in limb.joints[4:]
+        }
+        yield _OriginalSim(
+            pb=pb,
+            client=client,
+            body=body,
+            urdf=Path(lumped.source),
+            local_com=np.asarray(robot.base_inertial_pos),
+            names=names,
+            jidx=jidx,
+            q_ref=q_all,
+            tau_ff=feedforward_scale * np.array([post.feedforward.get(n, 0.0) for n in names]),
+            limits=np.where(effort > 0, effort, np.inf),
+            contact_ankle=np.array([n in feet for n in names]),
+            link_index=link_index,
+            link_name={v: k for k, v in link_index.items()} | {-1: "root"},
+            expected=expected,
+            mu_used=mu_used,
+            end_links=end_links,
+            surface_name={v: k for k, v in scene_ids.items()},
+            robot=robot,
+            contact_links=contact_links,
+            contact_points=points,
+            base_point_in_root=np.asarray(lumped.torso_axes).T @ np.asarray(lumped.base_point),
+            kd_cap=KD_STABILITY * inertia / settings.dt,
+        )
+    finally:
+        pb.disconnect(physicsClientId=client)
+        work.cleanup()
+
+
+def contact_geometry(sim: _OriginalSim, solution: Any, surfaces: list[Surface]) -> dict[str, dict[str, Any]]:
+    """Per contact limb, at the placed posture: the signed distance [m] of its collision shapes to its surface
+    (negative: through it) and the point of its shapes nearest to it, in the end body's frame [m]."""
+    pb, c = sim.pb, sim.client
+    ids = {v: k for k, v in sim.surface_name.items()}
+    out = {}
+    for s in surfaces:
+        for n in s.limbs:
+            best = None
+            for li in sim.contact_links[n]:
+                for p in pb.getClosestPoints(sim.body, ids[s.name], PROBE_DISTANCE, li, -1, physicsClientId=c):
+                    if best is None or p[8] < best[8]:
+                        best = p
+            if best is None:
+                out[n] = {"distance_m": math.inf, "point": None}
+                continue
+            link, _ = sim.contact_points[n]
+            st = pb.getLinkState(sim.body, link, computeForwardKinematics=1, physicsClientId=c)
+            R = np.asarray(pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)
+            local = R.T @ (np.asarray(best[5]) - np.asarray(st[4]))
+            out[n] = {"distance_m": float(best[8]), "point": local, "normal_in_body": R.T @ np.asarray(s.frame[2])}
+    return out
+
+
+def place_on_original(
+    lumped: Any, solution: Any, settings: HoldSettings
+) -> tuple[OriginalPosture, list[Surface], dict[str, dict[str, Any]]]:
+    """The placed posture, its scene and the final contact geometry (module docstring): the contact points move
+    to the collision geometry until every contact's shapes lie within `GEOMETRY_TOL` of its surface."""
+    points: dict[str, tuple[float, float, float]] | None = None
+    for attempt in range(GEOMETRY_PASSES + 1):
+        post = _posture(lumped, solution, points)
+        surfaces = scene_surfaces(solution, lumped.model, post.sole_frames)
+        with _original_simulation(
+            lumped, solution, post, surfaces, feedforward_scale=1.0, friction_scale=1.0, settings=settings
+        ) as sim:
+            geometry = contact_geometry(sim, solution, surfaces)
+        off = {n: g for n, g in geometry.items() if g["point"] is not None and abs(g["distance_m"]) > GEOMETRY_TOL}
+        if not off or attempt == GEOMETRY_PASSES:
+            return post, surfaces, geometry
+        points = dict(post.real.contact_points)
+        for n, g in off.items():
+            local = np.asarray(points[n])
+            if solution.limbs[n].contact_type == "patch":  # the sole moves along its normal onto the geometry
+                new = local + g["distance_m"] * np.asarray(g["normal_in_body"])
+            else:  # a hand: the point of its shapes nearest to the surface
+                new = np.asarray(g["point"])
+            points[n] = (float(new[0]), float(new[1]), float(new[2]))
+    raise AssertionError("unreachable")
+
+
+def model_to_robot_gap(lumped: Any, post: OriginalPosture, geometry: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """The gap between the lumped model and the real robot at the verified posture (module docstring)."""
+    from solvers.robots.posture import free_flyer_model, model_contact_points, real_statics
+
+    real, statics = post.real, post.statics
+    unbalanced = real_statics(lumped, post.solution, real)  # the solved wrenches as they are
+    gaps = {j: unbalanced.torques[j] - unbalanced.model_torques[j] for j in unbalanced.model_torques}
+    worst = max(gaps, key=lambda j: abs(gaps[j]))
+    model = free_flyer_model(lumped.source)
+    ratios = {}
+    for j, tau in statics.torques.items():
+        effort = float(model.effortLimit[model.joints[model.getJointId(j)].idx_v])
+        if effort > 0:
+            ratios[j] = abs(tau) / effort
+    top = max(ratios, key=ratios.__getitem__)
+    moment = np.asarray(unbalanced.base_moment)
+    model_points = model_contact_points(lumped)
+    return {
+        "com_shift_m": real.com_shift,
+        "base_force_n": list(unbalanced.base_force),
+        "base_moment_nm": list(unbalanced.base_moment),
+        "base_moment_as_com_offset_m": float(np.linalg.norm(moment)) / lumped.model.weight,
+        "balancing_wrench_change": {
+            n: {"force_over_weight": f, "torque_nm": m} for n, (f, m) in statics.wrench_change.items()
+        },
+        "torque_gap_nm": gaps,
+        "largest_torque_gap": {
+            "joint": worst,
+            "real_nm": unbalanced.torques[worst],
+            "model_nm": unbalanced.model_torques[worst],
+        },
+        "torque_gap_rms_nm": float(np.sqrt(np.mean(np.square(list(gaps.values()))))),
+        "highest_torque_over_limit": {"joint": top, "ratio": ratios[top]},
+        "joints_over_limit": {j: r for j, r in sorted(ratios.items(), key=lambda kv: -kv[1]) if r > 1.0},
+        "root_miss_deg": {k: math.degrees(v) for k, v in real.misses.items()},
+        "placement_error_m": real.placement_errors,
+        "contact_geometry_distance_m": {n: g["distance_m"] for n, g in geometry.items()},
+        "contact_point_shift_m": {
+            n: float(np.linalg.norm(np.subtract(real.contact_points[n], model_points[n]))) for n in geometry
+        },
+    }
+
+
+def verify_on_original(
+    lumped: Any,
+    solution: Any,
+    *,
+    duration_s: float = 2.0,
+    feedforward: bool = True,
+    feedforward_scale: float = 1.0,
+    friction_scale: float = 1.0,
+    image: str | Path | None = None,
+    thresholds: Thresholds | None = None,
+    settings: HoldSettings | None = None,
+) -> VerifyReport:
+    """Simulate `solution` (of `lumped.model`, a `solvers.robots.UrdfRobot`) on the robot's original URDF for
+    `duration_s` [s] and check the hold criteria (module docstring). `feedforward_scale` multiplies the real
+    feed-forward (a negative control: 0.9 must fail); `feedforward=False` is PD only."""
+    from solvers.errors import InvalidSolutionError
+
+    if solution.robot != lumped.model.name:
+        raise InvalidSolutionError(f"the solution is for robot {solution.robot!r}, not {lumped.model.name!r}")
+    th, st = thresholds or Thresholds(), settings or HoldSettings()
+    post, surfaces, geometry = place_on_original(lumped, solution, st)
+    common = {
+        "feedforward_scale": feedforward_scale if feedforward else 0.0,
+        "friction_scale": friction_scale,
+        "settings": st,
+    }
+    with _original_simulation(lumped, solution, post, surfaces, **common) as sim:  # type: ignore[arg-type]
+        open_loop = run_open_loop(sim, st)
+    t_wall = time.perf_counter()
+    with _original_simulation(lumped, solution, post, surfaces, **common) as sim:  # type: ignore[arg-type]
+        hold = run_hold(sim, solution, duration_s, st, image, th.unexpected_force_n, t_wall)
+    simulation = Simulation(post, surfaces, hold, open_loop)  # type: ignore[arg-type]
+    criteria = hold_criteria(solution, lumped.model, post, hold, open_loop, th)  # type: ignore[arg-type]
+    run = {"duration_s": duration_s, "feedforward": feedforward, "friction_scale": friction_scale}
+    report = build_report(solution, lumped.model, simulation, criteria, run, th, st, ())
+    report.figures["model_to_robot"] = model_to_robot_gap(lumped, post, geometry)
+    report.settings |= {"original_urdf": lumped.source, "feedforward_scale": common["feedforward_scale"]}
+    shifted = {n: v for n, v in report.figures["model_to_robot"]["contact_point_shift_m"].items() if v > 1e-9}
+    note = f"the robot's own URDF ({Path(lumped.source).name}); feed-forward: its inverse statics with the solved "
+    note += "contact wrenches; torque limits: each joint's URDF effort"
+    if shifted:
+        note += "; contact points moved to the collision geometry by "
+        note += ", ".join(f"{n} {v * 1e3:.1f} mm" for n, v in shifted.items())
+    report.notes.append(note)
+    return report
