@@ -46,8 +46,10 @@ from eval.verify.pipeline import Simulation, build_report
 from eval.verify.report import Thresholds, VerifyReport
 from eval.verify.scene import Surface, create_scene, scene_surfaces
 
-GEOMETRY_TOL = 0.002  # [m] a contact's collision geometry may sit this far off its surface at the placement
+GEOMETRY_TOL = 0.0005  # [m] a contact's collision geometry may sit this far off its surface at the placement
 GEOMETRY_PASSES = 3  # placements with the contact points moved to the geometry
+KP_PER_GRAVITY_STIFFNESS = 4.0  # kp over M·g·h (coman(): 600 / 150, see `eval.verify.hold`)
+OPEN_LOOP_S, OPEN_LOOP_FIT_FROM_S = 0.04, 0.02  # [s]
 KD_STABILITY = 0.5  # explicit damping: each joint's kd·dt / (its mass-matrix diagonal) stays below this (< 2)
 PROBE_DISTANCE = 0.3  # [m] PyBullet's closest-point search radius
 # every link, as in the generated URDF's verifier: no damping, no restitution, no rolling or spinning friction
@@ -350,6 +352,32 @@ def model_to_robot_gap(lumped: Any, post: OriginalPosture, geometry: dict[str, d
     }
 
 
+def settings_for(lumped: Any, solution: Any, settings: HoldSettings | None = None) -> HoldSettings:
+    """The hold settings of `solution` on the original URDF: `settings` (default `HoldSettings()`) with
+
+    * kp (and the contact ankles' kp) at least `KP_PER_GRAVITY_STIFFNESS` times the posture's gravitational
+      stiffness M·g·h (h: the solved CoM's height above the lowest contact): the rule behind coman()'s
+      600 N·m/rad (4 × its 150 N·m/rad standing on one foot, `eval.verify.hold`); the Talos (886 N, h ≈ 0.9 m)
+      needs about 3200;
+    * the open-loop phase `OPEN_LOOP_S` long, fitted from `OPEN_LOOP_FIT_FROM_S`: the same 20 ms fit window,
+      after the contacts have engaged (a 90 kg robot's feet ring for about 16 ms, 10 for the G1, against a few
+      for coman()'s URDF)."""
+    from dataclasses import replace
+
+    st = settings or HoldSettings()
+    contacts = [ls for ls in solution.limbs.values() if ls.mode == "contact"]
+    lowest = min((float(ls.target[2]) for ls in contacts), default=0.0)
+    stiffness = lumped.model.weight * max(float(solution.com[2]) - lowest, 0.0)
+    kp = max(st.kp, KP_PER_GRAVITY_STIFFNESS * stiffness)
+    return replace(
+        st,
+        kp=kp,
+        ankle_kp=max(st.ankle_kp, kp),
+        open_loop_s=max(st.open_loop_s, OPEN_LOOP_S),
+        open_loop_fit_from_s=max(st.open_loop_fit_from_s, OPEN_LOOP_FIT_FROM_S),
+    )
+
+
 def verify_on_original(
     lumped: Any,
     solution: Any,
@@ -369,7 +397,7 @@ def verify_on_original(
 
     if solution.robot != lumped.model.name:
         raise InvalidSolutionError(f"the solution is for robot {solution.robot!r}, not {lumped.model.name!r}")
-    th, st = thresholds or Thresholds(), settings or HoldSettings()
+    th, st = thresholds or Thresholds(), settings_for(lumped, solution, settings)
     post, surfaces, geometry = place_on_original(lumped, solution, st)
     common = {
         "feedforward_scale": feedforward_scale if feedforward else 0.0,
