@@ -70,9 +70,9 @@ def verify(
         for name in names:
             problem = PostureProblem(model, canonical_task(name, model), variant=variant)  # type: ignore[arg-type]
             sol = problem.solve(seed=seed)
-            if not sol.success:
+            if not sol.success and len(names) == 1:
                 fail(f"solver failed on {name}: {sol.status}", code=1)
-            sols[name] = sol
+            sols[name] = sol  # with --task all, a failed solve is verified too: its report fails solver_success
     from eval.verify import format_report_table, verify_solution
 
     reports = {}

@@ -334,6 +334,8 @@ def model_to_robot_gap(lumped: Any, post: OriginalPosture, geometry: dict[str, d
         "balancing_wrench_change": {
             n: {"force_over_weight": f, "torque_nm": m} for n, (f, m) in statics.wrench_change.items()
         },
+        "balance_feasible": statics.balance_feasible,
+        "cop_margin_m": statics.cop_margins,
         "torque_gap_nm": gaps,
         "largest_torque_gap": {
             "joint": worst,

@@ -47,7 +47,8 @@ class UrdfLimb:
     given by the mapping file), the bounding
     box of the model angles over the URDF's root ranges, the model angles at the reference [rad], and the sole
     rectangle (x_min, x_max, y_min, y_max) [m] around the end point in the torso frame (None: unknown) and the
-    half-width of the largest square around the end point inside its support polygon (`sole_half_width`), the
+    half-width of the largest square around the end point inside its support polygon (`sole_half_width`; the
+    polygon: `sole_polygon`, counter-clockwise, around the end point in the sole's x, y [m]), the
     z axis of the end link (legs: the sole's normal) in the torso frame at the reference, and the root, middle
     and end points there [m] (torso frame, origin at the root link's)."""
 
@@ -63,6 +64,7 @@ class UrdfLimb:
     sole_normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
     points: tuple[tuple[float, float, float], ...] = ()
     sole_half_width: float | None = None
+    sole_polygon: tuple[tuple[float, float], ...] | None = None
 
 
 def urdf_limb(
@@ -111,7 +113,7 @@ def urdf_limb(
     points = tuple(tuple(float(v) for v in g[k]) for k in ("root", "middle", "end"))
     return UrdfLimb(
         chain, tuple(joints), root_axes, raw, method, box, ref, g["end_link"], g["sole"], normal, points,  # type: ignore[arg-type]
-        g.get("sole_square"),
+        *g.get("sole_support", (None, None)),
     )  # fmt: skip
 
 

@@ -229,7 +229,9 @@ class RealStatics:
     the floating base (`base_force` [N], `base_moment` [N·m] about the root link origin, world axes): zero when
     the solved forces hold the real robot, else the gap the model leaves; `wrenches`: per contact, the force [N]
     and the torque about the contact point [N·m] applied; `wrench_change`: their change from the solution's
-    (force change / weight, torque change [N·m]), zero unless balanced."""
+    (force change / weight, torque change [N·m]), zero unless balanced; `balance_feasible`: whether wrenches
+    within the friction pyramids and the soles' support polygons hold the real robot (None: not balanced);
+    `cop_margins`: per sole, its CoP's distance inside its support polygon [m] (negative: outside)."""
 
     torques: dict[str, float]
     model_torques: dict[str, float]
@@ -237,15 +239,17 @@ class RealStatics:
     base_moment: tuple[float, float, float]
     wrenches: dict[str, tuple[float, ...]] | None = None
     wrench_change: dict[str, tuple[float, float]] | None = None
+    balance_feasible: bool | None = None
+    cop_margins: dict[str, float] | None = None
 
 
 def real_statics(lumped: Any, solution: Any, posture: RealPosture | None = None, balance: bool = False) -> RealStatics:
     """Inverse statics of the original URDF (pinocchio) at `real_posture(lumped, solution)`.
 
-    With `balance`, the solved contact wrenches are first changed as little as possible (forces [N], and
-    contact torques [N·m] counted per `BALANCE_LEVER` [m]) so that they hold the real robot: its floating-base
-    rows then vanish, and `wrench_change` says by how much each contact's wrench moved (force change over the
-    weight, torque change [N·m]). Without it the base rows are the gap the model leaves."""
+    With `balance`, the solved contact wrenches are first changed as little as possible so that they hold the
+    real robot within its contacts (`solvers.robots.balance`): its floating-base rows then vanish, and
+    `wrench_change` says by how much each contact's wrench moved (force change over the weight, torque change
+    [N·m]). Without it the base rows are the gap the model leaves."""
     import pinocchio
 
     posture = posture or real_posture(lumped, solution)
@@ -256,7 +260,9 @@ def real_statics(lumped: Any, solution: Any, posture: RealPosture | None = None,
     tau = pinocchio.computeGeneralizedGravity(model, data, q).copy()
     pinocchio.computeJointJacobians(model, data, q)
     pinocchio.updateFramePlacements(model, data)
-    maps, x0, patch = {}, {}, {}
+    from solvers.robots.balance import balance_wrenches, cop_in_sole, polygon_margin
+
+    maps, x0, patch, supports = {}, {}, {}, {}
     for name, info in lumped.limbs.items():
         ls = solution.limbs[name]
         if ls.mode != "contact":
@@ -273,7 +279,16 @@ def real_statics(lumped: Any, solution: Any, posture: RealPosture | None = None,
         maps[name] = J.T @ to_origin
         x0[name] = np.concatenate([np.asarray(ls.force, dtype=float), np.asarray(ls.contact_torque, dtype=float)])
         patch[name] = ls.contact_type == "patch"
-    applied = _balanced(maps, x0, patch, tau) if balance and maps else x0
+        supports[name] = _support(model, lumped, data, name, body, ls)
+    feasible = None
+    applied = x0
+    if balance and maps:
+        applied, feasible = balance_wrenches(maps, x0, patch, supports, tau)
+    margins = {
+        n: polygon_margin(cop_in_sole(x, supports[n]), supports[n].polygon)  # type: ignore[arg-type]
+        for n, x in applied.items()
+        if patch[n] and supports[n].polygon is not None
+    }
     for name, x in applied.items():
         tau -= maps[name] @ x
     weight = float(np.linalg.norm(solution.gravity)) * float(sum(i.mass for i in model.inertias))
@@ -300,35 +315,29 @@ def real_statics(lumped: Any, solution: Any, posture: RealPosture | None = None,
         tuple(float(v) for v in base_moment),
         {n: tuple(float(v) for v in x) for n, x in applied.items()},
         change,
+        feasible,
+        margins,
     )
-
-
-BALANCE_LEVER = 0.1  # [m] a contact torque change of 1 N·m weighs like a force change of 10 N
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
-def _balanced(
-    maps: dict[str, np.ndarray], x0: dict[str, np.ndarray], patch: dict[str, bool], gravity: np.ndarray
-) -> dict[str, np.ndarray]:
-    """The contact wrenches nearest to `x0` (weighted, see `real_statics`) whose generalized forces balance
-    `gravity` on the floating base (its first 6 rows); point contacts keep a zero torque."""
-    names = list(maps)
-    cols = [maps[n][:6] if patch[n] else maps[n][:6, :3] for n in names]
-    A = np.hstack(cols)
-    w_inv = np.concatenate([np.r_[np.ones(3), np.full(3, BALANCE_LEVER**2)] if patch[n] else np.ones(3) for n in names])
-    start = np.concatenate([x0[n] if patch[n] else x0[n][:3] for n in names])
-    residual = gravity[:6] - A @ start
-    step = w_inv * (A.T @ np.linalg.lstsq((A * w_inv) @ A.T, residual, rcond=None)[0])
-    out, k = {}, 0
-    for n in names:
-        size = 6 if patch[n] else 3
-        x = start[k : k + size] + step[k : k + size]
-        out[n] = x if patch[n] else np.concatenate([x, x0[n][3:]])
-        k += size
-    return out
+def _support(model: Any, lumped: Any, data: Any, name: str, body: int, ls: Any) -> Any:
+    """The `solvers.robots.balance.Support` of a contact at the posture in `data`: a sole's frame (the torso
+    frame at the reference, carried by the foot) and its polygon (the collision primitives' hull, else the
+    model's square); a point contact's surface frame."""
+    from solvers.robots.balance import Support
+
+    info = lumped.limbs[name]
+    if ls.contact_type != "patch":
+        return Support(np.asarray(ls.surface_frame, dtype=float).T, float(ls.friction))
+    at_ref = placement_at_reference(model, lumped, body)
+    frame = data.oMi[body].rotation @ at_ref.rotation.T @ np.asarray(lumped.torso_axes).T
+    h = lumped.model.limbs[name].patch_half_width
+    polygon = info.sole_polygon or ((h, h), (-h, h), (-h, -h), (h, -h))
+    return Support(frame, float(ls.friction), polygon)
 
 
 def _local_axis_of(joint: Any) -> np.ndarray:

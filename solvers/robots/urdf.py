@@ -275,7 +275,7 @@ def _limb_geometry(pin: Any, model: Any, data: Any, links: Any, chain: LimbChain
             "not about the torso's lateral axis; a knee or elbow must be lateral"
         )
     ankle = _end_joint_point(lines, chain)
-    end, end_link, sole, square = _end_point(pin, model, data, links, chain, ankle if ankle is not None else pm)
+    end, end_link, sole, support = _end_point(pin, model, data, links, chain, ankle if ankle is not None else pm)
     if np.linalg.norm(middle - root) < 1e-3 or np.linalg.norm(end - middle) < 1e-3:
         raise InvalidRobotError(f"{chain.limb}: a segment of {list(chain.joints)} has no length at the reference")
     root_offsets = [distance_to_line(root, *lines[j]) for j in chain.root]
@@ -303,7 +303,7 @@ def _limb_geometry(pin: Any, model: Any, data: Any, links: Any, chain: LimbChain
         "lines": lines,
         "end_link": end_link,
         "sole": sole,
-        "sole_square": square,
+        "sole_support": support,
         "end_z": _end_z(pin, model, data, chain, end_link),
         "fid_upper": fid_upper,
         "fid_lower": fid_lower,
@@ -332,9 +332,9 @@ def _end_joint_point(lines: dict[str, tuple[np.ndarray, np.ndarray]], chain: Lim
 
 def _end_point(
     pin: Any, model: Any, data: Any, links: Any, chain: LimbChain, ankle: np.ndarray
-) -> tuple[np.ndarray, str, tuple[float, float, float, float] | None, float | None]:
-    """(end point, end link, sole rectangle, half-width of the largest square around the end point inside the
-    sole's support polygon) of a limb: see the module docstring."""
+) -> tuple[np.ndarray, str, tuple[float, float, float, float] | None, tuple[Any, Any]]:
+    """(end point, end link, sole rectangle, (half-width of the largest square around the end point inside the
+    sole's support polygon, that polygon)) of a limb: see the module docstring."""
     last = model.getJointId(chain.joints[-1])
     subtree = set(model.subtrees[last])
     bodies = [f for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint in subtree]
@@ -346,7 +346,7 @@ def _end_point(
         named = [model.frames[model.getFrameId(chain.end_link)]]
     else:
         named = [f for w in words for f in (attached + bodies) if w in f.name.lower()]
-    sole, square = None, None
+    sole, support = None, (None, None)
     if limb_kind(chain.limb) == "leg":
         points = []
         for f in attached:
@@ -368,11 +368,22 @@ def _end_point(
                 float(band[:, 1].min() - end[1]),
                 float(band[:, 1].max() - end[1]),
             )
-            square = square_in_support(band[:, :2] - end[:2])
-        return end, named[0].name if named else "", sole, square
+            support = (square_in_support(band[:, :2] - end[:2]), support_polygon(band[:, :2] - end[:2]))
+        return end, named[0].name if named else "", sole, support
     if named:
-        return data.oMf[model.getFrameId(named[0].name)].translation.copy(), named[0].name, None, None
-    return ankle.copy(), "", None, None
+        return data.oMf[model.getFrameId(named[0].name)].translation.copy(), named[0].name, None, (None, None)
+    return ankle.copy(), "", None, (None, None)
+
+
+def support_polygon(points: np.ndarray) -> tuple[tuple[float, float], ...] | None:
+    """The convex hull of the 2-D `points` [m], counter-clockwise (None when they span no area)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        hull = ConvexHull(points)
+    except (QhullError, ValueError):
+        return None
+    return tuple((float(points[i, 0]), float(points[i, 1])) for i in hull.vertices)
 
 
 def square_in_support(points: np.ndarray) -> float | None:
