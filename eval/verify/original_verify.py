@@ -49,7 +49,7 @@ from eval.verify.scene import Surface, create_scene, scene_surfaces
 GEOMETRY_TOL = 0.0005  # [m] a contact's collision geometry may sit this far off its surface at the placement
 GEOMETRY_PASSES = 3  # placements with the contact points moved to the geometry
 KP_PER_GRAVITY_STIFFNESS = 4.0  # kp over M·g·h (coman(): 600 / 150, see `eval.verify.hold`)
-OPEN_LOOP_S, OPEN_LOOP_FIT_FROM_S = 0.04, 0.02  # [s]
+OPEN_LOOP_S, OPEN_LOOP_FIT_FROM_S = 0.06, 0.03  # [s]
 KD_STABILITY = 0.5  # explicit damping: each joint's kd·dt / (its mass-matrix diagonal) stays below this (< 2)
 PROBE_DISTANCE = 0.3  # [m] PyBullet's closest-point search radius
 # every link, as in the generated URDF's verifier: no damping, no restitution, no rolling or spinning friction
@@ -282,6 +282,20 @@ def contact_geometry(sim: _OriginalSim, solution: Any, surfaces: list[Surface]) 
     return out
 
 
+def scene_model(lumped: Any) -> Any:
+    """The lumped model with each sole as large as the real one (the square of half-width the sole polygon's
+    farthest x or y from the contact point): the scene's slabs are sized by it, so that a step carries the
+    whole real foot (the G1's toes lie 0.12 m ahead of its contact point, its model square is 0.026 m)."""
+    from dataclasses import replace
+
+    limbs = dict(lumped.model.limbs)
+    for name, info in lumped.limbs.items():
+        if info.sole_polygon:
+            extent = max(max(abs(x), abs(y)) for x, y in info.sole_polygon)
+            limbs[name] = replace(limbs[name], patch_half_width=max(limbs[name].patch_half_width, extent))
+    return replace(lumped.model, limbs=limbs)
+
+
 def place_on_original(
     lumped: Any, solution: Any, settings: HoldSettings
 ) -> tuple[OriginalPosture, list[Surface], dict[str, dict[str, Any]]]:
@@ -290,7 +304,7 @@ def place_on_original(
     points: dict[str, tuple[float, float, float]] | None = None
     for attempt in range(GEOMETRY_PASSES + 1):
         post = _posture(lumped, solution, points)
-        surfaces = scene_surfaces(solution, lumped.model, post.sole_frames)
+        surfaces = scene_surfaces(solution, scene_model(lumped), post.sole_frames)
         with _original_simulation(
             lumped, solution, post, surfaces, feedforward_scale=1.0, friction_scale=1.0, settings=settings
         ) as sim:

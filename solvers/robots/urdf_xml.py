@@ -8,6 +8,7 @@ read here from the file, independently of it. Units: [m], [kg], [kg·m²].
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import xml.etree.ElementTree as ET
@@ -36,14 +37,16 @@ class LinkInertial:
 
 @dataclass(frozen=True)
 class CollisionPrimitive:
-    """A box (`size` = 3 edge lengths), sphere (`size` = radius) or cylinder (`size` = radius, length) in its
-    link's frame. Meshes are not read."""
+    """A box (`size` = 3 edge lengths), sphere (`size` = radius), cylinder (`size` = radius, length) or STL
+    mesh (`size` = its scale, `mesh` its file, read on first use) in its link's frame. Other mesh formats
+    give no points."""
 
     link: str
     kind: str
     xyz: tuple[float, float, float]
     rpy: tuple[float, float, float]
     size: tuple[float, ...]
+    mesh: str = ""
 
 
 @dataclass(frozen=True)
@@ -120,10 +123,54 @@ def read_links(path: Path) -> UrdfLinks:
                     size = (float(shape.get("radius", "0")),)
                 elif shape.tag == "cylinder":
                     size = (float(shape.get("radius", "0")), float(shape.get("length", "0")))
+                elif shape.tag == "mesh":
+                    mesh = _mesh_path(shape.get("filename", ""), path)
+                    if mesh is None or mesh.suffix.lower() != ".stl":
+                        continue
+                    scale = _floats(shape.get("scale", "1 1 1"), 3, f"link {name} mesh scale")
+                    prim = CollisionPrimitive(name, "mesh", xyz, rpy, scale, str(mesh))  # type: ignore[arg-type]
+                    collisions[name].append(prim)
+                    continue
                 else:
                     continue
                 collisions[name].append(CollisionPrimitive(name, shape.tag, xyz, rpy, size))  # type: ignore[arg-type]
     return UrdfLinks(inertials, collisions)
+
+
+def _mesh_path(filename: str, urdf: Path) -> Path | None:
+    """The file a URDF mesh URI names (`package://` resolved as `solvers.robots.catalog.package_dirs_for`)."""
+    if filename.startswith("package://"):
+        rel = filename.removeprefix("package://")
+        return next((Path(d) / rel for d in _package_dirs(str(urdf)) if (Path(d) / rel).is_file()), None)
+    if filename.startswith("file://"):
+        filename = filename.removeprefix("file://")
+    path = Path(filename) if Path(filename).is_absolute() else urdf.parent / filename
+    return path if path.is_file() else None
+
+
+@functools.lru_cache(maxsize=16)
+def _package_dirs(urdf: str) -> tuple[str, ...]:
+    from solvers.robots.catalog import package_dirs_for
+
+    return tuple(package_dirs_for(Path(urdf)))
+
+
+@functools.lru_cache(maxsize=64)
+def stl_vertices(path: str) -> np.ndarray:
+    """The distinct vertices [file units] of an STL file, binary or ASCII (rows; empty when it cannot be
+    read). Cached: treat as read-only."""
+    try:
+        data = Path(path).read_bytes()
+    except OSError:
+        return np.zeros((0, 3))
+    count = int.from_bytes(data[80:84], "little") if len(data) >= 84 else -1
+    if count >= 0 and len(data) == 84 + 50 * count:  # binary: 80-byte header, count, 50 bytes per triangle
+        record = np.dtype([("normal", "<f4", 3), ("v", "<f4", 9), ("attr", "<u2")])
+        v = np.frombuffer(data, dtype=record, count=count, offset=84)["v"].reshape(-1, 3)
+    else:
+        found = re.findall(rb"vertex\s+(\S+)\s+(\S+)\s+(\S+)", data)
+        v = np.asarray(found, dtype=float).reshape(-1, 3)
+    return np.unique(np.asarray(v, dtype=float), axis=0)
 
 
 def rpy_matrix(rpy: tuple[float, ...]) -> np.ndarray:
@@ -150,6 +197,8 @@ def primitive_points(prim: CollisionPrimitive) -> np.ndarray:
     if prim.kind == "sphere":
         r = prim.size[0]
         return c + np.vstack([np.eye(3) * r, -np.eye(3) * r])
+    if prim.kind == "mesh":
+        return c + (stl_vertices(prim.mesh) * np.asarray(prim.size)) @ R.T
     r, length = prim.size
     ang = np.linspace(0, 2 * math.pi, 8, endpoint=False)
     rim = np.array([[r * math.cos(a), r * math.sin(a), z] for z in (-length / 2, length / 2) for a in ang])
