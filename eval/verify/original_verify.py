@@ -49,7 +49,7 @@ from eval.verify.scene import Surface, create_scene, scene_surfaces
 GEOMETRY_TOL = 0.0005  # [m] a contact's collision geometry may sit this far off its surface at the placement
 GEOMETRY_PASSES = 3  # placements with the contact points moved to the geometry
 KP_PER_GRAVITY_STIFFNESS = 4.0  # kp over M·g·h (coman(): 600 / 150, see `eval.verify.hold`)
-OPEN_LOOP_S, OPEN_LOOP_FIT_FROM_S = 0.06, 0.03  # [s]
+OPEN_LOOP_S, OPEN_LOOP_FIT_FROM_S = 0.04, 0.02  # [s]
 KD_STABILITY = 0.5  # explicit damping: each joint's kd·dt / (its mass-matrix diagonal) stays below this (< 2)
 PROBE_DISTANCE = 0.3  # [m] PyBullet's closest-point search radius
 # every link, as in the generated URDF's verifier: no damping, no restitution, no rolling or spinning friction
@@ -359,7 +359,7 @@ def model_to_robot_gap(lumped: Any, post: OriginalPosture, geometry: dict[str, d
         "torque_gap_rms_nm": float(np.sqrt(np.mean(np.square(list(gaps.values()))))),
         "highest_torque_over_limit": {"joint": top, "ratio": ratios[top]},
         "joints_over_limit": {j: r for j, r in sorted(ratios.items(), key=lambda kv: -kv[1]) if r > 1.0},
-        "root_miss_deg": {k: math.degrees(v) for k, v in real.misses.items()},
+        "orientation_miss_deg": {k: math.degrees(v) for k, v in real.misses.items()},  # root frames, soles
         "placement_error_m": real.placement_errors,
         "contact_geometry_distance_m": {n: g["distance_m"] for n, g in geometry.items()},
         "contact_point_shift_m": {
@@ -376,8 +376,9 @@ def settings_for(lumped: Any, solution: Any, settings: HoldSettings | None = Non
       600 N·m/rad (4 × its 150 N·m/rad standing on one foot, `eval.verify.hold`); the Talos (886 N, h ≈ 0.9 m)
       needs about 3200;
     * the open-loop phase `OPEN_LOOP_S` long, fitted from `OPEN_LOOP_FIT_FROM_S`: the same 20 ms fit window,
-      after the contacts have engaged (a 90 kg robot's feet ring for about 16 ms, 10 for the G1, against a few
-      for coman()'s URDF)."""
+      after the contacts have engaged (the Talos's feet ring for about 16 ms: its sole forces read 327 / 558 N
+      at 4 ms, 411 / 478 N at 20 ms against the planned 406 / 480 N). A later window (30-60 ms) let the G1's
+      passive modes grow instead (a hand on one vertex turns about the wrist: quadruped_sym 35 % against 7 %)."""
     from dataclasses import replace
 
     st = settings or HoldSettings()
