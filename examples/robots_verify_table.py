@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 
 def row(robot: str, task: str, rep: dict) -> str:
@@ -35,7 +36,7 @@ def main(paths: list[str]) -> None:
     )
     print("|" + "---|" * 13)
     for path in paths:
-        data = json.load(open(path))
+        data = json.loads(Path(path).read_text())
         for task, rep in data.items():
             print(row(rep["robot"], task, rep))
 
