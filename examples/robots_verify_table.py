@@ -1,7 +1,7 @@
 """The table of docs/robots-verify.md from the reports of `mol-env verify --robot NAME --task all --json FILE`.
 
-    mol-env verify --robot g1 --task all --json g1.json; mol-env verify --robot talos --task all --json talos.json
-    python examples/robots_verify_table.py g1.json talos.json
+mol-env verify --robot g1 --task all --json g1.json; mol-env verify --robot talos --task all --json talos.json
+python examples/robots_verify_table.py g1.json talos.json
 """
 
 from __future__ import annotations
