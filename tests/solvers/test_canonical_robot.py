@@ -120,6 +120,6 @@ def test_g1_and_talos_dimensions_from_their_urdfs():
     assert g1.leg_length == pytest.approx(0.311 + 0.353, abs=2e-3)
     assert g1.hip_width == pytest.approx(0.232, abs=2e-3)
     assert g1.shoulder_width == pytest.approx(0.288, abs=2e-3)
-    assert g1.foot_half_width == pytest.approx(0.035, abs=1e-3)
+    assert g1.foot_half_width == pytest.approx(0.0257, abs=1e-3)  # the square inside its corner spheres
     assert talos.leg_length > g1.leg_length > robot_dimensions(coman()).leg_length
     assert canonical_task("standing", "g1").limbs["lleg"].point[1] == pytest.approx(g1.hip_width / 2)
