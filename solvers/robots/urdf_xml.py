@@ -138,7 +138,7 @@ def read_links(path: Path) -> UrdfLinks:
 
 
 def _mesh_path(filename: str, urdf: Path) -> Path | None:
-    """The file a URDF mesh URI names (`package://` resolved as `solvers.robots.catalog.package_dirs_for`)."""
+    """The file a URDF mesh URI names (`package://` against the URDF's ancestors), None if there is none."""
     if filename.startswith("package://"):
         rel = filename.removeprefix("package://")
         return next((Path(d) / rel for d in _package_dirs(str(urdf)) if (Path(d) / rel).is_file()), None)
@@ -148,11 +148,10 @@ def _mesh_path(filename: str, urdf: Path) -> Path | None:
     return path if path.is_file() else None
 
 
-@functools.lru_cache(maxsize=16)
 def _package_dirs(urdf: str) -> tuple[str, ...]:
-    from solvers.robots.catalog import package_dirs_for
-
-    return tuple(package_dirs_for(Path(urdf)))
+    """Folders a `package://NAME/...` URI of `urdf` may resolve against: its ancestors (a package lies above
+    its files; example-robot-data's `share` folder does). Not the catalog's search, which imports this."""
+    return tuple(str(p) for p in Path(urdf).resolve().parents)
 
 
 @functools.lru_cache(maxsize=64)
