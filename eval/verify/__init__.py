@@ -7,7 +7,9 @@
 Pipeline (`pipeline.verify_solution`): simulate, then criteria, then report. `urdf` (the robot as a URDF
 generated from the `RobotModel`), `angles` (URDF joint angles, axes and feed-forward torques of a vector
 solution), `scene` (ground + one slab per off-ground contact), `hold` (the torque-controlled simulation),
-`criteria` (each measured figure against its threshold), `report` (the `VerifyReport`). A failed check is a
+`criteria` (each measured figure against its threshold), `report` (the `VerifyReport`); `original_verify`
+(`verify_on_original`: the same test on a URDF robot's own file) with `original_sim` (its PyBullet half),
+`original` (that file loaded as it is). A failed check is a
 report; only a solution that is not a posture of the robot raises `solvers.errors.InvalidSolutionError`.
 """
 

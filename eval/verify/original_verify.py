@@ -27,100 +27,24 @@ shifts. Units: [m], [N], [N·m], [rad] unless a key says otherwise.
 
 from __future__ import annotations
 
-import contextlib
 import math
-import tempfile
 import time
-from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from eval.verify._pybullet import connect, load_pybullet
 from eval.verify.criteria import hold_criteria
-from eval.verify.hold import HoldSettings, _Sim, run_hold, run_open_loop
-from eval.verify.original import OriginalRobot, load_original, place_robot
+from eval.verify.hold import HoldSettings, run_hold, run_open_loop
+from eval.verify.original_sim import OriginalPosture, contact_geometry, original_simulation
 from eval.verify.pipeline import Simulation, build_report
 from eval.verify.report import Thresholds, VerifyReport
-from eval.verify.scene import Surface, create_scene, scene_surfaces
+from eval.verify.scene import Surface, scene_surfaces
 
 GEOMETRY_TOL = 0.0005  # [m] a contact's collision geometry may sit this far off its surface at the placement
 GEOMETRY_PASSES = 3  # placements with the contact points moved to the geometry
 KP_PER_GRAVITY_STIFFNESS = 4.0  # kp over M·g·h (coman(): 600 / 150, see `eval.verify.hold`)
 OPEN_LOOP_S, OPEN_LOOP_FIT_FROM_S = 0.04, 0.02  # [s]
-KD_STABILITY = 0.5  # explicit damping: each joint's kd·dt / (its mass-matrix diagonal) stays below this (< 2)
-PROBE_DISTANCE = 0.3  # [m] PyBullet's closest-point search radius
-# every link, as in the generated URDF's verifier: no damping, no restitution, no rolling or spinning friction
-CONTACT_DYNAMICS = {"linearDamping": 0.0, "angularDamping": 0.0, "lateralFriction": 1.0, "restitution": 0.0,
-                    "rollingFriction": 0.0, "spinningFriction": 0.0}  # fmt: skip
-
-
-@dataclass
-class OriginalPosture:
-    """The verified posture on the original URDF, in the shape `hold_criteria` and `build_report` read:
-    `angles` every movable joint [rad], `feedforward` [N·m], `range_violations` the excess over the URDF's
-    ranges [rad], and the real posture and statics behind them (`solvers.robots.posture`)."""
-
-    angles: dict[str, float]
-    feedforward: dict[str, float]
-    range_violations: dict[str, float]
-    real: Any
-    statics: Any
-    solution: Any
-    root_position: np.ndarray
-    root_rotation: np.ndarray
-    sole_frames: dict[str, np.ndarray]
-
-
-@dataclass
-class _OriginalSim(_Sim):
-    """A `_Sim` of the original file: contacts of any link of a limb's end subtree count as the limb's, the base
-    point is the model's b on the root link, end positions are the contact points."""
-
-    robot: OriginalRobot
-    contact_links: dict[str, tuple[int, ...]]
-    contact_points: dict[str, tuple[int, np.ndarray]]
-    base_point_in_root: np.ndarray
-    kd_cap: np.ndarray | None = None
-
-    def owner(self, link: int, other: int) -> str | None:
-        for n, (_, surface) in self.expected.items():
-            if surface == other and link in self.contact_links[n]:
-                return n
-        return None
-
-    def base_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        pos, orn = self.pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
-        R = np.asarray(self.pb.getMatrixFromQuaternion(orn)).reshape(3, 3)  # the base's inertial frame
-        R_in = np.asarray(self.pb.getMatrixFromQuaternion(self.robot.base_inertial_orn)).reshape(3, 3)
-        R_root = R @ R_in.T
-        root = np.asarray(pos) - R_root @ np.asarray(self.robot.base_inertial_pos)
-        return root + R_root @ self.base_point_in_root, R
-
-    def end_positions(self) -> dict[str, np.ndarray]:
-        out = {}
-        for n, (link, local) in self.contact_points.items():
-            st = self.pb.getLinkState(self.body, link, computeForwardKinematics=1, physicsClientId=self.client)
-            R = np.asarray(self.pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)
-            out[n] = np.asarray(st[4]) + R @ local
-        return out
-
-
-def _subtree_links(pb: Any, robot: OriginalRobot, joint: str) -> tuple[int, ...]:
-    """PyBullet link indices of the child link of `joint` and every link below it."""
-    n = pb.getNumJoints(robot.body, physicsClientId=robot.client)
-    parent = {j: pb.getJointInfo(robot.body, j, physicsClientId=robot.client)[16] for j in range(n)}
-    top = robot.joints[joint]
-    out = []
-    for j in range(n):
-        k = j
-        while k not in (-1, top):
-            k = parent[k]
-        if k == top:
-            out.append(j)
-    return tuple(out)
 
 
 def _posture(lumped: Any, solution: Any, points: dict[str, tuple[float, float, float]] | None) -> OriginalPosture:
@@ -161,127 +85,6 @@ def _posture(lumped: Any, solution: Any, points: dict[str, tuple[float, float, f
     )
 
 
-@contextlib.contextmanager
-def _original_simulation(
-    lumped: Any,
-    solution: Any,
-    post: OriginalPosture,
-    surfaces: list[Surface],
-    *,
-    feedforward_scale: float,
-    friction_scale: float,
-    settings: HoldSettings,
-) -> Iterator[_OriginalSim]:
-    """A PyBullet client with the scene and the original URDF placed at `post`, at rest, motors off."""
-    pb = load_pybullet()
-    client = connect()
-    if client < 0:
-        raise RuntimeError("cannot connect to PyBullet")
-    work = tempfile.TemporaryDirectory()
-    try:
-        pb.resetSimulation(physicsClientId=client)
-        pb.setGravity(0.0, 0.0, -lumped.model.gravity, physicsClientId=client)
-        pb.setPhysicsEngineParameter(
-            fixedTimeStep=settings.dt,
-            numSubSteps=0,
-            enableConeFriction=1,
-            numSolverIterations=settings.solver_iterations,
-            deterministicOverlappingPairs=1,
-            physicsClientId=client,
-        )
-        scene_ids = create_scene(pb, client, surfaces)
-        robot = load_original(client, lumped, work.name)
-        body = robot.body
-        place_robot(robot, post.root_position, post.root_rotation, post.angles)
-        names = sorted(robot.joints, key=robot.joints.__getitem__)  # PyBullet's order (its mass matrix's)
-        jidx = [robot.joints[n] for n in names]
-        if not settings.joint_limits:
-            for j in jidx:
-                pb.changeDynamics(body, j, jointLowerLimit=-10.0, jointUpperLimit=10.0, physicsClientId=client)
-        pb.setJointMotorControlArray(body, jidx, pb.VELOCITY_CONTROL, forces=[0.0] * len(jidx), physicsClientId=client)
-        n_links = pb.getNumJoints(body, physicsClientId=client)
-        for link in range(-1, n_links):
-            pb.changeDynamics(body, link, physicsClientId=client, **CONTACT_DYNAMICS)
-        info = [pb.getJointInfo(body, j, physicsClientId=client) for j in range(n_links)]
-        link_index = {i[12].decode(): i[0] for i in info}
-        effort = np.array([info[j][10] for j in jidx])
-        contact_links, end_links, points = {}, {}, {}
-        for name, limb in lumped.limbs.items():
-            last = limb.chain.joints[-1]
-            end_links[name] = robot.joints[last]
-            contact_links[name] = _subtree_links(pb, robot, last)
-            points[name] = (robot.joints[last], np.asarray(post.real.contact_points[name]))
-        expected, mu_used = {}, {}
-        for s in surfaces:
-            for n in s.limbs:
-                expected[n] = (end_links[n], scene_ids[s.name])
-                mu_used[n] = float(solution.limbs[n].friction) * friction_scale
-                for li in contact_links[n]:
-                    pb.changeDynamics(body, li, lateralFriction=mu_used[n], physicsClientId=client)
-            for n in s.clear_of:
-                for li in contact_links[n]:
-                    pb.setCollisionFilterPair(body, scene_ids[s.name], li, -1, 0, physicsClientId=client)
-        q_all = np.array([post.angles.get(n, 0.0) for n in names])
-        inertia = np.diag(np.asarray(pb.calculateMassMatrix(body, q_all.tolist(), physicsClientId=client)))[6:]
-        feet = {
-            j.name
-            for n, limb in lumped.limbs.items()
-            if n.endswith("leg") and solution.limbs[n].mode == "contact"
-            for j in limb.joints[4:]
-        }
-        yield _OriginalSim(
-            pb=pb,
-            client=client,
-            body=body,
-            urdf=Path(lumped.source),
-            local_com=np.asarray(robot.base_inertial_pos),
-            names=names,
-            jidx=jidx,
-            q_ref=q_all,
-            tau_ff=feedforward_scale * np.array([post.feedforward.get(n, 0.0) for n in names]),
-            limits=np.where(effort > 0, effort, np.inf),
-            contact_ankle=np.array([n in feet for n in names]),
-            link_index=link_index,
-            link_name={v: k for k, v in link_index.items()} | {-1: "root"},
-            expected=expected,
-            mu_used=mu_used,
-            end_links=end_links,
-            surface_name={v: k for k, v in scene_ids.items()},
-            robot=robot,
-            contact_links=contact_links,
-            contact_points=points,
-            base_point_in_root=np.asarray(lumped.torso_axes).T @ np.asarray(lumped.base_point),
-            kd_cap=KD_STABILITY * inertia / settings.dt,
-        )
-    finally:
-        pb.disconnect(physicsClientId=client)
-        work.cleanup()
-
-
-def contact_geometry(sim: _OriginalSim, solution: Any, surfaces: list[Surface]) -> dict[str, dict[str, Any]]:
-    """Per contact limb, at the placed posture: the signed distance [m] of its collision shapes to its surface
-    (negative: through it) and the point of its shapes nearest to it, in the end body's frame [m]."""
-    pb, c = sim.pb, sim.client
-    ids = {v: k for k, v in sim.surface_name.items()}
-    out = {}
-    for s in surfaces:
-        for n in s.limbs:
-            best = None
-            for li in sim.contact_links[n]:
-                for p in pb.getClosestPoints(sim.body, ids[s.name], PROBE_DISTANCE, li, -1, physicsClientId=c):
-                    if best is None or p[8] < best[8]:
-                        best = p
-            if best is None:
-                out[n] = {"distance_m": math.inf, "point": None}
-                continue
-            link, _ = sim.contact_points[n]
-            st = pb.getLinkState(sim.body, link, computeForwardKinematics=1, physicsClientId=c)
-            R = np.asarray(pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)
-            local = R.T @ (np.asarray(best[5]) - np.asarray(st[4]))
-            out[n] = {"distance_m": float(best[8]), "point": local, "normal_in_body": R.T @ np.asarray(s.frame[2])}
-    return out
-
-
 def scene_model(lumped: Any) -> Any:
     """The lumped model with each sole as large as the real one (the square of half-width the sole polygon's
     farthest x or y from the contact point): the scene's slabs are sized by it, so that a step carries the
@@ -305,7 +108,7 @@ def place_on_original(
     for attempt in range(GEOMETRY_PASSES + 1):
         post = _posture(lumped, solution, points)
         surfaces = scene_surfaces(solution, scene_model(lumped), post.sole_frames)
-        with _original_simulation(
+        with original_simulation(
             lumped, solution, post, surfaces, feedforward_scale=1.0, friction_scale=1.0, settings=settings
         ) as sim:
             geometry = contact_geometry(sim, solution, surfaces)
@@ -421,10 +224,10 @@ def verify_on_original(
         "friction_scale": friction_scale,
         "settings": st,
     }
-    with _original_simulation(lumped, solution, post, surfaces, **common) as sim:  # type: ignore[arg-type]
+    with original_simulation(lumped, solution, post, surfaces, **common) as sim:  # type: ignore[arg-type]
         open_loop = run_open_loop(sim, st)
     t_wall = time.perf_counter()
-    with _original_simulation(lumped, solution, post, surfaces, **common) as sim:  # type: ignore[arg-type]
+    with original_simulation(lumped, solution, post, surfaces, **common) as sim:  # type: ignore[arg-type]
         hold = run_hold(sim, solution, duration_s, st, image, th.unexpected_force_n, t_wall)
     simulation = Simulation(post, surfaces, hold, open_loop)  # type: ignore[arg-type]
     criteria = hold_criteria(solution, lumped.model, post, hold, open_loop, th)  # type: ignore[arg-type]
