@@ -68,6 +68,7 @@ from typing import Any, Literal
 import numpy as np
 
 from solvers.errors import MolEnvError
+from solvers.robots.dimensions import robot_dimensions
 from solvers.robots.model import UP, RobotModel
 from solvers.tasks.feasibility import rotation as _rot
 from solvers.tasks.feasibility import rotation_z as _rz
@@ -132,14 +133,15 @@ class RobotScale:
 
     @classmethod
     def of(cls, robot: RobotModel) -> RobotScale:
-        legs, arms = (robot.limbs["rleg"], robot.limbs["lleg"]), (robot.limbs["rarm"], robot.limbs["larm"])
+        """From the robot's overall dimensions (`solvers.robots.dimensions`, both sides averaged)."""
+        dims = robot_dimensions(robot)
         return cls(
-            leg=min(limb.reach for limb in legs),
-            arm=min(limb.reach for limb in arms),
-            hip_half=float(np.mean([abs(limb.root_offset[1]) for limb in legs])),
-            shoulder_half=float(np.mean([abs(limb.root_offset[1]) for limb in arms])),
-            shoulder_height=float(np.mean([limb.root_offset[2] - legs[0].root_offset[2] for limb in arms])),
-            sole=max(limb.patch_half_width for limb in legs),
+            leg=dims.leg_length,
+            arm=dims.arm_length,
+            hip_half=dims.hip_width / 2,
+            shoulder_half=dims.shoulder_width / 2,
+            shoulder_height=dims.torso_height,
+            sole=dims.foot_half_width,
         )
 
 
