@@ -17,6 +17,7 @@ from solvers.ipopt import violations
 from solvers.nlp.base import PostureNLP, parameter_vector
 from solvers.nlp.objective import Variant
 from solvers.problem import PostureProblem
+from solvers.robots.catalog import load_robot
 from solvers.robots.model import RobotModel, coman
 from solvers.solution import Solution
 from solvers.tasks.sampling import RangeSetting, TaskSampler
@@ -62,7 +63,8 @@ class PostureEnv(gym.Env):
     `reward = merit(before) − merit(after)`, merit = f + penalty · (Σ constraint violations + Σ bound
     violations), f the normalised objective of eq. 8. `info` carries `merit`, `objective`, `violation` (the
     sum), `max_violation`, `penalty_term`, `optimum_objective` and `distance_to_optimum` (the largest absolute
-    difference of the base and torso axes to the optimum's, normalised).
+    difference of the base and torso axes to the optimum's, normalised), `optimum_success` and `task` (its name);
+    with `info_objects=True` also `task_object` (the `Task`).
 
     ## Starting State
     A task and a random start drawn with `self.np_random`, or `options={"task": task}`. The optimum that
@@ -77,8 +79,9 @@ class PostureEnv(gym.Env):
 
     ## Arguments
     `family`, `ranges` ("default", "wide", "held_out"), `variant` ("II" or "I"; "III" is two solves, not one
-    landscape), `robot` (default `coman()`), `step_size=0.05`, `penalty=10.0`, `feasibility_tol=1e-3`,
-    `optimality_tol=1e-3`, `reference_starts=5`, `render_mode` (None or "rgb_array").
+    landscape), `robot` (a `RobotModel` or a name of `solvers.robots.catalog.load_robot`, default `coman()`),
+    `step_size=0.05`, `penalty=10.0`, `feasibility_tol=1e-3`, `optimality_tol=1e-3`, `reference_starts=5`,
+    `info_objects=False`, `render_mode` (None or "rgb_array").
 
     ## Version History
     * v0: initial version.
@@ -91,13 +94,14 @@ class PostureEnv(gym.Env):
         family: str = "standing",
         ranges: RangeSetting = "default",
         variant: Variant = "II",
-        robot: RobotModel | None = None,
+        robot: RobotModel | str | None = None,
         *,
         step_size: float = 0.05,
         penalty: float = 10.0,
         feasibility_tol: float = 1e-3,
         optimality_tol: float = 1e-3,
         reference_starts: int = 5,
+        info_objects: bool = False,
         render_mode: str | None = None,
     ) -> None:
         if variant not in ("I", "II"):
@@ -118,8 +122,9 @@ class PostureEnv(gym.Env):
             raise MolEnvError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.family, self.ranges, self.variant = family, ranges, variant
         self.reference_starts = reference_starts
-        self.robot = robot or coman()
+        self.robot = load_robot(robot) if isinstance(robot, str) else robot or coman()
         self.sampler = TaskSampler(family, ranges, self.robot)
+        self.info_objects = bool(info_objects)
         self.step_size, self.penalty = step_size, penalty
         self.feasibility_tol, self.optimality_tol = feasibility_tol, optimality_tol
         self.render_mode = render_mode
@@ -181,6 +186,8 @@ class PostureEnv(gym.Env):
             "optimum_objective": float(self.optimum.objective),
             "distance_to_optimum": dist,
             "optimum_success": bool(self.optimum.success),
+            "task": self.task.name,
+            **({"task_object": self.task} if self.info_objects else {}),
         }
 
     def reset(

@@ -189,6 +189,30 @@ class LearnedGuesser:
         share = (time.perf_counter() - t0) / max(len(tasks), 1)
         return [Prediction(g, self.source, share) for g in out]
 
+    def target_statistics(
+        self, problem: PostureProblem, task: Task
+    ) -> tuple[dict[str, np.ndarray | None], dict[str, np.ndarray | None]] | None:
+        """(mean, std) of the training targets of `task`'s family head, each {"x", "lam_g", "lam_x"} in solver
+        units (the multipliers None when `primal_only` or the network has none), or None when no stage of
+        `problem` has the predicted layout (e.g. variant II): the scales of WarmStart-v0's residual and full
+        actions (`mol_env.start_actions`)."""
+        fam = families_of(task, self.families)[0]
+        spec = self.net.heads[fam]
+        if not _target(problem, spec.layout).exact:
+            return None
+        stats = []
+        for what in ("mean", "std"):
+            v = getattr(self.net, f"y_{what}__{fam}").detach().cpu().numpy().astype(float)
+            lam = None if self.primal_only or not self.net.config.multipliers else v[spec.n_x :]
+            stats.append(
+                {
+                    "x": v[: spec.n_x],
+                    "lam_g": None if lam is None else lam[: spec.n_g],
+                    "lam_x": None if lam is None else lam[spec.n_g :],
+                }
+            )
+        return stats[0], stats[1]
+
     def _predict(self, task: Task, fam: str) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         x, lam_g, lam_x = self._forward([task], fam)
         return x[0], None if lam_g is None else lam_g[0], None if lam_x is None else lam_x[0]

@@ -62,7 +62,7 @@ def test_pickle_round_trip_rebuilds_the_solver(cls) -> None:
     env = cls(family="standing")
     env.reset(seed=0)
     clone = pickle.loads(pickle.dumps(env))
-    assert clone._problem is None  # nothing CasADi crossed the pickle
+    assert not getattr(clone, "_problems", None) and getattr(clone, "_problem", None) is None  # no CasADi crossed
     obs, _ = clone.reset(seed=0)
     assert np.array_equal(obs, env.reset(seed=0)[0])
     clone.step(clone.action_space.sample())
@@ -239,7 +239,7 @@ def test_pickle_after_a_step_gives_the_same_next_step() -> None:
     env.reset(seed=2)
     env.step(np.zeros(33))  # builds the solver and the reference optimum
     clone = pickle.loads(pickle.dumps(env))
-    assert clone._problem is None and clone._reference is None
+    assert clone._problems == {} and clone._references == {} and clone._base is None
     a = env.reset(seed=7)[0], env.step(np.full(33, 0.1))[1:]
     b = clone.reset(seed=7)[0], clone.step(np.full(33, 0.1))[1:]
     assert _same(list(a), list(b))
