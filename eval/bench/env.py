@@ -16,21 +16,31 @@ from solvers.tasks.sampling import TaskSampler, family_names
 
 
 def env_steps_per_second(
-    env_id: str, *, steps: int, workers: int = 1, family: str = "quadruped_sym", seed: int = 0
+    env_id: str,
+    *,
+    steps: int,
+    workers: int = 1,
+    family: str = "quadruped_sym",
+    seed: int = 0,
+    env_kwargs: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Environment steps per second [1/s] with random actions, one env (workers=1) or an async vector env of
     `workers` spawned processes (steps counted per env). Resets are included; start-up and the first step (which
-    builds the solvers and, for WarmStart-v0, the family's reference optimum) are not."""
+    builds the solvers and, for WarmStart-v0, the family's reference optimum; 40 steps for family "all") are
+    not. `env_kwargs`: more arguments of the env (e.g. `{"action": "residual"}`)."""
+    kwargs = {"family": family, **(env_kwargs or {})}
+    warmup = 40 if family == "all" else 1  # every family seen before the clock starts (6 of them)
     import gymnasium as gym
 
     import mol_env  # noqa: F401  (registers the ids)
 
     if workers == 1:
-        env = gym.make(env_id, family=family)
+        env = gym.make(env_id, **kwargs)
         env.reset(seed=seed)
         env.action_space.seed(seed)
-        env.step(env.action_space.sample())  # first use builds what the env builds lazily, as in the workers
-        env.reset()
+        for _ in range(warmup):  # first use builds what the env builds lazily (per family), as in the workers
+            env.step(env.action_space.sample())
+            env.reset()
         t0 = time.perf_counter()
         for _ in range(steps):
             _, _, terminated, truncated, _ = env.step(env.action_space.sample())
@@ -47,11 +57,12 @@ def env_steps_per_second(
             num_envs=workers,
             vectorization_mode="async",
             vector_kwargs={"context": "spawn", "autoreset_mode": gym.vector.AutoresetMode.SAME_STEP},
-            family=family,
+            **kwargs,
         )
         envs.reset(seed=seed)
         envs.action_space.seed(seed)
-        envs.step(envs.action_space.sample())  # the workers build their solvers on first use
+        for _ in range(warmup):  # the workers build their solvers on first use (per family)
+            envs.step(envs.action_space.sample())
         rounds = max(1, steps // workers)
         t0 = time.perf_counter()
         for _ in range(rounds):
@@ -59,7 +70,7 @@ def env_steps_per_second(
         dt = time.perf_counter() - t0
         envs.close()
         n = rounds * workers
-    return {"env": env_id, "family": family, "workers": workers, "steps": n, "seconds": dt, "steps_per_second": n / dt}
+    return {"env": env_id, **kwargs, "workers": workers, "steps": n, "seconds": dt, "steps_per_second": n / dt}
 
 
 def family_solve_rates(

@@ -203,22 +203,29 @@ def bench_wall_command(
 @bench_app.command("env")
 def bench_env(
     steps: Annotated[int, typer.Option(min=1, help="steps per measurement (WarmStart-v0: a tenth)")] = 2000,
-    family: Annotated[str, typer.Option(help="task family")] = "quadruped_sym",
+    family: Annotated[str, typer.Option(help="task family, or all")] = "quadruped_sym",
+    action: Annotated[str, typer.Option(help="WarmStart-v0's action: posture, residual or full")] = "posture",
+    only_warm_start: Annotated[bool, typer.Option(help="skip Posture-v0")] = False,
     json_out: Annotated[Path | None, typer.Option("--json", help="write results JSON here")] = None,
 ) -> None:
     """Steps per second of both envs, one env and an async vector env of 2 spawned workers."""
     from solvers.tasks.sampling import family_names
 
     check_output(json_out, "--json")
-    if family not in family_names():
-        fail(f"unknown family {family!r}; choose one of {family_names()}")
+    if family not in (*family_names(), "all"):
+        fail(f"unknown family {family!r}; choose one of {family_names()} or all")
+    if action not in ("posture", "residual", "full"):
+        fail(f"--action must be posture, residual or full, got {action!r}")
     from eval.bench.env import env_steps_per_second
     from mol_env import POSTURE_ID, WARM_START_ID
 
     rows = []
-    for env_id, n in ((POSTURE_ID, steps), (WARM_START_ID, max(2, steps // 10))):
+    runs = [(WARM_START_ID, max(2, steps // 10), {"action": action})]
+    if not only_warm_start and family != "all":
+        runs.insert(0, (POSTURE_ID, steps, {}))
+    for env_id, n, kwargs in runs:
         for workers in (1, 2):
-            r = env_steps_per_second(env_id, steps=n, workers=workers, family=family)
+            r = env_steps_per_second(env_id, steps=n, workers=workers, family=family, env_kwargs=kwargs)
             rows.append(r)
             typer.echo(f"{env_id:22s} workers {workers}: {r['steps_per_second']:9.1f} steps/s ({r['steps']} steps)")
     if json_out is not None:

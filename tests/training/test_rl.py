@@ -201,7 +201,7 @@ def test_mixture_env_pickles_without_its_solvers():
     env = FamilyMixtureEnv([FAMILY])
     env.reset(seed=0)
     clone = pickle.loads(pickle.dumps(env))
-    assert clone._envs == {} and clone._current is None
+    assert clone._problems == {} and clone._references == {}
     obs, info = clone.reset(seed=0)
     assert np.array_equal(obs, env.reset(seed=0)[0]) and info["family"] == FAMILY
 

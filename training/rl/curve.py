@@ -61,10 +61,47 @@ class FixedTaskEvaluator:
             rows += fam_rows
         return {**_summary(rows), "families": per_family}
 
+    def baselines(self) -> dict[str, dict[str, Any]]:
+        """Fixed starts on the same tasks, scored with the env's reward: "random" (the solver's random start of
+        seed k), "random_action" (a uniform action, seeded), "zero" (the zero action: for the residual action the
+        learned start), "nominal" (the family's nominal optimum, multipliers included, as the start) and "learned"
+        (`init="learned"` on the env's variant)."""
+        methods: dict[str, Any] = {
+            "random": lambda env, k: env.problem.solve(task=env.task, init="random", seed=k),
+            "random_action": lambda env, k: env.solve_action(_uniform(env, k)),
+            "zero": lambda env, k: env.solve_action(np.zeros(env.action_space.shape)),
+            "nominal": lambda env, k: env.problem.solve(task=env.task, init=env.reference.nominal),
+            "learned": lambda env, k: env.problem.solve(task=env.task, init="learned", seed=env.solve_seed or k),
+        }
+        out = {}
+        for name, solve in methods.items():
+            per_family: dict[str, dict[str, float]] = {}
+            rows: list[tuple[float, bool, int]] = []
+            for fam, env in self.envs.items():
+                fam_rows = []
+                for k in range(self.n_tasks):
+                    env.reset(seed=EVAL_SEED + k)
+                    sol = solve(env, k)
+                    terms, _, _ = env.reward_terms(sol)
+                    fam_rows.append((float(sum(terms.values())), bool(sol.success), int(sol.iterations)))
+                per_family[fam] = _summary(fam_rows)
+                rows += fam_rows
+            out[name] = {**_summary(rows), "families": per_family}
+        return out
+
+
+def _uniform(env: Any, k: int) -> np.ndarray:
+    return np.random.default_rng([EVAL_SEED, k]).uniform(-1.0, 1.0, env.action_space.shape)
+
 
 def _summary(rows: Sequence[tuple[float, bool, int]]) -> dict[str, float]:
     r, s, it = (np.array(c, dtype=float) for c in zip(*rows, strict=True))
-    return {"mean_reward": float(r.mean()), "success_rate": float(s.mean()), "mean_iterations": float(it.mean())}
+    return {
+        "mean_reward": float(r.mean()),
+        "success_rate": float(s.mean()),
+        "mean_iterations": float(it.mean()),
+        "median_iterations": float(np.median(it)),
+    }
 
 
 class CurveCallback(BaseCallback):
@@ -189,20 +226,25 @@ def plot_curve(curve: dict[str, Any], path: str | Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.9))
+    colours = {"random": "tab:red", "random_action": "tab:pink", "zero": "tab:gray", "nominal": "tab:olive",
+               "learned": "tab:green"}  # fmt: skip
     keys = (("mean_reward", "mean reward"), ("success_rate", "success rate"), ("mean_iterations", "mean iterations"))
     for ax, (key, label) in zip(axes, keys, strict=True):
         for series, style, name in ((curve["train"], "-", "train (stochastic)"), (curve["eval"], "o-", "eval")):
             if series:
                 ax.plot([p["timesteps"] for p in series], [p[key] for p in series], style, label=name, ms=4)
+        for name, base in (curve.get("baselines") or {}).items():
+            ax.axhline(base[key], ls="--", lw=1, color=colours.get(name, "k"), label=f"{name} (fixed)")
         if key == "success_rate":
             ax.set_ylim(0.0, 1.02)
         ax.set_xlabel("environment steps")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     if curve["train"] or curve["eval"]:
-        axes[0].legend(fontsize=8)
-    title = f"{curve.get('algo', '').upper()} on WarmStart-v0: {', '.join(curve.get('families', []))}"
+        axes[0].legend(fontsize=7)
+    title = f"{curve.get('algo', '').upper()} on WarmStart-v0 (action {curve.get('action', 'posture')}): "
+    title += ", ".join(curve.get("families", []))
     if curve.get("bc"):
         title += " (behaviour-cloned start)"
     fig.suptitle(title, fontsize=10)

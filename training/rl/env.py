@@ -3,16 +3,17 @@
     env = FamilyMixtureEnv(["standing", "stairs_walls"])   # a WarmStart-v0 episode of a uniformly drawn family
     venv = make_vec_env(settings, n_envs=2, seed=0)          # SB3 SubprocVecEnv (spawn) or DummyVecEnv
 
-Every family of `mol_env/WarmStart-v0` has the same spaces when the action is the posture only
+Every family of `mol_env/WarmStart-v0` has the same spaces with the posture or residual action
 (`predict_forces=False`): a 59-number task encoding (whose one-hot modes tell the families apart) and a
-33-number action (base, torso axes, 8 segment directions; `mol_env.guess`). So one policy serves all six.
+33-number action (base, torso axes, 8 segment directions; `mol_env.guess`, `mol_env.start_actions`); the full
+action is padded to the largest family's. So one policy serves all six.
 """
 
 from __future__ import annotations
 
 import functools
 from collections.abc import Sequence
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -38,6 +39,11 @@ def action_space() -> spaces.Box:
     return spaces.Box(-1.0, 1.0, (POSTURE_ACTION_SIZE,), np.float32)
 
 
+def box_action_space(size: int) -> spaces.Box:
+    """A WarmStart-v0 action space of `size` numbers in [-1, 1] (the full action's, `mol_env.start_actions`)."""
+    return spaces.Box(-1.0, 1.0, (int(size),), np.float32)
+
+
 def checked_families(families: Sequence[str] | str | None) -> list[str]:
     """The family names, in the canonical order; None or "all" = all six. Raises `RLConfigError`."""
     if families is None or families == "all":
@@ -50,60 +56,21 @@ def checked_families(families: Sequence[str] | str | None) -> list[str]:
     return [f for f in family_names() if f in names]
 
 
-class FamilyMixtureEnv(gym.Env):
-    """WarmStart-v0 on a mixture of families: each `reset` draws a family uniformly, then a task of it.
+class FamilyMixtureEnv(WarmStartEnv):
+    """WarmStart-v0 on a mixture of families: each `reset` draws a family uniformly, then a task of it
+    (`WarmStartEnv(families, ...)`; `info` has the "family").
 
     Args:
         families: family names (one or more of the six).
-        env_kwargs: keyword arguments of every `mol_env.warm_start.WarmStartEnv` (ranges, variant, reward
-            weights, reference_starts); `predict_forces` must stay False (the action sizes would differ).
-
-    The inner envs (one per family, each building its solver once) are made on first use, in the process that
-    steps them; pickling drops them (see `WarmStartEnv.__getstate__`). `info` is the inner env's plus "family".
-    Seeding: `reset(seed=...)` seeds the family draws; each inner reset gets a seed drawn from them.
+        env_kwargs: the other keyword arguments of `mol_env.warm_start.WarmStartEnv` (ranges, variant, action,
+            reward weights, reference_starts); `predict_forces` must stay False (the action sizes would differ).
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
-
     def __init__(self, families: Sequence[str], env_kwargs: dict[str, Any] | None = None) -> None:
-        self.families = checked_families(families)
-        self.env_kwargs = dict(env_kwargs or {})
-        if self.env_kwargs.get("predict_forces"):
+        kwargs = dict(env_kwargs or {})
+        if kwargs.get("predict_forces"):
             raise RLConfigError("the RL baseline uses posture-only actions: predict_forces must be False")
-        self.observation_space = observation_space()
-        self.action_space = action_space()
-        self._envs: dict[str, WarmStartEnv] = {}
-        self._current: WarmStartEnv | None = None
-        self.family: str | None = None
-
-    def __getstate__(self) -> dict[str, Any]:
-        return {**self.__dict__, "_envs": {}, "_current": None}
-
-    def inner(self, family: str) -> WarmStartEnv:
-        """The WarmStart-v0 env of `family`, made on first use."""
-        if family not in self._envs:
-            self._envs[family] = WarmStartEnv(family, **self.env_kwargs)
-        return self._envs[family]
-
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[np.ndarray, dict[str, Any]]:
-        super().reset(seed=seed)
-        self.family = self.families[int(self.np_random.integers(len(self.families)))]
-        self._current = self.inner(self.family)
-        obs, info = self._current.reset(seed=int(self.np_random.integers(2**31 - 1)), options=options)
-        return obs, {**info, "family": self.family}
-
-    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if self._current is None:
-            raise RLConfigError("call reset() before step()")
-        obs, reward, terminated, truncated, info = self._current.step(action)
-        return obs, reward, terminated, truncated, {**info, "family": self.family}
-
-    def close(self) -> None:
-        for env in self._envs.values():
-            env.close()
-        self._envs.clear()
+        super().__init__(checked_families(families), **kwargs)
 
 
 def make_env(families: Sequence[str], env_kwargs: dict[str, Any]) -> gym.Env:

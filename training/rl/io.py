@@ -17,6 +17,7 @@ unpickle it: use that only on files you trust.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.metadata
 import json
@@ -32,7 +33,7 @@ from mol_env.encoding import ENCODING_VERSION, OBS_SIZE
 from solvers.atomic import atomic_path, write_text_atomic
 from solvers.jsonio import dumps_strict, read_json
 from training.errors import PolicyMismatchError, RLConfigError
-from training.rl.env import POSTURE_ACTION_SIZE, action_space, observation_space
+from training.rl.env import POSTURE_ACTION_SIZE, action_space, box_action_space, observation_space
 
 SIDECAR_SCHEMA = "mol_env.rl_policy/1"
 POLICY_FILE = "policy.zip"
@@ -102,10 +103,11 @@ def save_policy(model: Any, out_dir: str | Path, meta: dict[str, Any]) -> tuple[
         model.save(tmp)
     sidecar = {
         "schema": SIDECAR_SCHEMA,
+        "action": "posture",
         **meta,
         "encoding_version": ENCODING_VERSION,
         "observation_size": OBS_SIZE,
-        "action_size": POSTURE_ACTION_SIZE,
+        "action_size": int(model.action_space.shape[0]),
         "versions": package_versions(),
         "policy_sha256": sha256_file(zip_path),
     }
@@ -149,12 +151,17 @@ def read_sidecar(model_dir: str | Path, robot_name: str | None = None, check_ver
         raise PolicyMismatchError(f"policy sidecar {side_path} is malformed (missing {', '.join(missing)})")
     if not isinstance(side["versions"], dict) or not isinstance(side["config"], dict):
         raise PolicyMismatchError(f"policy sidecar {side_path} is malformed (versions and config must be objects)")
+    action = side.get("action", "posture")  # a sidecar of before the residual and full actions: posture
+    if action not in ("posture", "residual", "full"):
+        raise PolicyMismatchError(f"policy {d}: unknown action {action!r} (expected posture, residual or full)")
     expected = {
         "schema": SIDECAR_SCHEMA,
         "encoding_version": ENCODING_VERSION,
         "observation_size": OBS_SIZE,
-        "action_size": POSTURE_ACTION_SIZE,
+        "action_size": side["action_size"] if action == "full" else POSTURE_ACTION_SIZE,
     }
+    if not isinstance(side["action_size"], int) or side["action_size"] < 1:
+        raise PolicyMismatchError(f"policy {d}: action_size must be a positive integer, got {side['action_size']!r}")
     if robot_name is not None:
         expected["robot"] = robot_name
     for key, want in expected.items():
@@ -182,12 +189,14 @@ def read_sidecar(model_dir: str | Path, robot_name: str | None = None, check_ver
 
 
 class _SpacesEnv(gym.Env):
-    """An env that only has WarmStart-v0's spaces: SB3 needs one to build a model for loading."""
+    """An env that only has WarmStart-v0's spaces (`action_size` numbers of action, default the posture
+    action's): SB3 needs one to build a model for loading."""
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
 
-    def __init__(self) -> None:
-        self.observation_space, self.action_space = observation_space(), action_space()
+    def __init__(self, action_size: int = POSTURE_ACTION_SIZE) -> None:
+        self.observation_space = observation_space()
+        self.action_space = action_space() if action_size == POSTURE_ACTION_SIZE else box_action_space(action_size)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
@@ -207,7 +216,8 @@ def load_policy(
     algo = side["algo"]
     try:
         kwargs = algorithm_kwargs(algo, side["config"]["settings"])
-        model = algorithm_class(algo)("MlpPolicy", DummyVecEnv([_SpacesEnv]), device="cpu", verbose=0, **kwargs)
+        spaces_env = DummyVecEnv([functools.partial(_SpacesEnv, int(side["action_size"]))])
+        model = algorithm_class(algo)("MlpPolicy", spaces_env, device="cpu", verbose=0, **kwargs)
         model.set_parameters(str(Path(model_dir) / POLICY_FILE), exact_match=True, device="cpu")
     except (KeyError, TypeError, ValueError, RuntimeError) as exc:
         raise PolicyMismatchError(f"policy {model_dir} does not load into its recorded config: {exc}") from None
@@ -218,3 +228,64 @@ def load_policy(
             f"{first}); it was not loaded (nothing in it ran); retrain it with `mol-env train-rl`"
         ) from None
     return model, side
+
+
+PLAIN_POLICIES = {  # SB3's policy module (as a plain zip's "data" names it) -> the algorithm that rebuilds it
+    "stable_baselines3.common.policies": "ppo",  # ActorCriticPolicy: PPO and A2C
+    "stable_baselines3.sac.policies": "sac",
+}
+
+
+def _plain(value: Any) -> bool:
+    """Whether a "data" entry is plain JSON (not one of SB3's cloudpickled ":serialized:" objects)."""
+    if isinstance(value, dict):
+        return ":serialized:" not in value and all(_plain(v) for v in value.values())
+    if isinstance(value, list):
+        return all(_plain(v) for v in value)
+    return True
+
+
+def load_plain_zip(path: str | Path) -> Any:
+    """The SB3 model of a plain `model.save()` zip (PPO, A2C or SAC with an MLP policy), on CPU, without
+    unpickling: the algorithm, the spaces' shapes and the plain `policy_kwargs` are read from the zip's "data"
+    JSON as text (its cloudpickled entries are never decoded), the model is rebuilt on a spaces-only env and the
+    state dicts are loaded with `set_parameters`. `PolicyMismatchError` for another algorithm, a policy_kwargs
+    entry that only a pickle holds (e.g. `activation_fn`), or an observation that is not WarmStart-v0's."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    p = Path(path)
+    try:
+        with zipfile.ZipFile(p) as z:
+            data = json.loads(z.read("data").decode())
+    except (OSError, KeyError, zipfile.BadZipFile, UnicodeDecodeError, ValueError) as exc:
+        raise PolicyMismatchError(f"{p} is not an SB3 model zip with a JSON 'data' entry ({exc})") from None
+    module = data.get("policy_class", {}).get("__module__") if isinstance(data.get("policy_class"), dict) else None
+    if module not in PLAIN_POLICIES:
+        raise PolicyMismatchError(
+            f"{p}: policy module {module!r} is not one of {sorted(PLAIN_POLICIES)} (PPO, A2C, SAC)"
+        )
+    kwargs = data.get("policy_kwargs") or {}
+    if not isinstance(kwargs, dict) or not _plain(kwargs):
+        raise PolicyMismatchError(
+            f"{p}: its policy_kwargs hold pickled objects (e.g. activation_fn) that are not read without unpickling; "
+            "save a policy with plain net_arch and log_std_init, or train it with `mol-env train-rl`"
+        )
+    try:
+        obs_shape = [int(n) for n in data["observation_space"]["_shape"]]
+        act_shape = [int(n) for n in data["action_space"]["_shape"]]
+    except (KeyError, TypeError, ValueError):
+        raise PolicyMismatchError(f"{p}: its 'data' has no readable observation and action shapes") from None
+    if obs_shape != [OBS_SIZE] or len(act_shape) != 1:
+        raise PolicyMismatchError(
+            f"{p}: observation shape {obs_shape} and action shape {act_shape}; WarmStart-v0 has ({OBS_SIZE},) and (n,)"
+        )
+    algo = PLAIN_POLICIES[module]
+    spaces_env = DummyVecEnv([functools.partial(_SpacesEnv, int(act_shape[0]))])
+    try:
+        model = algorithm_class(algo)("MlpPolicy", spaces_env, device="cpu", verbose=0, policy_kwargs=kwargs)
+        model.set_parameters(str(p), exact_match=True, device="cpu")
+    except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+        raise PolicyMismatchError(f"{p} does not load as an {algo.upper()} MlpPolicy: {exc}") from None
+    except (pickle.UnpicklingError, EOFError, OSError) as exc:  # refused, nothing ran
+        raise PolicyMismatchError(f"{p} holds a file that is not plain tensors ({type(exc).__name__})") from None
+    return model

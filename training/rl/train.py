@@ -44,8 +44,15 @@ class RLSettings:
     """Hyperparameters of `train_rl` (recorded in the sidecar; the loader rebuilds the model from them).
 
     Attributes:
-        variant: the variant WarmStart-v0 solves in training ("II": one stage, the one the action starts).
+        action: WarmStart-v0's action ("posture", "residual" or "full"; `mol_env.warm_start`).
+        variant: the variant WarmStart-v0 solves in training ("" = the action's default: "II" for the posture
+            action, one stage, the one it starts; "III" for the others, which start the joint-limited stage).
         ranges: the family ranges of the training tasks.
+        residual_scale, full_bound: the residual and full actions' scales (in the network's target stds).
+        success_reward, failure_penalty, iteration_cost, time_cost, gap_cost: the reward weights.
+        baselines: score the random, zero, nominal and learned starts on the eval tasks (drawn on the curve).
+        zero_init: zero the last layer of the policy's mean, so that the untrained policy's mean action is 0
+            exactly (for the residual action: the base network's start).
         reference_starts: random starts of each family's nominal optimum (the gap term's reference).
         learning_rate, batch_size, net_arch, log_std_init: both algorithms (log σ of the Gaussian at the start;
             −1 → σ ≈ 0.37 in action units, which keeps most explored guesses solvable).
@@ -56,8 +63,18 @@ class RLSettings:
         time_limit_s: stop the RL loop after this wall time [s] (0 = none); the policy so far is saved.
     """
 
-    variant: str = "II"
+    action: str = "posture"
+    variant: str = ""
     ranges: str = "default"
+    residual_scale: float = 1.0
+    full_bound: float = 3.0
+    success_reward: float = 1.0
+    failure_penalty: float = 1.0
+    iteration_cost: float = 0.01
+    time_cost: float = 0.0
+    gap_cost: float = 10.0
+    zero_init: bool = False
+    baselines: bool = True
     reference_starts: int = 5
     learning_rate: float = 3e-4
     batch_size: int = 64
@@ -83,8 +100,14 @@ class RLSettings:
 
     def check(self) -> None:
         """Raise `RLConfigError` for an invalid setting."""
-        if self.variant not in ("I", "II", "III"):
+        if self.action not in ("posture", "residual", "full"):
+            raise RLConfigError(f"action must be posture, residual or full, got {self.action!r}")
+        if self.variant not in ("", "I", "II", "III"):
             raise RLConfigError(f"variant must be I, II or III, got {self.variant!r}")
+        weights = ("residual_scale", "full_bound", "success_reward", "failure_penalty", "iteration_cost",
+                   "time_cost", "gap_cost")  # fmt: skip
+        if bad := [k for k in weights if not getattr(self, k) >= 0 or getattr(self, k) == float("inf")]:
+            raise RLConfigError(f"{bad[0]} must be a finite number >= 0, got {getattr(self, bad[0])}")
         if self.ranges not in RANGE_SETTINGS:
             raise RLConfigError(f"ranges must be one of {list(RANGE_SETTINGS)}, got {self.ranges!r}")
         positive = ("reference_starts", "batch_size", "n_steps", "n_epochs", "buffer_size", "bc_tasks", "eval_every")
@@ -116,11 +139,32 @@ class RLResult:
     evaluations: list[dict[str, Any]]
     bc: BCStats | None = None
     stopped_early: bool = False
+    baselines: dict[str, Any] | None = None
     model: Any = field(default=None, repr=False)
 
 
-def _env_kwargs(settings: RLSettings) -> dict[str, Any]:
-    return {"ranges": settings.ranges, "variant": settings.variant, "reference_starts": settings.reference_starts}
+ENV_SETTINGS = ("action", "ranges", "residual_scale", "full_bound", "success_reward", "failure_penalty",
+                "iteration_cost", "time_cost", "gap_cost", "reference_starts")  # fmt: skip
+
+
+def env_kwargs(settings: RLSettings | dict[str, Any]) -> dict[str, Any]:
+    """The `WarmStartEnv` keyword arguments of training settings (an `RLSettings` or its recorded dict; a
+    recording of before the residual action has no "action": posture)."""
+    d = settings.to_dict() if isinstance(settings, RLSettings) else dict(settings)
+    out = {k: d[k] for k in ENV_SETTINGS if k in d}
+    out["variant"] = d.get("variant") or None
+    return out
+
+
+def zero_last_layer(model: Any) -> None:
+    """Zero the weights and bias of the layer that outputs the policy's mean action (PPO's `action_net`, SAC's
+    `actor.mu`): the mean action is then 0 for every observation, until training moves it."""
+    import torch as th
+
+    layer = model.policy.actor.mu if hasattr(model.policy, "actor") else model.policy.action_net
+    with th.no_grad():
+        layer.weight.zero_()
+        layer.bias.zero_()
 
 
 def _teacher(bc_init: str | Teacher | None, families: list[str], robot: RobotModel) -> Teacher | None:
@@ -179,11 +223,16 @@ def train_rl(
         raise RLConfigError(f"the output folder {out} is a file; give a folder")
     check_output_path(out / POLICY_FILE, "the output folder's policy file")
     robot = coman()
+    if bc_init is not None and settings.action != "posture":
+        raise RLConfigError(
+            "behaviour cloning teaches posture actions; for the residual action the network's start is the zero "
+            "action (zero_init), for the full action clone it yourself"
+        )
     teacher = _teacher(bc_init, fams, robot)
 
     t0 = time.perf_counter()
-    env_kwargs = _env_kwargs(settings)
-    venv = make_vec_env(fams, env_kwargs, n_envs, seed)
+    kwargs = env_kwargs(settings)
+    venv = make_vec_env(fams, kwargs, n_envs, seed)
     try:
         model = algorithm_class(algo)(
             "MlpPolicy",
@@ -194,7 +243,9 @@ def train_rl(
             tensorboard_log=None if tensorboard is None else str(tensorboard),
             **algorithm_kwargs(algo, settings.to_dict()),
         )
-        evaluator = FixedTaskEvaluator(fams, env_kwargs, settings.eval_tasks) if settings.eval_tasks else None
+        if settings.zero_init:
+            zero_last_layer(model)
+        evaluator = FixedTaskEvaluator(fams, kwargs, settings.eval_tasks) if settings.eval_tasks else None
         config = {
             "total_timesteps": int(total_timesteps),
             "seed": int(seed),
@@ -202,7 +253,11 @@ def train_rl(
             "bc": None if teacher is None else (bc_init if isinstance(bc_init, str) else "callable"),
             "settings": settings.to_dict(),
         }
-        meta: dict[str, Any] = {"algo": algo, "families": fams, "robot": robot.name, "config": config}
+        meta: dict[str, Any] = {
+            "algo": algo, "action": settings.action, "families": fams, "robot": robot.name, "config": config
+        }  # fmt: skip
+        if evaluator is not None and settings.baselines:
+            meta["baselines"] = evaluator.baselines()
         bc_stats = None
         if teacher is not None:
             if evaluator is not None:
@@ -241,5 +296,6 @@ def train_rl(
         evaluations=callback.evaluations,
         bc=bc_stats,
         stopped_early=callback.stopped_early,
+        baselines=meta.get("baselines"),
         model=model,
     )
