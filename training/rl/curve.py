@@ -220,7 +220,8 @@ class CurveCallback(BaseCallback):
 
 def plot_curve(curve: dict[str, Any], path: str | Path) -> None:
     """The training curve as a figure (PNG, matplotlib Agg): reward, success rate and mean iterations against
-    environment steps, train series (stochastic policy, fresh tasks) and eval series (deterministic, fixed)."""
+    environment steps, train series (stochastic policy, fresh tasks) and eval series (deterministic, fixed), with
+    the fixed starts of `FixedTaskEvaluator.baselines` as dashed lines (the random start, far below, as a note)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -234,8 +235,12 @@ def plot_curve(curve: dict[str, Any], path: str | Path) -> None:
         for series, style, name in ((curve["train"], "-", "train (stochastic)"), (curve["eval"], "o-", "eval")):
             if series:
                 ax.plot([p["timesteps"] for p in series], [p[key] for p in series], style, label=name, ms=4)
-        for name, base in (curve.get("baselines") or {}).items():
-            ax.axhline(base[key], ls="--", lw=1, color=colours.get(name, "k"), label=f"{name} (fixed)")
+        bases = {n: b[key] for n, b in (curve.get("baselines") or {}).items() if n != "random"}
+        for name, value in bases.items():
+            ax.axhline(value, ls="--", lw=1, color=colours.get(name, "k"), label=f"{name} (fixed)")
+        random = (curve.get("baselines") or {}).get("random")
+        if random is not None and key != "success_rate":  # far off the curves: stated, not drawn to scale
+            ax.text(0.02, 0.97, f"random start: {random[key]:.3g}", transform=ax.transAxes, va="top", fontsize=7)
         if key == "success_rate":
             ax.set_ylim(0.0, 1.02)
         ax.set_xlabel("environment steps")
