@@ -61,9 +61,10 @@ train: $(STAMP)
 	$(VENV)/bin/mol-env data generate --out $(TRAIN_DATA) --family all --n-tasks 400 --starts 4 --seed 0
 	$(VENV)/bin/mol-env train --data $(TRAIN_DATA) --out training/pretrained
 
-# The shipped SB3 baseline (training/pretrained/rl/): PPO with behaviour cloning, a fixed step budget.
+# The shipped SB3 policy (training/pretrained/rl/): PPO fine-tuning the network (residual action), a fixed step budget.
 train-rl: $(STAMP)
-	$(VENV)/bin/mol-env train-rl --out training/pretrained/rl --timesteps 16384 --n-envs 2 --seed 0 --bc
+	$(VENV)/bin/mol-env train-rl --out training/pretrained/rl --action residual --timesteps 8192 --n-envs 1 --seed 0 \
+		--log-std-init -1.5 --n-steps 256 --gap-cost 30
 
 # The README's table: learned / kNN / RL starts against random starts on 2 x 500 unseen tasks.
 evaluate: $(STAMP)

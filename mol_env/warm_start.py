@@ -78,7 +78,10 @@ class WarmStartEnv(gym.Env):
     about [−3, 1): 1 − 0.01 per IPOPT iteration (a fallback's iterations count too) − 10 per unit of gap. Each
     term is in `info` as `reward_success`, `reward_failure`, `reward_iterations`, `reward_time`, `reward_gap`.
 
-    Baselines: docs/rl.md#baselines (random, zero, nominal and learned starts on fixed tasks, per action).
+    Baselines (mean reward / mean iterations on 24 fixed tasks, 4 per family, all successful; docs/rl.md#baselines):
+    posture action, variant II: random start 0.733 / 26.1, random actions 0.692 / 30.2, zero action 0.567 / 43.3,
+    nominal optimum 0.966 / 3.4, learned (primal only) 0.832 / 16.8; residual action, variant III: random start
+    0.307 / 69.2, random actions 0.923 / 7.7, zero action = learned 0.894 / 10.6, nominal optimum 0.921 / 7.9.
 
     Best-known objective: the better of this solve and a reference solve of the same task warm-started from the
     family's nominal optimum (the best of `reference_starts` random starts on the canonical task, solved once

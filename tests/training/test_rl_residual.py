@@ -124,3 +124,16 @@ def test_cli_train_rl_bad_options_are_one_line_exit_2(tmp_path, args, message):
     res = run_cli("train-rl", "--out", str(tmp_path / "m"), *args)
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
     assert res.stderr.startswith(message)
+
+
+def test_a_full_action_policy_on_two_families_trains_and_serves(tmp_path):
+    settings = RLSettings(**{**TINY.to_dict(), "action": "full", "net_arch": (8,), "eval_tasks": 1})
+    result = train_rl(tmp_path, ["standing", "single_support"], 32, n_envs=1, progress=False, settings=settings)
+    side = read_sidecar(tmp_path, "coman")
+    assert side["action"] == "full" and side["action_size"] == 96 + 126 + 96  # standing's stage, the larger
+    assert len(result.evaluations) == 2 and result.baselines["zero"]["success_rate"] == 1.0
+    guesser = PolicyGuesser.load(tmp_path)
+    sampler = TaskSampler("single_support")
+    problem = PostureProblem(coman(), sampler.nominal, variant="III")
+    sol = problem.solve(task=sampler.sample(np.random.default_rng(2)), init=guesser, seed=0)
+    assert sol.guess["source"] == "rl" and sol.start == "warm" and sol.success

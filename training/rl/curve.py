@@ -55,7 +55,8 @@ class FixedTaskEvaluator:
             fam_rows = []
             for k in range(self.n_tasks):
                 obs, _ = env.reset(seed=EVAL_SEED + k)
-                _, reward, _, _, info = env.step(predict(obs))
+                action = np.asarray(predict(obs)).reshape(-1)[: env.action_space.shape[0]]  # a padded full action
+                _, reward, _, _, info = env.step(action)
                 fam_rows.append((float(reward), bool(info["success"]), int(info["iterations"])))
             per_family[fam] = _summary(fam_rows)
             rows += fam_rows
