@@ -24,7 +24,6 @@ and cannot serve the full action.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -99,9 +98,9 @@ def residual_guesses(
     for g in guesses:
         x = np.asarray(g.x, dtype=float)
         V = _stage_variables(problem, x.size)
-        std = (
-            stats[1]["x"] if stats is not None and stats[1]["x"] is not None and stats[1]["x"].size == x.size else None
-        )
+        std = None if stats is None else stats[1]["x"]
+        if std is not None and std.size != x.size:  # statistics of another stage: unit scales
+            std = None
         dx = np.zeros_like(x)
         for i, block in enumerate(RESIDUAL_BLOCKS):
             sl = V[block]
@@ -137,17 +136,3 @@ def full_guesses(
     assert x is not None
     V = _stage_variables(problem, x.size)
     return [InitialGuess(project_vector(x, V), values["lam_g"], values["lam_x"], source=source)]
-
-
-def stage_statistics(problems: Sequence[tuple[PostureProblem, Task]], base: BaseStart) -> list[Stats]:
-    """The base's statistics for each (problem, task) pair; `MolEnvError` when one has none (full action)."""
-    out = []
-    for problem, task in problems:
-        stats = base.statistics(problem, task)
-        if stats is None:
-            raise MolEnvError(
-                f"the full action needs a base with target statistics for {task.name!r}; {base.name!r} has none "
-                "(the supervised network has them for the joint-limited stage: variant 'III' or 'I')"
-            )
-        out.append(stats)
-    return out
