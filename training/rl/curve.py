@@ -55,16 +55,54 @@ class FixedTaskEvaluator:
             fam_rows = []
             for k in range(self.n_tasks):
                 obs, _ = env.reset(seed=EVAL_SEED + k)
-                _, reward, _, _, info = env.step(predict(obs))
+                action = np.asarray(predict(obs)).reshape(-1)[: env.action_space.shape[0]]  # a padded full action
+                _, reward, _, _, info = env.step(action)
                 fam_rows.append((float(reward), bool(info["success"]), int(info["iterations"])))
             per_family[fam] = _summary(fam_rows)
             rows += fam_rows
         return {**_summary(rows), "families": per_family}
 
+    def baselines(self) -> dict[str, dict[str, Any]]:
+        """Fixed starts on the same tasks, scored with the env's reward: "random" (the solver's random start of
+        seed k), "random_action" (a uniform action, seeded), "zero" (the zero action: for the residual action the
+        learned start), "nominal" (the family's nominal optimum, multipliers included, as the start) and "learned"
+        (`init="learned"` on the env's variant)."""
+        methods: dict[str, Any] = {
+            "random": lambda env, k: env.problem.solve(task=env.task, init="random", seed=k),
+            "random_action": lambda env, k: env.solve_action(_uniform(env, k)),
+            "zero": lambda env, k: env.solve_action(np.zeros(env.action_space.shape)),
+            "nominal": lambda env, k: env.problem.solve(task=env.task, init=env.reference.nominal),
+            "learned": lambda env, k: env.problem.solve(task=env.task, init="learned", seed=env.solve_seed or k),
+        }
+        out = {}
+        for name, solve in methods.items():
+            per_family: dict[str, dict[str, float]] = {}
+            rows: list[tuple[float, bool, int]] = []
+            for fam, env in self.envs.items():
+                fam_rows = []
+                for k in range(self.n_tasks):
+                    env.reset(seed=EVAL_SEED + k)
+                    sol = solve(env, k)
+                    terms, _, _ = env.reward_terms(sol)
+                    fam_rows.append((float(sum(terms.values())), bool(sol.success), int(sol.iterations)))
+                per_family[fam] = _summary(fam_rows)
+                rows += fam_rows
+            out[name] = {**_summary(rows), "families": per_family}
+        return out
+
+
+def _uniform(env: Any, k: int) -> np.ndarray:
+    return np.random.default_rng([EVAL_SEED, k]).uniform(-1.0, 1.0, env.action_space.shape)
+
 
 def _summary(rows: Sequence[tuple[float, bool, int]]) -> dict[str, float]:
     r, s, it = (np.array(c, dtype=float) for c in zip(*rows, strict=True))
-    return {"mean_reward": float(r.mean()), "success_rate": float(s.mean()), "mean_iterations": float(it.mean())}
+    return {
+        "mean_reward": float(r.mean()),
+        "success_rate": float(s.mean()),
+        "mean_iterations": float(it.mean()),
+        "median_iterations": float(np.median(it)),
+    }
 
 
 class CurveCallback(BaseCallback):
@@ -183,26 +221,36 @@ class CurveCallback(BaseCallback):
 
 def plot_curve(curve: dict[str, Any], path: str | Path) -> None:
     """The training curve as a figure (PNG, matplotlib Agg): reward, success rate and mean iterations against
-    environment steps, train series (stochastic policy, fresh tasks) and eval series (deterministic, fixed)."""
+    environment steps, train series (stochastic policy, fresh tasks) and eval series (deterministic, fixed), with
+    the fixed starts of `FixedTaskEvaluator.baselines` as dashed lines (the random start, far below, as a note)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.9))
+    colours = {"random": "tab:red", "random_action": "tab:pink", "zero": "tab:gray", "nominal": "tab:olive",
+               "learned": "tab:green"}  # fmt: skip
     keys = (("mean_reward", "mean reward"), ("success_rate", "success rate"), ("mean_iterations", "mean iterations"))
     for ax, (key, label) in zip(axes, keys, strict=True):
         for series, style, name in ((curve["train"], "-", "train (stochastic)"), (curve["eval"], "o-", "eval")):
             if series:
                 ax.plot([p["timesteps"] for p in series], [p[key] for p in series], style, label=name, ms=4)
+        bases = {n: b[key] for n, b in (curve.get("baselines") or {}).items() if n != "random"}
+        for name, value in bases.items():
+            ax.axhline(value, ls="--", lw=1, color=colours.get(name, "k"), label=f"{name} (fixed)")
+        random = (curve.get("baselines") or {}).get("random")
+        if random is not None and key != "success_rate":  # far off the curves: stated, not drawn to scale
+            ax.text(0.02, 0.97, f"random start: {random[key]:.3g}", transform=ax.transAxes, va="top", fontsize=7)
         if key == "success_rate":
             ax.set_ylim(0.0, 1.02)
         ax.set_xlabel("environment steps")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     if curve["train"] or curve["eval"]:
-        axes[0].legend(fontsize=8)
-    title = f"{curve.get('algo', '').upper()} on WarmStart-v0: {', '.join(curve.get('families', []))}"
+        axes[0].legend(fontsize=7)
+    title = f"{curve.get('algo', '').upper()} on WarmStart-v0 (action {curve.get('action', 'posture')}): "
+    title += ", ".join(curve.get("families", []))
     if curve.get("bc"):
         title += " (behaviour-cloned start)"
     fig.suptitle(title, fontsize=10)
