@@ -63,12 +63,19 @@ train: $(STAMP)
 	$(VENV)/bin/mol-env data generate --out $(TRAIN_DATA) --family all --n-tasks 400 --starts 4 --seed 0
 	$(VENV)/bin/mol-env train --data $(TRAIN_DATA) --out training/pretrained
 
-# The shipped general warm-starter (training/pretrained/general/, any contact structure): 2250 tasks of the six
-# families and seven hand-made structures, 2 random starts each (resumable), then the per-limb network.
+# The shipped general warm-starter (training/pretrained/general/, any contact structure): 7 600 tasks of the general
+# generator's training split (three seeds), 300 of the six families and 210 of the hand-made structures, 2 random
+# starts each (each step resumable), then the per-limb network on the three joined (about 25 min on 2 cores).
 GENERAL_DATA ?= data/general
 train-general: $(STAMP)
-	$(VENV)/bin/mol-env general data --out $(GENERAL_DATA) --per-family 200 --per-structure 150 --starts 2 --seed 0
-	$(VENV)/bin/mol-env general train --data $(GENERAL_DATA) --out training/pretrained/general
+	$(VENV)/bin/mol-env general data --out $(GENERAL_DATA)/0 --per-family 50 --per-structure 30 --general 1200 \
+		--starts 2 --seed 0
+	$(VENV)/bin/mol-env general data --out $(GENERAL_DATA)/1 --per-family 0 --per-structure 0 --general 2400 \
+		--starts 2 --seed 1
+	$(VENV)/bin/mol-env general data --out $(GENERAL_DATA)/2 --per-family 0 --per-structure 0 --general 4000 \
+		--starts 2 --seed 2
+	$(VENV)/bin/mol-env general train --data $(GENERAL_DATA)/0 --data $(GENERAL_DATA)/1 --data $(GENERAL_DATA)/2 \
+		--out training/pretrained/general
 
 # The shipped SB3 policy (training/pretrained/rl/): PPO fine-tuning the network (residual action), a fixed step budget.
 train-rl: $(STAMP)
