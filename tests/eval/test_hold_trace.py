@@ -208,6 +208,8 @@ def test_the_picture_is_taken_by_the_documented_camera(standing, tmp_path: Path)
     settings = HoldSettings()
     with _simulation(sol, ROBOT, post, surfaces, feedforward=True, friction_scale=1.0, settings=settings) as sim:
         _render(spy, sim.client, sol, path)
+        _render(spy, sim.client, sol, tmp_path / "no_suffix")  # a PNG whatever the file name says
+    assert (tmp_path / "no_suffix").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     target = np.array([sol.com[0], sol.com[1], max(0.8 * sol.com[2], 0.2)])
     yaw, pitch = math.radians(140.0), math.radians(-20.0)
     eye = target + 1.5 * np.array([math.sin(yaw) * math.cos(pitch), -math.cos(yaw) * math.cos(pitch), -math.sin(pitch)])
