@@ -220,12 +220,28 @@ def _write_shards(
     return entries, stats
 
 
+def solver_metadata() -> dict[str, Any]:
+    """How a dataset's tasks were solved: variant, formulation, IPOPT options, weights, friction model, torque
+    limits and the tolerances (the "solver" block of every dataset's metadata)."""
+    from solvers.ipopt import DEFAULT_IPOPT, RESIDUAL_TOL
+    from solvers.nlp.objective import ObjectiveWeights
+
+    return {
+        "variant": VARIANT,
+        "model": "vector",
+        "ipopt_options": DEFAULT_IPOPT,
+        "weights": ObjectiveWeights().to_dict(),
+        "friction": "inscribed",
+        "torque_limits": False,
+        "residual_tol": RESIDUAL_TOL,
+        "same_objective_tol": SAME_OBJECTIVE_TOL,
+    }
+
+
 def _metadata(
     config: dict[str, Any], out: Path, entries: dict[str, Any], stats: dict[str, dict[str, Any]], n_solves: int
 ) -> dict[str, Any]:
     """The metadata of a finished dataset (without its "times" and "runs")."""
-    from solvers.ipopt import DEFAULT_IPOPT, RESIDUAL_TOL
-    from solvers.nlp.objective import ObjectiveWeights
     from solvers.tasks.sampling import RANGES
 
     return {
@@ -234,16 +250,7 @@ def _metadata(
         "command": generate_command(config, out),
         **current_code(),
         "versions": _versions(),
-        "solver": {
-            "variant": VARIANT,
-            "model": "vector",
-            "ipopt_options": DEFAULT_IPOPT,
-            "weights": ObjectiveWeights().to_dict(),
-            "friction": "inscribed",
-            "torque_limits": False,
-            "residual_tol": RESIDUAL_TOL,
-            "same_objective_tol": SAME_OBJECTIVE_TOL,
-        },
+        "solver": solver_metadata(),
         "seeds": {
             "seed": config["seed"],
             "task": "np.random.default_rng([seed, family_index, i])",

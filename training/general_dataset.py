@@ -33,11 +33,10 @@ import numpy as np
 from solvers.atomic import write_text_atomic
 from solvers.errors import BatchMismatchError
 from solvers.robots.model import LIMB_NAMES
-from training.dataset import RUNS, VARIANT, _versions, family_arrays, start_seed, task_rng
+from training.dataset import RUNS, VARIANT, _versions, family_arrays, solver_metadata, start_seed, task_rng
 from training.dataset_checks import legacy_dataset_files
 from training.dataset_store import (
     METADATA_FILE,
-    SAME_OBJECTIVE_TOL,
     current_code,
     file_sha256,
     write_metadata,
@@ -335,8 +334,6 @@ def _metadata(
     structures: dict[str, Any],
     stats: dict[str, dict[str, Any]],
 ) -> dict[str, Any]:
-    from solvers.ipopt import DEFAULT_IPOPT, RESIDUAL_TOL
-    from solvers.nlp.objective import ObjectiveWeights
     from solvers.tasks.general import HELD_OUT_STRUCTURES, RANGES
 
     return {
@@ -345,16 +342,7 @@ def _metadata(
         "command": general_command(config, out),
         **current_code(),
         "versions": _versions(),
-        "solver": {
-            "variant": VARIANT,
-            "model": "vector",
-            "ipopt_options": DEFAULT_IPOPT,
-            "weights": ObjectiveWeights().to_dict(),
-            "friction": "inscribed",
-            "torque_limits": False,
-            "residual_tol": RESIDUAL_TOL,
-            "same_objective_tol": SAME_OBJECTIVE_TOL,
-        },
+        "solver": solver_metadata(),
         "seeds": {
             "seed": config["seed"],
             "task": f"np.random.default_rng([seed, {SPLIT_INDEX[config['split']]}, i])",
