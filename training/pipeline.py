@@ -96,7 +96,7 @@ def train_model_folder(
 
 def _write_model(
     out: Path,
-    result: TrainResult,
+    result: TrainResult[Any],
     arrays: Mapping[str, FamilyArrays],
     net_config: NetConfig,
     train_config: TrainConfig,
@@ -127,7 +127,7 @@ def _write_model(
     return summary
 
 
-def plot_loss(result: TrainResult, path: Path) -> Path:
+def plot_loss(result: TrainResult[Any], path: Path) -> Path:
     """Training and validation loss per epoch (log scale), the kept epoch marked."""
     import matplotlib
 

@@ -17,7 +17,7 @@ import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 import torch
@@ -76,11 +76,15 @@ class TrainConfig:
         return asdict(self)
 
 
-@dataclass
-class TrainResult:
-    """The trained network (best validation epoch), the per-epoch history and the split sizes."""
+NetT = TypeVar("NetT")
 
-    net: WarmStartNet
+
+@dataclass
+class TrainResult(Generic[NetT]):
+    """The trained network (best validation epoch), the per-epoch history and the split sizes (the per-family
+    `WarmStartNet` here; `training.general.train` returns the general network the same way)."""
+
+    net: NetT
     history: list[dict[str, float]] = field(default_factory=list)
     best_epoch: int = 0
     best_val_loss: float = math.inf
@@ -103,7 +107,7 @@ def train_network(
     progress: bool = True,
     tensorboard: str | None = None,
     on_epoch: Callable[[dict[str, float]], None] | None = None,
-) -> TrainResult:
+) -> TrainResult[WarmStartNet]:
     """Train a `WarmStartNet` on `arrays` (see the module docstring); `tensorboard`: a log folder."""
     from tqdm.auto import tqdm
 

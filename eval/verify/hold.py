@@ -173,6 +173,24 @@ class _Sim:
         self.pb.stepSimulation(physicsClientId=self.client)
 
 
+def reset_world(
+    pb: Any, client: int, gravity: float, settings: HoldSettings, surfaces: list[Surface]
+) -> dict[str, int]:
+    """An empty world in `client`: gravity [m/s²] along −z, `settings`' time step and solver iterations, cone
+    friction, deterministic contact pairs, then the scene's `surfaces`; returns their body ids by name."""
+    pb.resetSimulation(physicsClientId=client)
+    pb.setGravity(0.0, 0.0, -gravity, physicsClientId=client)
+    pb.setPhysicsEngineParameter(
+        fixedTimeStep=settings.dt,
+        numSubSteps=0,
+        enableConeFriction=1,
+        numSolverIterations=settings.solver_iterations,
+        deterministicOverlappingPairs=1,
+        physicsClientId=client,
+    )
+    return create_scene(pb, client, surfaces)
+
+
 @contextlib.contextmanager
 def _simulation(
     sol: Solution,
@@ -192,17 +210,7 @@ def _simulation(
     if client < 0:
         raise RuntimeError("cannot connect to PyBullet")
     try:
-        pb.resetSimulation(physicsClientId=client)
-        pb.setGravity(0.0, 0.0, -robot.gravity, physicsClientId=client)
-        pb.setPhysicsEngineParameter(
-            fixedTimeStep=settings.dt,
-            numSubSteps=0,
-            enableConeFriction=1,
-            numSolverIterations=settings.solver_iterations,
-            deterministicOverlappingPairs=1,
-            physicsClientId=client,
-        )
-        scene_ids = create_scene(pb, client, surfaces)
+        scene_ids = reset_world(pb, client, robot.gravity, settings, surfaces)
         urdf, body, local_com = _load_robot(pb, client, robot, post)
         n_joints = pb.getNumJoints(body, physicsClientId=client)
         info = [pb.getJointInfo(body, j, physicsClientId=client) for j in range(n_joints)]

@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 
 from eval.verify._pybullet import connect, load_pybullet
-from eval.verify.hold import HoldSettings, _Sim
+from eval.verify.hold import HoldSettings, _Sim, reset_world
 from eval.verify.original import OriginalRobot, load_original, place_robot
-from eval.verify.scene import Surface, create_scene
+from eval.verify.scene import Surface
 
 KD_STABILITY = 0.5  # explicit damping: each joint's kd·dt / (its mass-matrix diagonal) stays below this (< 2)
 PROBE_DISTANCE = 0.3  # [m] PyBullet's closest-point search radius
@@ -114,17 +114,7 @@ def original_simulation(
         raise RuntimeError("cannot connect to PyBullet")
     work = tempfile.TemporaryDirectory()
     try:
-        pb.resetSimulation(physicsClientId=client)
-        pb.setGravity(0.0, 0.0, -lumped.model.gravity, physicsClientId=client)
-        pb.setPhysicsEngineParameter(
-            fixedTimeStep=settings.dt,
-            numSubSteps=0,
-            enableConeFriction=1,
-            numSolverIterations=settings.solver_iterations,
-            deterministicOverlappingPairs=1,
-            physicsClientId=client,
-        )
-        scene_ids = create_scene(pb, client, surfaces)
+        scene_ids = reset_world(pb, client, lumped.model.gravity, settings, surfaces)
         robot = load_original(client, lumped, work.name)
         body = robot.body
         place_robot(robot, post.root_position, post.root_rotation, post.angles)

@@ -14,7 +14,6 @@ from __future__ import annotations
 import copy
 import math
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 import torch
@@ -23,18 +22,7 @@ from training.errors import TrainingError
 from training.general.data import GeneralData
 from training.general.limbwise import Limbwise, to_task_frame
 from training.general.model import GeneralConfig, GeneralNet, masked_loss, targets_of
-from training.train import TrainConfig, split
-
-
-@dataclass
-class GeneralTrainResult:
-    net: GeneralNet
-    history: list[dict[str, float]] = field(default_factory=list)
-    best_epoch: int = 0
-    best_val_loss: float = math.inf
-    n_train: int = 0
-    n_val: int = 0
-    wall_time_s: float = 0.0
+from training.train import TrainConfig, TrainResult, split
 
 
 def training_rows(data: GeneralData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -50,7 +38,7 @@ def training_rows(data: GeneralData) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 def train_general(
     data: GeneralData, net_config: GeneralConfig | None = None, config: TrainConfig | None = None
-) -> GeneralTrainResult:
+) -> TrainResult[GeneralNet]:
     """Train a `GeneralNet` on `data` (module docstring)."""
     net_config, config = net_config or GeneralConfig(), config or TrainConfig()
     if len(data) < 2:
@@ -70,7 +58,7 @@ def train_general(
         for name, rows in (("train", tr), ("val", va))
     }
     opt = torch.optim.AdamW(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
-    result = GeneralTrainResult(net, n_train=len(tr), n_val=len(va))
+    result = TrainResult(net, n_train=len(tr), n_val=len(va))
     best_state, since, t0 = copy.deepcopy(net.state_dict()), 0, time.perf_counter()
     e_tr, y_tr, m_tr = tensors["train"]
     for epoch in range(config.epochs):
