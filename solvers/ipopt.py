@@ -142,13 +142,18 @@ def warm_solver(stage: IpoptStage[Any]) -> ca.Function:
     return stage.warm_solver
 
 
+def merit_function(stage: IpoptStage[Any]) -> ca.Function:
+    """The stage's function (w, p) -> (f, g) of `violations` and `merit` (built once, on first use)."""
+    if stage.fg is None:
+        stage.fg = ca.Function("merit", [stage.nlp.w, stage.nlp.p], [stage.nlp.f, stage.nlp.g])
+    return stage.fg
+
+
 def violations(stage: IpoptStage[Any], x: np.ndarray, p: np.ndarray) -> tuple[float, np.ndarray]:
     """(f(x), the constraint violations then the bound violations, each ≥ 0) at a point `x` of the stage
     (normalised units), without a solve; the function of f and g is built on first use, then kept."""
-    if stage.fg is None:
-        stage.fg = ca.Function("merit", [stage.nlp.w, stage.nlp.p], [stage.nlp.f, stage.nlp.g])
     nlp = stage.nlp
-    f, g = stage.fg(x, p)
+    f, g = merit_function(stage)(x, p)
     g = np.asarray(g).reshape(-1)
     viol = np.concatenate(
         [np.maximum(np.maximum(nlp.lbg - g, g - nlp.ubg), 0.0), np.maximum(np.maximum(nlp.lbx - x, x - nlp.ubx), 0.0)]

@@ -40,9 +40,11 @@ from solvers.ipopt import (
     WARM_IPOPT,
     IpoptStage,
     build_stage,
+    merit_function,
     nlp_layout,
     run_stage,
     stage_summary,
+    warm_solver,
 )
 from solvers.joint.formulation import JOINT
 from solvers.nlp.base import PostureNLP, parameter_vector
@@ -155,6 +157,16 @@ class PostureProblem:
         )
         self.n_builds += 1
         return build_stage(nlp, self.ipopt_options)
+
+    def warm_up(self) -> PostureProblem:
+        """Build now what the stages would build on first use: each stage's IPOPT instance for warm starts
+        (`solvers.ipopt.warm_solver`, about 20-30 ms each) and its merit function. The first warm or predicted
+        solve of a problem otherwise pays for them; a program that times its calls, or waits for its first one,
+        calls this once after the construction. The results of every solve are the same either way."""
+        for stage in self.stages:
+            warm_solver(stage)
+            merit_function(stage)
+        return self
 
     @property
     def model(self) -> str:

@@ -139,12 +139,23 @@ def _guesses(
 
 
 class LearnedGuesser:
-    """The warm-start network as a guess provider (K candidates per task; `primal_only` drops the multipliers)."""
+    """The warm-start network as a guess provider (K candidates per task; `primal_only` drops the multipliers).
+
+    `cover`: a provider with `predictions(problem, tasks)` for the tasks of no family this network knows (the
+    shipped `learned` is covered by the general network, `training.general.guesser`, so that it serves every
+    contact structure); without one such a task raises `GuessUnavailableError` (the solve then runs the
+    default start). Tasks of a known family never reach the cover."""
 
     source = "learned"
 
-    def __init__(self, net: WarmStartNet, primal_only: bool = False, meta: Mapping[str, Any] | None = None) -> None:
-        self.net, self.primal_only, self.meta = net.eval(), primal_only, dict(meta or {})
+    def __init__(
+        self,
+        net: WarmStartNet,
+        primal_only: bool = False,
+        meta: Mapping[str, Any] | None = None,
+        cover: Any | None = None,
+    ) -> None:
+        self.net, self.primal_only, self.meta, self.cover = net.eval(), primal_only, dict(meta or {}), cover
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], primal_only: bool = False) -> LearnedGuesser:
@@ -175,9 +186,20 @@ class LearnedGuesser:
         t0 = time.perf_counter()
         out: list[list[InitialGuess]] = [[] for _ in tasks]
         groups: dict[str, list[int]] = {}
+        covered: list[int] = []
         for i, task in enumerate(tasks):
-            for fam in families_of(task, self.families):
+            try:
+                fams = families_of(task, self.families)
+            except GuessUnavailableError:
+                if self.cover is None:
+                    raise
+                covered.append(i)
+                fams = []
+            for fam in fams:
                 groups.setdefault(fam, []).append(i)
+        if covered:
+            for i, pred in zip(covered, self.cover.predictions(problem, [tasks[i] for i in covered]), strict=True):
+                out[i] = list(pred.guesses)
         for fam, idx in groups.items():
             x, lam_g, lam_x = self._forward([tasks[i] for i in idx], fam)
             n, k = x.shape[0], x.shape[1]

@@ -1,13 +1,14 @@
 """The shipped warm-start models for the default robot, and the named guess providers of `solvers.starts`.
 
-    PostureProblem(...).solve(init="learned")      # the shipped network (entry point "learned")
+    PostureProblem(...).solve(init="learned")      # the shipped network (entry point "learned"; the general
+                                                   # network for structures of no family)
     PostureProblem(...).solve(init="knn")          # the shipped nearest-neighbour memory (entry point "knn")
     PostureProblem(...).solve(init="rl")           # the shipped SB3 policy (entry point "rl")
     learned_provider(coman(), model_dir="model/")  # a model folder written by `mol-env train`
 
 A model folder holds `warmstart.pt` (`training.checkpoint`), `knn.npz` (`training.memory`), `train.json`
-(how it was trained) and optionally `rl/` (`mol-env train-rl`). The shipped one is `training/pretrained/`,
-reproduced by `make train` (and `make train-rl` for `rl/`).
+(how it was trained) and optionally `rl/` (`mol-env train-rl`) and `general/` (`mol-env general train`). The
+shipped one is `training/pretrained/`, reproduced by `make train` (with `general/`; `make train-rl` for `rl/`).
 """
 
 from __future__ import annotations
@@ -47,13 +48,33 @@ def _file(model_dir: str | os.PathLike[str] | None, name: str) -> Path:
 
 
 def learned_provider(
-    robot: RobotModel | None = None, model_dir: str | os.PathLike[str] | None = None, primal_only: bool = False
+    robot: RobotModel | None = None,
+    model_dir: str | os.PathLike[str] | None = None,
+    primal_only: bool = False,
+    general: bool = True,
 ) -> LearnedGuesser:
-    """The network of `model_dir` (default: the shipped one) as a guess provider."""
+    """The network of `model_dir` (default: the shipped one) as a guess provider. With `general`, a general
+    model in `model_dir/general/` (`mol-env general train`; the shipped one is there) serves the tasks of every
+    structure no family has (`LearnedGuesser.cover`); a folder without one, or one trained for another robot,
+    leaves those tasks to the default start."""
     from training.checkpoint import load_checkpoint
 
     net, meta = load_checkpoint(_file(model_dir, NETWORK_FILE), robot)
-    return LearnedGuesser(net, primal_only, meta)
+    return LearnedGuesser(net, primal_only, meta, _general_cover(robot, model_dir, primal_only) if general else None)
+
+
+def _general_cover(robot: RobotModel | None, model_dir: str | os.PathLike[str] | None, primal_only: bool) -> Any:
+    """The general network of `model_dir/general/` for `robot`, or None when there is none for it."""
+    from training.errors import CheckpointMismatchError
+    from training.general.guesser import GENERAL_DIR, GENERAL_FILE, GeneralGuesser
+
+    path = (PRETRAINED_DIR if model_dir is None else Path(model_dir)) / GENERAL_DIR / GENERAL_FILE
+    if not path.is_file():
+        return None
+    try:
+        return GeneralGuesser.load(path, robot, primal_only)
+    except CheckpointMismatchError:  # a general model of another robot: the family heads alone
+        return None
 
 
 def knn_provider(

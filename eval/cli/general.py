@@ -91,7 +91,8 @@ def evaluate(
         typer.Option(help="model folder of `mol-env train` for the learned/knn baselines (default: shipped)"),
     ] = None,
     data: Annotated[
-        Path | None, typer.Option(help="data of `mol-env general data`: adds knn_general (kNN in the same form)")
+        list[Path] | None,
+        typer.Option(help="data of `mol-env general data`: adds knn_general (kNN in the same form); repeat to join"),
     ] = None,
     data_fraction: Annotated[
         float, typer.Option(min=0.01, max=1.0, help="knn_general remembers this share of --data (seed 0)")
@@ -121,17 +122,18 @@ def evaluate(
 
     from eval.evaluate.general import evaluate_general, format_general
     from solvers.atomic import write_text_atomic
-    from training.general.data import load_general
+    from training.general.data import GeneralData, load_general
     from training.general.guesser import LimbwiseNearestGuesser, general_provider
     from training.pretrained import knn_provider, learned_provider
 
     torch.set_num_threads(1)
     methods: dict[str, object] = {"random": None}
     if baselines:
-        methods["learned"] = learned_provider(model_dir=per_family_model)
+        methods["learned"] = learned_provider(model_dir=per_family_model, general=False)  # the heads alone
         methods["knn"] = knn_provider(model_dir=per_family_model)
-    if data is not None:
-        methods["knn_general"] = LimbwiseNearestGuesser(load_general(data).fraction(data_fraction))
+    if data:  # the rows the network trains on with the same --data and --fraction (`train_general_model`)
+        joined = GeneralData.concat([load_general(p) for p in data])
+        methods["knn_general"] = LimbwiseNearestGuesser(joined.fraction(data_fraction))
     methods["general"] = general_provider(model_dir=model)
     summary = evaluate_general(
         methods,

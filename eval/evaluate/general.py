@@ -14,14 +14,14 @@ Splits (task seed `seed`, never the training data's 0):
   training split and of its held-out split (structures and slope / step ranges the training split never draws).
 
 Each method solves each task once through the public call `problem.solve(task=..., init=..., seed=...)` in this
-process (variant III, one built problem per structure), timed around it ("wall": prediction, merit selection,
-IPOPT, fallback and assembly). A provider that cannot serve the task (the per-family models on a new structure)
-runs the default start: that is the never-refuse path, and it counts as what the user gets. The best-known
-objective of a task is the best over the methods and `reference_starts` more random starts (`solve_many`).
-Per split and method: success and best-optimum rates (within `BEST_TOL`), median / p90 iterations (every
-solve the call ran), median wall time, the ratios of random's medians to the method's, how often the predicted
-start fell back and how often the default start was solved instead (its merit was better, or the provider
-could not serve the task).
+process (variant III, one built problem per structure, its one-time builds done before the first timed call:
+`PostureProblem.warm_up`), timed around it ("wall": prediction, merit selection, IPOPT, fallback and
+assembly). A provider that cannot serve the task (the per-family heads on a new structure) runs the default
+start: that is the never-refuse path, and it counts as what the user gets. The best-known objective of a task is
+the best over the methods and `reference_starts` more random starts (`solve_many`). Per split and method:
+success and best-optimum rates (within `BEST_TOL`), median / p90 iterations (every solve the call ran), median
+wall time, the ratios of random's medians to the method's, how often the predicted start fell back and how often
+the default start was solved instead (its merit was better, or the provider could not serve the task).
 """
 
 from __future__ import annotations
@@ -98,7 +98,7 @@ def evaluate_general(
     names = list(methods)
     for j, (split, group, task) in enumerate(tqdm(tasks, desc="methods", disable=not progress)):
         if task.structure not in problems:
-            problems[task.structure] = PostureProblem(robot, task, "III")
+            problems[task.structure] = PostureProblem(robot, task, "III").warm_up()  # one-time builds: untimed
         for m in names[j % len(names) :] + names[: j % len(names)]:  # the order rotates from task to task
             rec = _run(problems[task.structure], task, methods[m], SEED_STRIDE * j)
             records.append(rec | {"task": j, "split": split, "group": group, "method": m})

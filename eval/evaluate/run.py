@@ -228,7 +228,7 @@ def evaluate_methods(
             )
     robot = coman()
     fams = list(families) if families is not None else family_names()
-    problems = {f: PostureProblem(robot, TaskSampler(f).nominal, "III") for f in fams}
+    problems = {f: PostureProblem(robot, TaskSampler(f).nominal, "III").warm_up() for f in fams}
     tasks = [(r, f, i, t) for r in ranges for f, i, t in evaluation_tasks(n_tasks, seed, r, fams)]
     jobs, predict = _jobs(tasks, methods, problems)
     ref_jobs = [

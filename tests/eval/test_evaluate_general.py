@@ -17,7 +17,7 @@ def test_splits_hold_what_they_say():
 
 
 def test_a_small_run_counts_the_unserved_tasks_as_default_starts():
-    methods = {"random": None, "learned": learned_provider(), "general": general_provider()}
+    methods = {"random": None, "learned": learned_provider(general=False), "general": general_provider()}
     summary = evaluate_general(methods, n_per=1, splits=["new_structures"], reference_starts=0, progress=False)
     block = summary["splits"]["new_structures"]
     assert block["random"]["iteration_speedup"] == 1.0 and block["general"]["default_rate"] < 1.0

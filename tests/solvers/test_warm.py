@@ -65,6 +65,22 @@ def test_a_warm_solve_leaves_the_problem_unchanged(robot, solutions):
     assert problem.task.name == "standing"
 
 
+def test_warm_up_builds_the_first_use_instances_and_changes_no_result(robot, solutions):
+    """`warm_up` builds each stage's warm instance and merit function now; a warm solve then gives the same
+    numbers, bit for bit, as on a problem that built them on first use."""
+    task, init = neighbour(canonical_task("standing")), solutions[("standing", "III")]
+    lazy = PostureProblem(robot, canonical_task("standing"), variant="III")
+    assert all(st.warm_solver is None and st.fg is None for st in lazy.stages)
+    eager = PostureProblem(robot, canonical_task("standing"), variant="III")
+    assert eager.warm_up() is eager
+    assert all(st.warm_solver is not None and st.fg is not None for st in eager.stages)
+    built = [st.warm_solver for st in eager.stages]
+    a, b = lazy.solve(task=task, init=init), eager.solve(task=task, init=init)
+    assert [st.warm_solver for st in eager.stages] == built  # nothing rebuilt on the solve
+    assert a.start == b.start == "warm" and a.iterations == b.iterations
+    np.testing.assert_array_equal(a.x, b.x)
+
+
 def test_multipliers_survive_json_and_primal_only_is_cold(robot, solutions):
     task = canonical_task("stairs_walls")
     problem = PostureProblem(robot, task, variant="II")
