@@ -20,12 +20,14 @@ assembly). A provider that cannot serve the task (the per-family heads on a new 
 start: that is the never-refuse path, and it counts as what the user gets. The best-known objective of a task is
 the best over the methods and `reference_starts` more random starts (`solve_many`). Per split and method:
 success and best-optimum rates (within `BEST_TOL`), median / p90 iterations (every solve the call ran), median
-wall time, the ratios of random's medians to the method's, how often the predicted start fell back and how often
+wall time, the ratios of random's medians to the method's (the iterations' with a paired bootstrap 95 %
+interval over the tasks: `speedup_interval`), how often the predicted start fell back and how often
 the default start was solved instead (its merit was better, or the provider could not serve the task).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -41,6 +43,7 @@ from solvers.tasks.task import Task
 
 SPLITS = ("families_default", "families_held_out", "structures", "new_structures", "general_train", "general_held_out")
 SEED_STRIDE = 10_000
+BOOTSTRAP_RESAMPLES = 2000
 
 
 def general_eval_tasks(
@@ -146,10 +149,40 @@ def _summary(records: Sequence[Mapping[str, Any]], names: Sequence[str]) -> dict
         }
     if "random" in out:
         base = out["random"]
-        for s in out.values():
+        for m, s in out.items():
             s["iteration_speedup"] = base["median_iterations"] / max(s["median_iterations"], 1e-12)
             s["wall_speedup"] = base["median_wall_s"] / max(s["median_wall_s"], 1e-12)
+            s["iteration_speedup_ci95"] = speedup_interval(records, m)
+    if "general" in out and "knn_general" in out:  # the network against kNN in the same form, paired
+        g, k = out["general"], out["knn_general"]
+        g["over_knn_general"] = k["median_iterations"] / max(g["median_iterations"], 1e-12)
+        g["over_knn_general_ci95"] = speedup_interval(records, "general", base="knn_general")
     return out
+
+
+def speedup_interval(
+    records: Sequence[Mapping[str, Any]],
+    method: str,
+    base: str = "random",
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    seed: int = 0,
+) -> list[float]:
+    """The 95 % bootstrap interval [low, high] of `base`'s median iterations over `method`'s: the tasks are
+    resampled with replacement (the same draw for both methods: paired), `resamples` times, seeded. The spread of
+    the gain from the choice of tasks, to compare two methods' gains by (`base="knn_general"`, `method="general"`:
+    the network's gain over kNN)."""
+    per: dict[str, dict[int, float]] = {base: {}, method: {}}
+    for r in records:
+        if r["method"] in per:
+            per[r["method"]][r["task"]] = float(r["iterations"])
+    tasks = sorted(set(per[base]) & set(per[method]))
+    if not tasks:
+        return [math.nan, math.nan]
+    num = np.array([per[base][t] for t in tasks])
+    den = np.array([per[method][t] for t in tasks])
+    draw = np.random.default_rng(seed).integers(0, len(tasks), size=(resamples, len(tasks)))
+    ratios = np.median(num[draw], axis=1) / np.maximum(np.median(den[draw], axis=1), 1e-12)
+    return [float(np.percentile(ratios, 2.5)), float(np.percentile(ratios, 97.5))]
 
 
 def format_general(summary: Mapping[str, Any]) -> str:
@@ -160,16 +193,24 @@ def format_general(summary: Mapping[str, Any]) -> str:
         lines += [
             f"**{split}** ({n} tasks)",
             "",
-            "| method | success | best optimum | median / p90 iterations | median wall [ms] | iterations × | "
-            "wall × | fallback | default |",
+            "| method | success | best optimum | median / p90 iterations | median wall [ms] | iterations × "
+            "[95 % interval] | wall × | fallback | default |",
             "|---|---|---|---|---|---|---|---|---|",
         ]
         for m, s in block.items():
+            lo, hi = s.get("iteration_speedup_ci95", [math.nan, math.nan])
             lines.append(
                 f"| {m} | {100 * s['success_rate']:.1f} % | {100 * s['best_rate']:.1f} % | "
                 f"{s['median_iterations']:.1f} / {s['p90_iterations']:.1f} | {1e3 * s['median_wall_s']:.1f} | "
-                f"{s.get('iteration_speedup', 1.0):.2f} | {s.get('wall_speedup', 1.0):.2f} | "
+                f"{s.get('iteration_speedup', 1.0):.2f} [{lo:.2f}–{hi:.2f}] | {s.get('wall_speedup', 1.0):.2f} | "
                 f"{100 * s['fallback_rate']:.1f} % | {100 * s['default_rate']:.1f} % |"
+            )
+        if "over_knn_general" in block.get("general", {}):
+            g = block["general"]
+            lo, hi = g["over_knn_general_ci95"]
+            lines.append(
+                f"\ngeneral over knn_general: {g['over_knn_general']:.2f}× fewer median iterations "
+                f"[95 % interval {lo:.2f}–{hi:.2f}]"
             )
         lines.append("")
     return "\n".join(lines)
