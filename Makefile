@@ -27,7 +27,7 @@ comma := ,
 # ARGS is written $(comma): a bare one would end the argument)
 pip_install = @echo "$(PIP) install --quiet $(1)"; $(EDITABLE_NOTE_OFF) $(PIP) install --quiet $(1) 2>&1 | $(QUIET_PIP)
 
-.PHONY: install dev demo test lint mutation bench train train-general train-rl evaluate clean
+.PHONY: install dev demo test lint mutation bench train train-family train-general train-rl evaluate clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -56,16 +56,21 @@ dev: $(DEVSTAMP)
 demo: $(STAMP)
 	$(VENV)/bin/mol-env demo --out out
 
-# Reproduces the shipped warm-start model (training/pretrained/) from scratch: 2400 tasks solved from 4 random
-# starts each (resumable: rerun after an interruption), then the network and the kNN memory.
+# Reproduces the shipped warm-start model (training/pretrained/) from scratch: the per-family network and kNN memory
+# (train-family), then the general network that serves every other contact structure (train-general).
+train: train-family train-general
+
+# The per-family heads: 2400 tasks solved from 4 random starts each (resumable: rerun after an interruption), then
+# the network and the kNN memory (training/pretrained/warmstart.pt, knn.npz).
 TRAIN_DATA ?= data/train
-train: $(STAMP)
+train-family: $(STAMP)
 	$(VENV)/bin/mol-env data generate --out $(TRAIN_DATA) --family all --n-tasks 400 --starts 4 --seed 0
 	$(VENV)/bin/mol-env train --data $(TRAIN_DATA) --out training/pretrained
 
-# The shipped general warm-starter (training/pretrained/general/, any contact structure): 7 600 tasks of the general
-# generator's training split (three seeds), 300 of the six families and 210 of the hand-made structures, 2 random
-# starts each (each step resumable), then the per-limb network on the three joined (about 25 min on 2 cores).
+# The general warm-starter (training/pretrained/general/, any contact structure; `init="learned"` uses it for the
+# structures no family has): 13 600 tasks of the general generator's training split (four seeds), 300 of the six
+# families and 210 of the hand-made structures, 2 random starts each (each step resumable), then the per-limb
+# network on the four joined (about an hour on 2 cores).
 GENERAL_DATA ?= data/general
 train-general: $(STAMP)
 	$(VENV)/bin/mol-env general data --out $(GENERAL_DATA)/0 --per-family 50 --per-structure 30 --general 1200 \
@@ -74,8 +79,10 @@ train-general: $(STAMP)
 		--starts 2 --seed 1
 	$(VENV)/bin/mol-env general data --out $(GENERAL_DATA)/2 --per-family 0 --per-structure 0 --general 4000 \
 		--starts 2 --seed 2
+	$(VENV)/bin/mol-env general data --out $(GENERAL_DATA)/3 --per-family 0 --per-structure 0 --general 6000 \
+		--starts 2 --seed 3
 	$(VENV)/bin/mol-env general train --data $(GENERAL_DATA)/0 --data $(GENERAL_DATA)/1 --data $(GENERAL_DATA)/2 \
-		--out training/pretrained/general
+		--data $(GENERAL_DATA)/3 --out training/pretrained/general
 
 # The shipped SB3 policy (training/pretrained/rl/): PPO fine-tuning the network (residual action), a fixed step budget.
 train-rl: $(STAMP)
