@@ -86,8 +86,9 @@ def generate_command(config: dict[str, Any], out: str | Path) -> str:
     from solvers.tasks.sampling import family_names
 
     fams = "all" if config["families"] == family_names() else ",".join(config["families"])
+    robot = f"--robot {config['robot']} " if "robot" in config else ""
     return (
-        f"mol-env data generate --family {fams} --n-tasks {config['n_tasks']} --starts {config['starts']} "
+        f"mol-env data generate {robot}--family {fams} --n-tasks {config['n_tasks']} --starts {config['starts']} "
         f"--ranges {config['ranges']} --seed {config['seed']} --out {out}"
     )
 
@@ -239,16 +240,21 @@ def solver_metadata() -> dict[str, Any]:
 
 
 def _metadata(
-    config: dict[str, Any], out: Path, entries: dict[str, Any], stats: dict[str, dict[str, Any]], n_solves: int
+    config: dict[str, Any],
+    out: Path,
+    entries: dict[str, Any],
+    stats: dict[str, dict[str, Any]],
+    n_solves: int,
+    robot: Any = None,
 ) -> dict[str, Any]:
-    """The metadata of a finished dataset (without its "times" and "runs")."""
+    """The metadata of a finished dataset (without its "times" and "runs"); `robot`: its `RobotModel`."""
     from solvers.tasks.sampling import RANGES
 
     return {
         "schema": DATASET_SCHEMA,
         "config": config,
         "command": generate_command(config, out),
-        **current_code(),
+        **current_code(robot),
         "versions": _versions(),
         "solver": solver_metadata(),
         "seeds": {
@@ -280,6 +286,7 @@ def generate_dataset(
     keep_runs: bool = False,
     force: bool = False,
     on_estimate: Callable[[RunEstimate], None] | None = None,
+    robot: str = "coman",
 ) -> DatasetSummary:
     """Sample `n_tasks` tasks per family, solve each from `starts` random starts (variant III) and write the
     dataset into `out_dir` (see the module docstring; format in `training.dataset_store`).
@@ -295,6 +302,9 @@ def generate_dataset(
         force: write into a non-empty folder that mol-env did not write (`training.owned_folder`); even then
             nothing in it that mol-env did not write is deleted or overwritten.
         on_estimate: called with the run's size (`training.run_estimate`) before any solve.
+        robot: the robot the tasks are placed for and solved on, as `solvers.robots.load_robot` takes it ("coman",
+            a catalog name such as "g1", or a URDF path); the metadata records its fingerprint, so the dataset is
+            loaded (and trained on) only for that robot. Other than "coman", the config records it too.
     Raises:
         ForeignFolderError: `out_dir` is not empty and mol-env did not write it (without `force`), or a file the
             dataset needs (a shard, metadata.json, runs/) exists there and is not mol-env's.
@@ -318,6 +328,8 @@ def generate_dataset(
         "variant": VARIANT,
         "model": "vector",
     }
+    if robot != "coman":  # coman's configs stay as they were (a rerun of an earlier dataset still resumes it)
+        config["robot"] = str(robot)
     folder = OwnedFolder(out, "dataset", legacy=legacy_dataset_files)
     folder.check(force)
     estimate = dataset_estimate(len(names), n_tasks, starts, 1 if backend == "serial" else workers)
@@ -350,21 +362,26 @@ def _generate(
 ) -> DatasetSummary:
     """Solve, write the shards, then metadata.json (atomically, last), then delete runs/; under the folder's lock."""
     from solvers.batch import SolveJob, solve_many
+    from solvers.batch.jobs import job_robot
     from solvers.tasks.sampling import TaskSampler, family_names
 
     names, n_tasks, starts, ranges, seed = (config[k] for k in ("families", "n_tasks", "starts", "ranges", "seed"))
+    spec = config.get("robot", "coman")
+    robot = job_robot(spec)
     runs = folder.will_write(RUNS)
     for f in names:
         folder.will_write(f"{f}.npz")  # before any work: a file of that name that is not mol-env's is refused now
     folder.will_write(METADATA_FILE)
     index = {f: family_names().index(f) for f in names}
-    layouts = {f: family_layout(f) for f in names}
-    tasks = {f: [TaskSampler(f, ranges).sample(task_rng(seed, index[f], i)) for i in range(n_tasks)] for f in names}
+    layouts = {f: family_layout(f, robot) for f in names}
+    samplers = {f: TaskSampler(f, ranges, robot=robot) for f in names}
+    tasks = {f: [samplers[f].sample(task_rng(seed, index[f], i)) for i in range(n_tasks)] for f in names}
     jobs = []
     for f in names:
         for i, task in enumerate(tasks[f]):
             d = task.to_dict()
-            jobs += [SolveJob(f"{f}/{i}/{k}", d, VARIANT, start_seed(seed, index[f], i, k)) for k in range(starts)]
+            seeds = [start_seed(seed, index[f], i, k) for k in range(starts)]
+            jobs += [SolveJob(f"{f}/{i}/{k}", d, VARIANT, s, robot=spec) for k, s in enumerate(seeds)]
     if len({j.seed for j in jobs}) != len(jobs):  # a 63-bit collision: never seen, but a dataset must not hide one
         raise DatasetError("two random starts drew the same seed; choose another --seed")
     solved: list[int] = []
@@ -390,7 +407,7 @@ def _generate(
     runs_bytes = _folder_bytes(runs)
     solve_time = float(sum(r.get("solve_time_s") or 0.0 for r in records))
     wall = time.perf_counter() - t0
-    meta = _metadata(config, out, meta_families, stats, len(jobs))
+    meta = _metadata(config, out, meta_families, stats, len(jobs), robot)
     meta["times"] = {"wall_time_s_last_call": wall, "solve_time_s_total": solve_time}
     meta["runs"] = {"bytes": runs_bytes, "kept": keep_runs}
     write_metadata(out, meta)  # last, by rename: its presence marks a finished dataset
@@ -426,7 +443,9 @@ def _finished(out: Path, config: dict[str, Any], folder: OwnedFolder, keep_runs:
             f"{out} holds another finished dataset ({'; '.join(diffs) or 'unreadable config'}); choose another --out "
             "or remove the folder"
         )
-    ds = load_dataset(out)
+    from solvers.batch.jobs import job_robot
+
+    ds = load_dataset(out, robot=job_robot(config.get("robot", "coman")))
     if not keep_runs:
         folder.remove(RUNS)
     runs = out / RUNS

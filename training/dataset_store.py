@@ -42,7 +42,7 @@ import zipfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -53,6 +53,9 @@ from training.errors import CorruptDatasetError, DatasetError, DatasetMismatchEr
 DATASET_SCHEMA = "mol_env.dataset/1"
 METADATA_FILE = "metadata.json"
 SAME_OBJECTIVE_TOL = 1e-5  # [normalised objective units]: a start "at the best"
+
+if TYPE_CHECKING:
+    from solvers.robots.model import RobotModel
 
 
 def shard_spec(n: int, k: int, nx: int, ng: int) -> dict[str, tuple[tuple[int, ...], str]]:
@@ -162,9 +165,14 @@ def check_compatible(meta: Mapping[str, Any], current: Mapping[str, Any]) -> Non
     problems = []
     robot, now_robot = meta.get("robot") or {}, current["robot"]
     if robot.get("fingerprint") != now_robot["fingerprint"]:
+        why = (
+            "the robot model changed"
+            if robot.get("name") == now_robot["name"]
+            else f"a dataset of {robot.get('name')!r}: give its robot (--robot), or a dataset of this one"
+        )
         problems.append(
             f"robot {robot.get('name')!r} fingerprint {str(robot.get('fingerprint'))[:12]}… is not this code's "
-            f"{now_robot['name']!r} {now_robot['fingerprint'][:12]}… (the robot model changed)"
+            f"{now_robot['name']!r} {now_robot['fingerprint'][:12]}… ({why})"
         )
     enc, now_enc = meta.get("encoding") or {}, current["encoding"]
     if enc.get("version") != now_enc["version"] or enc.get("size") != now_enc["size"]:
@@ -309,23 +317,25 @@ def resolve_families(families: str | Sequence[str]) -> list[str]:
 
 
 # -- the current code's view: layouts, robot, encoding -------------------------------------------------------
-def family_layout(family: str) -> tuple[dict[str, Any], dict[str, int]]:
+def family_layout(family: str, robot: RobotModel | None = None) -> tuple[dict[str, Any], dict[str, int]]:
     """The JSON form of `nlp_layout` of the family's final stage (variant III ends in stage I, joint-limited)
-    for its nominal task, and its sizes {"n_variables", "n_constraints"}."""
+    for its nominal task on `robot` (default `coman()`), and its sizes {"n_variables", "n_constraints"}."""
     from solvers import build_posture_nlp, canonical_task, coman
     from solvers.ipopt import nlp_layout
 
-    nlp = build_posture_nlp(coman(), canonical_task(family), joint_limits=True)
+    robot = robot or coman()
+    nlp = build_posture_nlp(robot, canonical_task(family, robot), joint_limits=True)
     layout = json.loads(json.dumps(nlp_layout(nlp)))
     return layout, {"n_variables": nlp.n_variables, "n_constraints": nlp.n_constraints}
 
 
-def current_code() -> dict[str, Any]:
-    """The robot and encoding of this code, as recorded in (and compared with) a dataset's metadata."""
+def current_code(robot: RobotModel | None = None) -> dict[str, Any]:
+    """The robot (default `coman()`) and encoding of this code, as recorded in (and compared with) a dataset's
+    metadata."""
     from mol_env.encoding import ENCODING_VERSION, OBS_SIZE
     from solvers.robots.model import coman, robot_fingerprint
 
-    robot = coman()
+    robot = robot or coman()
     return {
         "robot": {"name": robot.name, "fingerprint": robot_fingerprint(robot)},
         "encoding": {"version": ENCODING_VERSION, "size": OBS_SIZE},
@@ -334,19 +344,23 @@ def current_code() -> dict[str, Any]:
 
 # -- loading --------------------------------------------------------------------------------------------------
 def load_dataset(
-    path: str | Path, families: str | Sequence[str] | None = None, successful_only: bool = False
+    path: str | Path,
+    families: str | Sequence[str] | None = None,
+    successful_only: bool = False,
+    robot: RobotModel | None = None,
 ) -> Dataset:
-    """Load and validate a dataset folder (all its families, or `families`).
+    """Load and validate a dataset folder (all its families, or `families`) of `robot` (default `coman()`).
 
-    Checks the schema, that the robot fingerprint, encoding version and each family's final-stage NLP layout
-    are this code's (`DatasetMismatchError`), each shard's SHA-256 against the metadata (`CorruptDatasetError`:
-    a flipped byte, a truncated file) and every array's shape and dtype against the metadata's sizes. The
-    messages say how to regenerate. `successful_only` drops the tasks that no start solved.
+    Checks the schema, that the robot fingerprint (a dataset of another robot is refused), encoding version and
+    each family's final-stage NLP layout are this code's (`DatasetMismatchError`), each shard's SHA-256 against
+    the metadata (`CorruptDatasetError`: a flipped byte, a truncated file) and every array's shape and dtype
+    against the metadata's sizes. The messages say how to regenerate. `successful_only` drops the tasks that no
+    start solved.
     """
     folder = Path(path)
     meta = read_metadata(folder)
-    check_compatible(meta, current_code())
+    check_compatible(meta, current_code(robot))
     names = list(meta.get("families") or {}) if families is None else resolve_families(families)
-    data = {f: FamilyData(f, read_shard(folder, f, meta, family_layout(f)[0])) for f in names}
+    data = {f: FamilyData(f, read_shard(folder, f, meta, family_layout(f, robot)[0])) for f in names}
     ds = Dataset(folder, meta, data)
     return ds.successful() if successful_only else ds

@@ -18,6 +18,7 @@ from typing import Any
 
 from solvers.atomic import atomic_path, write_text_atomic
 from solvers.jsonio import dumps_strict
+from solvers.robots.model import RobotModel, coman
 from training.checkpoint import save_checkpoint
 from training.dataset_store import Dataset
 from training.errors import DatasetError
@@ -77,8 +78,11 @@ def train_model_folder(
     progress: bool = True,
     tensorboard: str | None = None,
     force: bool = False,
+    robot: RobotModel | None = None,
 ) -> dict[str, Any]:
     """Train on `arrays` and write the model folder `out_dir` (module docstring); returns train.json's content.
+    `robot` (default `coman()`): the robot of the dataset, whose name and fingerprint the network and the memory
+    record (a model of one robot is refused for another: `CheckpointMismatchError`).
 
     `out_dir` must be new, empty or a model folder mol-env wrote (`ForeignFolderError` otherwise, unless `force`);
     only its `MODEL_FILES` are written, under the folder's lock, and nothing else in it is touched."""
@@ -91,7 +95,7 @@ def train_model_folder(
         for name in MODEL_FILES:
             folder.will_write(name)
         result = train_network(arrays, net_config, train_config, progress=progress, tensorboard=tensorboard)
-        return _write_model(out, result, arrays, net_config, train_config, dict(dataset_meta or {}))
+        return _write_model(out, result, arrays, net_config, train_config, dict(dataset_meta or {}), robot)
 
 
 def _write_model(
@@ -101,9 +105,10 @@ def _write_model(
     net_config: NetConfig,
     train_config: TrainConfig,
     dataset: dict[str, Any],
+    robot: RobotModel | None = None,
 ) -> dict[str, Any]:
-    save_checkpoint(out / NETWORK_FILE, result.net, train_config.to_dict(), extra={"dataset": dataset})
-    save_memory(out / MEMORY_FILE, arrays, extra={"dataset": dataset})
+    save_checkpoint(out / NETWORK_FILE, result.net, train_config.to_dict(), extra={"dataset": dataset}, robot=robot)
+    save_memory(out / MEMORY_FILE, arrays, extra={"dataset": dataset}, robot=robot)
     validated = result.n_val > 0
     summary = {
         "schema": TRAIN_SCHEMA,
@@ -118,6 +123,7 @@ def _write_model(
         "best_loss": result.best_val_loss,
         "best_val_loss": result.best_val_loss if validated else None,  # None: no validation tasks
         "wall_time_s": result.wall_time_s,
+        "robot": (robot or coman()).name,
         "versions": package_versions(),
         "dataset": dataset,
         "history": result.history,  # a NaN validation loss (none to validate on) is written as null

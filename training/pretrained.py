@@ -26,8 +26,17 @@ NETWORK_FILE, MEMORY_FILE, TRAIN_FILE = "warmstart.pt", "knn.npz", "train.json"
 RL_DIR = "rl"  # the SB3 policy of `mol-env train-rl` (policy.zip, policy.json), inside a model folder
 
 
-def _file(model_dir: str | os.PathLike[str] | None, name: str) -> Path:
-    folder = PRETRAINED_DIR if model_dir is None else Path(model_dir)
+def default_model_dir(robot: RobotModel | None = None) -> Path:
+    """The shipped model folder of `robot`: `training/pretrained/<robot name>/` when one is shipped for a robot
+    other than coman (e.g. `pretrained/g1/`), else `training/pretrained/` (coman's; another robot's problem is
+    then refused by the fingerprint check, `CheckpointMismatchError`)."""
+    if robot is not None and robot.name != "coman" and (PRETRAINED_DIR / robot.name / NETWORK_FILE).is_file():
+        return PRETRAINED_DIR / robot.name
+    return PRETRAINED_DIR
+
+
+def _file(model_dir: str | os.PathLike[str] | None, name: str, robot: RobotModel | None = None) -> Path:
+    folder = default_model_dir(robot) if model_dir is None else Path(model_dir)
     path = folder / name
     if not path.is_file():
         if name.startswith(f"{RL_DIR}/"):
@@ -49,10 +58,10 @@ def _file(model_dir: str | os.PathLike[str] | None, name: str) -> Path:
 def learned_provider(
     robot: RobotModel | None = None, model_dir: str | os.PathLike[str] | None = None, primal_only: bool = False
 ) -> LearnedGuesser:
-    """The network of `model_dir` (default: the shipped one) as a guess provider."""
+    """The network of `model_dir` (default: the shipped one of `robot`, `default_model_dir`) as a guess provider."""
     from training.checkpoint import load_checkpoint
 
-    net, meta = load_checkpoint(_file(model_dir, NETWORK_FILE), robot)
+    net, meta = load_checkpoint(_file(model_dir, NETWORK_FILE, robot), robot)
     return LearnedGuesser(net, primal_only, meta)
 
 
@@ -62,8 +71,8 @@ def knn_provider(
     k: int = 1,
     primal_only: bool = False,
 ) -> NearestNeighbourGuesser:
-    """The nearest-neighbour memory of `model_dir` (default: the shipped one) as a guess provider."""
-    memory, meta = read_memory(_file(model_dir, MEMORY_FILE), robot)
+    """The nearest-neighbour memory of `model_dir` (default: the shipped one of `robot`) as a guess provider."""
+    memory, meta = read_memory(_file(model_dir, MEMORY_FILE, robot), robot)
     return NearestNeighbourGuesser(memory, k=k, primal_only=primal_only, meta=meta)
 
 

@@ -41,6 +41,9 @@ def generate(
     force: Annotated[
         bool, typer.Option("--force", help="write into a non-empty folder mol-env did not write (deletes none of it)")
     ] = False,
+    robot: Annotated[
+        str, typer.Option(help="coman (embedded), a catalog name (g1, talos, ...) or a URDF path (docs/robots.md)")
+    ] = "coman",
 ) -> None:
     """Sample tasks per family, solve each from K random starts (variant III), keep the best; resumable.
 
@@ -67,6 +70,12 @@ def generate(
     check_output(out / "metadata.json", "--out")
     check_output(json_out, "--json")
     estimate = None if quiet else lambda e: typer.echo(e.format(), err=True)
+    if general and robot != "coman":
+        fail(f"--family general is for coman only, got --robot {robot!r}; give families (e.g. --family all)")
+    if robot != "coman":
+        from solvers.batch.jobs import job_robot
+
+        job_robot(robot)  # an unknown name or an unreadable URDF: exit 2 here, before any work
     if general:
         from training.general_dataset import generate_general_dataset
 
@@ -105,6 +114,7 @@ def generate(
         keep_runs=keep_runs,
         force=force,
         on_estimate=estimate,
+        robot=robot,
     )
     _report(summary, json_out)
 
@@ -135,9 +145,12 @@ def info(
     if is_general_folder(path):
         _general_info(path, json_out)
         return
+    from solvers.batch.jobs import job_robot
     from training.dataset import load_dataset
+    from training.dataset_store import read_metadata
 
-    ds = load_dataset(path)
+    spec = (read_metadata(path).get("config") or {}).get("robot", "coman")  # the robot it was generated for
+    ds = load_dataset(path, robot=job_robot(str(spec)))
     from training.dataset_summary import format_stats
 
     meta = ds.metadata

@@ -42,11 +42,15 @@ def train(
     force: Annotated[
         bool, typer.Option("--force", help="write into a non-empty folder mol-env did not write (deletes none of it)")
     ] = False,
+    robot: Annotated[
+        str, typer.Option(help="the dataset's robot: coman (embedded), a catalog name (g1, ...) or a URDF path")
+    ] = "coman",
 ) -> None:
     """Train the network that predicts initial guesses (and multipliers) from the task encoding.
 
     --out is a folder mol-env owns: new, empty, or a model folder it wrote; only warmstart.pt, knn.npz, train.json
-    and loss.png are written there."""
+    and loss.png are written there. A dataset of another robot than --robot is refused; the model records the
+    robot's fingerprint and serves only that robot."""
     widths = _widths(hidden)
     for name, value in (("--lr", lr), ("--weight-decay", weight_decay)):
         if not math.isfinite(value):
@@ -57,6 +61,7 @@ def train(
         fail(f"--out {out} is a file; give a folder (it is created when missing)")
     import torch
 
+    from solvers.batch.jobs import job_robot
     from training.dataset_store import load_dataset
     from training.model import NetConfig
     from training.pipeline import arrays_from_dataset, dataset_summary, model_folder, train_model_folder
@@ -66,8 +71,9 @@ def train(
     net_config = NetConfig(hidden=widths, candidates=candidates, multipliers=multipliers)
     train_config = TrainConfig(epochs, batch_size, lr, weight_decay, val_fraction, patience, seed)
     model_folder(out).check(force)
+    robot_model = job_robot(robot)  # an unknown robot: exit 2 before the dataset is read
     torch.set_num_threads(1)  # small networks: one thread is as fast here, and leaves the other cores free
-    dataset = load_dataset(data)
+    dataset = load_dataset(data, robot=robot_model)
     summary = train_model_folder(
         arrays_from_dataset(dataset),
         out,
@@ -77,6 +83,7 @@ def train(
         progress=not quiet,
         tensorboard=None if tensorboard is None else str(tensorboard),
         force=force,
+        robot=robot_model,
     )
     loss = (
         f"best validation loss {summary['best_val_loss']:.4f}"

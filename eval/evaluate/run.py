@@ -42,9 +42,10 @@ from tqdm import tqdm
 from eval.study.convergence import SAME_OBJECTIVE_TOL
 from eval.timed_call import call_parts, timed_solve
 from solvers.batch import SolveJob, solve_many
+from solvers.batch.jobs import job_robot
 from solvers.errors import MolEnvError
 from solvers.problem import PostureProblem
-from solvers.robots.model import coman
+from solvers.robots.model import RobotModel, robot_fingerprint
 from solvers.starts import GuessProvider, choose_guess
 from solvers.tasks.sampling import RANGE_SETTINGS, TaskSampler, family_names
 from solvers.tasks.task import Task
@@ -66,10 +67,11 @@ def training_config(provider: Any) -> dict[str, Any]:
 
 
 def evaluation_tasks(
-    n_tasks: int, seed: int, ranges: str, families: Sequence[str] | None = None
+    n_tasks: int, seed: int, ranges: str, families: Sequence[str] | None = None, robot: RobotModel | None = None
 ) -> list[tuple[str, int, Task]]:
     """(family, index within the family, task) for `n_tasks` tasks of `ranges`, round-robin over `families`
-    (default all six); a family's tasks do not depend on which other families are evaluated."""
+    (default all six), placed for `robot` (default `coman()`); a family's tasks do not depend on which other
+    families are evaluated."""
     if n_tasks < 1:
         raise MolEnvError(f"n_tasks must be >= 1, got {n_tasks}")
     if ranges not in RANGE_SETTINGS:
@@ -78,7 +80,7 @@ def evaluation_tasks(
     fams = list(families) if families is not None else every
     if not fams or any(f not in every for f in fams):
         raise MolEnvError(f"families must be among {every}, got {list(fams)}")
-    samplers = {f: TaskSampler(f, ranges) for f in fams}  # type: ignore[arg-type]
+    samplers = {f: TaskSampler(f, ranges, robot=robot) for f in fams}  # type: ignore[arg-type]
     out = []
     for j in range(n_tasks):
         f, i = fams[j % len(fams)], j // len(fams)
@@ -90,23 +92,25 @@ def _jobs(
     tasks: Sequence[tuple[str, str, int, Task]],
     methods: Mapping[str, GuessProvider | None],
     problems: Mapping[str, PostureProblem],
+    robot: str = "coman",
 ) -> tuple[list[SolveJob], dict[str, float]]:
     """The methods' jobs, task by task (methods interleaved), and each guess job's prediction time [s]."""
     jobs, predict = [], {}
+    kw = {} if robot == "coman" else {"robot": robot}
     for j, (ranges, fam, i, task) in enumerate(tasks):
         d = task.to_dict()
         for name, provider in methods.items():
             jid = f"{ranges}/{fam}/{i}/{name}"
             if provider is None:
-                jobs.append(SolveJob.make(jid, d, "III", SEED_STRIDE * j))
+                jobs.append(SolveJob.make(jid, d, "III", SEED_STRIDE * j, **kw))
                 continue
             guess, info = choose_guess(problems[fam], task, provider, seed=SEED_STRIDE * j)
             predict[jid] = info["predict_time_s"]
             if guess is None:  # the default start had the better merit: the method solves it
-                jobs.append(SolveJob.make(jid, d, "III", SEED_STRIDE * j))
+                jobs.append(SolveJob.make(jid, d, "III", SEED_STRIDE * j, **kw))
                 continue
             lam = {"init_lam_g": guess.lam_g, "init_lam_x": guess.lam_x}
-            jobs.append(SolveJob.make(jid, d, "III", SEED_STRIDE * j, init=guess.x, guess_source=name, **lam))
+            jobs.append(SolveJob.make(jid, d, "III", SEED_STRIDE * j, init=guess.x, guess_source=name, **lam, **kw))
     return jobs, predict
 
 
@@ -210,11 +214,14 @@ def evaluate_methods(
     progress: bool = True,
     on_estimate: Callable[[Any], None] | None = None,
     wall: int | None = None,
+    robot: str = "coman",
 ) -> dict[str, Any]:
     """Evaluate `methods` (name → provider, None for the random start) as the module docstring says; returns the
     summary (schema `EVALUATE_SCHEMA`): "methods" for the first range setting (the headline table), "ranges"
     for each, and the settings. `wall`: how many tasks per range setting (default all) are also solved once
-    more per method in this process to time the public call (`wall_times`)."""
+    more per method in this process to time the public call (`wall_times`). `robot`: the robot, as
+    `solvers.robots.load_robot` takes it; the tasks are placed for it and solved on it. The PyBullet hold rates
+    (`verify`) are for coman only (its verifier); for another robot `verify` must be 0."""
     if not methods:
         raise MolEnvError("give at least one method")
     if reference_starts < 0 or verify < 0 or (wall is not None and wall < 0):
@@ -226,13 +233,16 @@ def evaluate_methods(
                 f"seed {seed} is the seed of {name!r}'s training dataset: its {trained['ranges']} tasks would be "
                 "training tasks; evaluate with another seed"
             )
-    robot = coman()
+    if robot != "coman" and verify:
+        raise MolEnvError(f"the hold rates (verify) are for coman only; give verify=0 for robot {robot!r}")
+    model = job_robot(robot)
     fams = list(families) if families is not None else family_names()
-    problems = {f: PostureProblem(robot, TaskSampler(f).nominal, "III") for f in fams}
-    tasks = [(r, f, i, t) for r in ranges for f, i, t in evaluation_tasks(n_tasks, seed, r, fams)]
-    jobs, predict = _jobs(tasks, methods, problems)
+    problems = {f: PostureProblem(model, TaskSampler(f, robot=model).nominal, "III") for f in fams}
+    tasks = [(r, f, i, t) for r in ranges for f, i, t in evaluation_tasks(n_tasks, seed, r, fams, model)]
+    jobs, predict = _jobs(tasks, methods, problems, robot)
+    kw_robot = {} if robot == "coman" else {"robot": robot}
     ref_jobs = [
-        SolveJob.make(f"{r}/{f}/{i}/ref{k}", t.to_dict(), "III", SEED_STRIDE * j + k)
+        SolveJob.make(f"{r}/{f}/{i}/ref{k}", t.to_dict(), "III", SEED_STRIDE * j + k, **kw_robot)
         for j, (r, f, i, t) in enumerate(tasks)
         for k in range(1, reference_starts + 1)
     ]
@@ -271,6 +281,7 @@ def evaluate_methods(
                 by_range[r]["methods"][m] |= w
     return {
         "schema": EVALUATE_SCHEMA,
+        "robot": {"spec": robot, "name": model.name, "fingerprint": robot_fingerprint(model)},
         "variant": "III",
         "n_tasks": n_tasks,
         "families": fams,

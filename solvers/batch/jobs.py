@@ -34,7 +34,8 @@ class SolveJob:
         friction: "inscribed" or "paper".
         torque_limits: bound the joint torques by the robot's limits.
         ipopt_options: overrides of `solvers.problem.DEFAULT_IPOPT` (e.g. {"max_iter": 50}).
-        robot: the robot model's name; only "coman" exists.
+        robot: the robot, as `solvers.robots.load_robot` takes it: "coman" (embedded), a catalog name ("g1",
+            "talos", ...) or a URDF path; each worker loads it once (the catalog caches the file's reading).
         model: the formulation, "vector" (`PostureProblem`) or "joint" (the joint-space baseline); an `init`
             is a vector of that model's NLP.
         init_lam_g, init_lam_x: IPOPT's multipliers for `init`'s stage (both or neither): a warm start.
@@ -122,14 +123,25 @@ def random_start_jobs(
 _PROBLEMS: dict[str, Any] = {}  # problem_key -> PostureProblem, one cache per worker process
 
 
-def _problem(job: SolveJob, task: Any) -> Any:
+def job_robot(name: str) -> Any:
+    """The `RobotModel` of a job's `robot` field: `coman()` for "coman", else `load_robot(name)` (a catalog
+    name or a URDF path; `InvalidRobotError` when it cannot be read)."""
     from solvers import coman
+
+    if name == "coman":
+        return coman()
+    from solvers.robots.catalog import load_robot
+
+    return load_robot(name)
+
+
+def _problem(job: SolveJob, task: Any) -> Any:
     from solvers.problem import make_problem
 
     key = job.problem_key(task)
     if key not in _PROBLEMS:
         _PROBLEMS[key] = make_problem(
-            coman(),
+            job_robot(job.robot),
             task,
             job.variant,  # type: ignore[arg-type]
             model=job.model,
@@ -259,12 +271,12 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
     """Raise `InvalidJobError` (or the task's `InvalidTaskError`) for the first malformed job, before any solve:
     duplicate ids, a task that is not a valid task file, unknown variant/friction/robot, bad weights, a random
     start without an int seed, an init that is not finite or has the size of no stage of its problem."""
-    from solvers import Task, build_posture_nlp, coman, validate_task
+    from solvers import Task, build_posture_nlp, validate_task
 
-    robot = coman()
+    robots: dict[str, Any] = {}  # job.robot -> RobotModel, each read once
     seen: set[Any] = set()
     sizes: dict[str, list[int]] = {}
-    tasks: dict[int, Any] = {}  # id(task dict) -> checked Task; the dicts live in `jobs` throughout
+    tasks: dict[tuple[int, str], Any] = {}  # (id(task dict), robot) -> checked Task; the dicts live in `jobs`
     probed: dict[str, str | None] = {}
     for job in jobs:
         if not isinstance(job, SolveJob):
@@ -279,15 +291,21 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
         if jid in seen:
             raise bad("duplicate id; every job needs its own")
         seen.add(jid)
-        if job.robot != "coman":
-            raise bad(f"robot must be 'coman', got {job.robot!r}")
+        if not isinstance(job.robot, str):
+            raise bad(f"robot must be a robot name or a URDF path (a str), got {job.robot!r}")
+        if job.robot not in robots:
+            try:
+                robots[job.robot] = job_robot(job.robot)
+            except MolEnvError as e:
+                raise bad(f"robot {job.robot!r}: {e}") from None
+        robot = robots[job.robot]
         if job.variant not in ("I", "II", "III"):
             raise bad(f"variant must be 'I', 'II' or 'III', got {job.variant!r}")
         if job.model not in ("vector", "joint"):
             raise bad(f"model must be 'vector' or 'joint', got {job.model!r}")
         if job.friction not in ("inscribed", "paper"):
             raise bad(f"friction must be 'inscribed' or 'paper', got {job.friction!r}")
-        task = tasks.get(id(job.task))
+        task = tasks.get((id(job.task), job.robot))
         if task is None:
             task = Task.from_dict(job.task)
             validate_task(task, robot)
@@ -295,7 +313,7 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
                 json.dumps(job.task, allow_nan=False)
             except (TypeError, ValueError) as e:
                 raise bad(f"task is not JSON-able ({e})") from None
-            tasks[id(job.task)] = task
+            tasks[(id(job.task), job.robot)] = task
         try:
             weights = None if job.weights is None else _weights(job.weights)
         except TypeError as e:
