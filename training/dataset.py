@@ -435,7 +435,11 @@ def _finished(out: Path, config: dict[str, Any], folder: OwnedFolder, keep_runs:
     found = meta.get("config")
     if found != config:
         diffs = (
-            [f"{k}: folder {found.get(k)!r}, now {v!r}" for k, v in config.items() if found.get(k) != v]
+            [
+                f"{k}: folder {found.get(k)!r}, now {config.get(k)!r}"
+                for k in {**found, **config}
+                if found.get(k) != config.get(k)
+            ]
             if isinstance(found, dict)
             else []
         )
