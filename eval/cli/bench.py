@@ -24,8 +24,16 @@ def bench_solve(
     q_f: QF = 0.0,
     q_lin: QLin = 1.0,
     beta: Beta = 0.01,
+    robot: Annotated[
+        list[str] | None,
+        typer.Option(help="robots (repeat, or a,b): coman, a catalog name or a URDF path; several run interleaved"),
+    ] = None,
 ) -> None:
-    """Per task: median/p90 solve time, median iterations, success rate, share reaching the best optimum."""
+    """Per task: median/p90 solve time, median iterations, success rate, share reaching the best optimum.
+
+    With several robots (--robot coman,g1,talos), each task is placed in each robot's dimensions and the random
+    starts run interleaved robot by robot; a table of ratios to the first robot follows (time, iterations, time
+    per iteration)."""
     import numpy as np
 
     from solvers import canonical_task, canonical_task_names, coman
@@ -35,7 +43,14 @@ def bench_solve(
     for n in names:
         canonical_task(n)  # an unknown name fails here, not after the first tasks' trials
     weights = objective_weights(q_tau, q_f, q_lin, beta)
+    robots = [r.strip() for item in robot or ["coman"] for r in item.split(",") if r.strip()]
+    if len(set(robots)) != len(robots) or not robots:
+        fail(f"--robot: give each robot once, got {robots}")
     from eval.bench.solve import bench_task, format_bench_table, machine_info
+
+    if robots != ["coman"]:
+        _bench_robots(robots, names, variant, trials, friction, weights, json_out)
+        return
 
     rows = [
         bench_task(
@@ -67,6 +82,47 @@ def bench_solve(
                 indent=2,
             ),
         )
+
+
+def _bench_robots(
+    robots: list[str],
+    names: list[str],
+    variant: str,
+    trials: int,
+    friction: str,
+    weights: object,
+    json_out: Path | None,
+) -> None:
+    """`bench solve --robot A,B,...`: the robots interleaved (eval.bench.robots), with the ratios to the first."""
+    import numpy as np
+
+    from eval.bench.robots import bench_robots, format_ratios
+    from eval.bench.solve import format_bench_table, machine_info
+    from solvers.robots import load_robot
+
+    models = [load_robot(r) for r in robots]  # an unknown robot: exit 2 before any solve
+    result = bench_robots(models, names, variant, trials, weights=weights, friction=friction)  # type: ignore[arg-type]
+    rows = result.rows()
+    for m in models:
+        mine = [r for r in rows if r["robot"] == m.name]
+        typer.echo(f"robot {m.name}")
+        typer.echo(format_bench_table(mine))
+        typer.echo(f"median over tasks of the per-task medians: {np.median([r['median_ms'] for r in mine]):.1f} ms")
+    ratios = result.ratios()
+    typer.echo(format_ratios(ratios, models[0].name))
+    if json_out is not None:
+        doc = {
+            "schema": "mol_env.bench_solve_robots/1",
+            "robots": robots,
+            "variant": variant,
+            "trials": trials,
+            "friction": friction,
+            "weights": weights.to_dict(),  # type: ignore[attr-defined]
+            "machine": machine_info(),
+            "tasks": rows,
+            "ratios": ratios,
+        }
+        write_text_atomic(json_out, json.dumps(doc, indent=2))
 
 
 @bench_app.command("verify")
