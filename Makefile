@@ -6,6 +6,7 @@ PIP    := $(PY) -m pip
 STAMP  := $(VENV)/.installed
 DEVSTAMP := $(VENV)/.installed-dev
 MUTSTAMP := $(VENV)/.installed-mutation
+ROBOTSTAMP := $(VENV)/.installed-robots
 
 # bash for `pipefail`: a pipeline fails when pip fails, not only when its filter does (below).
 SHELL := /bin/bash
@@ -44,6 +45,10 @@ $(DEVSTAMP): pyproject.toml $(STAMP)
 	$(call pip_install,-e '.[dev]')
 	touch $@
 
+$(ROBOTSTAMP): pyproject.toml $(STAMP)
+	$(call pip_install,-e '.[robots]')
+	touch $@
+
 $(MUTSTAMP): pyproject.toml $(DEVSTAMP)
 	$(call pip_install,-e '.[dev$(comma)mutation]')
 	touch $@
@@ -58,10 +63,21 @@ demo: $(STAMP)
 
 # Reproduces the shipped warm-start model (training/pretrained/) from scratch: 2400 tasks solved from 4 random
 # starts each (resumable: rerun after an interruption), then the network and the kNN memory.
+# `make train ROBOT=g1` (a catalog name, needs the robots extra): the model of that robot, training/pretrained/g1/,
+# from 1800 tasks placed in its dimensions, 3 random starts each (docs/robots-training.md).
+ROBOT ?= coman
+ifeq ($(ROBOT),coman)
 TRAIN_DATA ?= data/train
 train: $(STAMP)
 	$(VENV)/bin/mol-env data generate --out $(TRAIN_DATA) --family all --n-tasks 400 --starts 4 --seed 0
 	$(VENV)/bin/mol-env train --data $(TRAIN_DATA) --out training/pretrained
+else
+TRAIN_DATA ?= data/train-$(ROBOT)
+train: $(ROBOTSTAMP)
+	$(VENV)/bin/mol-env data generate --robot $(ROBOT) --out $(TRAIN_DATA) --family all --n-tasks 300 --starts 3 \
+		--seed 0
+	$(VENV)/bin/mol-env train --robot $(ROBOT) --data $(TRAIN_DATA) --out training/pretrained/$(ROBOT)
+endif
 
 # The shipped general warm-starter (training/pretrained/general/, any contact structure): 7 600 tasks of the general
 # generator's training split (three seeds), 300 of the six families and 210 of the hand-made structures, 2 random
@@ -83,9 +99,16 @@ train-rl: $(STAMP)
 		--log-std-init -1.5 --n-steps 256 --gap-cost 30
 
 # The README's table: learned / kNN / RL starts against random starts on 2 x 500 unseen tasks.
+# `make evaluate ROBOT=g1`: the model of training/pretrained/g1/ on 2 x 300 unseen G1 tasks (no PyBullet hold rates).
+ifeq ($(ROBOT),coman)
 evaluate: $(STAMP)
 	$(VENV)/bin/mol-env evaluate --n-tasks 500 --seed 7 --primal --out out/evaluate_runs \
 		--json out/evaluate.json --plots out/evaluate
+else
+evaluate: $(ROBOTSTAMP)
+	$(VENV)/bin/mol-env evaluate --robot $(ROBOT) --n-tasks 300 --seed 7 --verify 0 --out out/evaluate_$(ROBOT)_runs \
+		--json out/evaluate_$(ROBOT).json
+endif
 
 test: $(DEVSTAMP)
 	$(VENV)/bin/ruff check .

@@ -81,7 +81,10 @@ def read_memory(
     if missing or not isinstance(meta["layouts"], dict) or not isinstance(meta["counts"], dict):
         raise CheckpointError(f"{path}: its metadata lacks {sorted(missing) or 'well-formed layouts/counts'}")
     if meta["robot"] != robot.name or meta["robot_fingerprint"] != robot_fingerprint(robot):
-        raise CheckpointMismatchError(f"{path} was built for another robot model; retrain (`mol-env train`)")
+        raise CheckpointMismatchError(
+            f"{path} was built for robot {meta['robot']!r} with other parameters than this {robot.name!r} model; "
+            "retrain (`mol-env train`)"
+        )
     if meta["encoding_version"] != encoding_version():
         raise CheckpointMismatchError(
             f"{path} uses task encoding version {meta['encoding_version']}, this code has {encoding_version()}; "

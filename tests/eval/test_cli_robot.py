@@ -51,11 +51,20 @@ def test_solve_takes_a_robot(tmp_path):
     assert json.loads(out.read_text())["robot"] == "g1"
 
 
-def test_the_shipped_start_is_unavailable_for_another_robot():
-    """Not strict: the default start solves and says why; `--strict` refuses with one line."""
-    res = run_cli("solve", "--robot", "g1", "--task", "standing", "--init", "learned")
-    assert res.returncode == 0 and "random_fallback start" in res.stdout and "'g1'" in res.stdout
+def test_the_shipped_start_is_unavailable_for_a_robot_without_its_model():
+    """Not strict: the default start solves and says why; `--strict` refuses with one line. No model is shipped
+    for the Talos, so coman's is tried and refused by its fingerprint."""
+    res = run_cli("solve", "--robot", "talos", "--task", "standing", "--init", "learned")
+    assert res.returncode == 0 and "random_fallback start" in res.stdout and "'talos'" in res.stdout
     line = assert_one_line_error(
-        run_cli("solve", "--robot", "g1", "--task", "standing", "--init", "learned", "--strict")
+        run_cli("solve", "--robot", "talos", "--task", "standing", "--init", "learned", "--strict")
     )
-    assert "'coman'" in line and "'g1'" in line
+    assert "'coman'" in line and "'talos'" in line
+
+
+@pytest.mark.parametrize("init", ["learned", "knn"])
+def test_the_g1_model_is_shipped_and_serves_the_g1(init):
+    """training/pretrained/g1/ is the G1's own model (its fingerprint): a warm start, no fallback."""
+    res = run_cli("solve", "--robot", "g1", "--task", "standing", "--init", init, "--strict")
+    assert res.returncode == 0, res.stderr
+    assert "warm start" in res.stdout and "fallback" not in res.stdout
