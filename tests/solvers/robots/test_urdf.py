@@ -234,3 +234,13 @@ def test_missing_example_robot_data_says_how_to_install(tmp_path, monkeypatch):
     monkeypatch.setattr("solvers.robots.catalog._prefix_candidates", lambda: [tmp_path])
     with pytest.raises(InvalidRobotError, match=r"pip install -e '\.\[robots\]'"):
         resolve_robot("g1")
+
+
+def test_a_published_robot_that_does_not_fit_is_refused_naming_its_joints():
+    """The Romeo of example-robot-data: its `RElbowYaw` turns the upper arm but is named like an elbow, so the
+    arm has 2 shoulder joints and 2 elbow joints; refused, never forced into 3 + 1."""
+    with pytest.raises(InvalidRobotError) as err:
+        load_urdf_robot("romeo")
+    message = str(err.value)
+    assert "does not fit a 3-DOF shoulder + 1-DOF elbow" in message
+    assert all(j in message for j in ("RShoulderPitch", "RShoulderYaw", "RElbowRoll", "RElbowYaw"))
