@@ -30,6 +30,10 @@ def verify(
         str,
         typer.Option(help="coman (embedded) or a URDF robot (catalog name or path): verified on its own URDF"),
     ] = "coman",
+    hand_pad: Annotated[
+        float | None,
+        typer.Option(help="URDF robots: half-width [m] of a square contact pad under each hand (a scene addition)"),
+    ] = None,
 ) -> None:
     """Check in PyBullet that a posture holds statically; exit 0 only when every criterion passes.
 
@@ -53,6 +57,8 @@ def verify(
         )
     names = [] if task is None else canonical_task_names() if task == "all" else [canonical_task(task).name]
     lumped = None if resolve_robot(robot).urdf is None else load_urdf_robot(robot)
+    if hand_pad is not None and (lumped is None or not (0 < hand_pad < 0.1)):
+        fail(f"--hand-pad is a half-width in (0, 0.1) m for a URDF robot, got {hand_pad:g} with --robot {robot}")
     if lumped is not None and gui:
         fail("--gui is for coman; a URDF robot is verified in DIRECT mode (use --image)")
     model = lumped.model if lumped is not None else load_robot(robot)
@@ -84,7 +90,7 @@ def verify(
         if lumped is not None:
             from eval.verify.original_verify import verify_on_original
 
-            report = verify_on_original(lumped, sol, **common, image=img)  # type: ignore[arg-type]
+            report = verify_on_original(lumped, sol, **common, image=img, hand_pad=hand_pad)  # type: ignore[arg-type]
         else:
             report = verify_solution(sol, **common, image=img, gui=gui)  # type: ignore[arg-type]
         reports[sol.task if name == "solution" else name] = report

@@ -37,9 +37,29 @@ def _resolve_package_uri(uri: str, package_dirs: list[str]) -> str:
     return uri
 
 
-def prepare_urdf(source: str | Path, out_dir: str | Path) -> Path:
+@dataclass(frozen=True)
+class ContactPad:
+    """A box collision shape added to a link of the loaded copy (a contact pad of the scene, not of the robot:
+    no mass, no inertia, the file's own shapes kept): its centre [m] and orientation (URDF roll, pitch, yaw
+    [rad]) in the link's URDF frame, and its full size [m]."""
+
+    link: str
+    xyz: tuple[float, float, float]
+    rpy: tuple[float, float, float]
+    size: tuple[float, float, float]
+
+    def element(self) -> ET.Element:
+        xyz, rpy, size = (" ".join(f"{v:.9g}" for v in t) for t in (self.xyz, self.rpy, self.size))
+        return ET.fromstring(
+            f'<collision name="mol_env_contact_pad"><origin xyz="{xyz}" rpy="{rpy}"/>'
+            f'<geometry><box size="{size}"/></geometry></collision>'
+        )
+
+
+def prepare_urdf(source: str | Path, out_dir: str | Path, pads: tuple[ContactPad, ...] = ()) -> Path:
     """A copy of the URDF `source` in `out_dir` that PyBullet reads as the file means it (see the module
-    docstring); returns its path. Only the new file is written."""
+    docstring), with the collision boxes `pads` added to their links; returns its path. Only the new file is
+    written."""
     source = Path(source)
     root = ET.parse(source).getroot()
     dirs = package_dirs_for(source)
@@ -52,6 +72,11 @@ def prepare_urdf(source: str | Path, out_dir: str | Path) -> Path:
     for link in root.iter("link"):
         if link.find("inertial") is None:
             link.insert(0, ET.fromstring(ZERO_INERTIAL))
+    links = {link.get("name"): link for link in root.iter("link")}
+    for pad in pads:
+        if pad.link not in links:
+            raise ValueError(f"contact pad on {pad.link!r}: the URDF has no such link")
+        links[pad.link].append(pad.element())
     out = Path(out_dir) / f"{source.stem}.pybullet.urdf"
     tmp = out.with_suffix(".tmp")
     tmp.write_text(ET.tostring(root, encoding="unicode"))
@@ -88,10 +113,11 @@ def load_flags() -> int:
     return pb.URDF_USE_INERTIA_FROM_FILE
 
 
-def load_original(client: int, lumped: Any, work_dir: str | Path) -> OriginalRobot:
-    """Load `lumped.source` (a `solvers.robots.UrdfRobot`'s file) into the PyBullet `client`."""
+def load_original(client: int, lumped: Any, work_dir: str | Path, pads: tuple[ContactPad, ...] = ()) -> OriginalRobot:
+    """Load `lumped.source` (a `solvers.robots.UrdfRobot`'s file) into the PyBullet `client`, with the contact
+    `pads` (none by default)."""
     pb = load_pybullet()
-    path = prepare_urdf(lumped.source, work_dir)
+    path = prepare_urdf(lumped.source, work_dir, pads)
     with _fds_to_devnull(1):
         body = pb.loadURDF(str(path), flags=load_flags(), useFixedBase=False, physicsClientId=client)
     joints, fixed = {}, []

@@ -20,7 +20,7 @@ import numpy as np
 
 from eval.verify._pybullet import connect, load_pybullet
 from eval.verify.hold import HoldSettings, _Sim, reset_world
-from eval.verify.original import OriginalRobot, load_original, place_robot
+from eval.verify.original import ContactPad, OriginalRobot, load_original, place_robot
 from eval.verify.scene import Surface
 
 KD_STABILITY = 0.5  # explicit damping: each joint's kd·dt / (its mass-matrix diagonal) stays below this (< 2)
@@ -106,8 +106,10 @@ def original_simulation(
     feedforward_scale: float,
     friction_scale: float,
     settings: HoldSettings,
+    pads: tuple[ContactPad, ...] = (),
 ) -> Iterator[_OriginalSim]:
-    """A PyBullet client with the scene and the original URDF placed at `post`, at rest, motors off."""
+    """A PyBullet client with the scene and the original URDF placed at `post`, at rest, motors off; `pads`:
+    contact pads added to the loaded copy (`eval.verify.original.ContactPad`)."""
     pb = load_pybullet()
     client = connect()
     if client < 0:
@@ -115,7 +117,7 @@ def original_simulation(
     work = tempfile.TemporaryDirectory()
     try:
         scene_ids = reset_world(pb, client, lumped.model.gravity, settings, surfaces)
-        robot = load_original(client, lumped, work.name)
+        robot = load_original(client, lumped, work.name, pads)
         body = robot.body
         place_robot(robot, post.root_position, post.root_rotation, post.angles)
         names = sorted(robot.joints, key=robot.joints.__getitem__)  # PyBullet's order (its mass matrix's)

@@ -36,6 +36,7 @@ import numpy as np
 
 from eval.verify.criteria import hold_criteria
 from eval.verify.hold import HoldSettings, run_hold, run_open_loop
+from eval.verify.original import ContactPad
 from eval.verify.original_sim import OriginalPosture, contact_geometry, original_simulation
 from eval.verify.pipeline import Simulation, build_report
 from eval.verify.report import Thresholds, VerifyReport
@@ -103,7 +104,8 @@ def place_on_original(
     lumped: Any, solution: Any, settings: HoldSettings
 ) -> tuple[OriginalPosture, list[Surface], dict[str, dict[str, Any]]]:
     """The placed posture, its scene and the final contact geometry (module docstring): the contact points move
-    to the collision geometry until every contact's shapes lie within `GEOMETRY_TOL` of its surface."""
+    to the collision geometry until every contact's shapes lie within `GEOMETRY_TOL` of its surface. Each
+    geometry entry also names the link its point is on ("link", the end body's URDF link)."""
     points: dict[str, tuple[float, float, float]] | None = None
     for attempt in range(GEOMETRY_PASSES + 1):
         post = _posture(lumped, solution, points)
@@ -112,6 +114,8 @@ def place_on_original(
             lumped, solution, post, surfaces, feedforward_scale=1.0, friction_scale=1.0, settings=settings
         ) as sim:
             geometry = contact_geometry(sim, solution, surfaces)
+            for n, g in geometry.items():
+                g["link"] = sim.link_name[sim.contact_points[n][0]]
         off = {n: g for n, g in geometry.items() if g["point"] is not None and abs(g["distance_m"]) > GEOMETRY_TOL}
         if not off or attempt == GEOMETRY_PASSES:
             return post, surfaces, geometry
@@ -124,6 +128,39 @@ def place_on_original(
                 new = np.asarray(g["point"])
             points[n] = (float(new[0]), float(new[1]), float(new[2]))
     raise AssertionError("unreachable")
+
+
+PAD_THICKNESS = 0.004  # [m] a hand pad's thickness: it lies inside the hand, its face on the contact surface
+
+
+def hand_pads(solution: Any, geometry: dict[str, dict[str, Any]], half_width: float) -> tuple[ContactPad, ...]:
+    """A square contact pad of `half_width` [m] under each hand (a point contact) at its placed contact point:
+    the face on the surface plane through the point, the box inside the hand (`PAD_THICKNESS`). The paper's hand
+    is a point contact on a rigid forearm; the real hand has three wrist joints the model locks, and on one
+    vertex of its mesh it turns about the line from the wrist to that vertex (docs/robots-verify.md)."""
+    from scipy.spatial.transform import Rotation
+
+    pads = []
+    for n, g in geometry.items():
+        if solution.limbs[n].contact_type == "patch" or g["point"] is None:
+            continue  # a sole has its own geometry
+        normal = np.asarray(g["normal_in_body"], dtype=float)
+        normal /= np.linalg.norm(normal)
+        helper = np.eye(3)[int(np.argmin(np.abs(normal)))]
+        x = np.cross(helper, normal)
+        x /= np.linalg.norm(x)
+        frame = np.column_stack([x, np.cross(normal, x), normal])  # columns x, y, z = the surface normal
+        centre = np.asarray(g["point"], dtype=float) + 0.5 * PAD_THICKNESS * normal
+        rpy = Rotation.from_matrix(frame).as_euler("xyz")  # URDF rpy: R = Rz(yaw) Ry(pitch) Rx(roll)
+        pads.append(
+            ContactPad(
+                str(g["link"]),
+                (float(centre[0]), float(centre[1]), float(centre[2])),
+                (float(rpy[0]), float(rpy[1]), float(rpy[2])),
+                (2 * half_width, 2 * half_width, PAD_THICKNESS),
+            )
+        )
+    return tuple(pads)
 
 
 def model_to_robot_gap(lumped: Any, post: OriginalPosture, geometry: dict[str, dict[str, Any]]) -> dict[str, Any]:
@@ -209,20 +246,27 @@ def verify_on_original(
     image: str | Path | None = None,
     thresholds: Thresholds | None = None,
     settings: HoldSettings | None = None,
+    hand_pad: float | None = None,
 ) -> VerifyReport:
     """Simulate `solution` (of `lumped.model`, a `solvers.robots.UrdfRobot`) on the robot's original URDF for
     `duration_s` [s] and check the hold criteria (module docstring). `feedforward_scale` multiplies the real
-    feed-forward (a negative control: 0.9 must fail); `feedforward=False` is PD only."""
+    feed-forward (a negative control: 0.9 must fail); `feedforward=False` is PD only. `hand_pad`: the
+    half-width [m] of a square contact pad added under each hand contact (`hand_pads`, a scene addition: the
+    file, its masses and inertias unchanged); None (default): the hands' own collision geometry only."""
     from solvers.errors import InvalidSolutionError
 
     if solution.robot != lumped.model.name:
         raise InvalidSolutionError(f"the solution is for robot {solution.robot!r}, not {lumped.model.name!r}")
     th, st = thresholds or Thresholds(), settings_for(lumped, solution, settings)
+    if hand_pad is not None and not (0 < hand_pad < 0.1):
+        raise InvalidSolutionError(f"hand_pad is a half-width in (0, 0.1) m, got {hand_pad}")
     post, surfaces, geometry = place_on_original(lumped, solution, st)
+    pads = () if hand_pad is None else hand_pads(solution, geometry, hand_pad)
     common = {
         "feedforward_scale": feedforward_scale if feedforward else 0.0,
         "friction_scale": friction_scale,
         "settings": st,
+        "pads": pads,
     }
     with original_simulation(lumped, solution, post, surfaces, **common) as sim:  # type: ignore[arg-type]
         open_loop = run_open_loop(sim, st)
@@ -235,11 +279,16 @@ def verify_on_original(
     report = build_report(solution, lumped.model, simulation, criteria, run, th, st, ())
     report.figures["model_to_robot"] = model_to_robot_gap(lumped, post, geometry)
     report.settings |= {"original_urdf": lumped.source, "feedforward_scale": common["feedforward_scale"]}
+    if pads:
+        report.settings["hand_pad_half_width_m"] = hand_pad
     shifted = {n: v for n, v in report.figures["model_to_robot"]["contact_point_shift_m"].items() if v > 1e-9}
     note = f"the robot's own URDF ({Path(lumped.source).name}); feed-forward: its inverse statics with the solved "
     note += "contact wrenches; torque limits: each joint's URDF effort"
     if shifted:
         note += "; contact points moved to the collision geometry by "
         note += ", ".join(f"{n} {v * 1e3:.1f} mm" for n, v in shifted.items())
+    if pads:
+        note += f"; a scene addition: a {2e3 * hand_pad:.0f} mm square contact pad under each hand ("  # type: ignore[operator]
+        note += ", ".join(p.link for p in pads) + ")"
     report.notes.append(note)
     return report
