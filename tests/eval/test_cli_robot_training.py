@@ -52,6 +52,12 @@ def test_an_unknown_robot_is_one_line(tmp_path, command):
     assert not (tmp_path / "d").exists() and not (tmp_path / "m").exists()  # refused before any work
 
 
+def test_a_general_dataset_is_for_coman_only(tmp_path):
+    res = run_cli("data", "generate", "--robot", "g1", "--family", "general", "--out", str(tmp_path / "d"))
+    assert "--family general is for coman only" in assert_one_line_error(res)
+    assert not (tmp_path / "d").exists()
+
+
 def test_the_dataset_records_the_robot(g1_dataset):
     meta = json.loads((g1_dataset / "metadata.json").read_text())
     assert meta["robot"]["name"] == "g1" and meta["config"]["robot"] == "g1"
