@@ -237,7 +237,7 @@ def evaluate_methods(
         raise MolEnvError(f"the hold rates (verify) are for coman only; give verify=0 for robot {robot!r}")
     model = job_robot(robot)
     fams = list(families) if families is not None else family_names()
-    problems = {f: PostureProblem(model, TaskSampler(f, robot=model).nominal, "III") for f in fams}
+    problems = {f: PostureProblem(model, TaskSampler(f, robot=model).nominal, "III").warm_up() for f in fams}
     tasks = [(r, f, i, t) for r in ranges for f, i, t in evaluation_tasks(n_tasks, seed, r, fams, model)]
     jobs, predict = _jobs(tasks, methods, problems, robot)
     kw_robot = {} if robot == "coman" else {"robot": robot}
