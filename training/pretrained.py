@@ -4,6 +4,7 @@
                                                    # network for structures of no family)
     PostureProblem(...).solve(init="knn")          # the shipped nearest-neighbour memory (entry point "knn")
     PostureProblem(...).solve(init="rl")           # the shipped SB3 policy (entry point "rl")
+    PostureProblem(...).solve(init="general")      # the shipped general network alone (entry point "general")
     learned_provider(coman(), model_dir="model/")  # a model folder written by `mol-env train`
 
 A model folder holds `warmstart.pt` (`training.checkpoint`), `knn.npz` (`training.memory`), `train.json`
@@ -84,6 +85,17 @@ def _general_cover(robot: RobotModel | None, model_dir: str | os.PathLike[str] |
         return GeneralGuesser.load(path, robot, primal_only)
     except CheckpointMismatchError:  # a general model of another robot: the family heads alone
         return None
+
+
+def general_provider(
+    robot: RobotModel | None = None, model_dir: str | os.PathLike[str] | None = None, primal_only: bool = False
+) -> Any:
+    """The general network (`training.general.guesser.GeneralGuesser`) of `model_dir` (default: the shipped one,
+    training/pretrained/general/general.pt) as a guess provider: one network for every contact structure."""
+    from training.general.guesser import GENERAL_DIR, GENERAL_FILE, GeneralGuesser
+
+    folder = PRETRAINED_DIR / GENERAL_DIR if model_dir is None else Path(model_dir)
+    return GeneralGuesser.load(_file(folder, GENERAL_FILE), robot, primal_only)
 
 
 def knn_provider(

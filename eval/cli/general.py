@@ -123,8 +123,8 @@ def evaluate(
     from eval.evaluate.general import evaluate_general, format_general
     from solvers.atomic import write_text_atomic
     from training.general.data import GeneralData, load_general
-    from training.general.guesser import LimbwiseNearestGuesser, general_provider
-    from training.pretrained import knn_provider, learned_provider
+    from training.general.guesser import LimbwiseNearestGuesser
+    from training.pretrained import general_provider, knn_provider, learned_provider
 
     torch.set_num_threads(1)
     methods: dict[str, object] = {"random": None}

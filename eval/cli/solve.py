@@ -100,8 +100,7 @@ class _Deferred:
 
     def guesses(self, problem: object, task: object) -> object:
         if self._loaded is None:
-            from training.general.guesser import general_provider
-            from training.pretrained import knn_provider, learned_provider, rl_provider
+            from training.pretrained import general_provider, knn_provider, learned_provider, rl_provider
 
             loaders = {"learned": learned_provider, "knn": knn_provider, "rl": rl_provider, "general": general_provider}
             load = loaders[self.source]

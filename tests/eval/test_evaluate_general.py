@@ -6,8 +6,7 @@ from __future__ import annotations
 import pytest
 
 from eval.evaluate.general import evaluate_general, format_general, general_eval_tasks
-from training.general.guesser import general_provider
-from training.pretrained import learned_provider
+from training.pretrained import general_provider, learned_provider
 
 
 def test_splits_hold_what_they_say():

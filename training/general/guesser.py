@@ -1,8 +1,8 @@
 """The general network as a guess provider for every contact structure (`init="general"`).
 
-    provider = general_provider(coman())                 # the shipped model, training/pretrained/general/
+    provider = GeneralGuesser.load("model/general/general.pt", coman())   # a folder of `mol-env general train`
     sol = problem.solve(task=task, init=provider, seed=0)
-    sol = problem.solve(task=task, init="general", seed=0)   # entry point of group mol_env.guess_providers
+    sol = problem.solve(task=task, init="general", seed=0)   # the shipped one (`training.pretrained.general_provider`)
 
 For a task of any structure: its family-free encoding → one network call → the limbwise solution in the task
 frame → back to the world frame at the task's reference point → mapped into the problem's last stage layout
@@ -18,7 +18,6 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -107,13 +106,3 @@ class LimbwiseNearestGuesser:
         if self.primal_only:
             return [InitialGuess(x[0], source=self.source)]
         return [InitialGuess(x[0], lam_g[0], lam_x[0], self.source)]
-
-
-def general_provider(
-    robot: RobotModel | None = None, model_dir: str | os.PathLike[str] | None = None, primal_only: bool = False
-) -> GeneralGuesser:
-    """The general network of `model_dir` (default: the shipped one, training/pretrained/general/general.pt)."""
-    from training.pretrained import PRETRAINED_DIR, _file
-
-    folder = PRETRAINED_DIR / GENERAL_DIR if model_dir is None else Path(model_dir)
-    return GeneralGuesser.load(_file(folder, GENERAL_FILE), robot, primal_only)

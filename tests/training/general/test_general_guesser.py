@@ -17,8 +17,8 @@ from solvers import PostureProblem, coman, make_problem
 from solvers import starts as starts_module
 from solvers.errors import GuessUnavailableError
 from tests.solvers.test_never_refused import feet_and_one_hand_on_a_wall
-from training.general.guesser import general_provider
 from training.general.structures import HELD_OUT_STRUCTURES, sample_structure
+from training.pretrained import general_provider
 
 ROOT = Path(__file__).resolve().parents[3]
 
