@@ -261,3 +261,38 @@ def test_a_robot_too_weak_for_the_posture_saturates_and_sags(standing) -> None:
     assert ol["feedforward_abs_sum_nm"] == pytest.approx(clipped, rel=1e-12)
     assert clipped < sum(abs(v) for v in post.feedforward.values()) - 0.7  # 2 × 0.38 N·m clipped away
     assert ol["unbalanced_share"] > 0.1  # the clipped ankles leave their deficit unbalanced (15.5 %)
+
+
+def test_the_hold_runs_in_its_own_client_beside_another(standing, tmp_path: Path) -> None:
+    """Every PyBullet call of the hold names its own client: with another (empty) DIRECT client connected first,
+    so that PyBullet's default client is not the simulation's, the trace, the open loop, the picture and the
+    forward kinematics are the same, number for number and byte for byte, as without it. A call that fell back
+    on the default client would load, step or read an empty world."""
+    from eval.verify._pybullet import connect, load_pybullet
+
+    sol, post, surfaces, _, _ = standing
+    st = HoldSettings()
+
+    def measure(tag: str) -> tuple[dict, dict, dict, bytes]:
+        image = tmp_path / f"{tag}.png"
+        hold = simulate_hold(
+            sol, ROBOT, post, surfaces, duration_s=0.05, feedforward=True, friction_scale=1.0, settings=st, image=image
+        )
+        ol = simulate_open_loop(sol, ROBOT, post, surfaces, friction_scale=1.0, settings=st)
+        fk = {n: v.tolist() for n, v in pybullet_joint_positions(post, ROBOT).items()}
+        del hold["sim_wall_time_s"], hold["image"]
+        return hold, ol, fk, image.read_bytes()
+
+    alone = measure("alone")
+    pb = load_pybullet()
+    other = connect()
+    try:
+        assert pb.getNumBodies(physicsClientId=other) == 0
+        beside = measure("beside")
+        assert pb.getNumBodies(physicsClientId=other) == 0  # nothing was loaded into the other client
+    finally:
+        pb.disconnect(physicsClientId=other)
+    # a real trace: both soles carry load from the second sample on (25 of the 26 samples of 50 ms)
+    assert alone[0]["contact_fraction"] == {"rleg": 25 / 26, "lleg": 25 / 26} and alone[0]["contact_lost_at_s"] == {}
+    assert beside[0] == alone[0] and beside[1] == alone[1] and beside[2] == alone[2]
+    assert beside[3] == alone[3]
