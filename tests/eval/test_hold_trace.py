@@ -264,10 +264,11 @@ def test_a_robot_too_weak_for_the_posture_saturates_and_sags(standing) -> None:
 
 
 def test_the_hold_runs_in_its_own_client_beside_another(standing, tmp_path: Path) -> None:
-    """Every PyBullet call of the hold names its own client: with another (empty) DIRECT client connected first,
-    so that PyBullet's default client is not the simulation's, the trace, the open loop, the picture and the
-    forward kinematics are the same, number for number and byte for byte, as without it. A call that fell back
-    on the default client would load, step or read an empty world."""
+    """Every PyBullet call of the hold names its own client: with another DIRECT client connected first (one box
+    in its world), so that PyBullet's default client is not the simulation's, the trace, the open loop, the
+    picture and the forward kinematics are the same, number for number and byte for byte, as without it, and the
+    other world still holds its box. A call that fell back on the default client would load, step, read or reset
+    the wrong world."""
     from eval.verify._pybullet import connect, load_pybullet
 
     sol, post, surfaces, _, _ = standing
@@ -287,9 +288,10 @@ def test_the_hold_runs_in_its_own_client_beside_another(standing, tmp_path: Path
     pb = load_pybullet()
     other = connect()
     try:
-        assert pb.getNumBodies(physicsClientId=other) == 0
+        box = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.1, 0.1, 0.1], physicsClientId=other)
+        pb.createMultiBody(baseMass=1.0, baseCollisionShapeIndex=box, physicsClientId=other)
         beside = measure("beside")
-        assert pb.getNumBodies(physicsClientId=other) == 0  # nothing was loaded into the other client
+        assert pb.getNumBodies(physicsClientId=other) == 1  # the other world was neither reset nor loaded into
     finally:
         pb.disconnect(physicsClientId=other)
     # a real trace: both soles carry load from the second sample on (25 of the 26 samples of 50 ms)
