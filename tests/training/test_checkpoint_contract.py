@@ -202,3 +202,30 @@ def test_mismatch_messages_say_what_to_do(saved: Path, tmp_path: Path) -> None:
     path = _resigned(saved, tmp_path / "l.pt", lambda p: p["meta"]["heads"]["standing"]["layout"].update(x=1))
     with pytest.raises(CheckpointMismatchError, match=rf"^{path}: the solver layout of family 'standing'"):
         load_checkpoint(path)
+
+
+def test_an_unreadable_file_is_reported_by_the_first_line_of_its_error_cut_at_200_characters(tmp_path: Path) -> None:
+    """A file that is no pickle: torch's error (an UnpicklingError whose first line is longer than 200
+    characters) is named with that line's first 200 characters; an empty file's error has no message, and the
+    report then names the error's type alone."""
+    garbage = tmp_path / "garbage.pt"
+    garbage.write_bytes(b"x" * 50)
+    with pytest.raises(Exception) as raw:  # what torch itself says about the file
+        torch.load(garbage, weights_only=True)
+    first = str(raw.value).splitlines()[0]
+    assert len(first) > 200
+    with pytest.raises(CheckpointError) as err:
+        load_checkpoint(garbage)
+    name = type(raw.value).__name__
+    assert str(err.value) == (
+        f"{garbage} is not a readable checkpoint (50 bytes; {name}: {first[:200]}); retrain it or restore the "
+        "original file"
+    )
+    empty = tmp_path / "empty.pt"
+    empty.write_bytes(b"")
+    with pytest.raises(CheckpointError) as err:
+        load_checkpoint(empty)
+    assert (
+        str(err.value)
+        == f"{empty} is not a readable checkpoint (0 bytes; EOFError); retrain it or restore the original file"
+    )
