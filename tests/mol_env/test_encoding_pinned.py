@@ -134,6 +134,17 @@ def test_the_layout_names_every_block_in_order() -> None:
     ]
 
 
+def test_the_layout_built_again_is_the_one_built_at_import() -> None:
+    """`_layout` runs once at import (OBSERVATION_LAYOUT); built again inside a test it gives the same blocks,
+    slices and texts, so a change of it is seen by a test that runs it, not only by the import."""
+    from mol_env.encoding import OBSERVATION_LAYOUT, _layout
+
+    again = _layout()
+    assert again == OBSERVATION_LAYOUT and len(again) == 25
+    assert again[-1] == ("reference", slice(56, 59), "reference point / H (world)")
+    assert again[0] == ("rleg.mode", slice(0, 3), "one-hot: free, reach, contact")
+
+
 def test_decoding_is_exact_in_float64_and_keeps_the_name() -> None:
     """decode(v): P = reference·H + target·H, computed in float64 from the float32 code."""
     from mol_env.encoding import decode_task
