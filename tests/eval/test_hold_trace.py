@@ -298,3 +298,59 @@ def test_the_hold_runs_in_its_own_client_beside_another(standing, tmp_path: Path
     assert alone[0]["contact_fraction"] == {"rleg": 25 / 26, "lleg": 25 / 26} and alone[0]["contact_lost_at_s"] == {}
     assert beside[0] == alone[0] and beside[1] == alone[1] and beside[2] == alone[2]
     assert beside[3] == alone[3]
+
+
+def _short_hold(standing, settings: HoldSettings, duration_s: float = 0.05, **kwargs: Any) -> dict:
+    sol, post, surfaces, _, _ = standing
+    return simulate_hold(
+        sol, ROBOT, post, surfaces, duration_s=duration_s, feedforward=True, friction_scale=1.0, settings=settings,
+        **kwargs,
+    )  # fmt: skip
+
+
+def test_the_final_window_counts_the_samples_it_holds(standing) -> None:
+    """50 ms = 100 steps, sampled at steps 0, 4, …, 96 and the last one, 99: 26 samples. At the first (0.5 ms)
+    the soles do not yet carry load. A window of the whole run holds all 26 (25 loaded: 25/26); a window of one
+    step holds the last sample alone, whose forces are the averages (the weight, to 5 %)."""
+    dt = HoldSettings().dt
+    whole = _short_hold(standing, HoldSettings(window=0.05))
+    assert whole["n_steps"] == 100 and whole["contact_fraction"] == {"rleg": 25 / 26, "lleg": 25 / 26}
+    assert whole["contact_lost_at_s"] == {}
+    last = _short_hold(standing, HoldSettings(window=dt))
+    assert last["contact_fraction"] == {"rleg": 1.0, "lleg": 1.0}
+    assert last["normal_force_sum"] == pytest.approx(W, rel=0.05)
+    assert last["total_force"][2] == pytest.approx(W, rel=0.05)
+    assert sum(f[2] for f in last["pybullet_forces"].values()) == pytest.approx(W, rel=0.05)
+    every_step = _short_hold(standing, HoldSettings(window=0.05, sample_every=1))  # 100 samples, 99 loaded
+    assert every_step["contact_fraction"] == {"rleg": 0.99, "lleg": 0.99}
+
+
+def test_contact_ankles_get_their_own_gains_and_a_damping_cap_applies(standing) -> None:
+    """τ_pd = kp·(q* − q) − kd·q̇ per joint, with the ankle gains on the ankle joints of the contact feet
+    (`*leg_end_*`) and the others elsewhere: with the ankle gains 0 the ankles' final PD torque is exactly 0,
+    with the other gains 0 every other joint's is; a simulation that caps kd per joint (the original URDF's
+    verifier) at 0, with kp 0, leaves no PD torque at all."""
+    from eval.verify.hold import _simulation, run_hold
+
+    sol, post, surfaces, _, _ = standing
+    ankles = {j for j in joint_names(ROBOT) if j.split("_")[0].endswith("leg") and "_end_" in j}
+    assert len(ankles) == 4
+    m = _short_hold(standing, HoldSettings(ankle_kp=0.0, ankle_kd=0.0), duration_s=0.02)
+    assert {j for j, v in m["final_pd_torques"].items() if v == 0.0} == ankles
+    m = _short_hold(standing, HoldSettings(kp=0.0, kd=0.0), duration_s=0.02)
+    assert {j for j, v in m["final_pd_torques"].items() if v != 0.0} == ankles
+    st = HoldSettings(kp=0.0, ankle_kp=0.0)
+    with _simulation(sol, ROBOT, post, surfaces, feedforward=True, friction_scale=1.0, settings=st) as sim:
+        sim.kd_cap = np.zeros(len(sim.names))  # type: ignore[attr-defined]
+        capped = run_hold(sim, sol, 0.02, st, None, 0.1, 0.0)
+    assert set(capped["final_pd_torques"].values()) == {0.0}
+    uncapped = _short_hold(standing, st, duration_s=0.02)
+    assert all(v != 0.0 for v in uncapped["final_pd_torques"].values())
+
+
+def test_the_wall_time_is_that_of_the_call(standing) -> None:
+    import time
+
+    t0 = time.perf_counter()
+    m = _short_hold(standing, HoldSettings(), duration_s=0.01)
+    assert 0 < m["sim_wall_time_s"] <= time.perf_counter() - t0
