@@ -354,3 +354,22 @@ def test_the_wall_time_is_that_of_the_call(standing) -> None:
     t0 = time.perf_counter()
     m = _short_hold(standing, HoldSettings(), duration_s=0.01)
     assert 0 < m["sim_wall_time_s"] <= time.perf_counter() - t0
+
+
+def test_the_simulation_starts_at_the_postures_base_pose(standing) -> None:
+    """`_load_robot` places the torso link frame at the posture's base pose although PyBullet places a body by
+    its CoM, which lies off that frame; `_Sim.base_pose` reads the link frame back (CoM − R·offset), and each
+    end link sits where PyBullet's forward kinematics of the posture puts it."""
+    from eval.verify.hold import _simulation
+
+    sol, post, surfaces, _, _ = standing
+    with _simulation(sol, ROBOT, post, surfaces, feedforward=True, friction_scale=1.0, settings=HoldSettings()) as sim:
+        assert np.linalg.norm(sim.local_com) > 0.01  # the offset is real
+        b, R = sim.base_pose()
+        ends = sim.end_positions()
+    np.testing.assert_allclose(b, post.base_position, atol=1e-6)
+    np.testing.assert_allclose(R, post.base_rotation, atol=1e-6)
+    fk = pybullet_joint_positions(post, ROBOT)
+    assert set(ends) == set(fk)
+    for n, p in ends.items():
+        np.testing.assert_allclose(p, fk[n][2], atol=1e-9)
