@@ -373,3 +373,23 @@ def test_the_simulation_starts_at_the_postures_base_pose(standing) -> None:
     assert set(ends) == set(fk)
     for n, p in ends.items():
         np.testing.assert_allclose(p, fk[n][2], atol=1e-9)
+
+
+def test_reset_world_sets_the_time_step_solver_iterations_and_gravity() -> None:
+    """On a fresh client, `reset_world` applies `HoldSettings`' time step and solver iterations (PyBullet's own
+    defaults are 1/240 s and 50), no substeps, and gravity along −z; with no surfaces the world stays empty."""
+    from eval.verify._pybullet import connect, load_pybullet
+    from eval.verify.hold import reset_world
+
+    pb = load_pybullet()
+    client = connect()
+    try:
+        ids = reset_world(pb, client, 3.5, HoldSettings(dt=1.0 / 1000.0, solver_iterations=37), [])
+        params = pb.getPhysicsEngineParameters(physicsClientId=client)
+        assert ids == {} and pb.getNumBodies(physicsClientId=client) == 0
+    finally:
+        pb.disconnect(physicsClientId=client)
+    assert params["fixedTimeStep"] == 1.0 / 1000.0 and params["numSolverIterations"] == 37
+    assert params["numSubSteps"] == 0
+    gravity = [params[f"gravityAcceleration{a}"] for a in "XYZ"]
+    assert gravity == [0.0, 0.0, -3.5]
