@@ -323,6 +323,40 @@ def test_the_final_window_counts_the_samples_it_holds(standing) -> None:
     assert sum(f[2] for f in last["pybullet_forces"].values()) == pytest.approx(W, rel=0.05)
     every_step = _short_hold(standing, HoldSettings(window=0.05, sample_every=1))  # 100 samples, 99 loaded
     assert every_step["contact_fraction"] == {"rleg": 0.99, "lleg": 0.99}
+    for m in (whole, last):  # flat ground: the normals are vertical, so ΣF_z is the sum of the normal forces
+        assert m["normal_force_sum"] == pytest.approx(m["total_force"][2], rel=1e-12)
+
+
+def test_the_first_steps_of_a_hold(standing) -> None:
+    """One step from rest: the joints are at q* with q̇ = 0, so the PD applies nothing (its share 0, every
+    final PD torque 0) and the soles, not yet loaded at 0.5 ms, report no force. Two steps, with a one-step
+    window sampled every step: the second sample, alone in the window, is loaded."""
+    dt = HoldSettings().dt
+    one = _short_hold(standing, HoldSettings(window=dt, sample_every=1), duration_s=dt)
+    assert one["n_steps"] == 1 and one["contact_fraction"] == {"rleg": 0.0, "lleg": 0.0}
+    assert one["pd_share"] == 0.0 and set(one["final_pd_torques"].values()) == {0.0}
+    assert one["normal_force_sum"] == 0.0 and one["total_force"] == [0.0, 0.0, 0.0]
+    assert one["pybullet_forces"] == {"rleg": [0.0, 0.0, 0.0], "lleg": [0.0, 0.0, 0.0]}
+    two = _short_hold(standing, HoldSettings(window=dt, sample_every=1), duration_s=2 * dt)
+    assert two["n_steps"] == 2 and two["contact_fraction"] == {"rleg": 1.0, "lleg": 1.0}
+    assert 0 < two["normal_force_sum"] < W  # the contacts are engaging
+
+
+def test_a_torque_exactly_at_its_limit_is_not_saturated(standing) -> None:
+    """One step from rest applies the feed-forward alone; a joint saturates when it needs more than its limit:
+    the right ankle pitch (1.58 N·m) on a right leg limited to exactly that is not listed, one limited to the
+    next float below is."""
+    import dataclasses
+
+    sol, post, surfaces, _, _ = standing
+    need = abs(post.feedforward["rleg_end_pitch"])
+    dt = HoldSettings().dt
+    for limit, expected in ((need, []), (float(np.nextafter(need, 0.0)), ["rleg_end_pitch"])):
+        leg = dataclasses.replace(ROBOT.limbs["rleg"], torque_limit=limit)
+        robot = dataclasses.replace(ROBOT, limbs=ROBOT.limbs | {"rleg": leg})
+        st = HoldSettings(window=dt)
+        m = simulate_hold(sol, robot, post, surfaces, duration_s=dt, feedforward=True, friction_scale=1.0, settings=st)
+        assert m["saturated_joints"] == expected, limit
 
 
 def test_contact_ankles_get_their_own_gains_and_a_damping_cap_applies(standing) -> None:
