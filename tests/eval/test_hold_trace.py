@@ -164,6 +164,24 @@ def test_a_forearm_in_the_wall_is_recorded_as_an_unexpected_contact() -> None:
     assert set(m["saturated_joints"]) <= set(joint_names(flat_robot))
 
 
+def test_a_contact_deep_in_a_wall_is_unexpected_whatever_its_force() -> None:
+    """A contact no limb expects counts from 0.1 N of normal force *or* from 1 mm of penetration: with the force
+    threshold out of reach, the forearm that lies in its wall (above) is still recorded from the first sample, by
+    its depth."""
+    from dataclasses import replace
+
+    flat_robot = ROBOT.with_changes(limbs={n: replace(lb, min_surface_angle=0.0) for n, lb in ROBOT.limbs.items()})
+    sol = PostureProblem(flat_robot, canonical_task("stairs_walls"), variant="III").solve(seed=0)
+    post = posture_from_solution(sol, flat_robot)
+    surfaces = scene_surfaces(sol, flat_robot, {k: v for k, v in post.link_frames.items() if k.endswith("_foot")})
+    m = simulate_hold(
+        sol, flat_robot, post, surfaces, duration_s=0.01, feedforward=True, friction_scale=1.0,
+        settings=HoldSettings(), unexpected_force_n=1e12,
+    )  # fmt: skip
+    wall = [u for u in m["unexpected_contacts"] if (u["link"], u["surface"]) == ("rarm_lower", "rarm_surface")]
+    assert len(wall) == 1 and wall[0]["first_time_s"] == pytest.approx(0.0005)
+
+
 class _CameraSpy:
     """The real pybullet module, with the camera matrices and the image request of `_render` recorded."""
 
@@ -325,6 +343,11 @@ def test_the_final_window_counts_the_samples_it_holds(standing) -> None:
     assert every_step["contact_fraction"] == {"rleg": 0.99, "lleg": 0.99}
     for m in (whole, last):  # flat ground: the normals are vertical, so ΣF_z is the sum of the normal forces
         assert m["normal_force_sum"] == pytest.approx(m["total_force"][2], rel=1e-12)
+    # the PD share of a one-step window: Σ|τ_pd| / Σ|τ_ff + τ_pd| of the last step, from its reported PD torques
+    pd = np.array([last["final_pd_torques"][j] for j in joint_names(ROBOT)])
+    ff = np.array([standing[1].feedforward[j] for j in joint_names(ROBOT)])
+    assert np.abs(pd).max() > 1e-3  # the PD does act by then
+    assert last["pd_share"] == pytest.approx(np.abs(pd).sum() / np.abs(ff + pd).sum(), rel=1e-12)
 
 
 def test_the_first_steps_of_a_hold(standing) -> None:
