@@ -363,6 +363,11 @@ def test_the_first_steps_of_a_hold(standing) -> None:
     two = _short_hold(standing, HoldSettings(window=dt, sample_every=1), duration_s=2 * dt)
     assert two["n_steps"] == 2 and two["contact_fraction"] == {"rleg": 1.0, "lleg": 1.0}
     assert 0 < two["normal_force_sum"] < W  # the contacts are engaging
+    # the unloaded first sample (t = dt) counts as a lost contact only after the settling time
+    settled = _short_hold(standing, HoldSettings(sample_every=1, settle_s=dt), duration_s=2 * dt)
+    assert settled["contact_lost_at_s"] == {}
+    unsettled = _short_hold(standing, HoldSettings(sample_every=1, settle_s=0.0), duration_s=2 * dt)
+    assert unsettled["contact_lost_at_s"] == {"rleg": dt, "lleg": dt}
 
 
 def test_a_torque_exactly_at_its_limit_is_not_saturated(standing) -> None:
