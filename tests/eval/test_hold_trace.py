@@ -363,6 +363,17 @@ def test_the_first_steps_of_a_hold(standing) -> None:
     two = _short_hold(standing, HoldSettings(window=dt, sample_every=1), duration_s=2 * dt)
     assert two["n_steps"] == 2 and two["contact_fraction"] == {"rleg": 1.0, "lleg": 1.0}
     assert 0 < two["normal_force_sum"] < W  # the contacts are engaging
+    # without feed-forward the PD applies all of the torque: its share is 1 once that torque is measurable (4
+    # steps: 1.2 N·m); below 1e-12 N·m (2 steps: 1.5e-17 N·m) it is taken relative to 1e-12 N·m, not divided by ~0
+    sol, post, surfaces, _, _ = standing
+    st = HoldSettings(window=dt, sample_every=1)
+    for n_steps in (2, 4):
+        m = simulate_hold(
+            sol, ROBOT, post, surfaces, duration_s=n_steps * dt, feedforward=False, friction_scale=1.0, settings=st
+        )
+        pd_abs = sum(abs(v) for v in m["final_pd_torques"].values())
+        assert pd_abs > 0 and m["pd_share"] == pytest.approx(pd_abs / max(pd_abs, 1e-12), rel=1e-9), n_steps
+        assert (pd_abs < 1e-12) == (n_steps == 2)
     # the unloaded first sample (t = dt) counts as a lost contact only after the settling time
     settled = _short_hold(standing, HoldSettings(sample_every=1, settle_s=dt), duration_s=2 * dt)
     assert settled["contact_lost_at_s"] == {}
