@@ -180,6 +180,15 @@ def test_a_contact_deep_in_a_wall_is_unexpected_whatever_its_force() -> None:
     )  # fmt: skip
     wall = [u for u in m["unexpected_contacts"] if (u["link"], u["surface"]) == ("rarm_lower", "rarm_surface")]
     assert len(wall) == 1 and wall[0]["first_time_s"] == pytest.approx(0.0005)
+    # the diagnostic filter: with the forearm/wall pair ignored, that contact is gone, from the hold and the open loop
+    pair = (("rarm_lower", "rarm_surface"),)
+    kw = {"feedforward": True, "friction_scale": 1.0, "settings": HoldSettings(), "ignore_collisions": pair}
+    m = simulate_hold(sol, flat_robot, post, surfaces, duration_s=0.01, **kw)
+    assert not [u for u in m["unexpected_contacts"] if u["link"] == "rarm_lower"]
+    kw.pop("feedforward")
+    filtered = simulate_open_loop(sol, flat_robot, post, surfaces, **kw)
+    kw.pop("ignore_collisions")
+    assert simulate_open_loop(sol, flat_robot, post, surfaces, **kw) != filtered
 
 
 class _CameraSpy:
@@ -466,3 +475,49 @@ def test_reset_world_sets_the_time_step_solver_iterations_and_gravity() -> None:
     assert params["numSubSteps"] == 0
     gravity = [params[f"gravityAcceleration{a}"] for a in "XYZ"]
     assert gravity == [0.0, 0.0, -3.5]
+
+
+def test_the_open_loop_clips_the_feedforward_both_ways_and_keeps_a_small_share_finite(standing) -> None:
+    """Every joint limited to 0.03 N·m: the open loop applies each feed-forward clipped to ±0.03 N·m (standing
+    needs more than that both ways), in all less than 1 N·m, and its unbalanced share is still a finite ratio."""
+    import dataclasses
+
+    sol, post, surfaces, _, _ = standing
+    limit = 0.03
+    weak = dataclasses.replace(
+        ROBOT, limbs={n: dataclasses.replace(lb, torque_limit=limit) for n, lb in ROBOT.limbs.items()}
+    )
+    ff = [post.feedforward[j] for j in joint_names(ROBOT)]
+    assert min(ff) < -limit and max(ff) > limit
+    ol = simulate_open_loop(sol, weak, post, surfaces, friction_scale=1.0, settings=HoldSettings())
+    clipped = sum(min(abs(v), limit) for v in ff)
+    assert clipped < 1.0 and ol["feedforward_abs_sum_nm"] == pytest.approx(clipped, rel=1e-12)
+    assert math.isfinite(ol["unbalanced_share"]) and ol["unbalanced_share"] > 0
+
+
+def test_the_shortest_open_loop_fits_its_line_through_two_steps(standing) -> None:
+    """`open_loop_s` of one step still runs two (the fewest a line is fitted through), from the first sample
+    on when `open_loop_fit_from_s` lies past the end."""
+    sol, post, surfaces, _, _ = standing
+    dt = HoldSettings().dt
+    st = HoldSettings(open_loop_s=dt, open_loop_fit_from_s=1.0)
+    ol = simulate_open_loop(sol, ROBOT, post, surfaces, friction_scale=1.0, settings=st)
+    assert math.isfinite(ol["unbalanced_share"]) and all(math.isfinite(v) for v in ol["unbalanced_torques_nm"].values())
+    assert ol["max_joint_excursion_rad"] < 1e-3
+
+
+def test_the_gui_is_asked_for_when_wanted(standing, monkeypatch: pytest.MonkeyPatch) -> None:
+    """`gui=True` asks `connect` for PyBullet's GUI (recorded here; the simulation itself runs headless)."""
+    import eval.verify.hold as hold_module
+    from eval.verify._pybullet import connect
+
+    asked: list[bool] = []
+
+    def headless(gui: bool = False) -> int:
+        asked.append(gui)
+        return connect(False)
+
+    monkeypatch.setattr(hold_module, "connect", headless)
+    _short_hold(standing, HoldSettings(), duration_s=0.001, gui=True)
+    _short_hold(standing, HoldSettings(), duration_s=0.001)
+    assert asked == [True, False]
