@@ -7,6 +7,7 @@ independently of the plan."""
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -24,6 +25,7 @@ from solvers.starts import (
     StartPlan,
     _cost,
     _source_of,
+    _Unavailable,
     candidates_of,
     choose_guess,
     given_start,
@@ -33,6 +35,7 @@ from solvers.starts import (
     plan_starts,
     predict_many,
     random_start,
+    registered_providers,
 )
 
 ROBOT = coman()
@@ -273,6 +276,7 @@ def test_an_unavailable_provider_leaves_the_default_start(problem: PostureProble
     np.testing.assert_array_equal(plan.attempts[0].x, random_start(problem, task, 5).x)
     g = plan.guess
     assert g is not None and g["source"] == "gone" and g["selected"] == "default" and g["fallback"] is True
+    assert g["select"] == "merit" and plan_starts(problem, task, p, Gone(), 5, select="all").guess["select"] == "all"
     assert g["unavailable"] == plan.unavailable and g["candidates"] == 0 and g["tried"] == []
     assert set(plan.timings) == {"predict_s"} and g["predict_time_s"] == plan.timings["predict_s"]
     with pytest.raises(GuessUnavailableError, match="no model for this robot"):
@@ -329,9 +333,40 @@ def test_choose_guess_picks_what_merit_selection_would_solve(problem: PosturePro
         def guesses(self, problem: Any, task: Any) -> list[InitialGuess]:
             raise GuessUnavailableError("not trained")
 
+    t0 = time.perf_counter()
     chosen, info = choose_guess(problem, task, Gone(), seed=0)
     assert chosen is None and info["selected"] == "default" and info["unavailable"] == "is unavailable: not trained"
     assert info["source"] == "Gone" and info["candidates"] == 0
+    assert 0 <= info["predict_time_s"] <= time.perf_counter() - t0
+    t0 = time.perf_counter()
+    _, info = choose_guess(problem, task, [zeros])
+    assert 0 <= info["predict_time_s"] <= time.perf_counter() - t0
+    for seed in range(8):  # a candidate equal to the default start of the seed wins the tie
+        x = random_start(problem, task, seed).x
+        chosen, info = choose_guess(problem, task, [InitialGuess(x.copy(), source="copy")], seed=seed)
+        assert chosen is not None and info["selected"] == 0, seed
+
+
+def test_choose_guess_scores_the_task_it_is_given(problem: PostureProblem) -> None:
+    """Of the optima of standing and of a standing with a foot 2 cm further, each is chosen for its own task
+    (the other's targets make it infeasible there), and a provider is asked about that task."""
+    from tests.solvers.test_warm import neighbour
+
+    other = neighbour(problem.task, 0.02)
+    opt_here, opt_there = problem.solve(seed=0), problem.solve(task=other, seed=0)
+    assert opt_here.success and opt_there.success
+    pair = [InitialGuess(opt_here.x, source="here"), InitialGuess(opt_there.x, source="there")]
+    assert choose_guess(problem, problem.task, pair)[1]["selected"] == 0
+    assert choose_guess(problem, other, pair)[1]["selected"] == 1
+    asked: list[Any] = []
+
+    class Recorder:
+        def guesses(self, problem: Any, task: Any) -> list[InitialGuess]:
+            asked.append(task)
+            return pair
+
+    assert choose_guess(problem, other, Recorder())[1]["selected"] == 1
+    assert [t.limbs for t in asked] == [other.limbs]
 
 
 def test_predict_many_asks_a_batched_provider_once(problem: PostureProblem) -> None:
@@ -384,6 +419,12 @@ def test_what_counts_as_a_predicted_start() -> None:
     lam = InitialGuess(np.zeros(2), [1, 2], [3, 4]).multipliers
     assert lam is not None and lam["lam_g"].dtype == float and lam["lam_x"].tolist() == [3.0, 4.0]
     assert lam["lam_g"].tolist() == [1.0, 2.0]
+
+
+def test_the_package_registers_its_providers_and_an_unavailable_one_refuses() -> None:
+    assert {"learned", "knn", "rl"} <= set(registered_providers())
+    with pytest.raises(GuessUnavailableError, match=r"^not for this robot$"):
+        _Unavailable("not for this robot").guesses(None, None)
 
 
 def test_the_guess_record_lists_every_field() -> None:
