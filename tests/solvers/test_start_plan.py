@@ -230,6 +230,7 @@ def test_a_candidate_that_looks_worse_than_the_default_is_not_solved(problem: Po
     g = plan.guess
     assert g is not None and g["selected"] == "default" and g["tried"] == [] and g["candidates"] == 1
     assert g["default_merit"] == pytest.approx(merit(problem.stages[0], default_x, p), rel=1e-12)
+    assert set(g) == set(guess_record("zeros", "merit", 0.0)) and set(plan.timings) == {"predict_s", "select_s"}
 
 
 def test_without_fallback_there_is_no_default_start(problem: PostureProblem) -> None:
@@ -246,6 +247,14 @@ def test_without_a_seed_the_default_start_is_drawn_fresh(problem: PostureProblem
     assert a.fallback is not None and b.fallback is not None
     assert not np.array_equal(a.fallback.x, b.fallback.x)
     assert a.guess is not None and math.isfinite(a.guess["default_merit"])
+
+
+def test_a_candidate_start_is_a_flat_float_vector(problem: PostureProblem) -> None:
+    p, task = params(problem), problem.task
+    ints = np.zeros((8, 12), dtype=int)
+    plan = plan_starts(problem, task, p, InitialGuess(ints, source="ints"), 0, fallback=False)
+    x = plan.attempts[0].x
+    assert x.shape == (96,) and x.dtype == np.float64 and plan.attempts[0].stage == 1
 
 
 def test_a_guess_with_multipliers_is_a_warm_start(problem: PostureProblem) -> None:
@@ -313,6 +322,22 @@ def test_a_guess_merit_is_read_on_the_first_stage(problem: PostureProblem) -> No
     assert guess_merit(problem, p, InitialGuess(x72)) == pytest.approx(expected, rel=1e-12)
     assert guess_merit(problem, p, InitialGuess(np.zeros(5))) == math.inf
     assert guess_merit(problem, p, InitialGuess(np.full(96, np.nan))) == math.inf
+    assert guess_merit(problem, p, InitialGuess(x96.reshape(8, 12))) == pytest.approx(expected, rel=1e-12)  # flat
+
+
+def test_a_vector_with_no_reading_on_the_first_stage_is_scored_on_its_own() -> None:
+    """Stages listed joint-limited first: stage II's vector lacks the first stage's axis blocks, so it cannot be
+    read there and scores on its own stage."""
+    from types import SimpleNamespace
+
+    real = PostureProblem(ROBOT, canonical_task("standing"), variant="III")
+    swapped = SimpleNamespace(robot=real.robot, formulation=real.formulation, stages=real.stages[::-1])
+    p = params(real)
+    x72 = np.linspace(-0.9, 0.9, 72)
+    expected = merit(real.stages[0], x72, p)
+    assert guess_merit(swapped, p, InitialGuess(x72)) == pytest.approx(expected, rel=1e-12)
+    x96 = np.linspace(-0.9, 0.9, 96)
+    assert guess_merit(swapped, p, InitialGuess(x96)) == pytest.approx(merit(real.stages[1], x96, p), rel=1e-12)
 
 
 def test_choose_guess_picks_what_merit_selection_would_solve(problem: PostureProblem) -> None:
