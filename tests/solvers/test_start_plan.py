@@ -7,6 +7,7 @@ independently of the plan."""
 from __future__ import annotations
 
 import math
+import re
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -257,6 +258,47 @@ def test_a_candidate_start_is_a_flat_float_vector(problem: PostureProblem) -> No
     assert x.shape == (96,) and x.dtype == np.float64 and plan.attempts[0].stage == 1
 
 
+def test_a_solution_starts_its_own_stage_warm_or_is_converted(problem: PostureProblem) -> None:
+    """A joint-limited solution of the problem starts the joint-limited stage from a copy of its x, warm with
+    its multipliers, cold without both; a solution of another layout (the joint model's) is converted to the first
+    stage's variables, cold."""
+    import dataclasses
+
+    p, task = params(problem), problem.task
+    sol = problem.solve(seed=0)
+    (start,) = plan_starts(problem, task, p, sol, 0).attempts
+    assert (start.stage, start.label) == (1, "warm")
+    np.testing.assert_array_equal(start.x, sol.x)
+    assert start.x is not sol.x and start.multipliers is not None
+    np.testing.assert_array_equal(start.multipliers["lam_g"], sol.lam_g)
+    np.testing.assert_array_equal(start.multipliers["lam_x"], sol.lam_x)
+    for lam in ({"lam_g": None}, {"lam_x": None}):
+        (cold,) = plan_starts(problem, task, p, dataclasses.replace(sol, **lam), 0).attempts
+        assert (cold.stage, cold.label, cold.multipliers) == (1, "cold", None)
+        np.testing.assert_array_equal(cold.x, sol.x)
+    other = PostureProblem(ROBOT, task, variant="II", model="joint").solve(seed=0)
+    assert other.x is not None and other.x.size == 58 and other.lam_g is not None
+    (converted,) = plan_starts(problem, task, p, other, 0).attempts
+    assert (converted.stage, converted.label, converted.multipliers) == (0, "cold", None)
+    nlp = problem.stages[0].nlp
+    np.testing.assert_array_equal(converted.x, problem.formulation.from_solution(nlp, ROBOT, other, False))
+    with pytest.raises(MolEnvError, match=r"^init_multipliers is for a flat-array init; a Solution carries its own$"):
+        plan_starts(problem, task, p, sol, 0, {"lam_g": [], "lam_x": []})
+
+
+def test_a_flat_array_start_is_float(problem: PostureProblem) -> None:
+    (start,) = plan_starts(problem, problem.task, params(problem), np.zeros(72, dtype=int), 0).attempts
+    assert start.x.dtype == np.float64 and start.x.shape == (72,)
+
+
+def test_an_unknown_provider_name_lists_the_known_starts(problem: PostureProblem) -> None:
+    names = ["random", *registered_providers()]
+    with pytest.raises(
+        MolEnvError, match=re.escape(f"init 'nope' is not a known start; use one of {names}, a Solution")
+    ):
+        plan_starts(problem, problem.task, params(problem), "nope", 0)
+
+
 def test_a_guess_with_multipliers_is_a_warm_start(problem: PostureProblem) -> None:
     p, task = params(problem), problem.task
     nlp = problem.stages[1].nlp
@@ -288,6 +330,9 @@ def test_an_unavailable_provider_leaves_the_default_start(problem: PostureProble
     assert g["select"] == "merit" and plan_starts(problem, task, p, Gone(), 5, select="all").guess["select"] == "all"
     assert g["unavailable"] == plan.unavailable and g["candidates"] == 0 and g["tried"] == []
     assert set(plan.timings) == {"predict_s"} and g["predict_time_s"] == plan.timings["predict_s"]
+    t0 = time.perf_counter()
+    timed = plan_starts(problem, task, p, Gone(), 5).guess
+    assert timed is not None and 0 <= timed["predict_time_s"] <= time.perf_counter() - t0
     with pytest.raises(GuessUnavailableError, match="no model for this robot"):
         plan_starts(problem, task, p, Gone(), 5, strict=True)
 
@@ -301,7 +346,7 @@ def test_non_finite_candidates_are_dropped_and_none_left_is_unavailable(problem:
     assert out == [good] and source == "a+b+c"
     with pytest.raises(GuessUnavailableError, match=r"^its prediction was not finite \(2 candidate\(s\) of NaN"):
         candidates_of([nan_x, nan_lam], problem, problem.task)
-    with pytest.raises(MolEnvError, match="one or more InitialGuess"):
+    with pytest.raises(MolEnvError, match=r"^a guess provider must return one or more InitialGuess objects$"):
         candidates_of([good, "x"], problem, problem.task)  # type: ignore[list-item]
     with pytest.raises(MolEnvError, match=r"the 'a' guess has 5$"):
         candidates_of(InitialGuess(np.zeros(5), source="a"), problem, problem.task)
@@ -419,7 +464,9 @@ def test_predict_many_asks_a_batched_provider_once(problem: PostureProblem) -> N
         def predictions(self, problem: Any, tasks: list[Any]) -> list[Prediction]:
             return [Prediction([guess], "b")]
 
-    with pytest.raises(MolEnvError, match=r"must return one Prediction per task"):
+    with pytest.raises(
+        MolEnvError, match=r"^a provider's predictions\(problem, tasks\) must return one Prediction per task$"
+    ):
         predict_many(problem, tasks, Short())
 
     class Gone(Batched):
