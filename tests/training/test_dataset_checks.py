@@ -185,9 +185,8 @@ def test_consistent_arrays_pass_and_unsolved_rows_may_hold_nan() -> None:
         a[key] = a[key].copy()
         a[key][1] = np.nan  # task 1 was not solved: its row is never trained on
     check_arrays(Path("/d/standing.npz"), a, 2)
-    ints = arrays()
-    ints["success"] = ints["success"].astype(int)  # 0/1 read as booleans
-    check_arrays(Path("/d/standing.npz"), ints, 2)
+    a["success"] = a["success"].astype(int)  # 0/1 read as a mask of rows, not as row indices
+    check_arrays(Path("/d/standing.npz"), a, 2)
 
 
 def test_an_encoding_that_is_not_finite_is_refused() -> None:
