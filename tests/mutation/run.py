@@ -175,10 +175,13 @@ def score_table(targets: list[dict[str, Any]], equivalent: dict[str, str], diffs
     out/mutation/<target>/survivors.diff (one `mutmut show` each: slow)."""
     summary: dict[str, Any] = {"modules": {}, "stale_equivalent": []}
     seen: set[str] = set()
+    ran: set[str] = set()  # modules of the targets that have results here (only their equivalents can be judged)
     for t in targets:
         work = OUT / t["name"]
         status = results(work)
         seen |= set(status)
+        if status:
+            ran |= set(t["modules"])
         for module in t["modules"]:
             functions = t.get("functions")  # only these functions of the module count (the others: elsewhere)
             mine = {m: s for m, s in status.items() if module_of(m) == module and _in(m, functions)}
@@ -200,8 +203,7 @@ def score_table(targets: list[dict[str, Any]], equivalent: dict[str, str], diffs
                 with open(work / "survivors.diff", "a" if module != t["modules"][0] else "w") as f:
                     for m in survivors:
                         f.write(_mutmut(work, "show", m, capture_output=True).stdout + "\n")
-    modules = {m for t in targets for m in t["modules"]}  # only the chosen targets' equivalents can be judged
-    summary["stale_equivalent"] = sorted(m for m in set(equivalent) - seen if module_of(m) in modules) if seen else []
+    summary["stale_equivalent"] = sorted(m for m in set(equivalent) - seen if module_of(m) in ran)
     return summary
 
 
