@@ -164,6 +164,33 @@ def test_a_forearm_in_the_wall_is_recorded_as_an_unexpected_contact() -> None:
     assert set(m["saturated_joints"]) <= set(joint_names(flat_robot))
 
 
+def test_a_contact_deep_in_a_wall_is_unexpected_whatever_its_force() -> None:
+    """A contact no limb expects counts from 0.1 N of normal force *or* from 1 mm of penetration: with the force
+    threshold out of reach, the forearm that lies in its wall (above) is still recorded from the first sample, by
+    its depth."""
+    from dataclasses import replace
+
+    flat_robot = ROBOT.with_changes(limbs={n: replace(lb, min_surface_angle=0.0) for n, lb in ROBOT.limbs.items()})
+    sol = PostureProblem(flat_robot, canonical_task("stairs_walls"), variant="III").solve(seed=0)
+    post = posture_from_solution(sol, flat_robot)
+    surfaces = scene_surfaces(sol, flat_robot, {k: v for k, v in post.link_frames.items() if k.endswith("_foot")})
+    m = simulate_hold(
+        sol, flat_robot, post, surfaces, duration_s=0.01, feedforward=True, friction_scale=1.0,
+        settings=HoldSettings(), unexpected_force_n=1e12,
+    )  # fmt: skip
+    wall = [u for u in m["unexpected_contacts"] if (u["link"], u["surface"]) == ("rarm_lower", "rarm_surface")]
+    assert len(wall) == 1 and wall[0]["first_time_s"] == pytest.approx(0.0005)
+    # the diagnostic filter: with the forearm/wall pair ignored, that contact is gone, from the hold and the open loop
+    pair = (("rarm_lower", "rarm_surface"),)
+    kw = {"feedforward": True, "friction_scale": 1.0, "settings": HoldSettings(), "ignore_collisions": pair}
+    m = simulate_hold(sol, flat_robot, post, surfaces, duration_s=0.01, **kw)
+    assert not [u for u in m["unexpected_contacts"] if u["link"] == "rarm_lower"]
+    kw.pop("feedforward")
+    filtered = simulate_open_loop(sol, flat_robot, post, surfaces, **kw)
+    kw.pop("ignore_collisions")
+    assert simulate_open_loop(sol, flat_robot, post, surfaces, **kw) != filtered
+
+
 class _CameraSpy:
     """The real pybullet module, with the camera matrices and the image request of `_render` recorded."""
 
@@ -261,3 +288,236 @@ def test_a_robot_too_weak_for_the_posture_saturates_and_sags(standing) -> None:
     assert ol["feedforward_abs_sum_nm"] == pytest.approx(clipped, rel=1e-12)
     assert clipped < sum(abs(v) for v in post.feedforward.values()) - 0.7  # 2 × 0.38 N·m clipped away
     assert ol["unbalanced_share"] > 0.1  # the clipped ankles leave their deficit unbalanced (15.5 %)
+
+
+def test_the_hold_runs_in_its_own_client_beside_another(standing, tmp_path: Path) -> None:
+    """Every PyBullet call of the hold names its own client: with another DIRECT client connected first (one box
+    in its world), so that PyBullet's default client is not the simulation's, the trace, the open loop, the
+    picture and the forward kinematics are the same, number for number and byte for byte, as without it, and the
+    other world still holds its box. A call that fell back on the default client would load, step, read or reset
+    the wrong world."""
+    from eval.verify._pybullet import connect, load_pybullet
+
+    sol, post, surfaces, _, _ = standing
+    st = HoldSettings()
+
+    def measure(tag: str) -> tuple[dict, dict, dict, bytes]:
+        image = tmp_path / f"{tag}.png"
+        hold = simulate_hold(
+            sol, ROBOT, post, surfaces, duration_s=0.05, feedforward=True, friction_scale=1.0, settings=st, image=image
+        )
+        ol = simulate_open_loop(sol, ROBOT, post, surfaces, friction_scale=1.0, settings=st)
+        fk = {n: v.tolist() for n, v in pybullet_joint_positions(post, ROBOT).items()}
+        del hold["sim_wall_time_s"], hold["image"]
+        return hold, ol, fk, image.read_bytes()
+
+    alone = measure("alone")
+    pb = load_pybullet()
+    other = connect()
+    try:
+        box = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.1, 0.1, 0.1], physicsClientId=other)
+        pb.createMultiBody(baseMass=1.0, baseCollisionShapeIndex=box, physicsClientId=other)
+        beside = measure("beside")
+        assert pb.getNumBodies(physicsClientId=other) == 1  # the other world was neither reset nor loaded into
+    finally:
+        pb.disconnect(physicsClientId=other)
+    # a real trace: both soles carry load from the second sample on (25 of the 26 samples of 50 ms)
+    assert alone[0]["contact_fraction"] == {"rleg": 25 / 26, "lleg": 25 / 26} and alone[0]["contact_lost_at_s"] == {}
+    assert beside[0] == alone[0] and beside[1] == alone[1] and beside[2] == alone[2]
+    assert beside[3] == alone[3]
+
+
+def _short_hold(standing, settings: HoldSettings, duration_s: float = 0.05, **kwargs: Any) -> dict:
+    sol, post, surfaces, _, _ = standing
+    return simulate_hold(
+        sol, ROBOT, post, surfaces, duration_s=duration_s, feedforward=True, friction_scale=1.0, settings=settings,
+        **kwargs,
+    )  # fmt: skip
+
+
+def test_the_final_window_counts_the_samples_it_holds(standing) -> None:
+    """50 ms = 100 steps, sampled at steps 0, 4, …, 96 and the last one, 99: 26 samples. At the first (0.5 ms)
+    the soles do not yet carry load. A window of the whole run holds all 26 (25 loaded: 25/26); a window of one
+    step holds the last sample alone, whose forces are the averages (the weight, to 5 %)."""
+    dt = HoldSettings().dt
+    whole = _short_hold(standing, HoldSettings(window=0.05))
+    assert whole["n_steps"] == 100 and whole["contact_fraction"] == {"rleg": 25 / 26, "lleg": 25 / 26}
+    assert whole["contact_lost_at_s"] == {}
+    last = _short_hold(standing, HoldSettings(window=dt))
+    assert last["contact_fraction"] == {"rleg": 1.0, "lleg": 1.0}
+    assert last["normal_force_sum"] == pytest.approx(W, rel=0.05)
+    assert last["total_force"][2] == pytest.approx(W, rel=0.05)
+    assert sum(f[2] for f in last["pybullet_forces"].values()) == pytest.approx(W, rel=0.05)
+    every_step = _short_hold(standing, HoldSettings(window=0.05, sample_every=1))  # 100 samples, 99 loaded
+    assert every_step["contact_fraction"] == {"rleg": 0.99, "lleg": 0.99}
+    for m in (whole, last):  # flat ground: the normals are vertical, so ΣF_z is the sum of the normal forces
+        assert m["normal_force_sum"] == pytest.approx(m["total_force"][2], rel=1e-12)
+    # the PD share of a one-step window: Σ|τ_pd| / Σ|τ_ff + τ_pd| of the last step, from its reported PD torques
+    pd = np.array([last["final_pd_torques"][j] for j in joint_names(ROBOT)])
+    ff = np.array([standing[1].feedforward[j] for j in joint_names(ROBOT)])
+    assert np.abs(pd).max() > 1e-3  # the PD does act by then
+    assert last["pd_share"] == pytest.approx(np.abs(pd).sum() / np.abs(ff + pd).sum(), rel=1e-12)
+
+
+def test_the_first_steps_of_a_hold(standing) -> None:
+    """One step from rest: the joints are at q* with q̇ = 0, so the PD applies nothing (its share 0, every
+    final PD torque 0) and the soles, not yet loaded at 0.5 ms, report no force. Two steps, with a one-step
+    window sampled every step: the second sample, alone in the window, is loaded."""
+    dt = HoldSettings().dt
+    one = _short_hold(standing, HoldSettings(window=dt, sample_every=1), duration_s=dt)
+    assert one["n_steps"] == 1 and one["contact_fraction"] == {"rleg": 0.0, "lleg": 0.0}
+    assert one["pd_share"] == 0.0 and set(one["final_pd_torques"].values()) == {0.0}
+    assert one["normal_force_sum"] == 0.0 and one["total_force"] == [0.0, 0.0, 0.0]
+    assert one["pybullet_forces"] == {"rleg": [0.0, 0.0, 0.0], "lleg": [0.0, 0.0, 0.0]}
+    two = _short_hold(standing, HoldSettings(window=dt, sample_every=1), duration_s=2 * dt)
+    assert two["n_steps"] == 2 and two["contact_fraction"] == {"rleg": 1.0, "lleg": 1.0}
+    assert 0 < two["normal_force_sum"] < W  # the contacts are engaging
+    # without feed-forward the PD applies all of the torque: its share is 1 once that torque is measurable (4
+    # steps: 1.2 N·m); below 1e-12 N·m (2 steps: 1.5e-17 N·m) it is taken relative to 1e-12 N·m, not divided by ~0
+    sol, post, surfaces, _, _ = standing
+    st = HoldSettings(window=dt, sample_every=1)
+    for n_steps in (2, 4):
+        m = simulate_hold(
+            sol, ROBOT, post, surfaces, duration_s=n_steps * dt, feedforward=False, friction_scale=1.0, settings=st
+        )
+        pd_abs = sum(abs(v) for v in m["final_pd_torques"].values())
+        assert pd_abs > 0 and m["pd_share"] == pytest.approx(pd_abs / max(pd_abs, 1e-12), rel=1e-9), n_steps
+        assert (pd_abs < 1e-12) == (n_steps == 2)
+    # the unloaded first sample (t = dt) counts as a lost contact only after the settling time
+    settled = _short_hold(standing, HoldSettings(sample_every=1, settle_s=dt), duration_s=2 * dt)
+    assert settled["contact_lost_at_s"] == {}
+    unsettled = _short_hold(standing, HoldSettings(sample_every=1, settle_s=0.0), duration_s=2 * dt)
+    assert unsettled["contact_lost_at_s"] == {"rleg": dt, "lleg": dt}
+
+
+def test_a_torque_exactly_at_its_limit_is_not_saturated(standing) -> None:
+    """One step from rest applies the feed-forward alone; a joint saturates when it needs more than its limit:
+    the right ankle pitch (1.58 N·m) on a right leg limited to exactly that is not listed, one limited to the
+    next float below is."""
+    import dataclasses
+
+    sol, post, surfaces, _, _ = standing
+    need = abs(post.feedforward["rleg_end_pitch"])
+    dt = HoldSettings().dt
+    for limit, expected in ((need, []), (float(np.nextafter(need, 0.0)), ["rleg_end_pitch"])):
+        leg = dataclasses.replace(ROBOT.limbs["rleg"], torque_limit=limit)
+        robot = dataclasses.replace(ROBOT, limbs=ROBOT.limbs | {"rleg": leg})
+        st = HoldSettings(window=dt)
+        m = simulate_hold(sol, robot, post, surfaces, duration_s=dt, feedforward=True, friction_scale=1.0, settings=st)
+        assert m["saturated_joints"] == expected, limit
+
+
+def test_contact_ankles_get_their_own_gains_and_a_damping_cap_applies(standing) -> None:
+    """τ_pd = kp·(q* − q) − kd·q̇ per joint, with the ankle gains on the ankle joints of the contact feet
+    (`*leg_end_*`) and the others elsewhere: with the ankle gains 0 the ankles' final PD torque is exactly 0,
+    with the other gains 0 every other joint's is; a simulation that caps kd per joint (the original URDF's
+    verifier) at 0, with kp 0, leaves no PD torque at all."""
+    from eval.verify.hold import _simulation, run_hold
+
+    sol, post, surfaces, _, _ = standing
+    ankles = {j for j in joint_names(ROBOT) if j.split("_")[0].endswith("leg") and "_end_" in j}
+    assert len(ankles) == 4
+    m = _short_hold(standing, HoldSettings(ankle_kp=0.0, ankle_kd=0.0), duration_s=0.02)
+    assert {j for j, v in m["final_pd_torques"].items() if v == 0.0} == ankles
+    m = _short_hold(standing, HoldSettings(kp=0.0, kd=0.0), duration_s=0.02)
+    assert {j for j, v in m["final_pd_torques"].items() if v != 0.0} == ankles
+    st = HoldSettings(kp=0.0, ankle_kp=0.0)
+    with _simulation(sol, ROBOT, post, surfaces, feedforward=True, friction_scale=1.0, settings=st) as sim:
+        sim.kd_cap = np.zeros(len(sim.names))  # type: ignore[attr-defined]
+        capped = run_hold(sim, sol, 0.02, st, None, 0.1, 0.0)
+    assert set(capped["final_pd_torques"].values()) == {0.0}
+    uncapped = _short_hold(standing, st, duration_s=0.02)
+    assert all(v != 0.0 for v in uncapped["final_pd_torques"].values())
+
+
+def test_the_wall_time_is_that_of_the_call(standing) -> None:
+    import time
+
+    t0 = time.perf_counter()
+    m = _short_hold(standing, HoldSettings(), duration_s=0.01)
+    assert 0 < m["sim_wall_time_s"] <= time.perf_counter() - t0
+
+
+def test_the_simulation_starts_at_the_postures_base_pose(standing) -> None:
+    """`_load_robot` places the torso link frame at the posture's base pose although PyBullet places a body by
+    its CoM, which lies off that frame; `_Sim.base_pose` reads the link frame back (CoM − R·offset), and each
+    end link sits where PyBullet's forward kinematics of the posture puts it."""
+    from eval.verify.hold import _simulation
+
+    sol, post, surfaces, _, _ = standing
+    with _simulation(sol, ROBOT, post, surfaces, feedforward=True, friction_scale=1.0, settings=HoldSettings()) as sim:
+        assert np.linalg.norm(sim.local_com) > 0.01  # the offset is real
+        b, R = sim.base_pose()
+        ends = sim.end_positions()
+    np.testing.assert_allclose(b, post.base_position, atol=1e-6)
+    np.testing.assert_allclose(R, post.base_rotation, atol=1e-6)
+    fk = pybullet_joint_positions(post, ROBOT)
+    assert set(ends) == set(fk)
+    for n, p in ends.items():
+        np.testing.assert_allclose(p, fk[n][2], atol=1e-9)
+
+
+def test_reset_world_sets_the_time_step_solver_iterations_and_gravity() -> None:
+    """On a fresh client, `reset_world` applies `HoldSettings`' time step and solver iterations (PyBullet's own
+    defaults are 1/240 s and 50), no substeps, and gravity along −z; with no surfaces the world stays empty."""
+    from eval.verify._pybullet import connect, load_pybullet
+    from eval.verify.hold import reset_world
+
+    pb = load_pybullet()
+    client = connect()
+    try:
+        ids = reset_world(pb, client, 3.5, HoldSettings(dt=1.0 / 1000.0, solver_iterations=37), [])
+        params = pb.getPhysicsEngineParameters(physicsClientId=client)
+        assert ids == {} and pb.getNumBodies(physicsClientId=client) == 0
+    finally:
+        pb.disconnect(physicsClientId=client)
+    assert params["fixedTimeStep"] == 1.0 / 1000.0 and params["numSolverIterations"] == 37
+    assert params["numSubSteps"] == 0
+    gravity = [params[f"gravityAcceleration{a}"] for a in "XYZ"]
+    assert gravity == [0.0, 0.0, -3.5]
+
+
+def test_the_open_loop_clips_the_feedforward_both_ways_and_keeps_a_small_share_finite(standing) -> None:
+    """Every joint limited to 0.03 N·m: the open loop applies each feed-forward clipped to ±0.03 N·m (standing
+    needs more than that both ways), in all less than 1 N·m, and its unbalanced share is still a finite ratio."""
+    import dataclasses
+
+    sol, post, surfaces, _, _ = standing
+    limit = 0.03
+    weak = dataclasses.replace(
+        ROBOT, limbs={n: dataclasses.replace(lb, torque_limit=limit) for n, lb in ROBOT.limbs.items()}
+    )
+    ff = [post.feedforward[j] for j in joint_names(ROBOT)]
+    assert min(ff) < -limit and max(ff) > limit
+    ol = simulate_open_loop(sol, weak, post, surfaces, friction_scale=1.0, settings=HoldSettings())
+    clipped = sum(min(abs(v), limit) for v in ff)
+    assert clipped < 1.0 and ol["feedforward_abs_sum_nm"] == pytest.approx(clipped, rel=1e-12)
+    assert math.isfinite(ol["unbalanced_share"]) and ol["unbalanced_share"] > 0
+
+
+def test_the_shortest_open_loop_fits_its_line_through_two_steps(standing) -> None:
+    """`open_loop_s` of one step still runs two (the fewest a line is fitted through), from the first sample
+    on when `open_loop_fit_from_s` lies past the end."""
+    sol, post, surfaces, _, _ = standing
+    dt = HoldSettings().dt
+    st = HoldSettings(open_loop_s=dt, open_loop_fit_from_s=1.0)
+    ol = simulate_open_loop(sol, ROBOT, post, surfaces, friction_scale=1.0, settings=st)
+    assert math.isfinite(ol["unbalanced_share"]) and all(math.isfinite(v) for v in ol["unbalanced_torques_nm"].values())
+    assert ol["max_joint_excursion_rad"] < 1e-3
+
+
+def test_the_gui_is_asked_for_when_wanted(standing, monkeypatch: pytest.MonkeyPatch) -> None:
+    """`gui=True` asks `connect` for PyBullet's GUI (recorded here; the simulation itself runs headless)."""
+    import eval.verify.hold as hold_module
+    from eval.verify._pybullet import connect
+
+    asked: list[bool] = []
+
+    def headless(gui: bool = False) -> int:
+        asked.append(gui)
+        return connect(False)
+
+    monkeypatch.setattr(hold_module, "connect", headless)
+    _short_hold(standing, HoldSettings(), duration_s=0.001, gui=True)
+    _short_hold(standing, HoldSettings(), duration_s=0.001)
+    assert asked == [True, False]
