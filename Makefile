@@ -65,21 +65,18 @@ demo: $(STAMP)
 # (train-family), then the general network that serves every other contact structure (train-general).
 # `make train ROBOT=g1` (a catalog name, needs the robots extra): the model of that robot, training/pretrained/g1/,
 # from 1800 tasks placed in its dimensions, 3 random starts each (docs/robots-training.md).
+#
+# train-family, the per-family heads: 2400 tasks solved from 4 random starts each (resumable: rerun after an
+# interruption), then the network and the kNN memory (training/pretrained/warmstart.pt, knn.npz).
 ROBOT ?= coman
 ifeq ($(ROBOT),coman)
 train: train-family train-general
-else
-train: train-family
-endif
-
-# The per-family heads: 2400 tasks solved from 4 random starts each (resumable: rerun after an interruption), then
-# the network and the kNN memory (training/pretrained/warmstart.pt, knn.npz).
-ifeq ($(ROBOT),coman)
 TRAIN_DATA ?= data/train
 train-family: $(STAMP)
 	$(VENV)/bin/mol-env data generate --out $(TRAIN_DATA) --family all --n-tasks 400 --starts 4 --seed 0
 	$(VENV)/bin/mol-env train --data $(TRAIN_DATA) --out training/pretrained
 else
+train: train-family
 TRAIN_DATA ?= data/train-$(ROBOT)
 train-family: $(ROBOTSTAMP)
 	$(VENV)/bin/mol-env data generate --robot $(ROBOT) --out $(TRAIN_DATA) --family all --n-tasks 300 --starts 3 \

@@ -76,13 +76,13 @@ def learned_provider(
 def _general_cover(robot: RobotModel | None, model_dir: str | os.PathLike[str] | None, primal_only: bool) -> Any:
     """The general network of `model_dir/general/` for `robot`, or None when there is none for it."""
     from training.errors import CheckpointMismatchError
-    from training.general.guesser import GENERAL_DIR, GENERAL_FILE, GeneralGuesser
+    from training.general.guesser import GENERAL_DIR, GENERAL_FILE
 
-    path = (default_model_dir(robot) if model_dir is None else Path(model_dir)) / GENERAL_DIR / GENERAL_FILE
-    if not path.is_file():
+    folder = (default_model_dir(robot) if model_dir is None else Path(model_dir)) / GENERAL_DIR
+    if not (folder / GENERAL_FILE).is_file():
         return None
     try:
-        return GeneralGuesser.load(path, robot, primal_only)
+        return general_provider(robot, folder, primal_only)
     except CheckpointMismatchError:  # a general model of another robot: the family heads alone
         return None
 

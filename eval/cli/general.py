@@ -122,7 +122,7 @@ def evaluate(
 
     from eval.evaluate.general import evaluate_general, format_general
     from solvers.atomic import write_text_atomic
-    from training.general.data import GeneralData, load_general
+    from training.general.data import load_joined
     from training.general.guesser import LimbwiseNearestGuesser
     from training.pretrained import general_provider, knn_provider, learned_provider
 
@@ -132,8 +132,7 @@ def evaluate(
         methods["learned"] = learned_provider(model_dir=per_family_model, general=False)  # the heads alone
         methods["knn"] = knn_provider(model_dir=per_family_model)
     if data:  # the rows the network trains on with the same --data and --fraction (`train_general_model`)
-        joined = GeneralData.concat([load_general(p) for p in data])
-        methods["knn_general"] = LimbwiseNearestGuesser(joined.fraction(data_fraction))
+        methods["knn_general"] = LimbwiseNearestGuesser(load_joined(data).fraction(data_fraction))
     methods["general"] = general_provider(model_dir=model)
     summary = evaluate_general(
         methods,

@@ -254,3 +254,9 @@ def load_general(path: str | Path) -> GeneralData:
     if meta.get("robot_fingerprint") != robot_fingerprint(coman()):
         raise DatasetMismatchError(f"{path} was made for another robot model; regenerate it")
     return GeneralData(arrays, meta)
+
+
+def load_joined(paths: Sequence[str | Path]) -> GeneralData:
+    """`load_general` of every path, the rows joined in order (`GeneralData.concat`): what `mol-env general train`
+    and `mol-env general evaluate` read from repeated `--data`."""
+    return GeneralData.concat([load_general(p) for p in paths])

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from solvers.atomic import write_text_atomic
-from training.general.data import GeneralData, load_general
+from training.general.data import load_joined
 from training.general.guesser import GENERAL_FILE
 from training.general.model import GeneralConfig, save_general_checkpoint
 from training.general.train import train_general
@@ -38,7 +38,7 @@ def train_general_model(
     train.json's content. `fraction` < 1 trains on that share of the tasks (seeded; the data-efficiency curve)."""
     net_config, config = net_config or GeneralConfig(), config or TrainConfig(epochs=1500, patience=150)
     paths = [data_path] if isinstance(data_path, (str, os.PathLike)) else list(data_path)
-    data = GeneralData.concat([load_general(p) for p in paths]).fraction(fraction, config.seed)
+    data = load_joined(paths).fraction(fraction, config.seed)
     folder = OwnedFolder(out_dir, "general-model")
     folder.check(force)
     with folder.locked():
