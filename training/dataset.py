@@ -362,12 +362,12 @@ def _generate(
 ) -> DatasetSummary:
     """Solve, write the shards, then metadata.json (atomically, last), then delete runs/; under the folder's lock."""
     from solvers.batch import SolveJob, solve_many
-    from solvers.batch.jobs import job_robot
+    from solvers.robots import load_robot
     from solvers.tasks.sampling import TaskSampler, family_names
 
     names, n_tasks, starts, ranges, seed = (config[k] for k in ("families", "n_tasks", "starts", "ranges", "seed"))
     spec = config.get("robot", "coman")
-    robot = job_robot(spec)
+    robot = load_robot(spec)
     runs = folder.will_write(RUNS)
     for f in names:
         folder.will_write(f"{f}.npz")  # before any work: a file of that name that is not mol-env's is refused now
@@ -447,9 +447,9 @@ def _finished(out: Path, config: dict[str, Any], folder: OwnedFolder, keep_runs:
             f"{out} holds another finished dataset ({'; '.join(diffs) or 'unreadable config'}); choose another --out "
             "or remove the folder"
         )
-    from solvers.batch.jobs import job_robot
+    from solvers.robots import load_robot
 
-    ds = load_dataset(out, robot=job_robot(config.get("robot", "coman")))
+    ds = load_dataset(out, robot=load_robot(config.get("robot", "coman")))
     if not keep_runs:
         folder.remove(RUNS)
     runs = out / RUNS

@@ -73,9 +73,9 @@ def generate(
     if general and robot != "coman":
         fail(f"--family general is for coman only, got --robot {robot!r}; give families (e.g. --family all)")
     if robot != "coman":
-        from solvers.batch.jobs import job_robot
+        from solvers.robots import load_robot
 
-        job_robot(robot)  # an unknown name or an unreadable URDF: exit 2 here, before any work
+        load_robot(robot)  # an unknown name or an unreadable URDF: exit 2 here, before any work
     if general:
         from training.general_dataset import generate_general_dataset
 
@@ -145,12 +145,12 @@ def info(
     if is_general_folder(path):
         _general_info(path, json_out)
         return
-    from solvers.batch.jobs import job_robot
+    from solvers.robots import load_robot
     from training.dataset import load_dataset
     from training.dataset_store import read_metadata
 
     spec = (read_metadata(path).get("config") or {}).get("robot", "coman")  # the robot it was generated for
-    ds = load_dataset(path, robot=job_robot(str(spec)))
+    ds = load_dataset(path, robot=load_robot(str(spec)))
     from training.dataset_summary import format_stats
 
     meta = ds.metadata

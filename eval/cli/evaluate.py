@@ -69,10 +69,10 @@ def evaluate(
     import torch
 
     from eval.evaluate.run import evaluate_methods, format_evaluation
-    from solvers.batch.jobs import job_robot
+    from solvers.robots import load_robot
     from training.pretrained import RL_DIR, default_model_dir, knn_provider, learned_provider
 
-    robot_model = job_robot(robot)  # an unknown robot: exit 2 here
+    robot_model = load_robot(robot)  # an unknown robot: exit 2 here
     torch.set_num_threads(1)
     learned = learned_provider(robot_model, model_dir=model)  # a model of another robot: CheckpointMismatchError
     methods: dict[str, object] = {

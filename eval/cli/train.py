@@ -61,7 +61,7 @@ def train(
         fail(f"--out {out} is a file; give a folder (it is created when missing)")
     import torch
 
-    from solvers.batch.jobs import job_robot
+    from solvers.robots import load_robot
     from training.dataset_store import load_dataset
     from training.model import NetConfig
     from training.pipeline import arrays_from_dataset, dataset_summary, model_folder, train_model_folder
@@ -71,7 +71,7 @@ def train(
     net_config = NetConfig(hidden=widths, candidates=candidates, multipliers=multipliers)
     train_config = TrainConfig(epochs, batch_size, lr, weight_decay, val_fraction, patience, seed)
     model_folder(out).check(force)
-    robot_model = job_robot(robot)  # an unknown robot: exit 2 before the dataset is read
+    robot_model = load_robot(robot)  # an unknown robot: exit 2 before the dataset is read
     torch.set_num_threads(1)  # small networks: one thread is as fast here, and leaves the other cores free
     dataset = load_dataset(data, robot=robot_model)
     summary = train_model_folder(

@@ -42,9 +42,9 @@ from tqdm import tqdm
 from eval.study.convergence import SAME_OBJECTIVE_TOL
 from eval.timed_call import call_parts, timed_solve
 from solvers.batch import SolveJob, solve_many
-from solvers.batch.jobs import job_robot
 from solvers.errors import MolEnvError
 from solvers.problem import PostureProblem
+from solvers.robots import load_robot
 from solvers.robots.model import RobotModel, robot_fingerprint
 from solvers.starts import GuessProvider, choose_guess
 from solvers.tasks.sampling import RANGE_SETTINGS, TaskSampler, family_names
@@ -235,7 +235,7 @@ def evaluate_methods(
             )
     if robot != "coman" and verify:
         raise MolEnvError(f"the hold rates (verify) are for coman only; give verify=0 for robot {robot!r}")
-    model = job_robot(robot)
+    model = load_robot(robot)
     fams = list(families) if families is not None else family_names()
     problems = {f: PostureProblem(model, TaskSampler(f, robot=model).nominal, "III").warm_up() for f in fams}
     tasks = [(r, f, i, t) for r in ranges for f, i, t in evaluation_tasks(n_tasks, seed, r, fams, model)]

@@ -123,25 +123,14 @@ def random_start_jobs(
 _PROBLEMS: dict[str, Any] = {}  # problem_key -> PostureProblem, one cache per worker process
 
 
-def job_robot(name: str) -> Any:
-    """The `RobotModel` of a job's `robot` field: `coman()` for "coman", else `load_robot(name)` (a catalog
-    name or a URDF path; `InvalidRobotError` when it cannot be read)."""
-    from solvers import coman
-
-    if name == "coman":
-        return coman()
-    from solvers.robots.catalog import load_robot
-
-    return load_robot(name)
-
-
 def _problem(job: SolveJob, task: Any) -> Any:
     from solvers.problem import make_problem
+    from solvers.robots import load_robot
 
     key = job.problem_key(task)
     if key not in _PROBLEMS:
         _PROBLEMS[key] = make_problem(
-            job_robot(job.robot),
+            load_robot(job.robot),
             task,
             job.variant,  # type: ignore[arg-type]
             model=job.model,
@@ -272,6 +261,7 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
     duplicate ids, a task that is not a valid task file, unknown variant/friction/robot, bad weights, a random
     start without an int seed, an init that is not finite or has the size of no stage of its problem."""
     from solvers import Task, build_posture_nlp, validate_task
+    from solvers.robots import load_robot
 
     robots: dict[str, Any] = {}  # job.robot -> RobotModel, each read once
     seen: set[Any] = set()
@@ -295,7 +285,7 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
             raise bad(f"robot must be a robot name or a URDF path (a str), got {job.robot!r}")
         if job.robot not in robots:
             try:
-                robots[job.robot] = job_robot(job.robot)
+                robots[job.robot] = load_robot(job.robot)
             except MolEnvError as e:
                 raise bad(f"robot {job.robot!r}: {e}") from None
         robot = robots[job.robot]
