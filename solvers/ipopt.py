@@ -8,8 +8,8 @@ lbx, ubx, lbg, ubg, and the named blocks of the variables and constraints. Units
   `jit`: the NLP's functions compiled to C, when a compiler is found, else the interpreted instance);
 * `run_stage(stage, x0, p, lam, start)`: a cold solve, or when `lam` holds IPOPT's multipliers a warm solve on a
   second instance with `WARM_IPOPT` (built on first use), falling back on the cold one if it fails;
-* `call(nlp, solver, x0, p, duals)`: one IPOPT call and its result (the bounds are converted to CasADi once per
-  NLP, not per call);
+* `call(nlp, solver, x0, p, duals)`: one IPOPT call and its result, through the solver's low-overhead buffer
+  (numpy arrays bound once; no conversion of arguments or outputs to CasADi matrices);
 * `nlp_layout(nlp)`: the named blocks that decide whether a solution's multipliers fit an NLP.
 """
 
@@ -19,8 +19,8 @@ import contextlib
 import math
 import os
 import shutil
+import threading
 import time
-import weakref
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Generic, Protocol, TypeVar
@@ -104,6 +104,7 @@ class IpoptStage(Generic[N]):
     solver: ca.Function
     warm_solver: ca.Function | None = None  # built on the first warm start, then kept
     fg: ca.Function | None = None  # (w, p) -> (f, g), built on the first `merit` call, then kept
+    merit_fn: ca.Function | None = None  # (w, p, bounds, penalty) -> merit, built with `fg`
     jit: bool = False
 
 
@@ -143,9 +144,19 @@ def warm_solver(stage: IpoptStage[Any]) -> ca.Function:
 
 
 def merit_function(stage: IpoptStage[Any]) -> ca.Function:
-    """The stage's function (w, p) -> (f, g) of `violations` and `merit` (built once, on first use)."""
-    if stage.fg is None:
-        stage.fg = ca.Function("merit", [stage.nlp.w, stage.nlp.p], [stage.nlp.f, stage.nlp.g])
+    """The stage's function (w, p) -> (f, g) of `violations`, and beside it (`stage.merit_fn`) the merit's
+    (w, p, lbx, ubx, lbg, ubg, penalty) -> f + penalty · Σ violations (both built once, on first use)."""
+    if stage.fg is None or stage.merit_fn is None:
+        nlp = stage.nlp
+        stage.fg = ca.Function("fg", [nlp.w, nlp.p], [nlp.f, nlp.g])
+        lbx, ubx = ca.SX.sym("lbx", nlp.w.numel()), ca.SX.sym("ubx", nlp.w.numel())
+        lbg, ubg = ca.SX.sym("lbg", nlp.g.numel()), ca.SX.sym("ubg", nlp.g.numel())
+        penalty = ca.SX.sym("penalty")
+        over = ca.fmax(ca.fmax(lbg - nlp.g, nlp.g - ubg), 0)
+        out = ca.fmax(ca.fmax(lbx - nlp.w, nlp.w - ubx), 0)
+        value = nlp.f + penalty * (ca.sum1(over) + ca.sum1(out))
+        names = ["w", "p", "lbx", "ubx", "lbg", "ubg", "penalty"]
+        stage.merit_fn = ca.Function("merit", [nlp.w, nlp.p, lbx, ubx, lbg, ubg, penalty], [value], names, ["merit"])
     return stage.fg
 
 
@@ -163,9 +174,17 @@ def violations(stage: IpoptStage[Any], x: np.ndarray, p: np.ndarray) -> tuple[fl
 
 def merit(stage: IpoptStage[Any], x: np.ndarray, p: np.ndarray, penalty: float = MERIT_PENALTY) -> float:
     """The merit f(x) + penalty · (Σ constraint violations + Σ bound violations) of a point `x` of the stage
-    (normalised units): a cheap score (about 20 µs, no solve) to choose between candidate starts."""
-    f, viol = violations(stage, x, p)
-    return f + penalty * float(viol.sum())
+    (normalised units): a cheap score (one compiled call, no solve) to choose between candidate starts. NaN
+    where `x` or f is not finite."""
+    merit_function(stage)
+    assert stage.merit_fn is not None
+    x = np.asarray(x, dtype=float).reshape(-1)
+    if not np.all(np.isfinite(x)):
+        return math.nan
+    nlp = stage.nlp
+    run = _call_buffer(stage.merit_fn)
+    run({"w": x, "p": p, "lbx": nlp.lbx, "ubx": nlp.ubx, "lbg": nlp.lbg, "ubg": nlp.ubg, "penalty": penalty})
+    return float(run.res["merit"][0])
 
 
 def run_stage(
@@ -192,42 +211,72 @@ def run_stage(
     }
 
 
-_BOUNDS: dict[int, tuple[weakref.ref[Any], tuple[np.ndarray, ...], list[ca.DM]]] = {}
+class _CallBuffer:
+    """One solver's low-overhead call (CasADi's `Function.buffer()`): its inputs and outputs are numpy arrays
+    bound once, so a call copies the numbers in place instead of converting each argument to a CasADi matrix
+    (about 30 µs an argument) and each output back. The results are the same numbers as the keyword call's.
+    One per solver and thread (a buffer holds one evaluation's memory)."""
+
+    def __init__(self, solver: ca.Function) -> None:
+        self.buffer, self.evaluate = solver.buffer()
+        self.args = {name: np.zeros(solver.nnz_in(i)) for i, name in enumerate(solver.name_in())}
+        self.res = {name: np.zeros(solver.nnz_out(i)) for i, name in enumerate(solver.name_out())}
+        for i, a in enumerate(self.args.values()):
+            self.buffer.set_arg(i, memoryview(a))
+        for i, a in enumerate(self.res.values()):
+            self.buffer.set_res(i, memoryview(a))
+
+    def __call__(self, values: Mapping[str, Any]) -> float:
+        """Evaluate with `values` by input name (absent inputs: zeros); the compiled call's time [s]. The
+        outputs are then in `res` (overwritten by the next call)."""
+        for name, a in self.args.items():
+            v = values.get(name)
+            a[:] = 0.0 if v is None else v
+        t0 = time.perf_counter()
+        self.evaluate()
+        return time.perf_counter() - t0
 
 
-def _dm_bounds(nlp: NLPLayout) -> list[ca.DM]:
-    """lbx, ubx, lbg, ubg of `nlp` as CasADi matrices, converted once (about 30 µs each) and kept while `nlp` lives
-    and its bound arrays hold the same numbers."""
-    arrays = (nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg)
-    key = id(nlp)
-    hit = _BOUNDS.get(key)
-    if hit is not None and hit[0]() is nlp and all(np.array_equal(a, b) for a, b in zip(hit[1], arrays, strict=True)):
-        return hit[2]
-    dms = [ca.DM(np.asarray(a, dtype=float)) for a in arrays]
-    _BOUNDS[key] = (weakref.ref(nlp, lambda _, k=key: _BOUNDS.pop(k, None)), tuple(np.array(a) for a in arrays), dms)
-    return dms
+def _call_buffer(solver: ca.Function) -> _CallBuffer:
+    """The calling thread's `_CallBuffer` of `solver` (made on its first call there, then kept with it)."""
+    buffers = getattr(solver, "_mol_buffers", None)
+    if buffers is None:
+        buffers = solver._mol_buffers = {}
+    key = threading.get_ident()
+    if key not in buffers:
+        buffers[key] = _CallBuffer(solver)
+    return buffers[key]
 
 
-def _flat(value: ca.DM) -> np.ndarray:
-    """A CasADi column as a flat array (twice as fast as `np.asarray`)."""
-    return np.array(value.nonzeros(), dtype=float) if value.is_dense() else np.asarray(value, dtype=float).ravel()
+def _block_maxima(viol: np.ndarray, blocks: Mapping[str, slice]) -> dict[str, float]:
+    """The largest entry of `viol` in each block; one `reduceat` when the blocks tile `viol` in order (as a
+    `BlockLayout`'s do), else block by block."""
+    slices = list(blocks.values())
+    bounds = [0, *(sl.stop for sl in slices)]
+    tiled = (
+        all(sl.start == a and sl.stop > a for sl, a in zip(slices, bounds, strict=False)) and bounds[-1] == viol.size
+    )
+    if slices and tiled:
+        return dict(zip(blocks, np.maximum.reduceat(viol, bounds[:-1]).tolist(), strict=True))
+    return {name: float(viol[sl].max()) for name, sl in blocks.items()}
 
 
 def call(
     nlp: NLPLayout, solver: ca.Function, x0: np.ndarray, p: np.ndarray, duals: dict[str, np.ndarray]
 ) -> dict[str, Any]:
     """One IPOPT call: x, status, success (IPOPT's and max residual ≤ `RESIDUAL_TOL` and x finite),
-    iterations, solve_time_s (wall, this process), ipopt_time_s (IPOPT's own), objective, max_residual,
-    residuals per constraint block, and the multipliers lam_g, lam_x."""
+    iterations, solve_time_s (wall, this process), ipopt_time_s (the solver's compiled call: IPOPT and
+    CasADi's C++ layer, without Python's argument handling), objective, max_residual, residuals per constraint
+    block, and the multipliers lam_g, lam_x (`duals`: lam_g0, lam_x0, the warm start's)."""
     t0 = time.perf_counter()
-    lbx, ubx, lbg, ubg = _dm_bounds(nlp)
-    r = solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **duals)
+    run = _call_buffer(solver)
+    values = {"x0": x0, "p": p, "lbx": nlp.lbx, "ubx": nlp.ubx, "lbg": nlp.lbg, "ubg": nlp.ubg, **duals}
+    solver_s = run(values)
+    stats = run.buffer.stats()
     dt = time.perf_counter() - t0
-    stats = solver.stats()
-    x = _flat(r["x"])
-    g = _flat(r["g"])
+    r = run.res
+    x, g = r["x"].copy(), r["g"]
     viol = np.maximum(np.maximum(nlp.lbg - g, g - nlp.ubg), 0.0)
-    residuals = {name: float(viol[sl].max()) for name, sl in nlp.constraints.blocks.items()}
     max_res = float(viol.max()) if viol.size else 0.0
     ok = bool(stats.get("success", False)) and max_res <= RESIDUAL_TOL and bool(np.all(np.isfinite(x)))
     return {
@@ -236,12 +285,12 @@ def call(
         "success": ok,
         "iterations": int(stats.get("iter_count", 0)),
         "solve_time_s": dt,
-        "ipopt_time_s": float(stats.get("t_wall_total", math.nan)),
-        "objective": float(r["f"]),
+        "ipopt_time_s": solver_s,
+        "objective": float(r["f"][0]),
         "max_residual": max_res,
-        "residuals": residuals,
-        "lam_g": _flat(r["lam_g"]),
-        "lam_x": _flat(r["lam_x"]),
+        "residuals": _block_maxima(viol, nlp.constraints.blocks),
+        "lam_g": r["lam_g"].copy(),
+        "lam_x": r["lam_x"].copy(),
     }
 
 

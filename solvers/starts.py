@@ -479,19 +479,28 @@ def guess_merit(problem: StagedProblem, p: np.ndarray, guess: InitialGuess) -> f
     III's joint-limited one) is read there by block names, so that its extra variables and constraints (the
     knee/elbow axes, the joint limits) do not count against it. +inf for a vector of no stage's size."""
     x = np.asarray(guess.x, dtype=float).reshape(-1)
-    first = problem.stages[0].nlp.variables
+    first = problem.stages[0]
     for stage in problem.stages:
-        src = stage.nlp.variables
-        if src.size != x.size or not np.all(np.isfinite(x)):
+        if stage.nlp.variables.size != x.size or not np.all(np.isfinite(x)):
             continue
-        if src.blocks != first.blocks and all(
-            n in src and src[n].stop - src[n].start == sl.stop - sl.start for n, sl in first.blocks.items()
-        ):
-            x = np.concatenate([x[src[n]] for n in first.blocks])
-        elif src.blocks != first.blocks:  # no common reading: its own stage
+        rows = _first_stage_rows(stage.nlp, first.nlp)
+        if rows is None:  # no common reading: its own stage
             return merit(stage, x, p)
-        return merit(problem.stages[0], x, p)
+        return merit(first, x[rows], p)
     return math.inf
+
+
+def _first_stage_rows(nlp: PostureNLP, first: PostureNLP) -> np.ndarray | None:
+    """The entries of an `nlp` vector that make the `first` stage's vector, by block names (None: the blocks do
+    not match), computed once per pair of NLPs and kept on `nlp`."""
+    cache = getattr(nlp, "__dict__", {}).setdefault("_first_stage_rows", {})  # {} kept nowhere: no __dict__
+    if id(first) not in cache:
+        src, dst = nlp.variables, first.variables
+        if all(n in src and src[n].stop - src[n].start == sl.stop - sl.start for n, sl in dst.blocks.items()):
+            cache[id(first)] = np.concatenate([np.arange(src[n].start, src[n].stop) for n in dst.blocks])
+        else:
+            cache[id(first)] = None
+    return cache[id(first)]
 
 
 def choose_guess(

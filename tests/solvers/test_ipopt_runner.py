@@ -1,8 +1,10 @@
-"""`solvers.ipopt`: the bound cache of `call`, and JIT with its fallback (speed only: the results are the same)."""
+"""`solvers.ipopt`: `call` through the solver's buffer (the keyword call's numbers, bounds read on every call, one
+buffer per thread), and JIT with its fallback (speed only: the results are the same)."""
 
 from __future__ import annotations
 
 import shutil
+import threading
 
 import numpy as np
 import pytest
@@ -31,7 +33,63 @@ def test_call_follows_bounds_changed_in_place(problem):
     finally:
         nlp.ubx[:] = old
     again = ipopt.call(nlp, stage.solver, x0, p, {})
-    assert np.array_equal(again["x"], first["x"])  # the cache follows the restored bounds too
+    assert np.array_equal(again["x"], first["x"])  # the buffer follows the restored bounds too
+
+
+def _keyword_call(nlp, solver, x0, p, duals):
+    r = solver(x0=x0, p=p, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, **duals)
+    return {k: np.asarray(r[k], dtype=float).ravel() for k in ("x", "f", "g", "lam_g", "lam_x")}, solver.stats()
+
+
+def test_buffered_call_gives_the_keyword_calls_numbers(problem):
+    """Cold, then warm with multipliers, then cold again (the warm duals must not leak into the next call)."""
+    stage = problem.stages[0]
+    nlp, warm = stage.nlp, ipopt.warm_solver(stage)
+    x0, p = problem.random_start(seed=3), problem.parameters()
+    cold = ipopt.call(nlp, stage.solver, x0, p, {})
+    ref, stats = _keyword_call(nlp, stage.solver, x0, p, {})
+    assert cold["iterations"] == stats["iter_count"] and cold["status"] == stats["return_status"]
+    for key in ("x", "lam_g", "lam_x"):
+        assert np.array_equal(cold[key], ref[key])
+    assert cold["objective"] == float(ref["f"][0])
+    duals = {"lam_g0": cold["lam_g"], "lam_x0": cold["lam_x"]}
+    moved = cold["x"] + 1e-3
+    w = ipopt.call(nlp, warm, moved, p, duals)
+    wref, wstats = _keyword_call(nlp, warm, moved, p, duals)
+    assert w["iterations"] == wstats["iter_count"] and np.array_equal(w["x"], wref["x"])
+    assert np.array_equal(ipopt.call(nlp, stage.solver, x0, p, {})["x"], cold["x"])
+    assert ipopt.call(nlp, stage.solver, x0, p, {})["ipopt_time_s"] > 0
+
+
+def test_outputs_are_copies_not_the_buffer(problem):
+    stage = problem.stages[0]
+    p = problem.parameters()
+    a = ipopt.call(stage.nlp, stage.solver, problem.random_start(seed=4), p, {})
+    kept = a["x"].copy()
+    ipopt.call(stage.nlp, stage.solver, problem.random_start(seed=5), p, {})
+    assert np.array_equal(a["x"], kept)
+
+
+def test_each_thread_has_its_own_buffer(problem):
+    stage = problem.stages[0]
+    x0, p = problem.random_start(seed=6), problem.parameters()
+    ipopt.call(stage.nlp, stage.solver, x0, p, {})
+    results = []
+    t = threading.Thread(target=lambda: results.append(ipopt.call(stage.nlp, stage.solver, x0, p, {})))
+    t.start()
+    t.join()
+    assert len(stage.solver._mol_buffers) == 2
+    assert np.array_equal(results[0]["x"], ipopt.call(stage.nlp, stage.solver, x0, p, {})["x"])
+
+
+def test_block_maxima_per_block_and_for_any_layout():
+    viol = np.array([0.0, 2.0, 1.0, 5.0, 3.0, 0.5])
+    blocks = {"a": slice(0, 2), "b": slice(2, 3), "c": slice(3, 6)}
+    assert ipopt._block_maxima(viol, blocks) == {"a": 2.0, "b": 1.0, "c": 5.0}
+    assert ipopt._block_maxima(viol, {"c": slice(3, 6), "a": slice(0, 2)}) == {"c": 5.0, "a": 2.0}
+    gap = np.array([0.0, 9.0, 1.0, 5.0, 3.0, 0.5])  # the largest entry in no block
+    assert ipopt._block_maxima(gap, {"a": slice(0, 1), "c": slice(2, 6)}) == {"a": 0.0, "c": 5.0}
+    assert ipopt._block_maxima(viol, {"a": slice(0, 2), "b": slice(2, 4)}) == {"a": 2.0, "b": 5.0}  # not to the end
 
 
 def test_jit_without_a_compiler_is_the_interpreted_instance(problem, monkeypatch):
@@ -64,3 +122,17 @@ def test_jit_instance_solves_like_the_interpreted_one(problem):
     b = ipopt.call(stage.nlp, stage.solver, x0, p, {})
     assert a["success"] and b["success"]
     assert abs(a["objective"] - b["objective"]) < 1e-8 and a["iterations"] == b["iterations"]
+
+
+def test_merit_is_f_plus_penalty_times_every_violation(problem):
+    """The compiled merit against its definition from `violations` (numpy), at a point that violates
+    constraints and a bound (the base 100 body lengths up, beyond its ±50 box)."""
+    stage = problem.stages[0]
+    x, p = problem.random_start(seed=7), problem.parameters()
+    x[stage.nlp.variables["b"].start + 2] = 100.0
+    f, viol = ipopt.violations(stage, x, p)
+    n_g = stage.nlp.n_constraints
+    assert viol[:n_g].sum() > 0 and viol[n_g:].sum() > 0
+    for penalty in (ipopt.MERIT_PENALTY, 3.0):
+        assert ipopt.merit(stage, x, p, penalty) == pytest.approx(f + penalty * viol.sum(), rel=1e-13)
+    assert np.isnan(ipopt.merit(stage, np.full_like(x, np.nan), p))

@@ -70,10 +70,10 @@ def test_warm_up_builds_the_first_use_instances_and_changes_no_result(robot, sol
     numbers, bit for bit, as on a problem that built them on first use."""
     task, init = neighbour(canonical_task("standing")), solutions[("standing", "III")]
     lazy = PostureProblem(robot, canonical_task("standing"), variant="III")
-    assert all(st.warm_solver is None and st.fg is None for st in lazy.stages)
+    assert all(st.warm_solver is None and st.fg is None and st.merit_fn is None for st in lazy.stages)
     eager = PostureProblem(robot, canonical_task("standing"), variant="III")
     assert eager.warm_up() is eager
-    assert all(st.warm_solver is not None and st.fg is not None for st in eager.stages)
+    assert all(st.warm_solver is not None and st.fg is not None and st.merit_fn is not None for st in eager.stages)
     built = [st.warm_solver for st in eager.stages]
     a, b = lazy.solve(task=task, init=init), eager.solve(task=task, init=init)
     assert [st.warm_solver for st in eager.stages] == built  # nothing rebuilt on the solve
