@@ -98,6 +98,14 @@ class HeadSpec:
         return self.n_x + (self.n_g + self.n_x if multipliers else 0)
 
 
+def run_layers(layers: nn.Sequential, x: torch.Tensor) -> torch.Tensor:
+    """`layers(x)`, each layer's `forward` called directly: the same numbers and gradients, without
+    `nn.Module.__call__`'s hook handling (about 8 µs a layer; the small nets' inference is a few of them)."""
+    for layer in layers:
+        x = layer.forward(x)
+    return x
+
+
 class WarmStartNet(nn.Module):
     """See the module docstring. `heads`: family → `HeadSpec`; `x_mean`/`x_std`: the encoding's statistics;
     `y_stats`: family → (mean, std) of its target vectors (filled by `set_target_stats`)."""
@@ -143,8 +151,8 @@ class WarmStartNet(nn.Module):
         """(batch, K, n_out) standardised candidates for `encoding` (batch, 59) of tasks of `family`."""
         if family not in self.out:
             raise MolEnvError(f"the network has no head for family {family!r}; it knows {sorted(self.out)}")
-        h = self.trunk((encoding - self.x_mean) / self.x_std)
-        y = self.out[family](h)
+        h = run_layers(self.trunk, (encoding - self.x_mean) / self.x_std)
+        y = self.out[family].forward(h)
         return y.reshape(encoding.shape[0], self.config.candidates, -1)
 
     def targets_of(self, x: np.ndarray, lam_g: np.ndarray | None, lam_x: np.ndarray | None) -> np.ndarray:

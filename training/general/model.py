@@ -40,7 +40,7 @@ from training.checkpoint import read_payload, write_payload
 from training.errors import CheckpointError, CheckpointMismatchError
 from training.general.encoding import GENERAL_ENCODING_VERSION, GENERAL_SIZE
 from training.general.limbwise import UNIVERSAL
-from training.model import ACTIVATIONS, MAX_TRUNK_PARAMETERS, STD_FLOOR
+from training.model import ACTIVATIONS, MAX_TRUNK_PARAMETERS, STD_FLOOR, run_layers
 from training.versions import package_versions, robot_fingerprint
 
 GENERAL_SCHEMA = "mol_env.general_net/1"
@@ -130,7 +130,8 @@ class GeneralNet(nn.Module):
 
     def forward(self, encoding: torch.Tensor) -> torch.Tensor:
         """(batch, N_OUT) standardised outputs of `encoding` (batch, GENERAL_SIZE)."""
-        return self.mlp((encoding - self.in_mean) / self.in_std)
+        z = (encoding - self.in_mean) / self.in_std
+        return run_layers(self.mlp, z) if isinstance(self.mlp, nn.Sequential) else self.mlp.forward(z)
 
     def loss_weights(self) -> torch.Tensor:
         w = torch.ones(N_OUT)
@@ -188,10 +189,10 @@ class LimbsBody(nn.Module):
     def forward(self, z: torch.Tensor) -> torch.Tensor:
         n = z.shape[0]
         per = torch.cat([z.reshape(n, N_LIMBS, LIMB_CODE), self.ids.expand(n, -1, -1)], dim=-1)
-        h = torch.nn.functional.silu(self.embed(per))  # (n, 4, w)
+        h = torch.nn.functional.silu(run_layers(self.embed, per))  # (n, 4, w)
         c = h.mean(1)
-        t = self.torso(c)
-        limbs = self.limb(torch.cat([h, c[:, None, :].expand_as(h)], dim=-1)).reshape(n, -1)
+        t = run_layers(self.torso, c)
+        limbs = run_layers(self.limb, torch.cat([h, c[:, None, :].expand_as(h)], dim=-1)).reshape(n, -1)
         return torch.cat([t, limbs], dim=1)[:, self.order]
 
 
