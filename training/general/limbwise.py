@@ -147,12 +147,21 @@ _MAPS: dict[str, LayoutMap] = {}
 
 
 def layout_map(layout: Any) -> LayoutMap:
-    """The `LayoutMap` of `layout` (cached by its content); `GuessUnavailableError` for a variable block
-    outside the universal vocabulary."""
+    """The `LayoutMap` of `layout` (cached by its content, and for an NLP also on the NLP itself: its blocks do
+    not change after the build); `GuessUnavailableError` for a variable block outside the universal vocabulary."""
+    own = getattr(layout, "__dict__", None) if not isinstance(layout, Mapping) else None
+    if own is not None and "_limbwise_map" in own:
+        return own["_limbwise_map"]
     d = layout_dict(layout)
     key = repr(sorted((k, sorted((n, tuple(v)) for n, v in d[k].items())) for k in ("variables", "constraints")))
-    if key in _MAPS:
-        return _MAPS[key]
+    if key not in _MAPS:
+        _MAPS[key] = _build_map(d)
+    if own is not None:
+        own["_limbwise_map"] = _MAPS[key]
+    return _MAPS[key]
+
+
+def _build_map(d: Mapping[str, Mapping[str, Any]]) -> LayoutMap:
     n_x = max((int(b) for _, b in d["variables"].values()), default=0)
     n_g = max((int(b) for _, b in d["constraints"].values()), default=0)
     x_default = np.zeros(n_x)
@@ -177,9 +186,7 @@ def layout_map(layout: Any) -> LayoutMap:
             start = UNIVERSAL.constraints[name].start
             src_g += range(a, b)
             dst_g += range(start, start + b - a)
-    out = LayoutMap(n_x, n_g, *(np.array(v, dtype=np.int64) for v in (src_x, dst_x, src_g, dst_g)), x_default)
-    _MAPS[key] = out
-    return out
+    return LayoutMap(n_x, n_g, *(np.array(v, dtype=np.int64) for v in (src_x, dst_x, src_g, dst_g)), x_default)
 
 
 def _size(layout: BlockLayout, name: str) -> int:
