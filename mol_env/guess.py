@@ -22,12 +22,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from mol_env.projection import DEFAULT_E1, DEFAULT_E2, HANGING, cross_rows, project_vector
+from mol_env.projection import DEFAULT_E1, DEFAULT_E2, HANGING, project_vector
 from solvers.errors import MolEnvError
 from solvers.nlp.base import PostureNLP
 from solvers.nlp.layout import BlockLayout
 from solvers.robots.kinematics import solution_middle_axis
 from solvers.robots.model import LIMB_NAMES, RobotModel
+from solvers.vectors import cross_rows
 
 
 def guess_layout(nlp: PostureNLP, forces: bool = False) -> BlockLayout:

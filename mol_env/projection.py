@@ -25,19 +25,12 @@ import numpy as np
 
 from solvers.nlp.layout import BlockLayout
 from solvers.robots.model import LIMB_NAMES
+from solvers.vectors import cross_rows
 
 DEFAULT_E1 = np.array([1.0, 0.0, 0.0])  # the torso's default frame: upright, facing +x
 DEFAULT_E2 = np.array([0.0, 1.0, 0.0])
 HANGING = np.array([0.0, 0.0, -1.0])  # a segment's default direction
 DEGENERATE = 1e-6
-
-
-def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise a × b of (batch, 3) arrays (np.cross costs ~70 µs a call here)."""
-    x = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    y = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    z = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return np.stack([x, y, z], axis=1)
 
 
 def unit_rows(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:

@@ -12,38 +12,83 @@ Random start distribution (seeded by numpy's default_rng):
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from solvers.nlp.base import PostureNLP
-from solvers.nlp.initial import base_box, put_limb_wrenches, random_unit
+from solvers.nlp.initial import base_box, put_limb_wrenches
+from solvers.nlp.layout import BlockLayout
 from solvers.robots.kinematics import solution_middle_axis
 from solvers.robots.model import LIMB_NAMES, RobotModel
 from solvers.solution import Solution
 from solvers.tasks.task import Task
-from solvers.vectors import cross3
+from solvers.vectors import cross3, cross_rows
 
 
 def random_initial_guess(nlp: PostureNLP, robot: RobotModel, task: Task, rng: np.random.Generator) -> np.ndarray:
-    """A random start (distribution in the module docstring), normalised."""
+    """A random start (distribution in the module docstring), normalised. The segment vectors (and knee/elbow
+    axes) of all limbs are drawn in one call, in the order of one draw per vector (x1, x2, y1 of each limb in
+    turn), so the numbers are those of drawing them one by one."""
     V = nlp.variables
+    rows = _start_rows(V)
     x = np.zeros(V.size)
     lo, hi = base_box(robot, task)
-    V.put(x, "b", rng.uniform(lo, hi) / robot.height)
+    x[rows.b] = rng.uniform(lo, hi) / robot.height
     R = Rotation.random(random_state=rng).as_matrix()
-    for i in range(3):
-        V.put(x, f"e{i + 1}", R[:, i])
-    for n in LIMB_NAMES:
-        x1 = random_unit(rng)
-        V.put(x, f"{n}.x1", x1)
-        V.put(x, f"{n}.x2", random_unit(rng))
-        if f"{n}.y1" in V:
-            y = random_unit(rng)
-            y = y - x1 * (y @ x1)
-            y /= np.linalg.norm(y)
-            V.put(x, f"{n}.y1", y)
-            V.put(x, f"{n}.z1", cross3(x1, y))
+    for i, cols in enumerate(rows.e):
+        x[cols] = R[:, i]
+    per_limb = 3 if rows.y1 is not None else 2
+    u = rng.normal(size=(len(LIMB_NAMES), per_limb, 3))
+    u /= np.linalg.norm(u, axis=2, keepdims=True)
+    x1 = u[:, 0]
+    x[rows.x1], x[rows.x2] = x1, u[:, 1]
+    if rows.y1 is not None and rows.z1 is not None:
+        y = u[:, 2] - x1 * np.sum(u[:, 2] * x1, axis=1, keepdims=True)
+        y /= np.linalg.norm(y, axis=1, keepdims=True)
+        x[rows.y1], x[rows.z1] = y, cross_rows(x1, y)
     return x
+
+
+@dataclass(frozen=True)
+class _StartRows:
+    """The entries of a layout's blocks that a random start fills: b, e1..e3, and per limb (rows in
+    `LIMB_NAMES` order) x1, x2 and, where every limb has them, y1, z1."""
+
+    b: np.ndarray
+    e: tuple[np.ndarray, np.ndarray, np.ndarray]
+    x1: np.ndarray
+    x2: np.ndarray
+    y1: np.ndarray | None
+    z1: np.ndarray | None
+
+
+def _start_rows(V: BlockLayout) -> _StartRows:
+    """`V`'s `_StartRows`, computed once per layout (kept on it: a layout does not change after its NLP is built)."""
+    cached = V.__dict__.get("_start_rows")
+    if cached is not None and cached[0] == V.size:
+        return cached[1]
+
+    def cols(name: str) -> np.ndarray:
+        return np.arange(V[name].start, V[name].stop)
+
+    def limbs(short: str) -> np.ndarray:
+        return np.stack([cols(f"{n}.{short}") for n in LIMB_NAMES])
+
+    with_axes = all(f"{n}.y1" in V for n in LIMB_NAMES)
+    if not with_axes and any(f"{n}.y1" in V for n in LIMB_NAMES):
+        raise ValueError("a layout with knee/elbow axes on some limbs only")
+    out = _StartRows(
+        cols("b"),
+        (cols("e1"), cols("e2"), cols("e3")),
+        limbs("x1"),
+        limbs("x2"),
+        limbs("y1") if with_axes else None,
+        limbs("z1") if with_axes else None,
+    )
+    V.__dict__["_start_rows"] = (V.size, out)
+    return out
 
 
 def vector_from_solution(nlp: PostureNLP, robot: RobotModel, sol: Solution, staged: bool = False) -> np.ndarray:
