@@ -63,14 +63,12 @@ class _Blocks:
 
 
 def _blocks(variables: BlockLayout) -> _Blocks:
-    """`variables`' `_Blocks`, computed once per layout (a layout does not change after its NLP is built)."""
-    cached = variables.__dict__.get("_projection_blocks")
-    if cached is not None and cached[0] == variables.size:
-        return cached[1]
+    """`variables`' `_Blocks`, computed once per layout (`BlockLayout.memo`)."""
+    return variables.memo("projection", _build_blocks)
 
-    def cols(name: str) -> np.ndarray:
-        return np.arange(variables[name].start, variables[name].stop)
 
+def _build_blocks(variables: BlockLayout) -> _Blocks:
+    cols = variables.rows
     e = None
     if "e1" in variables:
         e = (cols("e1"), cols("e2"), cols("e3") if "e3" in variables else None)
@@ -81,9 +79,7 @@ def _blocks(variables: BlockLayout) -> _Blocks:
         z = [cols(f"{n}.z1") for n in with_y if f"{n}.z1" in variables]
         z_rows = np.stack(z) if len(z) == len(with_y) else None
         axes = (np.stack([cols(f"{n}.y1") for n in with_y]), np.stack([cols(f"{n}.x1") for n in with_y]), z_rows)
-    out = _Blocks(e, np.stack(segs) if segs else np.zeros((0, 3), dtype=int), axes)
-    variables.__dict__["_projection_blocks"] = (variables.size, out)
-    return out
+    return _Blocks(e, np.stack(segs) if segs else np.zeros((0, 3), dtype=int), axes)
 
 
 def project_vector(x: np.ndarray, variables: BlockLayout) -> np.ndarray:

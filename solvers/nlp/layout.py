@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -36,6 +38,20 @@ class BlockLayout:
 
     def put(self, vector: np.ndarray, name: str, value: np.ndarray) -> None:
         vector[self.blocks[name]] = np.asarray(value, dtype=float).reshape(-1)
+
+    def rows(self, name: str) -> np.ndarray:
+        """The indices of block `name` in the flat vector."""
+        sl = self.blocks[name]
+        return np.arange(sl.start, sl.stop)
+
+    def memo(self, key: str, build: Callable[[BlockLayout], Any]) -> Any:
+        """`build(self)`, computed once and kept on this layout under `key` (index tables of its blocks: a layout
+        only grows while its NLP is built, so a table made for another size is made again)."""
+        cached = self.__dict__.get(f"_memo_{key}")
+        if cached is None or cached[0] != self.size:
+            cached = (self.size, build(self))
+            self.__dict__[f"_memo_{key}"] = cached
+        return cached[1]
 
     def to_dict(self) -> dict[str, list[int]]:
         return {k: [s.start, s.stop] for k, s in self.blocks.items()}

@@ -65,30 +65,25 @@ class _StartRows:
 
 
 def _start_rows(V: BlockLayout) -> _StartRows:
-    """`V`'s `_StartRows`, computed once per layout (kept on it: a layout does not change after its NLP is built)."""
-    cached = V.__dict__.get("_start_rows")
-    if cached is not None and cached[0] == V.size:
-        return cached[1]
+    """`V`'s `_StartRows`, computed once per layout (`BlockLayout.memo`)."""
+    return V.memo("random_start", _build_start_rows)
 
-    def cols(name: str) -> np.ndarray:
-        return np.arange(V[name].start, V[name].stop)
 
+def _build_start_rows(V: BlockLayout) -> _StartRows:
     def limbs(short: str) -> np.ndarray:
-        return np.stack([cols(f"{n}.{short}") for n in LIMB_NAMES])
+        return np.stack([V.rows(f"{n}.{short}") for n in LIMB_NAMES])
 
     with_axes = all(f"{n}.y1" in V for n in LIMB_NAMES)
     if not with_axes and any(f"{n}.y1" in V for n in LIMB_NAMES):
         raise ValueError("a layout with knee/elbow axes on some limbs only")
-    out = _StartRows(
-        cols("b"),
-        (cols("e1"), cols("e2"), cols("e3")),
+    return _StartRows(
+        V.rows("b"),
+        (V.rows("e1"), V.rows("e2"), V.rows("e3")),
         limbs("x1"),
         limbs("x2"),
         limbs("y1") if with_axes else None,
         limbs("z1") if with_axes else None,
     )
-    V.__dict__["_start_rows"] = (V.size, out)
-    return out
 
 
 def vector_from_solution(nlp: PostureNLP, robot: RobotModel, sol: Solution, staged: bool = False) -> np.ndarray:
