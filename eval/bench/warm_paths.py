@@ -87,6 +87,7 @@ PATHS: dict[str, WarmPath] = {
         WarmPath("shipped+probing", {"mu_oracle": "probing"}),
         WarmPath("shipped+never_monotone", {"adaptive_mu_globalization": "never-monotone-mode"}),
         WarmPath("shipped+no_soc", {"max_soc": 0}),
+        WarmPath("shipped+mehrotra", {"mehrotra_algorithm": "yes"}),
         WarmPath("today+mumps+jit", MUMPS_NO_SCALING, jit=True),
         WarmPath("monotone1e-6", {"mu_strategy": "monotone", "mu_init": 1e-6}),
     )
