@@ -1,5 +1,5 @@
-"""The tables of docs/robots.md: the six canonical tasks on robots lumped from their URDF, mapped back onto the
-original file, and held on flat ground in PyBullet. Needs the `robots` extra.
+"""The tables of docs/robots-lumped.md and docs/robots-gap.md: the six canonical tasks on robots lumped from their
+URDF, mapped back onto the original file, and held on flat ground in PyBullet. Needs the `robots` extra.
 
     python examples/urdf_robots.py g1 talos          # about a minute per robot
 """
