@@ -48,6 +48,7 @@ from solvers.robots.limbs import (
 )
 from solvers.robots.lumping import lump_segment, lump_torso
 from solvers.robots.model import LIMB_NAMES, MIN_SURFACE_ANGLE, JointRange, Limb, RobotModel, Segment
+from solvers.robots.soles import sole_defect_detail, sole_flatness
 from solvers.robots.urdf_xml import Defect, find_defects, primitive_points, read_links
 
 SOLE_BAND = 0.001  # [m] collision points this close above the lowest one make up the sole (a sphere's
@@ -185,7 +186,7 @@ def robot_from_urdf(path: str | Path, mapping: str | Path | None = None, name: s
         oMf = data.oMf[model.getFrameId(link, pin.FrameType.BODY)]
         return oMf.rotation, oMf.translation
 
-    defects = find_defects(links, placement)
+    defects = find_defects(links, placement) + sole_defects(pin, model, data, links, chains)
     axes = tuple(tuple(float(v) for v in row) for row in torso_axes.T)
     return UrdfRobot(
         robot,
@@ -330,6 +331,40 @@ def _end_joint_point(lines: dict[str, tuple[np.ndarray, np.ndarray]], chain: Lim
     return lines[chain.end[-1]][0]
 
 
+def sole_band(pin: Any, model: Any, data: Any, links: Any, chain: LimbChain) -> tuple[np.ndarray | None, list[str]]:
+    """(The collision points of a leg's foot within `SOLE_BAND` of the lowest one, rows in the torso frame at
+    the reference [m], None when the foot has none; the links they are on). The foot: the links fixed to the
+    body of the chain's last joint."""
+    last = model.getJointId(chain.joints[-1])
+    points, names = [], []
+    for f in model.frames:
+        if f.type != pin.FrameType.BODY or f.parentJoint != last or not links.collisions.get(f.name):
+            continue
+        oMf = data.oMf[model.getFrameId(f.name, pin.FrameType.BODY)]
+        names.append(f.name)
+        for prim in links.collisions[f.name]:
+            points.append(primitive_points(prim) @ oMf.rotation.T + oMf.translation)
+    if not points:
+        return None, names
+    pts = np.vstack(points)
+    return pts[pts[:, 2] <= pts[:, 2].min() + SOLE_BAND], names
+
+
+def sole_defects(pin: Any, model: Any, data: Any, links: Any, chains: dict[str, LimbChain]) -> list[Defect]:
+    """A `sole_not_flat` defect per foot whose sole band is not flat (`solvers.robots.soles`)."""
+    out = []
+    for limb, chain in chains.items():
+        if limb_kind(limb) != "leg":
+            continue
+        band, names = sole_band(pin, model, data, links, chain)
+        if band is None:
+            continue
+        flatness = sole_flatness(band)
+        if not flatness.flat:
+            out.append(Defect("sole_not_flat", tuple(names), flatness.spread_m, sole_defect_detail(flatness)))
+    return out
+
+
 def _end_point(
     pin: Any, model: Any, data: Any, links: Any, chain: LimbChain, ankle: np.ndarray
 ) -> tuple[np.ndarray, str, tuple[float, float, float, float] | None, tuple[Any, Any]]:
@@ -348,20 +383,14 @@ def _end_point(
         named = [f for w in words for f in (attached + bodies) if w in f.name.lower()]
     sole, support = None, (None, None)
     if limb_kind(chain.limb) == "leg":
-        points = []
-        for f in attached:
-            oMf = data.oMf[model.getFrameId(f.name, pin.FrameType.BODY)]
-            for prim in links.collisions.get(f.name, []):
-                points.append(primitive_points(prim) @ oMf.rotation.T + oMf.translation)
+        band, _ = sole_band(pin, model, data, links, chain)
         if named:
             end = data.oMf[model.getFrameId(named[0].name)].translation.copy()
-        elif points:
-            end = np.array([ankle[0], ankle[1], min(float(p[:, 2].min()) for p in points)])
+        elif band is not None:
+            end = np.array([ankle[0], ankle[1], float(band[:, 2].min())])
         else:
             end = ankle.copy()
-        if points:
-            pts = np.vstack(points)
-            band = pts[pts[:, 2] <= pts[:, 2].min() + SOLE_BAND]
+        if band is not None:
             sole = (
                 float(band[:, 0].min() - end[0]),
                 float(band[:, 0].max() - end[0]),

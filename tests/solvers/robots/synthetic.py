@@ -31,6 +31,7 @@ class Options:
     copied_thigh_com: bool = False  # the right thigh's CoM copied from the left instead of mirrored
     no_inertial: list[str] = field(default_factory=list)
     flipped: list[str] = field(default_factory=list)  # joints whose axis points the other way (xyz negated)
+    sole_pitch: float = 0.0  # [rad] the sole boxes turned about y: their bottom corners at different heights
 
 
 def _inertial(mass: float, com: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> str:
@@ -91,7 +92,8 @@ def _leg(w: _Writer, side: str, sign: float) -> None:
     w.link(f"{s}_ankle_link", MASSES["ankle"])
     w.joint(f"{s}_ankle_pitch_joint", side, parent, f"{s}_ankle_link", (0.0, 0.0, ankle_z), "y")
     sole = (
-        '<collision><origin xyz="0.03 0 -0.05" rpy="0 0 0"/><geometry><box size="0.2 0.1 0.02"/></geometry></collision>'
+        f'<collision><origin xyz="0.03 0 -0.05" rpy="0 {w.opt.sole_pitch} 0"/>'
+        '<geometry><box size="0.2 0.1 0.02"/></geometry></collision>'
     )
     w.link(f"{s}_foot_link", MASSES["foot"], (0.02, 0.0, -0.03), sole)
     w.joint(f"{s}_ankle_roll_joint", side, f"{s}_ankle_link", f"{s}_foot_link", (0.0, 0.0, 0.0), "x")

@@ -215,6 +215,25 @@ def test_defects_zero_mass_and_copied_com(tmp_path):
     assert [d.links for d in bare.defects if d.kind == "missing_inertial"] == [("head",)]
 
 
+def test_a_sole_that_is_not_flat_is_a_defect(tmp_path):
+    """A flat box sole is no defect; the same box turned by 4 mrad (its bottom corners 0.8 mm apart in height) is
+    one on each foot, with the spread as its number; the Talos's foot mesh (0.94 mm) is one too."""
+    flat = load_urdf_robot(write(tmp_path, Options(), "flat.urdf"))
+    assert not [d for d in flat.defects if d.kind == "sole_not_flat"]
+    tilted = load_urdf_robot(write(tmp_path, Options(sole_pitch=0.004), "tilted.urdf"))
+    found = {d.links: d.value for d in tilted.defects if d.kind == "sole_not_flat"}
+    assert found == {("left_foot_link",): pytest.approx(0.2 * math.sin(0.004), abs=1e-9),
+                     ("right_foot_link",): pytest.approx(0.2 * math.sin(0.004), abs=1e-9)}  # fmt: skip
+    assert np.allclose(tilted.limbs["lleg"].sole_polygon, flat.limbs["lleg"].sole_polygon, atol=1e-3)
+
+
+def test_talos_feet_are_not_flat(talos):
+    found = {d.links[0]: d for d in talos.defects if d.kind == "sole_not_flat"}
+    assert set(found) == {"leg_left_6_link", "leg_right_6_link"}
+    assert found["leg_left_6_link"].value == pytest.approx(0.000943, abs=1e-6)
+    assert "rests on 3 of them" in found["leg_left_6_link"].detail
+
+
 def test_names_resolve_and_coman_stays_embedded(tmp_path):
     assert load_robot("coman") == coman()
     assert robot_fingerprint(load_robot()) == robot_fingerprint(coman())
