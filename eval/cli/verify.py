@@ -34,6 +34,10 @@ def verify(
         float | None,
         typer.Option(help="URDF robots: half-width [m] of a square contact pad under each hand (a scene addition)"),
     ] = None,
+    flat_soles: Annotated[
+        bool,
+        typer.Option("--flat-soles", help="URDF robots: each foot's collision replaced by a flat box over its sole"),
+    ] = False,
 ) -> None:
     """Check in PyBullet that a posture holds statically; exit 0 only when every criterion passes.
 
@@ -59,6 +63,8 @@ def verify(
     lumped = None if resolve_robot(robot).urdf is None else load_urdf_robot(robot)
     if hand_pad is not None and (lumped is None or not (0 < hand_pad < 0.1)):
         fail(f"--hand-pad is a half-width in (0, 0.1) m for a URDF robot, got {hand_pad:g} with --robot {robot}")
+    if flat_soles and lumped is None:
+        fail(f"--flat-soles is for a URDF robot, not --robot {robot}")
     if lumped is not None and gui:
         fail("--gui is for coman; a URDF robot is verified in DIRECT mode (use --image)")
     model = lumped.model if lumped is not None else load_robot(robot)
@@ -90,7 +96,7 @@ def verify(
         if lumped is not None:
             from eval.verify.original_verify import verify_on_original
 
-            report = verify_on_original(lumped, sol, **common, image=img, hand_pad=hand_pad)  # type: ignore[arg-type]
+            report = verify_on_original(lumped, sol, **common, image=img, hand_pad=hand_pad, flat_soles=flat_soles)  # type: ignore[arg-type]
         else:
             report = verify_solution(sol, **common, image=img, gui=gui)  # type: ignore[arg-type]
         reports[sol.task if name == "solution" else name] = report

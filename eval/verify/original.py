@@ -40,13 +40,15 @@ def _resolve_package_uri(uri: str, package_dirs: list[str]) -> str:
 @dataclass(frozen=True)
 class ContactPad:
     """A box collision shape added to a link of the loaded copy (a contact pad of the scene, not of the robot:
-    no mass, no inertia, the file's own shapes kept): its centre [m] and orientation (URDF roll, pitch, yaw
-    [rad]) in the link's URDF frame, and its full size [m]."""
+    no mass, no inertia): its centre [m] and orientation (URDF roll, pitch, yaw [rad]) in the link's URDF
+    frame, and its full size [m]. The file's own shapes are kept, except those of the links `replaces` names
+    (a flat sole in place of a foot's collision mesh)."""
 
     link: str
     xyz: tuple[float, float, float]
     rpy: tuple[float, float, float]
     size: tuple[float, float, float]
+    replaces: tuple[str, ...] = ()
 
     def element(self) -> ET.Element:
         xyz, rpy, size = (" ".join(f"{v:.9g}" for v in t) for t in (self.xyz, self.rpy, self.size))
@@ -74,8 +76,13 @@ def prepare_urdf(source: str | Path, out_dir: str | Path, pads: tuple[ContactPad
             link.insert(0, ET.fromstring(ZERO_INERTIAL))
     links = {link.get("name"): link for link in root.iter("link")}
     for pad in pads:
-        if pad.link not in links:
-            raise ValueError(f"contact pad on {pad.link!r}: the URDF has no such link")
+        for name in (pad.link, *pad.replaces):
+            if name not in links:
+                raise ValueError(f"contact pad on {pad.link!r}: the URDF has no such link ({name!r})")
+        for name in pad.replaces:
+            for collision in links[name].findall("collision"):
+                links[name].remove(collision)
+    for pad in pads:
         links[pad.link].append(pad.element())
     out = Path(out_dir) / f"{source.stem}.pybullet.urdf"
     tmp = out.with_suffix(".tmp")

@@ -42,7 +42,10 @@ from eval.verify.pipeline import Simulation, build_report
 from eval.verify.report import Thresholds, VerifyReport
 from eval.verify.scene import Surface, scene_surfaces
 
-GEOMETRY_TOL = 0.0005  # [m] a contact's collision geometry may sit this far off its surface at the placement
+GEOMETRY_TOL = 1e-5  # [m] a contact's collision geometry may sit this far off its surface at the placement: a
+# rigid contact that starts inside its surface is pushed out at release, one that starts above it falls onto it,
+# and the impulse reads as unbalance (with 0.5 mm the G1's hands started 0.08-0.15 mm deep, open loop 2.1-7.2 %;
+# within 0.01 mm, 0.02-0.07 %: docs/robots-verify.md)
 GEOMETRY_PASSES = 3  # placements with the contact points moved to the geometry
 KP_PER_GRAVITY_STIFFNESS = 4.0  # kp over M·g·h (coman(): 600 / 150, see `eval.verify.hold`)
 OPEN_LOOP_S, OPEN_LOOP_FIT_FROM_S = 0.04, 0.02  # [s]
@@ -101,17 +104,18 @@ def scene_model(lumped: Any) -> Any:
 
 
 def place_on_original(
-    lumped: Any, solution: Any, settings: HoldSettings
+    lumped: Any, solution: Any, settings: HoldSettings, pads: tuple[ContactPad, ...] = ()
 ) -> tuple[OriginalPosture, list[Surface], dict[str, dict[str, Any]]]:
     """The placed posture, its scene and the final contact geometry (module docstring): the contact points move
-    to the collision geometry until every contact's shapes lie within `GEOMETRY_TOL` of its surface. Each
-    geometry entry also names the link its point is on ("link", the end body's URDF link)."""
+    to the collision geometry (with `pads`, e.g. flat soles) until every contact's shapes lie within
+    `GEOMETRY_TOL` of its surface. Each geometry entry also names the link its point is on ("link", the end
+    body's URDF link)."""
     points: dict[str, tuple[float, float, float]] | None = None
     for attempt in range(GEOMETRY_PASSES + 1):
         post = _posture(lumped, solution, points)
         surfaces = scene_surfaces(solution, scene_model(lumped), post.sole_frames)
         with original_simulation(
-            lumped, solution, post, surfaces, feedforward_scale=1.0, friction_scale=1.0, settings=settings
+            lumped, solution, post, surfaces, feedforward_scale=1.0, friction_scale=1.0, settings=settings, pads=pads
         ) as sim:
             geometry = contact_geometry(sim, solution, surfaces)
             for n, g in geometry.items():
@@ -247,12 +251,16 @@ def verify_on_original(
     thresholds: Thresholds | None = None,
     settings: HoldSettings | None = None,
     hand_pad: float | None = None,
+    flat_soles: bool = False,
 ) -> VerifyReport:
     """Simulate `solution` (of `lumped.model`, a `solvers.robots.UrdfRobot`) on the robot's original URDF for
     `duration_s` [s] and check the hold criteria (module docstring). `feedforward_scale` multiplies the real
     feed-forward (a negative control: 0.9 must fail); `feedforward=False` is PD only. `hand_pad`: the
     half-width [m] of a square contact pad added under each hand contact (`hand_pads`, a scene addition: the
-    file, its masses and inertias unchanged); None (default): the hands' own collision geometry only."""
+    file, its masses and inertias unchanged); None (default): the hands' own collision geometry only.
+    `flat_soles`: each foot's collision shapes replaced by a flat box over its sole polygon
+    (`eval.verify.flat_soles`, for a file whose soles are not flat: a `sole_not_flat` defect)."""
+    from eval.verify.flat_soles import flat_sole_pads
     from solvers.errors import InvalidSolutionError
 
     if solution.robot != lumped.model.name:
@@ -260,8 +268,10 @@ def verify_on_original(
     th, st = thresholds or Thresholds(), settings_for(lumped, solution, settings)
     if hand_pad is not None and not (0 < hand_pad < 0.1):
         raise InvalidSolutionError(f"hand_pad is a half-width in (0, 0.1) m, got {hand_pad}")
-    post, surfaces, geometry = place_on_original(lumped, solution, st)
-    pads = () if hand_pad is None else hand_pads(solution, geometry, hand_pad)
+    soles = flat_sole_pads(lumped) if flat_soles else ()
+    post, surfaces, geometry = place_on_original(lumped, solution, st, soles)
+    hands = () if hand_pad is None else hand_pads(solution, geometry, hand_pad)
+    pads = soles + hands
     common = {
         "feedforward_scale": feedforward_scale if feedforward else 0.0,
         "friction_scale": friction_scale,
@@ -279,16 +289,32 @@ def verify_on_original(
     report = build_report(solution, lumped.model, simulation, criteria, run, th, st, ())
     report.figures["model_to_robot"] = model_to_robot_gap(lumped, post, geometry)
     report.settings |= {"original_urdf": lumped.source, "feedforward_scale": common["feedforward_scale"]}
-    if pads:
+    if hands:
         report.settings["hand_pad_half_width_m"] = hand_pad
+    report.settings["flat_soles"] = flat_soles
     shifted = {n: v for n, v in report.figures["model_to_robot"]["contact_point_shift_m"].items() if v > 1e-9}
     note = f"the robot's own URDF ({Path(lumped.source).name}); feed-forward: its inverse statics with the solved "
     note += "contact wrenches; torque limits: each joint's URDF effort"
     if shifted:
         note += "; contact points moved to the collision geometry by "
         note += ", ".join(f"{n} {v * 1e3:.1f} mm" for n, v in shifted.items())
-    if pads:
+    if hands:
         note += f"; a scene addition: a {2e3 * hand_pad:.0f} mm square contact pad under each hand ("  # type: ignore[operator]
-        note += ", ".join(p.link for p in pads) + ")"
+        note += ", ".join(p.link for p in hands) + ")"
+    if soles:
+        note += "; flat soles: the collision shapes of " + ", ".join(n for p in soles for n in p.replaces)
+        note += (
+            " replaced by a box over each sole polygon ("
+            + ", ".join(f"{p.size[0] * 1e3:.0f} x {p.size[1] * 1e3:.0f} mm" for p in soles)
+            + ")"
+        )
     report.notes.append(note)
+    uneven = [d for d in getattr(lumped, "defects", []) if d.kind == "sole_not_flat"]
+    if uneven and not flat_soles:
+        report.notes.append(
+            "the file's soles are not flat ("
+            + "; ".join(f"{', '.join(d.links)}: {d.detail}" for d in uneven)
+            + "): a foot placed flat rests on a few vertices and PyBullet's contact jumps between them; "
+            "flat_soles=True (--flat-soles) replaces them by a flat box (docs/robots-verify.md)"
+        )
     return report
