@@ -220,9 +220,8 @@ def settings_for(lumped: Any, solution: Any, settings: HoldSettings | None = Non
       600 N·m/rad (4 × its 150 N·m/rad standing on one foot, `eval.verify.hold`); the Talos (886 N, h ≈ 0.9 m)
       needs about 3200;
     * the open-loop phase `OPEN_LOOP_S` long, fitted from `OPEN_LOOP_FIT_FROM_S`: the same 20 ms fit window,
-      after the contacts have engaged (the Talos's feet ring for about 16 ms: its sole forces read 327 / 558 N
-      at 4 ms, 411 / 478 N at 20 ms against the planned 406 / 480 N). A later window (30-60 ms) let the G1's
-      passive modes grow instead (a hand on one vertex turns about the wrist: quadruped_sym 35 % against 7 %)."""
+      after the contacts have engaged (chosen while the Talos's feet seemed to ring for 16 ms; that was its
+      foot meshes' contact jumping between vertices, which does not settle at all: docs/robots-verify.md)."""
     from dataclasses import replace
 
     st = settings or HoldSettings()

@@ -56,7 +56,7 @@ def test_the_copy_holds_the_pad_and_nothing_else_changes(tmp_path):
 
 
 def test_with_hand_pads_the_g1_on_all_fours_passes_the_open_loop_and_0_9_still_fails():
-    """Without pads the open loop reads 7.2 % (docs/robots-verify.md); the open-loop phase (40 ms) does not
+    """Without pads the open loop reads 0.07 % (docs/robots-verify.md); the open-loop phase (40 ms) does not
     depend on the hold's duration."""
     g1 = load_urdf_robot("g1")
     sol = PostureProblem(g1.model, canonical_task("quadruped_sym", g1.model), variant="III").solve(seed=0)

@@ -86,3 +86,20 @@ def test_cli_verify_takes_a_robot(tmp_path):
     data = json.loads(out.read_text())
     assert data["robot"] == "g1" and data["passed"] and "model_to_robot" in data["figures"]
     assert data["settings"]["original_urdf"].endswith(".urdf")
+
+
+def test_contacts_placed_half_a_millimetre_off_their_surfaces_fail_the_open_loop(g1, monkeypatch):
+    """On all fours the G1's hands land on their surfaces within `GEOMETRY_TOL` (0.01 mm) and the open loop
+    passes; accepting 0.5 mm (the old tolerance: the hands started 0.08-0.15 mm deep) it fails on the impulse
+    that pushes them out at release."""
+    import eval.verify.original_verify as original_verify
+
+    sol = PostureProblem(g1.model, canonical_task("quadruped_sym", g1.model), variant="III").solve(seed=0)
+    placed = original_verify.verify_on_original(g1, sol, duration_s=0.05)  # the open loop does not depend on it
+    distances = placed.figures["model_to_robot"]["contact_geometry_distance_m"]
+    assert max(abs(d) for d in distances.values()) <= original_verify.GEOMETRY_TOL
+    assert placed.criterion("open_loop").passed
+    monkeypatch.setattr(original_verify, "GEOMETRY_TOL", 5e-4)
+    loose = original_verify.verify_on_original(g1, sol, duration_s=0.05)
+    assert max(abs(d) for d in loose.figures["model_to_robot"]["contact_geometry_distance_m"].values()) > 5e-5
+    assert not loose.criterion("open_loop").passed
