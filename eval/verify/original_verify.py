@@ -44,7 +44,7 @@ from eval.verify.scene import Surface, scene_surfaces
 
 GEOMETRY_TOL = 1e-5  # [m] a contact's collision geometry may sit this far off its surface at the placement: a
 # rigid contact that starts inside its surface is pushed out at release, one that starts above it falls onto it,
-# and the impulse reads as unbalance (with 0.5 mm the G1's hands started 0.08-0.15 mm deep, open loop 2.1-7.2 %;
+# and the impulse reads as unbalance (with 0.5 mm the G1's hands started 0.03-0.15 mm deep, open loop 2.1-7.2 %;
 # within 0.01 mm, 0.02-0.07 %: docs/robots-verify.md)
 GEOMETRY_PASSES = 3  # placements with the contact points moved to the geometry
 KP_PER_GRAVITY_STIFFNESS = 4.0  # kp over M·g·h (coman(): 600 / 150, see `eval.verify.hold`)
