@@ -16,6 +16,8 @@ robot's original file in PyBullet instead of a URDF generated from the lumped mo
 * **scene**: `eval.verify.scene` (ground, slabs for contacts off z = 0, walls), each sole's slab turned with
   the real foot; the expected contacts are any collision shape of the limb's end body or a link fixed to it;
 * **torque limits**: each joint's own URDF effort (the hold clips to it, the report lists joints over it);
+* **flat soles** (`flat_soles=True`, off by default): each foot's collision shapes replaced by a flat box over
+  its sole polygon (`eval.verify.flat_soles`), for files whose soles are not flat (a `sole_not_flat` defect);
 * **criteria and thresholds**: `eval.verify.criteria.hold_criteria`, `Thresholds()`, unchanged; the joint
   range check reads the real angles against the URDF's ranges.
 

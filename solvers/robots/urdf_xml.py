@@ -65,7 +65,8 @@ class UrdfLinks:
 @dataclass(frozen=True)
 class Defect:
     """One defect of the file: `kind` (missing_inertial, zero_mass, zero_inertia, non_physical_inertia,
-    com_not_mirrored, mass_asymmetric), the links concerned, a number (its unit in `detail`) and a sentence."""
+    com_not_mirrored, mass_asymmetric; sole_not_flat from `solvers.robots.soles`), the links concerned, a number
+    (its unit in `detail`) and a sentence."""
 
     kind: str
     links: tuple[str, ...]
