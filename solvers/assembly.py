@@ -134,7 +134,7 @@ def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record:
         )
         if st.middle_axis is not None:
             ls.middle_axis = st.middle_axis
-            ls.joint_angles = root_and_middle_angles(E, x1, st.middle_axis, x2)
+            ls.joint_angles = root_and_middle_angles(E, x1, st.middle_axis, x2, limb.root_order)
             ls.range_violations = range_violations(ls.joint_angles, limb)
         limbs[n] = ls
     result, stages, outcome = record.result, record.stages, record.outcome or Outcome(0)

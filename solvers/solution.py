@@ -43,7 +43,8 @@ class LimbSolution:
         force, contact_torque: exerted by the environment on the robot at the end point (zeros off contact).
         joint_torques: 2x3, Cartesian torque the parent body exerts on the child at the root / middle joint.
         middle_axis: y1, the knee/elbow axis (variant I/III), else None.
-        joint_angles: {"root_pitch", "root_roll", "root_yaw", "middle"} [rad] when middle_axis exists.
+        joint_angles: {"root_pitch", "root_roll", "root_yaw", "middle"} [rad] when middle_axis exists (the root's
+            in the limb's `root_order`).
         cop_half_width: the CoP stays within ±this along Nx and Ny [m] (patches).
         torsion_limit: |contact_torque·Nz| <= torsion_limit · fn [m] (patches).
     """

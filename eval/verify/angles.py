@@ -2,7 +2,8 @@
 
 For each limb the upper-segment frame is R_upper = [z1 | y1 | -x1] (columns, world), with y1 the solution's
 `middle_axis` (variants I/III) or, for variant II, `solvers.robots.kinematics.middle_axis`. The root angles are
-`solvers.robots.kinematics.root_and_middle_angles` (R_torso→limb = Ry(pitch)·Rx(roll)·Rz(yaw)), the lower segment
+`solvers.robots.kinematics.root_and_middle_angles` (R_torso→limb = Ry(pitch)·Rx(roll)·Rz(yaw), or the product in
+the limb's `root_order`), the lower segment
 frame is R_lower = R_upper·Ry(middle). The two ankle angles of a contact foot turn the foot frame
 R_foot = R_lower·Ry(end_pitch)·Rx(end_roll) so that its z axis is the surface normal Nz (the sole is flat on
 the surface, its yaw about Nz follows from the leg); a foot without contact keeps zero ankle angles.
@@ -22,6 +23,7 @@ import numpy as np
 
 from eval.verify.urdf import ANKLE_RANGE, HAND_RADIUS, default_hand_offset
 from solvers.errors import InvalidSolutionError
+from solvers.robots.euler import AXIS_INDEX
 from solvers.robots.kinematics import range_violations, root_and_middle_angles, solution_middle_axis
 from solvers.robots.model import LIMB_NAMES, RobotModel
 from solvers.solution import Solution
@@ -39,6 +41,14 @@ def rot_x(a: float) -> np.ndarray:
 def rot_y(a: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+ROTATION = {"roll": rot_x, "pitch": rot_y, "yaw": rot_z}
 
 
 @dataclass
@@ -138,20 +148,22 @@ def posture_from_solution(sol: Solution, robot: RobotModel) -> Posture:
         limb, ls = robot.limbs[name], sol.limbs[name]
         x1, x2 = ls.directions
         y1 = solution_middle_axis(E, x1, x2, limb, ls.middle_axis)
-        ang = root_and_middle_angles(E, x1, y1, x2)
+        first, second, third = limb.root_order
+        ang = root_and_middle_angles(E, x1, y1, x2, limb.root_order)
         for jname, excess in range_violations(ang, limb).items():
             post.range_violations[f"{name}_{jname}"] = excess
         R_upper = np.column_stack([np.cross(x1, y1), y1, -x1])
         R_lower = R_upper @ rot_y(ang["middle"])
         R_torso = post.base_rotation
-        a_pitch = R_torso[:, 1]
-        a_roll = (R_torso @ rot_y(ang["root_pitch"]))[:, 0]
-        a_yaw = R_upper[:, 2]
+        # the root joints' world axes, proximal first: the torso's, then turned by the first joint, the segment's
+        a_first = R_torso[:, AXIS_INDEX[first]]
+        a_second = (R_torso @ ROTATION[first](ang[f"root_{first}"]))[:, AXIS_INDEX[second]]
+        a_third = R_upper[:, AXIS_INDEX[third]]
         t1, t2 = np.asarray(ls.joint_torques, dtype=float)
         for jname, axis, t in (
-            ("root_pitch", a_pitch, t1),
-            ("root_roll", a_roll, t1),
-            ("root_yaw", a_yaw, t1),
+            (f"root_{first}", a_first, t1),
+            (f"root_{second}", a_second, t1),
+            (f"root_{third}", a_third, t1),
             ("middle", y1, t2),
         ):
             key = f"{name}_{jname}"

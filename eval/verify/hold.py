@@ -49,7 +49,7 @@ from scipy.spatial.transform import Rotation
 from eval.verify._pybullet import connect, load_pybullet
 from eval.verify.angles import Posture
 from eval.verify.scene import Surface, create_scene
-from eval.verify.urdf import end_link_name, joint_names, write_urdf
+from eval.verify.urdf import end_link_name, joint_names, root_joints, write_urdf
 from solvers.atomic import atomic_path
 from solvers.robots.model import LIMB_NAMES, RobotModel
 from solvers.solution import Solution
@@ -457,7 +457,7 @@ def pybullet_joint_positions(post: Posture, robot: RobotModel) -> dict[str, np.n
         return {
             n: np.stack(
                 [
-                    frame_origin(f"{n}_root_pitch_link"),
+                    frame_origin(f"{n}_{root_joints(robot.limbs[n])[0]}_link"),
                     frame_origin(f"{n}_lower"),
                     frame_origin(end_link_name(robot.limbs[n])),
                 ]

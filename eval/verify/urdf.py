@@ -12,7 +12,8 @@ Chain of one limb (joint names ``<limb>_<joint>``)::
     hands: <limb>_lower --hand (fixed, at -L2)--> <limb>_hand
 
 The three root joints compose as R_torso→limb = Ry(pitch)·Rx(roll)·Rz(yaw) (intrinsic, pitch first), which is
-exactly the convention of `solvers.robots.model`; the middle joint turns about the limb's y axis (y1) with the
+exactly the convention of `solvers.robots.model` (a limb of another `root_order` has its root joints and links
+in that order, e.g. root_yaw, root_roll, root_pitch); the middle joint turns about the limb's y axis (y1) with the
 robot's sign; the ankle gives R_lower→foot = Ry(end_pitch)·Rx(end_roll).
 
 Mass distribution. Each segment has the model's mass, CoM at u·L along the segment and inertia I about the
@@ -66,11 +67,17 @@ ROOT_JOINTS = ("root_pitch", "root_roll", "root_yaw")
 ROOT_AXES = ((0.0, 1.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0))
 
 
+def root_joints(limb: Limb) -> tuple[str, str, str]:
+    """The root joints in the limb's `root_order`, proximal first (coman()'s `ROOT_JOINTS`)."""
+    return tuple(f"root_{r}" for r in limb.root_order)  # type: ignore[return-value]
+
+
 def joint_names(robot: RobotModel) -> list[str]:
-    """The movable joints, in URDF order: per limb root_pitch, root_roll, root_yaw, middle[, end_pitch, end_roll]."""
+    """The movable joints, in URDF order: per limb the root joints in its order (root_pitch, root_roll,
+    root_yaw for pitch-roll-yaw), middle[, end_pitch, end_roll]."""
     out = []
     for name in LIMB_NAMES:
-        out += [f"{name}_{j}" for j in (*ROOT_JOINTS, "middle")]
+        out += [f"{name}_{j}" for j in (*root_joints(robot.limbs[name]), "middle")]
         if robot.limbs[name].end_effector == "foot":
             out += [f"{name}_end_pitch", f"{name}_end_roll"]
     return out
@@ -224,9 +231,11 @@ def build_urdf(robot: RobotModel, hand_offsets: Mapping[str, tuple[float, float,
         radius = limb.segment_radius
         rng = limb.ranges
         parent = "torso"
-        for jname, axis in zip(ROOT_JOINTS, ROOT_AXES, strict=True):
-            child = f"{name}_upper" if jname == "root_yaw" else f"{name}_{jname}_link"
-            xyz = limb.root_offset if jname == "root_pitch" else (0.0, 0.0, 0.0)
+        chain = root_joints(limb)
+        for jname in chain:
+            axis = ROOT_AXES[ROOT_JOINTS.index(jname)]
+            child = f"{name}_upper" if jname == chain[-1] else f"{name}_{jname}_link"
+            xyz = limb.root_offset if jname == chain[0] else (0.0, 0.0, 0.0)
             parts.append(
                 _joint(
                     f"{name}_{jname}",
@@ -359,5 +368,6 @@ __all__ = [
     "default_hand_offset",
     "end_link_name",
     "joint_names",
+    "root_joints",
     "write_urdf",
 ]

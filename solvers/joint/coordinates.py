@@ -8,7 +8,8 @@ q = [b (3), ψ, φ, θ (base orientation), then per limb in `LIMB_NAMES` order: 
   yaw ψ about world z, then roll φ about the turned x axis, then pitch θ about the torso's y axis. Its only
   singularity is φ = ±π/2 (the torso lying on its side); a torso pitched forward by 90° (the quadruped tasks)
   is regular, which the more common Rz·Ry·Rx order would not be.
-* Limbs: `solvers.robots.model`'s conventions. R_torso→limb = Ry(pitch)·Rx(roll)·Rz(yaw); the upper-segment frame
+* Limbs: `solvers.robots.model`'s conventions. R_torso→limb = Ry(pitch)·Rx(roll)·Rz(yaw) (the product in the
+  limb's `root_order`, e.g. Rz(yaw)·Rx(roll)·Ry(pitch); q keeps the slots pitch, roll, yaw); the upper-segment frame
   (z1, y1, -x1) is the columns of R·R_torso→limb; the middle joint turns about y1 by `middle`, so that
   x2 = cos(middle)·x1 − sin(middle)·z1 (`solvers.robots.kinematics.root_and_middle_angles` inverts this).
 """
@@ -21,6 +22,7 @@ import casadi as ca
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from solvers.robots.euler import DEFAULT_ORDER, SCIPY_AXES
 from solvers.robots.model import LIMB_NAMES
 from solvers.vectors import cross3
 
@@ -58,25 +60,37 @@ def torso_rotation(euler: Any, m: Any = ca) -> Any:
     return _rz(euler[0], m) @ _rx(euler[1], m) @ _ry(euler[2], m)
 
 
-def limb_vectors(R: Any, angles: Any, m: Any = ca) -> tuple[Any, Any, Any]:
-    """(x1, x2, y1) in world coordinates of a limb with joint angles (pitch, roll, yaw, middle)."""
-    Rl = R @ _ry(angles[0], m) @ _rx(angles[1], m) @ _rz(angles[2], m)
+_AXIS_ROTATION = {"pitch": _ry, "roll": _rx, "yaw": _rz}
+
+
+def limb_vectors(R: Any, angles: Any, m: Any = ca, order: tuple[str, str, str] = DEFAULT_ORDER) -> tuple[Any, Any, Any]:
+    """(x1, x2, y1) in world coordinates of a limb with joint angles (pitch, roll, yaw, middle), the root's
+    rotations multiplied in `order` (the limb's `root_order`)."""
+    a, b, c = (JOINT_ORDER.index(f"root_{r}") for r in order)
+    ra, rb, rc = (_AXIS_ROTATION[r] for r in order)
+    Rl = R @ ra(angles[a], m) @ rb(angles[b], m) @ rc(angles[c], m)
     z1, y1, x1 = Rl[:, 0], Rl[:, 1], -Rl[:, 2]
     x2 = m.cos(angles[3]) * x1 - m.sin(angles[3]) * z1
     return x1, x2, y1
 
 
 def coordinates_from_vectors(
-    torso_frame: np.ndarray, limbs: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
+    torso_frame: np.ndarray,
+    limbs: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]],
+    orders: dict[str, tuple[str, str, str]] | None = None,
 ) -> np.ndarray:
     """The angles q[3:] of a posture: `torso_frame` has rows e1, e2, e3; `limbs` maps a limb to (x1, y1, x2)
-    with y1 a unit vector ⟂ x1 and x2 ⟂ y1 (a 1-DOF middle joint)."""
+    with y1 a unit vector ⟂ x1 and x2 ⟂ y1 (a 1-DOF middle joint); `orders` a limb to its root order
+    (default pitch-roll-yaw)."""
     R = np.asarray(torso_frame, dtype=float).T
     q = list(Rotation.from_matrix(R).as_euler(BASE_EULER))
     for n in LIMB_NAMES:
         x1, y1, x2 = limbs[n]
         z1 = cross3(x1, y1)
         Rl = np.column_stack([z1, y1, -x1])
-        q += list(Rotation.from_matrix(R.T @ Rl).as_euler(ROOT_EULER))
+        order = (orders or {}).get(n, DEFAULT_ORDER)  # coman()'s "YXZ" (ROOT_EULER)
+        turned = Rotation.from_matrix(R.T @ Rl).as_euler("".join(SCIPY_AXES[r] for r in order))
+        by_role = dict(zip(order, turned, strict=True))
+        q += [float(by_role[j.removeprefix("root_")]) for j in JOINT_ORDER[:3]]
         q.append(float(np.arctan2(-(x2 @ z1), x1 @ x2)))
     return np.array(q)

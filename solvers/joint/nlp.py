@@ -64,7 +64,7 @@ class JointPosture:
 
     def limb(self, v: Variable, G: Constraints, k: int, limb: Limb, frame: TorsoFrame) -> tuple[ca.SX, ca.SX]:
         angles = v("q")[N_BASE + N_LIMB * k : N_BASE + N_LIMB * (k + 1)]
-        x1, x2, _ = limb_vectors(frame.rotation, angles)
+        x1, x2, _ = limb_vectors(frame.rotation, angles, ca, limb.root_order)
         return x1, x2
 
     def limb_limits(self, v: Variable, G: Constraints, limb: Limb, frame: TorsoFrame, x1: ca.SX, x2: ca.SX) -> None:

@@ -22,7 +22,8 @@ def joint_state(nlp: PostureNLP, robot: RobotModel, task: Task, x: np.ndarray) -
     limbs: dict[str, LimbStatics] = {}
     for k, n in enumerate(LIMB_NAMES):
         lt = task.limbs[n]
-        x1, x2, y1 = limb_vectors(R, q[N_BASE + N_LIMB * k : N_BASE + N_LIMB * (k + 1)], np)
+        angles = q[N_BASE + N_LIMB * k : N_BASE + N_LIMB * (k + 1)]
+        x1, x2, y1 = limb_vectors(R, angles, np, robot.limbs[n].root_order)
         limbs[n] = LimbStatics(
             x1=x1,
             x2=x2,

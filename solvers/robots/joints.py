@@ -1,9 +1,13 @@
 """A limb's URDF joints in the model's conventions (solvers.robots.model): roles, signs and ranges.
 
-A model angle (root pitch, roll, yaw; middle) is the geometric angle at the reference configuration plus the
+The limb's root order (`Limb.root_order`) is the URDF's own axis order when its three root joints turn about
+the three torso axes at the reference (the Talos hips: yaw-roll-pitch), else pitch-roll-yaw. A model angle
+(root pitch, roll, yaw in that order; middle) is the geometric angle at the reference configuration plus the
 angle of the URDF joint whose axis is that one at the reference, times the sign of that axis against the
-model's. A root axis that no joint has at the reference takes the bounding box of the model angles over the
-URDF's root ranges, sampled in the URDF's own axis order. Angles [rad].
+model's: with the URDF's order, axes along the torso's and the limb straight at the reference, the model's
+ranges are then exactly the URDF's reach. A root axis that no joint has at the reference takes the bounding
+box of the model angles over the URDF's root ranges, sampled in the URDF's own axis order (the Talos shoulder,
+yaw-roll-yaw at the reference). Angles [rad].
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from solvers.robots.euler import DEFAULT_ORDER, batch_root_angles, is_tait_bryan
 from solvers.robots.geometry import axis_role, rotations, wrap
 from solvers.robots.kinematics import root_and_middle_angles
 from solvers.robots.limbs import LimbChain
@@ -49,8 +54,10 @@ class UrdfLimb:
     rectangle (x_min, x_max, y_min, y_max) [m] around the end point in the torso frame (None: unknown) and the
     half-width of the largest square around the end point inside its support polygon (`sole_half_width`; the
     polygon: `sole_polygon`, counter-clockwise, around the end point in the sole's x, y [m]), the
-    z axis of the end link (legs: the sole's normal) in the torso frame at the reference, and the root, middle
-    and end points there [m] (torso frame, origin at the root link's)."""
+    z axis of the end link (legs: the sole's normal) in the torso frame at the reference, the root, middle
+    and end points there [m] (torso frame, origin at the root link's), and the model's root order
+    (`root_order`: `root_axes` when they are a permutation of pitch, roll, yaw, else pitch-roll-yaw; the
+    model angles, their ranges and `reference_angles` are in it)."""
 
     chain: LimbChain
     joints: tuple[UrdfJoint, ...]
@@ -65,6 +72,7 @@ class UrdfLimb:
     points: tuple[tuple[float, float, float], ...] = ()
     sole_half_width: float | None = None
     sole_polygon: tuple[tuple[float, float], ...] | None = None
+    root_order: tuple[str, str, str] = DEFAULT_ORDER
 
 
 def urdf_limb(
@@ -78,7 +86,6 @@ def urdf_limb(
     x2 = (g["end"] - g["middle"]) / np.linalg.norm(g["end"] - g["middle"])
     y1 = g["y1"] - x1 * float(g["y1"] @ x1)
     y1 /= np.linalg.norm(y1)
-    ref = root_and_middle_angles(np.eye(3), x1, y1, x2)
     joints = []
     for i, name in enumerate(chain.joints):
         j = model.getJointId(name)
@@ -92,8 +99,11 @@ def urdf_limb(
         effort = float(model.effortLimit[model.joints[j].idx_v])
         ref_q = reference.get(name, 0.0)
         joints.append(UrdfJoint(name, role, tuple(float(a) for a in axis), sign, (lo, hi), effort, tilt, ref_q))
+    root_axes = (joints[0].role, joints[1].role, joints[2].role)
+    order = root_axes if is_tait_bryan(root_axes) else DEFAULT_ORDER
+    ref = root_and_middle_angles(np.eye(3), x1, y1, x2, order)
     offsets = [(j.urdf_range[0] - j.reference, j.urdf_range[1] - j.reference) for j in joints[:3]]
-    box = _root_ranges(chain, g, x1, y1, x2, ref, offsets)
+    box = _root_ranges(chain, g, x1, y1, ref, offsets, order)
     raw, method = {}, {}
     for key in ("root_pitch", "root_roll", "root_yaw"):
         same = [j for j in joints[:3] if j.role == key.removeprefix("root_")]
@@ -108,12 +118,11 @@ def urdf_limb(
     raw["middle"], method["middle"] = (lo, hi), f"role:{mid.name}"
     for key, pair in overrides.items():
         raw[key], method[key] = pair, "mapping"
-    root_axes = (joints[0].role, joints[1].role, joints[2].role)
     normal = tuple(float(v) for v in g["end_z"])
     points = tuple(tuple(float(v) for v in g[k]) for k in ("root", "middle", "end"))
     return UrdfLimb(
         chain, tuple(joints), root_axes, raw, method, box, ref, g["end_link"], g["sole"], normal, points,  # type: ignore[arg-type]
-        *g.get("sole_support", (None, None)),
+        *g.get("sole_support", (None, None)), order,
     )  # fmt: skip
 
 
@@ -130,22 +139,19 @@ def _root_ranges(
     g: dict[str, Any],
     x1: np.ndarray,
     y1: np.ndarray,
-    x2: np.ndarray,
     ref: dict[str, float],
     ranges: list[tuple[float, float]],
+    order: tuple[str, str, str],
 ) -> dict[str, tuple[float, float]]:
-    """Bounding box [rad] of the model's root pitch, roll, yaw over the URDF's root ranges (a grid of
+    """Bounding box [rad] of the model's root angles (in `order`) over the URDF's root ranges (a grid of
     ROOT_SAMPLES per joint, product of exponentials about the reference axes)."""
     grids = [np.linspace(lo, hi, ROOT_SAMPLES) for lo, hi in ranges]
     mats = [rotations(g["lines"][name][1], grid) for name, grid in zip(chain.root, grids, strict=True)]
     R = np.einsum("aij,bjk,ckl->abcil", *mats).reshape(-1, 3, 3)
-    X1, Y1 = R @ x1, R @ y1
-    Z1 = np.cross(X1, Y1)
-    roll = np.arcsin(np.clip(X1[:, 1], -1.0, 1.0))
-    pitch = np.arctan2(-X1[:, 0], -X1[:, 2])
-    yaw = np.arctan2(Z1[:, 1], Y1[:, 1])
+    angles = batch_root_angles(R @ x1, R @ y1, order)
     out = {}
-    for key, values in (("root_pitch", pitch), ("root_roll", roll), ("root_yaw", yaw)):
+    for key in ("root_pitch", "root_roll", "root_yaw"):
+        values = angles[key]
         unwrapped = ref[key] + wrap(values - ref[key])
         out[key] = (float(unwrapped.min()), float(unwrapped.max()))
     return out

@@ -1,7 +1,8 @@
 """Local limb frames and joint angles from segment vectors (paper Fig. 4), numerically.
 
 Conventions are those of `solvers.robots.model`: the upper-segment frame is (z1, y1, -x1) with y1 the middle
-joint axis and z1 = x1 × y1; R_torso→limb = Ry(pitch) Rx(roll) Rz(yaw); the middle angle theta has
+joint axis and z1 = x1 × y1; R_torso→limb is the product of three axis rotations in the limb's root order
+(`Limb.root_order`, `solvers.robots.euler`; coman()'s Ry(pitch) Rx(roll) Rz(yaw)); the middle angle theta has
 sin = -x2·z1 and cos = x1·x2.
 """
 
@@ -9,21 +10,31 @@ from __future__ import annotations
 
 import numpy as np
 
+from solvers.robots.euler import DEFAULT_ORDER, root_angles
 from solvers.robots.model import Limb
 from solvers.vectors import cross3
 
 BENT_TOL = 0.05  # |x1 × x2| (≈ 3°) above which x1, x2 define the middle-joint axis up to sign
 
 
-def root_and_middle_angles(torso_frame: np.ndarray, x1: np.ndarray, y1: np.ndarray, x2: np.ndarray) -> dict[str, float]:
-    """Joint angles [rad] of one limb. `torso_frame` has rows e1, e2, e3; y1 ⟂ x1 is the middle-joint axis."""
-    e1, e2, e3 = torso_frame
+def root_and_middle_angles(
+    torso_frame: np.ndarray,
+    x1: np.ndarray,
+    y1: np.ndarray,
+    x2: np.ndarray,
+    order: tuple[str, str, str] = DEFAULT_ORDER,
+) -> dict[str, float]:
+    """Joint angles [rad] of one limb, the root's in `order` (the limb's `root_order`). `torso_frame` has rows
+    e1, e2, e3; y1 ⟂ x1 is the middle-joint axis."""
+    root = root_angles(torso_frame, x1, y1, order)
     z1 = cross3(x1, y1)
-    roll = float(np.arcsin(np.clip(e2 @ x1, -1.0, 1.0)))
-    pitch = float(np.arctan2(-(e1 @ x1), -(e3 @ x1)))
-    yaw = float(np.arctan2(e2 @ z1, e2 @ y1))
     middle = float(np.arctan2(-(x2 @ z1), x1 @ x2))
-    return {"root_pitch": pitch, "root_roll": roll, "root_yaw": yaw, "middle": middle}
+    return {
+        "root_pitch": root["root_pitch"],
+        "root_roll": root["root_roll"],
+        "root_yaw": root["root_yaw"],
+        "middle": middle,
+    }
 
 
 def middle_axis(torso_frame: np.ndarray, x1: np.ndarray, x2: np.ndarray, limb: Limb) -> np.ndarray:
@@ -46,7 +57,7 @@ def middle_axis(torso_frame: np.ndarray, x1: np.ndarray, x2: np.ndarray, limb: L
     candidates.append(lateral / np.linalg.norm(lateral))
 
     def cost(y1: np.ndarray) -> float:
-        angles = root_and_middle_angles(torso_frame, x1, y1, x2)
+        angles = root_and_middle_angles(torso_frame, x1, y1, x2, limb.root_order)
         return sum(range_violations(angles, limb, tol=0.0).values()) + float(abs(x2 @ y1))
 
     return min(candidates, key=cost)

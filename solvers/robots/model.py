@@ -9,8 +9,10 @@ Frames and conventions (used everywhere in the project):
   vector from the root to the middle joint, y1 is the middle-joint axis (knee / elbow, "left" at zero)
   and z1 = x1 × y1 ("forward" at zero). In the zero posture every limb hangs straight down and the
   limb frame equals the torso frame.
-* Root joint angles (3 DOF): R_torso→limb = Ry(pitch) · Rx(roll) · Rz(yaw). Positive pitch swings the
-  limb backward, positive roll swings it to the left, yaw turns it about its own axis.
+* Root joint angles (3 DOF): R_torso→limb = Ry(pitch) · Rx(roll) · Rz(yaw) (the default `Limb.root_order`,
+  pitch-roll-yaw; a limb may have any of the six Tait–Bryan orders, e.g. yaw-roll-pitch: Rz(yaw) · Rx(roll) ·
+  Ry(pitch), `solvers.robots.euler`; its ranges are then those of the angles in that order). Positive pitch
+  swings the limb backward, positive roll swings it to the left, yaw turns it about its own axis.
 * Middle joint angle (1 DOF, about y1): theta with sin(theta) = -x2·z1, cos(theta) = x1·x2. Knees flex
   with theta > 0 (shank swings backward), elbows with theta < 0 (forearm swings forward).
 """
@@ -26,6 +28,7 @@ from typing import Any, Literal
 import numpy as np
 
 from solvers.errors import InvalidRobotError
+from solvers.robots.euler import DEFAULT_ORDER, is_tait_bryan
 
 LIMB_NAMES: tuple[str, ...] = ("rleg", "lleg", "rarm", "larm")
 ROBOT_SCHEMA = "mol_env.robot/1"
@@ -80,6 +83,9 @@ class Limb:
         segment_radius: radius of the segments' collision capsules [m] (the URDF uses it).
         min_surface_angle: smallest angle between the lower segment and a contact surface [rad]; eq. 15 of the
             paper is the case 0 (the segment may lie in the surface, which a segment of any thickness cannot).
+        root_order: the root joint's axis order, proximal first (a permutation of "pitch", "roll", "yaw"; the
+            module docstring). The middle one's range must lie inside (-pi/2, pi/2). Left out of `to_dict` when
+            it is the default, so that a pitch-roll-yaw robot's JSON and fingerprint are as before the field.
     """
 
     name: str
@@ -96,6 +102,7 @@ class Limb:
     middle_joint_points: Literal["forward", "backward"]
     segment_radius: float = 0.0
     min_surface_angle: float = 0.0
+    root_order: tuple[str, str, str] = DEFAULT_ORDER
 
     @property
     def reach(self) -> float:
@@ -166,7 +173,13 @@ class RobotModel:
 
     # -- JSON ---------------------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
-        return {"schema": ROBOT_SCHEMA, **asdict(self)}
+        data = {"schema": ROBOT_SCHEMA, **asdict(self)}
+        for limb in data["limbs"].values():
+            if tuple(limb["root_order"]) == DEFAULT_ORDER:
+                del limb["root_order"]
+            else:
+                limb["root_order"] = list(limb["root_order"])
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> RobotModel:
@@ -192,6 +205,7 @@ class RobotModel:
                     middle_joint_points=d["middle_joint_points"],
                     segment_radius=float(d.get("segment_radius", 0.0)),
                     min_surface_angle=float(d.get("min_surface_angle", 0.0)),
+                    root_order=tuple(str(r) for r in d.get("root_order", DEFAULT_ORDER)),  # type: ignore[arg-type]
                 )
             return cls(
                 name=str(data["name"]),
@@ -236,8 +250,15 @@ def validate_robot(robot: RobotModel) -> None:
                     f"{name}.{jname}: range width {rng.upper - rng.lower:.3f} rad must be below pi; "
                     "joint limits are encoded as two half-plane constraints on (sin, cos)"
                 )
-        if not -math.pi / 2 < limb.root_roll.lower < limb.root_roll.upper < math.pi / 2:
-            raise InvalidRobotError(f"{name}.root_roll must lie inside (-pi/2, pi/2)")
+        if not is_tait_bryan(limb.root_order):
+            raise InvalidRobotError(
+                f"{name}.root_order {limb.root_order!r} must be a permutation of ('pitch', 'roll', 'yaw')"
+            )
+        middle = f"root_{limb.root_order[1]}"
+        rng = limb.ranges[middle]
+        if not -math.pi / 2 < rng.lower < rng.upper < math.pi / 2:
+            order = "-".join(limb.root_order)
+            raise InvalidRobotError(f"{name}.{middle} must lie inside (-pi/2, pi/2) (the middle angle of {order})")
         if limb.torque_limit <= 0:
             raise InvalidRobotError(f"{name}.torque_limit must be positive")
         if limb.end_effector not in ("foot", "hand"):

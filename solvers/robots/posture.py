@@ -3,10 +3,11 @@
 Orientation, not position, is matched. The root joints' rotation (product of exponentials about their axes at
 the reference configuration, in the URDF's own axis order) must turn the upper segment's frame from its
 reference into the solved one: Π Rot(a_i, q_i) = L(solved) L(reference)^T, with L = (z1, y1, -x1) =
-Ry(pitch) Rx(roll) Rz(yaw) in the torso frame (solvers.robots.model). The middle joint gives the middle angle's change
-from the reference, with its axis's sign. The end joints of a foot in contact turn the sole's normal onto the
-surface normal; the others (free feet, hands) stay at the reference. The joints outside the limbs stay locked.
-Joint positions differ from the model's by the offsets of the fidelity table: that is the model-to-robot gap.
+Ry(pitch) Rx(roll) Rz(yaw) in the torso frame (the product in the limb's root order; solvers.robots.model).
+The middle joint gives the middle angle's change from the reference, with its axis's sign. The end joints of a
+foot in contact turn the sole's normal onto the surface normal; the others (free feet, hands) stay at the
+reference. The joints outside the limbs stay locked. Joint positions differ from the model's by the offsets of
+the fidelity table: that is the model-to-robot gap.
 Angles [rad].
 """
 
@@ -23,19 +24,17 @@ from scipy.optimize import least_squares
 
 from solvers.errors import InvalidSolutionError
 from solvers.robots.contacts import placement_at_reference
+from solvers.robots.euler import DEFAULT_ORDER, root_frame
 from solvers.robots.geometry import rotations
 from solvers.robots.kinematics import root_and_middle_angles, solution_middle_axis
 
 SOLVED_TOL = 1e-10  # squared residual below which a joint solve counts as exact
 
 
-def model_frame(angles: dict[str, float]) -> np.ndarray:
-    """L = Ry(pitch) Rx(roll) Rz(yaw): the upper segment's frame (columns z1, y1, -x1) in the torso frame."""
-    p, r, y = angles["root_pitch"], angles["root_roll"], angles["root_yaw"]
-    ry = rotations(np.array([0.0, 1.0, 0.0]), np.array([p]))[0]
-    rx = rotations(np.array([1.0, 0.0, 0.0]), np.array([r]))[0]
-    rz = rotations(np.array([0.0, 0.0, 1.0]), np.array([y]))[0]
-    return ry @ rx @ rz
+def model_frame(angles: dict[str, float], order: tuple[str, str, str] = DEFAULT_ORDER) -> np.ndarray:
+    """L = Ry(pitch) Rx(roll) Rz(yaw) (the product in the limb's root `order`): the upper segment's frame
+    (columns z1, y1, -x1) in the torso frame."""
+    return root_frame(angles, order)
 
 
 def chain_rotation(axes: list[np.ndarray], q: np.ndarray) -> np.ndarray:
@@ -83,7 +82,7 @@ def limb_angles(solution: Any, limb: str, robot: Any) -> dict[str, float]:
         return dict(ls.joint_angles)
     x1, x2 = ls.directions
     y1 = solution_middle_axis(solution.torso_frame, x1, x2, robot.limbs[limb], ls.middle_axis)
-    return root_and_middle_angles(solution.torso_frame, x1, y1, x2)
+    return root_and_middle_angles(solution.torso_frame, x1, y1, x2, robot.limbs[limb].root_order)
 
 
 def joint_configuration(lumped: Any, solution: Any) -> tuple[dict[str, float], dict[str, float]]:
@@ -116,7 +115,8 @@ def root_and_middle_joints(info: Any, angles: dict[str, float]) -> tuple[dict[st
     `angles` of the limb `info` (a `UrdfLimb`): the root joints within their URDF ranges whose rotation is
     nearest to the solved one, and the angle by which it misses (0: reachable)."""
     root, middle = info.joints[:3], info.joints[3]
-    target = model_frame(angles) @ model_frame(info.reference_angles).T
+    order = getattr(info, "root_order", DEFAULT_ORDER)
+    target = model_frame(angles, order) @ model_frame(info.reference_angles, order).T
     bounds = [(j.urdf_range[0] - j.reference, j.urdf_range[1] - j.reference) for j in root]
     turn, res = solve_rotation([np.asarray(j.axis) for j in root], target, bounds)  # from the reference
     out = {j.name: float(j.reference + v) for j, v in zip(root, turn, strict=True)}

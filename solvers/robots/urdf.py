@@ -413,7 +413,8 @@ def _limb(
     kind = limb_kind(limb)
     fitted = {}
     for key, (lo, hi) in info.raw_ranges.items():
-        fit_kind = {"root_roll": "roll", "root_pitch": "pitch"}.get(key, "other")
+        # the order's middle angle (the roll in pitch-roll-yaw and yaw-roll-pitch) must lie inside ±pi/2
+        fit_kind = "roll" if key == f"root_{info.root_order[1]}" else {"root_pitch": "pitch"}.get(key, "other")
         lo2, hi2, _ = fit_range(lo, hi, info.reference_angles[key], fit_kind)
         if not lo2 < hi2:
             raise InvalidRobotError(f"{limb}.{key}: the range [{lo:.3f}, {hi:.3f}] rad from {chain.joints} is empty")
@@ -441,6 +442,7 @@ def _limb(
         middle_joint_points="forward" if mid.upper > -mid.lower else "backward",
         segment_radius=SEGMENT_RADIUS[kind],
         min_surface_angle=MIN_SURFACE_ANGLE,
+        root_order=info.root_order,
     )
 
 
@@ -448,8 +450,10 @@ def _notes(path: Path, limbs: dict[str, UrdfLimb], locked: dict[str, float]) -> 
     return {
         "source": f"lumped from {path.name} with pinocchio at the reference configuration (solvers.robots.urdf)",
         "root_axes": "; ".join(f"{n}: {'-'.join(u.root_axes)}" for n, u in limbs.items()),
-        "ranges": "each model angle takes the range of the URDF joint of the same axis (pitch, roll, yaw at the "
-        "reference) plus the angle at the reference; an axis no root joint has takes the bounding box of the "
+        "root_order": "; ".join(f"{n}: {'-'.join(u.root_order)}" for n, u in limbs.items()),
+        "ranges": "each model angle (in the limb's root order) takes the range of the URDF joint of the same axis "
+        "(pitch, roll, yaw at the reference) plus the angle at the reference; an axis no root joint has takes the "
+        "bounding box of the "
         "URDF's root ranges; then fitted to widths below pi (solvers.robots.geometry.fit_range: a root pitch keeps "
         "0.5 rad of backward swing and gives the rest to the forward swing, other ranges shrink towards the "
         "reference)",

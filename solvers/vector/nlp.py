@@ -29,6 +29,7 @@ import numpy as np
 from solvers.nlp.base import NLPBuilder, TorsoFrame, Variable
 from solvers.nlp.layout import BlockLayout
 from solvers.nlp.statics_terms import Constraints
+from solvers.robots.euler import Entry, order_entries
 from solvers.robots.model import LIMB_NAMES, Limb, RobotModel
 
 __all__ = ["UNIT_BLOCKS", "VectorPosture", "build_posture_nlp"]
@@ -71,16 +72,28 @@ class VectorPosture:
         return x1, x2
 
     def limb_limits(self, v: Variable, G: Constraints, limb: Limb, frame: TorsoFrame, x1: ca.SX, x2: ca.SX) -> None:
-        """The joint ranges as half-plane constraints on (sin, cos) pairs of the segment vectors' projections."""
-        n, e1, e2, e3 = limb.name, frame.e1, frame.e2, frame.e3
+        """The joint ranges as constraints on entries of the upper segment's frame B = (z1, y1, -x1) in the
+        torso frame, in the limb's root order (`solvers.robots.euler`): the middle angle's sine between the
+        sines of its range, the first and last angles as half-plane pairs on their (sin, cos) entries (scaled
+        by cos of the middle angle > 0), the middle joint likewise on (-x2·z1, x1·x2). For coman()'s
+        pitch-roll-yaw these are the expressions e2·x1, (-e1·x1, -e3·x1) and (e2·z1, e2·y1), in this order."""
+        n = limb.name
         y1, z1 = v(f"{n}.y1"), v(f"{n}.z1")
         G.eq(f"{n}.frame", ca.vertcat(ca.dot(y1, y1) - 1, ca.dot(x1, y1), ca.dot(x2, y1)))
         G.eq(f"{n}.frame_z", z1 - ca.cross(x1, y1))
-        G.between(f"{n}.root_roll", ca.dot(e2, x1), math.sin(limb.root_roll.lower), math.sin(limb.root_roll.upper))
-        G.geq(
-            f"{n}.root_pitch", _sector(-ca.dot(e1, x1), -ca.dot(e3, x1), limb.root_pitch.lower, limb.root_pitch.upper)
-        )
-        G.geq(f"{n}.root_yaw", _sector(ca.dot(e2, z1), ca.dot(e2, y1), limb.root_yaw.lower, limb.root_yaw.upper))
+        torso, vectors = (frame.e1, frame.e2, frame.e3), (z1, y1, x1)
+
+        def entry(e: Entry) -> ca.SX:
+            d = ca.dot(torso[e.row], vectors[e.column])
+            return d if e.sign > 0 else -d
+
+        ent = order_entries(limb.root_order)
+        first, middle, last = (f"root_{r}" for r in limb.root_order)
+        mid = limb.ranges[middle]
+        G.between(f"{n}.{middle}", entry(ent.middle), math.sin(mid.lower), math.sin(mid.upper))
+        for key, (S, C) in ((first, ent.first), (last, ent.last)):
+            rng = limb.ranges[key]
+            G.geq(f"{n}.{key}", _sector(entry(S), entry(C), rng.lower, rng.upper))
         G.geq(f"{n}.middle", _sector(-ca.dot(x2, z1), ca.dot(x1, x2), limb.middle.lower, limb.middle.upper))
 
     def bounds(self, V: BlockLayout, robot: RobotModel, joint_limits: bool) -> tuple[np.ndarray, np.ndarray]:

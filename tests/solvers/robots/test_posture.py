@@ -45,12 +45,12 @@ def model_angles_from_pinocchio(
         q[model.joints[model.getJointId(name)].idx_q] = value
     turn_upper = rotation_of(info.chain.root[2], q) @ ref_upper.T
     turn_lower = rotation_of(info.chain.middle, q) @ ref_lower.T
-    frame = model_frame(info.reference_angles)  # columns z1, y1, -x1 at the reference
+    frame = model_frame(info.reference_angles, info.root_order)  # columns z1, y1, -x1 at the reference
     z1_ref, y1_ref, x1_ref = frame[:, 0], frame[:, 1], -frame[:, 2]
     c, s = np.cos(info.reference_angles["middle"]), np.sin(info.reference_angles["middle"])
     x2_ref = c * x1_ref - s * z1_ref  # x1 turned by the reference middle angle about y1
     x1, y1, x2 = turn_upper @ x1_ref, turn_upper @ y1_ref, turn_lower @ x2_ref
-    return root_and_middle_angles(np.eye(3), x1, y1, x2)
+    return root_and_middle_angles(np.eye(3), x1, y1, x2, info.root_order)
 
 
 def sample(info, rng: np.random.Generator, keep_away_from_zero: set[str] = frozenset()) -> dict[str, float]:
