@@ -162,6 +162,50 @@ def test_axis_order_and_signs_are_read(tmp_path):
     assert lumped.limbs["lleg"].range_method["root_pitch"] == "role:left_hip_c_joint"
 
 
+def test_talos_legs_keep_their_yaw_roll_pitch_order_and_urdf_ranges(talos, g1):
+    """The NLP reads the Talos hips in their own order with each joint's URDF range (no bounding box); the G1
+    (pitch-roll-yaw, like coman) and the Talos shoulders (yaw-roll-yaw, no Tait-Bryan order) keep the default."""
+    for leg in ("rleg", "lleg"):
+        info, limb = talos.limbs[leg], talos.model.limbs[leg]
+        assert limb.root_order == info.root_order == ("yaw", "roll", "pitch")
+        assert "bounding_box" not in info.range_method.values()
+        for joint, role in zip(info.joints[:3], limb.root_order, strict=True):
+            assert joint.role == role and joint.sign == 1 and joint.reference == 0.0
+            rng = limb.ranges[f"root_{role}"]
+            assert (rng.lower, rng.upper) == pytest.approx(joint.urdf_range, abs=1e-12)
+    for arm in ("rarm", "larm"):
+        assert talos.model.limbs[arm].root_order == ("pitch", "roll", "yaw")
+        assert talos.limbs[arm].range_method["root_pitch"] == "bounding_box"
+    assert all(limb.root_order == ("pitch", "roll", "yaw") for limb in g1.model.limbs.values())
+    assert all("root_order" not in d for d in g1.model.to_dict()["limbs"].values())  # its fingerprint as before
+
+
+def test_solved_talos_hips_are_reachable_by_the_real_joints(talos):
+    """quadruped_asym: with the hips' per-axis box in coman's order the left thigh missed the real reach by
+    54 deg; in the Talos's own order the solved thigh frames are reached within the URDF ranges."""
+    from solvers import PostureProblem, canonical_task
+    from solvers.robots.posture import joint_configuration
+
+    sol = PostureProblem(talos.model, canonical_task("quadruped_asym", talos.model), variant="III").solve(seed=0)
+    assert sol.success
+    _, misses = joint_configuration(talos, sol)
+    assert misses["rleg.root"] < 1e-6 and misses["lleg.root"] < 1e-6
+
+
+def test_synthetic_legs_take_the_urdf_order_and_flipped_axes_keep_their_sign(tmp_path):
+    """Every Tait-Bryan hip order is read as such; a flipped joint's range is negated on its own angle."""
+    import itertools
+
+    letters = {"x": "roll", "y": "pitch", "z": "yaw"}
+    for k, axes in enumerate(itertools.permutations("xyz")):
+        opt = Options(hip_axes=axes, flipped=["left_hip_a_joint"])
+        leg = load_urdf_robot(write(tmp_path, opt, f"r{k}.urdf")).model.limbs["lleg"]
+        order = tuple(letters[a] for a in axes)
+        assert leg.root_order == order
+        first = leg.ranges[f"root_{order[0]}"]
+        assert (first.lower, first.upper) == pytest.approx((-0.8, 1.2))  # the URDF's [-1.2, 0.8], negated
+
+
 def test_axis_signs_are_read(tmp_path):
     """A joint whose axis points the other way swings the other way: its range is negated in the model."""
     plain = load_urdf_robot(write(tmp_path)).model.limbs["lleg"]
