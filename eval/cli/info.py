@@ -74,11 +74,16 @@ def _echo_urdf_facts(lumped: Any) -> None:
     typer.echo(f"  torso: {m.torso.mass:.2f} kg, CoM {_fmt(m.torso.com_offset)} m from the base point")
     typer.echo(f"  source: {lumped.source} (URDF mass {lumped.urdf_mass:.3f} kg); {len(lumped.locked)} joints locked")
     typer.echo("")
-    typer.echo("limb  root axes           root offset [m]         ranges [rad] pitch / roll / yaw / middle")
+    typer.echo(
+        "limb  root axes           NLP order                root offset [m]         "
+        "ranges [rad] pitch / roll / yaw / middle"
+    )
     for n, info in lumped.limbs.items():
         limb = m.limbs[n]
         ranges = " / ".join(f"[{r.lower:+.2f}, {r.upper:+.2f}]" for r in limb.ranges.values())
-        typer.echo(f"{n:5s} {'-'.join(info.root_axes):19s} {_fmt(limb.root_offset):23s} {ranges}")
+        boxed = " (box)" if "bounding_box" in info.range_method.values() else ""
+        order = "-".join(limb.root_order) + boxed
+        typer.echo(f"{n:5s} {'-'.join(info.root_axes):19s} {order:24s} {_fmt(limb.root_offset):23s} {ranges}")
     typer.echo("")
     typer.echo("fidelity (what the lumping loses):")
     typer.echo("segment      length [m]  mass [kg]  CoM ratio  CoM off axis [% L]  joint offsets [m]  axis tilt [deg]")

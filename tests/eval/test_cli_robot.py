@@ -31,6 +31,14 @@ def test_robot_urdf_table(tmp_path):
     assert "fidelity" in out.stdout and "lleg.upper" in out.stdout and "zero_mass: head" in out.stdout
 
 
+def test_robot_table_shows_the_nlp_root_order():
+    out = run_cli("robot", "--robot", "talos")
+    assert out.returncode == 0, out.stderr
+    rows = {line.split()[0]: line.split()[1:3] for line in out.stdout.splitlines() if line[:4] in ("rleg", "rarm")}
+    assert rows["rleg"] == ["yaw-roll-pitch", "yaw-roll-pitch"]  # the URDF's axes, the NLP's order
+    assert rows["rarm"] == ["yaw-roll-yaw", "pitch-roll-yaw"]  # + "(box)": no Tait-Bryan order, a bounding box
+
+
 def test_robot_that_does_not_fit_exits_2_naming_its_joints(tmp_path):
     path = tmp_path / "two_knees.urdf"
     path.write_text(humanoid_urdf(Options(extra_knee=True)))
