@@ -1,6 +1,8 @@
 """Flat soles on the original URDF (`verify_on_original(..., flat_soles=True)`, `eval.verify.flat_soles`): where
 the box sits, what the loaded copy holds, and that the Talos standing on its own foot meshes (a `sole_not_flat`
-defect) fails the open loop, holds on flat soles, and with 0.9 of its feed-forward still fails."""
+defect) is reported as such, holds on flat soles, and with 0.9 of its feed-forward fails. (On its own meshes the
+standing failed the open loop, 4.35 %, while its hips were read in coman's order; with their own yaw-roll-pitch
+limits its optimum holds there too: docs/robots-verify.md.)"""
 
 from __future__ import annotations
 
@@ -63,11 +65,10 @@ def test_the_copy_has_one_box_per_foot_and_the_same_masses(tmp_path, talos):
     assert [m.get("value") for m in flat.iter("mass")] == [m.get("value") for m in plain.iter("mass")]
 
 
-def test_talos_standing_fails_on_its_foot_meshes_holds_on_flat_soles_and_0_9_fails(talos):
+def test_talos_standing_on_its_uneven_meshes_is_reported_holds_on_flat_soles_and_0_9_fails(talos):
     sol = PostureProblem(talos.model, canonical_task("standing", talos.model), variant="III").solve(seed=0)
     assert sol.success
     meshes = verify_on_original(talos, sol, duration_s=0.3)  # the open-loop phase does not depend on it
-    assert "open_loop" in meshes.failed
     assert any("soles are not flat" in n for n in meshes.notes)
     flat = verify_on_original(talos, sol, flat_soles=True)
     assert flat.passed, flat.failed
