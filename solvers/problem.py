@@ -56,6 +56,7 @@ from solvers.solution import Solution
 from solvers.starts import GuessProvider, InitialGuess, Select, Start, plan_starts, predict_many, random_start
 from solvers.tasks.task import Task, validate_task
 from solvers.vector.formulation import VECTOR
+from solvers.vector.swivel import TURN_MODES, TurnMode
 
 __all__ = [
     "DEFAULT_IPOPT",
@@ -113,6 +114,10 @@ class PostureProblem:
         torque_limits: bound |t| ≤ the robot's torque limit at every joint.
         ipopt_options: overrides of `DEFAULT_IPOPT`.
         model: the formulation, "vector" (default) or "joint" (`FORMULATIONS`).
+        limb_turn: variant III only: before the joint-limited stage, turn each limb of stage II's optimum whose
+            joint angles leave their ranges about its root-end line into (or nearer) them (`solvers.vector.swivel`:
+            "nearest", "centre" or "mirror"); None leaves stage II's posture as it is. The joint model has no
+            such move and ignores it.
     """
 
     def __init__(
@@ -125,6 +130,7 @@ class PostureProblem:
         torque_limits: bool = False,
         ipopt_options: dict[str, Any] | None = None,
         model: str = "vector",
+        limb_turn: TurnMode | None = None,
     ) -> None:
         if variant not in ("I", "II", "III"):
             raise MolEnvError(f"variant must be 'I', 'II' or 'III', got {variant!r}")
@@ -138,6 +144,9 @@ class PostureProblem:
         self.weights = weights or ObjectiveWeights()
         self.friction: FrictionModel = friction
         self.torque_limits = torque_limits
+        if limb_turn not in (None, *TURN_MODES):
+            raise MolEnvError(f"limb_turn must be one of {TURN_MODES} or None, got {limb_turn!r}")
+        self.limb_turn = limb_turn
         self.ipopt_options = {**DEFAULT_IPOPT, **(ipopt_options or {})}
         self.n_builds = 0
         self.stages: list[IpoptStage[PostureNLP]] = []
@@ -281,6 +290,8 @@ class PostureProblem:
             if k > start.stage:
                 prev = self._solution(Run(k - 1, x, result, summaries), task)
                 x, lam, label = self.formulation.from_solution(stage.nlp, self.robot, prev, True), None, "cold"
+                if self.limb_turn is not None and self.formulation.turn_into_range is not None:
+                    x, _ = self.formulation.turn_into_range(stage.nlp, self.robot, x, p, self.limb_turn)
             result = run_stage(stage, x, p, lam, label)
             x = result["x"]
             summaries.append(stage_summary(result, stage.nlp.joint_limits))

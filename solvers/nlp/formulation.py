@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -43,6 +43,9 @@ class Formulation:
         from_solution: (nlp, robot, sol, staged) → the vector of `nlp` holding `sol`'s posture and forces;
             `staged`: `sol` is the previous stage's result within one variant III solve.
         state: (nlp, robot, task, x) → the SI statics (`solvers.assembly.StaticState`) of the vector `x`.
+        turn_into_range: (nlp, robot, x, p, mode) → (x, turns): the vector `x` of the joint-limited `nlp` with
+            the limbs out of their ranges turned about their root-end lines (`solvers.vector.swivel`), or None
+            where the formulation has no such move.
         stages_share_layout: the stages with and without joint limits have one layout (limits are bounds), so
             a solution's layout alone does not say which stage its multipliers belong to.
     """
@@ -53,6 +56,7 @@ class Formulation:
     from_solution: Callable[[PostureNLP, RobotModel, Solution, bool], np.ndarray]
     state: Callable[[PostureNLP, RobotModel, Task, np.ndarray], StaticState]
     stages_share_layout: bool = False
+    turn_into_range: Callable[..., tuple[np.ndarray, list[Any]]] | None = None
 
     def layout_matches(self, sol: Solution, nlp: PostureNLP) -> bool:
         """Whether `sol.x` and its multipliers are a point of `nlp` (same named blocks, same stage)."""

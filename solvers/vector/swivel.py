@@ -1,0 +1,136 @@
+"""A limb turned about its root-end line into its joint ranges, at the start of variant III's joint-limited stage.
+
+A two-segment limb whose root and end are fixed has its middle joint anywhere on the swivel circle: turning the
+whole limb by an angle φ about the line from its root to its end effector keeps the end effector where it is,
+so every target, contact point, contact force and friction condition of the task still holds. It changes the
+limb's segment directions x1, x2 (and with them the CoM a little) and its joint angles. The optimum of stage II
+(no joint limits) may bend a limb the wrong way, e.g. the Talos's right elbow 1.27 rad past its range in
+pick_object; stage I then starts far outside its feasible set, and IPOPT needs many iterations or fails.
+
+`turn_into_range` turns only a limb whose middle angle θ lies outside its range while -θ lies inside: θ is
+the same all around the circle, but taking the middle-joint axis -y1 (turned with the limb) makes it -θ, and
+that flip turns the upper segment's frame by π about x1, so the root angles change; the turn φ ∈ (-π, π] (1°
+steps) is the one whose root angles (in the limb's own axis order) then leave their ranges least, the nearest
+to φ = 0 among equals (`mode="nearest"`, the default), or φ = π (`mode="mirror"`: the middle joint reflected
+through the root-end line). Limbs whose middle angle is in range are left alone, however far their root angles
+are out (a torso folded past the hips' range is not a limb's swivel to undo: turning such legs too made the
+Talos's pick_object worse, `docs/benchmarks.md`). Then, because the segments' masses moved, the wrenches are
+re-balanced by `solvers.vector.feasible.project_wrenches` (the least change of the contact forces onto static
+equilibrium, then the joint moments exactly). Units: the NLP's normalised ones; angles [rad].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from solvers.nlp.base import PostureNLP
+from solvers.robots.euler import batch_root_angles
+from solvers.robots.model import LIMB_NAMES, Limb, RobotModel
+from solvers.vector.feasible import project_wrenches
+from solvers.vectors import cross3
+
+TurnMode = Literal["nearest", "mirror"]
+TURN_MODES: tuple[TurnMode, ...] = ("nearest", "mirror")
+TURN_STEPS = 360  # the turns tried, evenly over (-π, π] (1° apart)
+
+
+@dataclass(frozen=True)
+class LimbTurn:
+    """What `turn_into_range` did to one limb: the turn φ [rad] about its root-end line, and the root joint's
+    summed range excess [rad] (`_excess`) before and after; the middle angle went from `middle_before` (out of
+    its range) to `middle_after` = -`middle_before` (in it) [rad]."""
+
+    limb: str
+    angle: float
+    root_excess_before: float
+    root_excess_after: float
+    middle_before: float
+    middle_after: float
+
+
+def _rotate(v: np.ndarray, u: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """Rows: `v` turned by each angle of `phi` [rad] about the unit axis `u` (Rodrigues)."""
+    c, s = np.cos(phi)[:, None], np.sin(phi)[:, None]
+    return v * c + cross3(u, v) * s + u * float(u @ v) * (1.0 - c)
+
+
+def _outside(a: np.ndarray | float, lower: float, upper: float) -> np.ndarray:
+    """How far [rad] each angle of `a` lies outside [lower, upper] (0 inside)."""
+    return np.maximum(np.maximum(lower - np.asarray(a), np.asarray(a) - upper), 0.0)
+
+
+def _root_excess(E: np.ndarray, X1: np.ndarray, Y1: np.ndarray, limb: Limb) -> np.ndarray:
+    """Summed excess [rad] of each row's three root angles (in the limb's root order) over their ranges."""
+    angles = batch_root_angles(X1 @ E.T, Y1 @ E.T, limb.root_order)
+    total = np.zeros(len(X1))
+    for key, r in limb.ranges.items():
+        if key != "middle":
+            total += _outside(angles[key], r.lower, r.upper)
+    return total
+
+
+def _middle_angle(x1: np.ndarray, x2: np.ndarray, y1: np.ndarray) -> float:
+    """The middle angle [rad] (sin = -x2·z1, cos = x1·x2, z1 = x1 × y1; `solvers.robots.kinematics`)."""
+    return float(np.arctan2(-(x2 @ cross3(x1, y1)), x1 @ x2))
+
+
+def turn_limb(
+    E: np.ndarray, x1: np.ndarray, x2: np.ndarray, y1: np.ndarray, limb: Limb, mode: TurnMode = "nearest"
+) -> tuple[LimbTurn | None, np.ndarray, np.ndarray, np.ndarray]:
+    """(the turn, x1, x2, y1) of one limb: `E` the torso frame (rows e1..e3), x1, x2 the unit segment vectors,
+    y1 the middle-joint axis (⟂ x1, x2). A turn only when the middle angle lies outside its range and its
+    negative (the axis -y1) inside: the limb turned about its root-end line by the φ whose root angles then
+    leave their ranges least, the nearest to 0 among equals ("nearest"; 1° steps), or by π ("mirror": the middle
+    joint reflected through the root-end line). Otherwise (None, x1, x2, y1) unchanged."""
+    L1, L2 = limb.upper.length, limb.lower.length
+    theta = _middle_angle(x1, x2, y1)
+    rng = limb.middle
+    if float(_outside(theta, rng.lower, rng.upper)) <= 0.0 or float(_outside(-theta, rng.lower, rng.upper)) > 0.0:
+        return None, x1, x2, y1
+    reach = L1 * x1 + L2 * x2
+    dist = float(np.sqrt(reach @ reach))
+    if dist < 1e-9 * (L1 + L2):
+        return None, x1, x2, y1
+    u = reach / dist
+    if mode == "mirror":
+        phi = np.array([np.pi])
+    else:  # -179°, ..., 0, ..., 180° for 360 steps
+        phi = (np.arange(TURN_STEPS) - TURN_STEPS // 2 + 1) * (2.0 * np.pi / TURN_STEPS)
+    X1, X2, Y1 = _rotate(x1, u, phi), _rotate(x2, u, phi), -_rotate(y1, u, phi)
+    excess = _root_excess(E, X1, Y1, limb)
+    ok = np.flatnonzero(excess <= float(excess.min()) + 1e-12)
+    i = int(ok[np.argmin(np.abs(phi[ok]))])
+    before = float(_root_excess(E, x1[None], y1[None], limb)[0])
+    turn = LimbTurn(limb.name, float(phi[i]), before, float(excess[i]), theta, _middle_angle(X1[i], X2[i], Y1[i]))
+    return turn, X1[i], X2[i], Y1[i]
+
+
+def turn_into_range(
+    nlp: PostureNLP, robot: RobotModel, x: np.ndarray, p: np.ndarray, mode: TurnMode = "nearest"
+) -> tuple[np.ndarray, list[LimbTurn]]:
+    """A copy of `x` (a normalised vector of the joint-limited vector NLP `nlp`, e.g. stage II's optimum read
+    into stage I's layout) with every limb whose middle angle is out of its range turned about its root-end line
+    (`turn_limb`, module docstring), and the turns made. The wrenches are re-balanced (`p`: the task's
+    parameter vector) when a limb turned."""
+    V = nlp.variables
+    x = np.array(x, dtype=float).reshape(-1)
+    E = np.stack([V.get(x, f"e{i}") for i in (1, 2, 3)])
+    turns = []
+    for n in LIMB_NAMES:
+        if f"{n}.y1" not in V:
+            continue
+        x1, x2, y1 = V.get(x, f"{n}.x1"), V.get(x, f"{n}.x2"), V.get(x, f"{n}.y1")
+        turn, x1, x2, y1 = turn_limb(E, x1, x2, y1, robot.limbs[n], mode)
+        if turn is not None:
+            V.put(x, f"{n}.x1", x1)
+            V.put(x, f"{n}.x2", x2)
+            V.put(x, f"{n}.y1", y1)
+            if f"{n}.z1" in V:
+                V.put(x, f"{n}.z1", cross3(x1, y1))
+            turns.append(turn)
+    if turns:
+        x = project_wrenches(nlp, x, p)
+    return x, turns
