@@ -11,7 +11,8 @@ A solve runs in three steps, each in one place:
 1. the starts: `solvers.starts.plan_starts` turns `init` into the starts to solve (a random start, a given point,
    a warm start, predicted candidates with a fallback) and later says which run is the result;
 2. the stages: from each start the problem runs its stages (`solvers.ipopt.run_stage`); stage I of variant III
-   starts from stage II's posture with IPOPT's default barrier start;
+   starts from stage II's posture (a limb bent the wrong way turned about its root-end line first,
+   `solvers.vector.swivel`) with IPOPT's default barrier start;
 3. the result: the kept run becomes one `Solution` (`solvers.assembly.assemble_solution`), built once.
 
 The formulation (`model`): "vector" (the paper's free unit vectors, `solvers.vector`) or "joint" (the joint-space
@@ -114,10 +115,11 @@ class PostureProblem:
         torque_limits: bound |t| ≤ the robot's torque limit at every joint.
         ipopt_options: overrides of `DEFAULT_IPOPT`.
         model: the formulation, "vector" (default) or "joint" (`FORMULATIONS`).
-        limb_turn: variant III only: before the joint-limited stage, turn each limb of stage II's optimum whose
-            joint angles leave their ranges about its root-end line into (or nearer) them (`solvers.vector.swivel`:
-            "nearest", "centre" or "mirror"); None leaves stage II's posture as it is. The joint model has no
-            such move and ignores it.
+        limb_turn: variant III only: before the joint-limited stage, turn each limb of stage II's optimum bent
+            the wrong way (its middle angle more than 0.1 rad out of range, the opposite bend in range) about its
+            root-end line, which keeps every target and force (`solvers.vector.swivel`: "nearest", the default,
+            the turn whose root angles leave their ranges least; "mirror", a half turn); None leaves stage II's
+            posture as it is. The joint model has no such move and ignores it.
     """
 
     def __init__(
@@ -130,7 +132,7 @@ class PostureProblem:
         torque_limits: bool = False,
         ipopt_options: dict[str, Any] | None = None,
         model: str = "vector",
-        limb_turn: TurnMode | None = None,
+        limb_turn: TurnMode | None = "nearest",
     ) -> None:
         if variant not in ("I", "II", "III"):
             raise MolEnvError(f"variant must be 'I', 'II' or 'III', got {variant!r}")

@@ -7,7 +7,8 @@ limb's segment directions x1, x2 (and with them the CoM a little) and its joint 
 (no joint limits) may bend a limb the wrong way, e.g. the Talos's right elbow 1.27 rad past its range in
 pick_object; stage I then starts far outside its feasible set, and IPOPT needs many iterations or fails.
 
-`turn_into_range` turns only a limb whose middle angle θ lies outside its range while -θ lies inside: θ is
+`turn_into_range` turns only a limb whose middle angle θ lies outside its range (by more than
+`MIN_MIDDLE_EXCESS`) while -θ lies inside: θ is
 the same all around the circle, but taking the middle-joint axis -y1 (turned with the limb) makes it -θ, and
 that flip turns the upper segment's frame by π about x1, so the root angles change; the turn φ ∈ (-π, π] (1°
 steps) is the one whose root angles (in the limb's own axis order) then leave their ranges least, the nearest
@@ -35,6 +36,10 @@ from solvers.vectors import cross3
 TurnMode = Literal["nearest", "mirror"]
 TURN_MODES: tuple[TurnMode, ...] = ("nearest", "mirror")
 TURN_STEPS = 360  # the turns tried, evenly over (-π, π] (1° apart)
+# [rad] a middle angle this little past its range is left to the joint-limited stage: coman's arms end stage II
+# straight, 0.001-0.06 rad past their 0 bound, in up to half the random starts of a task; turning them (by about
+# 95°, the axis flip's price) cost coman's pick_object 28 more iterations in the 28 of 100 starts it touched.
+MIN_MIDDLE_EXCESS = 0.1
 
 
 @dataclass(frozen=True)
@@ -81,14 +86,18 @@ def turn_limb(
     E: np.ndarray, x1: np.ndarray, x2: np.ndarray, y1: np.ndarray, limb: Limb, mode: TurnMode = "nearest"
 ) -> tuple[LimbTurn | None, np.ndarray, np.ndarray, np.ndarray]:
     """(the turn, x1, x2, y1) of one limb: `E` the torso frame (rows e1..e3), x1, x2 the unit segment vectors,
-    y1 the middle-joint axis (⟂ x1, x2). A turn only when the middle angle lies outside its range and its
+    y1 the middle-joint axis (⟂ x1, x2). A turn only when the middle angle lies outside its range (by more than
+    `MIN_MIDDLE_EXCESS`) and its
     negative (the axis -y1) inside: the limb turned about its root-end line by the φ whose root angles then
     leave their ranges least, the nearest to 0 among equals ("nearest"; 1° steps), or by π ("mirror": the middle
     joint reflected through the root-end line). Otherwise (None, x1, x2, y1) unchanged."""
     L1, L2 = limb.upper.length, limb.lower.length
     theta = _middle_angle(x1, x2, y1)
     rng = limb.middle
-    if float(_outside(theta, rng.lower, rng.upper)) <= 0.0 or float(_outside(-theta, rng.lower, rng.upper)) > 0.0:
+    if (
+        float(_outside(theta, rng.lower, rng.upper)) <= MIN_MIDDLE_EXCESS
+        or float(_outside(-theta, rng.lower, rng.upper)) > 0.0
+    ):
         return None, x1, x2, y1
     reach = L1 * x1 + L2 * x2
     dist = float(np.sqrt(reach @ reach))

@@ -1,0 +1,128 @@
+"""`solvers.vector.swivel`: a limb bent the wrong way turned about its root-end line before variant III's
+joint-limited stage (the Talos's pick_object, whose stage-II right elbow is 1.27 rad past its range)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import solvers.vector.swivel as swivel
+from solvers import PostureProblem, canonical_task
+from solvers.errors import MolEnvError
+from solvers.ipopt import violations
+from solvers.robots.catalog import load_robot
+from solvers.robots.kinematics import root_and_middle_angles
+from solvers.robots.model import LIMB_NAMES
+from solvers.vector.swivel import turn_into_range
+
+EQ_TOL = 1e-7
+
+
+@pytest.fixture(scope="module")
+def talos_start():
+    """The Talos's pick_object at seed 0: (variant III problem, stage II's optimum in stage I's layout, p)."""
+    robot = load_robot("talos")
+    pb = PostureProblem(robot, canonical_task("pick_object", robot), "III")
+    stage_two = PostureProblem(robot, pb.task, "II").solve(seed=0)
+    assert stage_two.success
+    nlp = pb.stages[1].nlp
+    return pb, pb.formulation.from_solution(nlp, robot, stage_two, True), pb.parameters()
+
+
+def end_points(pb: PostureProblem, x: np.ndarray) -> dict[str, np.ndarray]:
+    """Each limb's end effector [normalised by H] of the vector `x` of the joint-limited stage."""
+    V, H = pb.stages[1].nlp.variables, pb.robot.height
+    frame = np.stack([V.get(x, f"e{i}") for i in (1, 2, 3)])
+    out = {}
+    for n in LIMB_NAMES:
+        limb = pb.robot.limbs[n]
+        root = V.get(x, "b") + np.asarray(limb.root_offset) @ frame / H
+        out[n] = root + limb.upper.length / H * V.get(x, f"{n}.x1") + limb.lower.length / H * V.get(x, f"{n}.x2")
+    return out
+
+
+def middle_angle(pb: PostureProblem, x: np.ndarray, n: str) -> float:
+    V = pb.stages[1].nlp.variables
+    frame = np.stack([V.get(x, f"e{i}") for i in (1, 2, 3)])
+    angles = root_and_middle_angles(frame, *(V.get(x, f"{n}.{b}") for b in ("x1", "y1", "x2")))
+    return angles["middle"]
+
+
+def equality_violation(pb: PostureProblem, x: np.ndarray, p: np.ndarray) -> float:
+    stage = pb.stages[1]
+    _, viol = violations(stage, x, p)
+    return float(viol[np.flatnonzero(stage.nlp.lbg == stage.nlp.ubg)].max())
+
+
+def test_the_wrong_elbow_is_turned_into_range_with_every_target_and_balance_kept(talos_start):
+    pb, x, p = talos_start
+    elbow = pb.robot.limbs["rarm"].middle
+    assert middle_angle(pb, x, "rarm") > elbow.upper + 1.0  # stage II's elbow, bent the wrong way
+    turned, turns = turn_into_range(pb.stages[1].nlp, pb.robot, x, p)
+    assert [t.limb for t in turns] == ["rarm"]
+    assert elbow.lower <= middle_angle(pb, turned, "rarm") <= elbow.upper
+    assert turns[0].middle_after == pytest.approx(-turns[0].middle_before, abs=1e-9)
+    assert turns[0].root_excess_after < turns[0].root_excess_before + 1.27  # less out of range in all
+    before, after = end_points(pb, x), end_points(pb, turned)
+    for n in LIMB_NAMES:
+        assert after[n] == pytest.approx(before[n], abs=1e-12), n
+    assert equality_violation(pb, x, p) <= EQ_TOL  # stage II's optimum holds every equality of stage I ...
+    assert equality_violation(pb, turned, p) <= EQ_TOL  # ... and so does the turned start (wrenches re-balanced)
+    V = pb.stages[1].nlp.variables
+    for n in ("rleg", "lleg", "larm"):  # the other limbs are left alone
+        assert np.array_equal(V.get(turned, f"{n}.x1"), V.get(x, f"{n}.x1"))
+
+
+def test_a_turn_about_the_wrong_axis_moves_the_hand_off_its_target(talos_start, monkeypatch):
+    pb, x, p = talos_start
+
+    def about_the_upper_arm(v, u, phi, _rotate=swivel._rotate):
+        return _rotate(v, np.array([0.0, 0.0, 1.0]), phi)  # a planted bug: not the root-end line
+
+    monkeypatch.setattr(swivel, "_rotate", about_the_upper_arm)
+    turned, turns = turn_into_range(pb.stages[1].nlp, pb.robot, x, p)
+    assert turns
+    assert np.abs(end_points(pb, turned)["rarm"] - end_points(pb, x)["rarm"]).max() > 1e-3
+    assert equality_violation(pb, turned, p) > 1e-3
+
+
+def test_without_the_rebalance_the_moved_masses_leave_the_statics_unbalanced(talos_start, monkeypatch):
+    pb, x, p = talos_start
+    monkeypatch.setattr(swivel, "project_wrenches", lambda nlp, x, p: x)
+    turned, _ = turn_into_range(pb.stages[1].nlp, pb.robot, x, p)
+    assert equality_violation(pb, turned, p) > 1e-6
+
+
+def test_limbs_in_range_or_barely_out_are_left_alone():
+    robot = load_robot("coman")
+    pb = PostureProblem(robot, canonical_task("standing"), "III")
+    sol = pb.solve(seed=0)
+    assert sol.success
+    nlp, p = pb.stages[1].nlp, pb.parameters()
+    same, turns = turn_into_range(nlp, robot, sol.x, p)  # a joint-limited optimum: every angle in range
+    assert turns == [] and np.array_equal(same, sol.x)
+    limb, frame = robot.limbs["rarm"], np.eye(3)
+    x1, y1 = np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0])  # z1 = x1 × y1 = e1
+    for past, turned in ((0.05, False), (0.3, True)):  # the elbow past its upper bound by `past` [rad]
+        bend = limb.middle.upper + past
+        x2 = np.array([-np.sin(bend), 0.0, -np.cos(bend)])  # sin = -x2·z1, cos = x1·x2
+        assert root_and_middle_angles(frame, x1, y1, x2)["middle"] == pytest.approx(bend)
+        turn, *_ = swivel.turn_limb(frame, x1, x2, y1, limb)
+        assert (turn is not None) is turned, past
+
+
+def test_variant_three_solves_the_talos_pick_object_at_seed_zero_with_the_turn_only(talos_start):
+    pb, _, _ = talos_start
+    sol = pb.solve(seed=0)
+    assert sol.success, sol.status
+    assert sol.stages[1]["iterations"] < 100  # 31-58 over 30 seeds (docs/benchmarks.md); 250+ without the turn
+    off = PostureProblem(pb.robot, pb.task, "III", limb_turn=None)
+    assert off.limb_turn is None
+    assert off.solve(seed=0).stages[1]["iterations"] > sol.stages[1]["iterations"]
+
+
+def test_limb_turn_is_checked_and_the_joint_model_has_none():
+    robot = load_robot("coman")
+    with pytest.raises(MolEnvError, match="limb_turn"):
+        PostureProblem(robot, canonical_task("standing"), "III", limb_turn="sideways")
+    assert PostureProblem(robot, canonical_task("standing"), "III", model="joint").solve(seed=0).success
