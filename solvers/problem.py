@@ -117,7 +117,7 @@ class PostureProblem:
         model: the formulation, "vector" (default) or "joint" (`FORMULATIONS`).
         limb_turn: variant III only: before the joint-limited stage, turn each limb of stage II's optimum bent
             the wrong way (its middle angle more than 0.1 rad out of range, the opposite bend in range) about its
-            root-end line, which keeps every target and force (`solvers.vector.swivel`: "nearest", the default,
+            root-end line, which keeps every target (`solvers.vector.swivel`: "nearest", the default,
             the turn whose root angles leave their ranges least; "mirror", a half turn); None leaves stage II's
             posture as it is. The joint model has no such move and ignores it.
     """

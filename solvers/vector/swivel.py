@@ -2,19 +2,18 @@
 
 A two-segment limb whose root and end are fixed has its middle joint anywhere on the swivel circle: turning the
 whole limb by an angle φ about the line from its root to its end effector keeps the end effector where it is,
-so every target, contact point, contact force and friction condition of the task still holds. It changes the
-limb's segment directions x1, x2 (and with them the CoM a little) and its joint angles. The optimum of stage II
+so every target and contact point of the task still holds. It changes the limb's segment directions x1, x2
+(and with them the CoM a little, so the wrenches are re-balanced, below) and its joint angles. The optimum of stage II
 (no joint limits) may bend a limb the wrong way, e.g. the Talos's right elbow 1.27 rad past its range in
 pick_object; stage I then starts far outside its feasible set, and IPOPT needs many iterations or fails.
 
-`turn_into_range` turns only a limb whose middle angle θ lies outside its range (by more than
-`MIN_MIDDLE_EXCESS`) while -θ lies inside: θ is
-the same all around the circle, but taking the middle-joint axis -y1 (turned with the limb) makes it -θ, and
-that flip turns the upper segment's frame by π about x1, so the root angles change; the turn φ ∈ (-π, π] (1°
-steps) is the one whose root angles (in the limb's own axis order) then leave their ranges least, the nearest
-to φ = 0 among equals (`mode="nearest"`, the default), or φ = π (`mode="mirror"`: the middle joint reflected
-through the root-end line). Limbs whose middle angle is in range are left alone, however far their root angles
-are out (a torso folded past the hips' range is not a limb's swivel to undo: turning such legs too made the
+`turn_into_range` turns only a limb whose middle angle θ lies outside its range (by more than `MIN_MIDDLE_EXCESS`)
+while -θ lies inside: θ is the same all around the circle, but taking the middle-joint axis -y1 (turned with the
+limb) makes it -θ, and that flip turns the upper segment's frame by π about x1, so the root angles change; the turn
+φ ∈ (-π, π] (1° steps) is the one whose root angles (in the limb's own axis order) then leave their ranges least,
+the nearest to φ = 0 among equals (`mode="nearest"`, the default), or φ = π (`mode="mirror"`: the middle joint
+reflected through the root-end line). Limbs whose middle angle is in range are left alone, however far their root
+angles are out (a torso folded past the hips' range is not a limb's swivel to undo: turning such legs too made the
 Talos's pick_object worse, `docs/benchmarks.md`). Then, because the segments' masses moved, the wrenches are
 re-balanced by `solvers.vector.feasible.project_wrenches` (the least change of the contact forces onto static
 equilibrium, then the joint moments exactly). Units: the NLP's normalised ones; angles [rad].
@@ -45,7 +44,7 @@ MIN_MIDDLE_EXCESS = 0.1
 @dataclass(frozen=True)
 class LimbTurn:
     """What `turn_into_range` did to one limb: the turn φ [rad] about its root-end line, and the root joint's
-    summed range excess [rad] (`_excess`) before and after; the middle angle went from `middle_before` (out of
+    summed range excess [rad] (`_root_excess`) before and after; the middle angle went from `middle_before` (out of
     its range) to `middle_after` = -`middle_before` (in it) [rad]."""
 
     limb: str
@@ -85,12 +84,11 @@ def _middle_angle(x1: np.ndarray, x2: np.ndarray, y1: np.ndarray) -> float:
 def turn_limb(
     E: np.ndarray, x1: np.ndarray, x2: np.ndarray, y1: np.ndarray, limb: Limb, mode: TurnMode = "nearest"
 ) -> tuple[LimbTurn | None, np.ndarray, np.ndarray, np.ndarray]:
-    """(the turn, x1, x2, y1) of one limb: `E` the torso frame (rows e1..e3), x1, x2 the unit segment vectors,
-    y1 the middle-joint axis (⟂ x1, x2). A turn only when the middle angle lies outside its range (by more than
-    `MIN_MIDDLE_EXCESS`) and its
-    negative (the axis -y1) inside: the limb turned about its root-end line by the φ whose root angles then
-    leave their ranges least, the nearest to 0 among equals ("nearest"; 1° steps), or by π ("mirror": the middle
-    joint reflected through the root-end line). Otherwise (None, x1, x2, y1) unchanged."""
+    """(the turn, x1, x2, y1) of one limb: `E` the torso frame (rows e1..e3), x1, x2 the unit segment vectors, y1
+    the middle-joint axis (⟂ x1, x2). A turn only when the middle angle lies outside its range (by more than
+    `MIN_MIDDLE_EXCESS`) and its negative (the axis -y1) inside: the limb turned about its root-end line by the φ
+    whose root angles then leave their ranges least, the nearest to 0 among equals ("nearest"; 1° steps), or by π
+    ("mirror": the middle joint reflected through the root-end line). Otherwise (None, x1, x2, y1) unchanged."""
     L1, L2 = limb.upper.length, limb.lower.length
     theta = _middle_angle(x1, x2, y1)
     rng = limb.middle
