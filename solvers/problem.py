@@ -11,7 +11,8 @@ A solve runs in three steps, each in one place:
 1. the starts: `solvers.starts.plan_starts` turns `init` into the starts to solve (a random start, a given point,
    a warm start, predicted candidates with a fallback) and later says which run is the result;
 2. the stages: from each start the problem runs its stages (`solvers.ipopt.run_stage`); stage I of variant III
-   starts from stage II's posture with IPOPT's default barrier start;
+   starts from stage II's posture (a limb bent the wrong way turned about its root-end line first,
+   `solvers.vector.swivel`) with IPOPT's default barrier start;
 3. the result: the kept run becomes one `Solution` (`solvers.assembly.assemble_solution`), built once.
 
 The formulation (`model`): "vector" (the paper's free unit vectors, `solvers.vector`) or "joint" (the joint-space
@@ -56,6 +57,7 @@ from solvers.solution import Solution
 from solvers.starts import GuessProvider, InitialGuess, Select, Start, plan_starts, predict_many, random_start
 from solvers.tasks.task import Task, validate_task
 from solvers.vector.formulation import VECTOR
+from solvers.vector.swivel import TURN_MODES, TurnMode
 
 __all__ = [
     "DEFAULT_IPOPT",
@@ -113,6 +115,11 @@ class PostureProblem:
         torque_limits: bound |t| ≤ the robot's torque limit at every joint.
         ipopt_options: overrides of `DEFAULT_IPOPT`.
         model: the formulation, "vector" (default) or "joint" (`FORMULATIONS`).
+        limb_turn: variant III only: before the joint-limited stage, turn each limb of stage II's optimum bent
+            the wrong way (its middle angle more than 0.1 rad out of range, the opposite bend in range) about its
+            root-end line, which keeps every target (`solvers.vector.swivel`: "nearest", the default,
+            the turn whose root angles leave their ranges least; "mirror", a half turn); None leaves stage II's
+            posture as it is. The joint model has no such move and ignores it.
     """
 
     def __init__(
@@ -125,6 +132,7 @@ class PostureProblem:
         torque_limits: bool = False,
         ipopt_options: dict[str, Any] | None = None,
         model: str = "vector",
+        limb_turn: TurnMode | None = "nearest",
     ) -> None:
         if variant not in ("I", "II", "III"):
             raise MolEnvError(f"variant must be 'I', 'II' or 'III', got {variant!r}")
@@ -138,6 +146,9 @@ class PostureProblem:
         self.weights = weights or ObjectiveWeights()
         self.friction: FrictionModel = friction
         self.torque_limits = torque_limits
+        if limb_turn not in (None, *TURN_MODES):
+            raise MolEnvError(f"limb_turn must be one of {TURN_MODES} or None, got {limb_turn!r}")
+        self.limb_turn = limb_turn
         self.ipopt_options = {**DEFAULT_IPOPT, **(ipopt_options or {})}
         self.n_builds = 0
         self.stages: list[IpoptStage[PostureNLP]] = []
@@ -281,6 +292,8 @@ class PostureProblem:
             if k > start.stage:
                 prev = self._solution(Run(k - 1, x, result, summaries), task)
                 x, lam, label = self.formulation.from_solution(stage.nlp, self.robot, prev, True), None, "cold"
+                if self.limb_turn is not None and self.formulation.turn_into_range is not None:
+                    x, _ = self.formulation.turn_into_range(stage.nlp, self.robot, x, p, self.limb_turn)
             result = run_stage(stage, x, p, lam, label)
             x = result["x"]
             summaries.append(stage_summary(result, stage.nlp.joint_limits))
