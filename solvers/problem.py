@@ -50,6 +50,7 @@ from solvers.joint.formulation import JOINT
 from solvers.nlp.base import PostureNLP, parameter_vector
 from solvers.nlp.contact_model import FrictionModel
 from solvers.nlp.formulation import Formulation
+from solvers.nlp.joint_torques import TorqueLimits, check_torque_limits
 from solvers.nlp.objective import ObjectiveWeights, Variant
 from solvers.robots.model import RobotModel
 from solvers.solution import Solution
@@ -110,7 +111,10 @@ class PostureProblem:
         weights: objective weights (eq. 8); defaults Q_tau = Q_lin = 1, Q_F = 0, β = 0.01.
         friction: "inscribed" (each tangential axis ≤ μ/√2·fn, inside Coulomb's cone; default) or
             "paper" (eq. 14 as written: ≤ μ·fn per axis, corners outside the cone).
-        torque_limits: bound |t| ≤ the robot's torque limit at every joint.
+        torque_limits: False (default), True: |t1|, |t2| ≤ each limb's `torque_limit` (the root and middle
+            joint moments as 3-vectors), or "joints": each joint's torque about its own axis (the root's three in
+            the limb's `root_order`, the middle joint's about y1) ≤ its effort (`Limb.joint_effort`;
+            `solvers.nlp.joint_torques`).
         ipopt_options: overrides of `DEFAULT_IPOPT`.
         model: the formulation, "vector" (default) or "joint" (`FORMULATIONS`).
     """
@@ -122,7 +126,7 @@ class PostureProblem:
         variant: Variant = "II",
         weights: ObjectiveWeights | None = None,
         friction: FrictionModel = "inscribed",
-        torque_limits: bool = False,
+        torque_limits: TorqueLimits = False,
         ipopt_options: dict[str, Any] | None = None,
         model: str = "vector",
     ) -> None:
@@ -137,7 +141,7 @@ class PostureProblem:
         self.formulation = FORMULATIONS[model]
         self.weights = weights or ObjectiveWeights()
         self.friction: FrictionModel = friction
-        self.torque_limits = torque_limits
+        self.torque_limits = check_torque_limits(torque_limits)
         self.ipopt_options = {**DEFAULT_IPOPT, **(ipopt_options or {})}
         self.n_builds = 0
         self.stages: list[IpoptStage[PostureNLP]] = []

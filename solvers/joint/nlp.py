@@ -67,7 +67,18 @@ class JointPosture:
         x1, x2, _ = limb_vectors(frame.rotation, angles, ca, limb.root_order)
         return x1, x2
 
-    def limb_limits(self, v: Variable, G: Constraints, limb: Limb, frame: TorsoFrame, x1: ca.SX, x2: ca.SX) -> None:
+    def limb_frame(
+        self, v: Variable, G: Constraints, limb: Limb, frame: TorsoFrame, x1: ca.SX, x2: ca.SX
+    ) -> tuple[ca.SX, ca.SX]:
+        """y1 and z1 = x1 × y1 by forward kinematics (no constraints)."""
+        k = LIMB_NAMES.index(limb.name)
+        angles = v("q")[N_BASE + N_LIMB * k : N_BASE + N_LIMB * (k + 1)]
+        _, _, y1 = limb_vectors(frame.rotation, angles, ca, limb.root_order)
+        return y1, ca.cross(x1, y1)
+
+    def limb_limits(
+        self, v: Variable, G: Constraints, limb: Limb, frame: TorsoFrame, x1: ca.SX, x2: ca.SX, y1: ca.SX, z1: ca.SX
+    ) -> None:
         """None: the joint ranges are bounds on q (`bounds`)."""
 
     def bounds(self, V: BlockLayout, robot: RobotModel, joint_limits: bool) -> tuple[np.ndarray, np.ndarray]:

@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 
 from solvers.nlp.contact_model import FrictionModel, friction_factor
+from solvers.nlp.joint_torques import TorqueLimits, add_joint_torque_limits, check_torque_limits
 from solvers.nlp.layout import BlockLayout
 from solvers.nlp.objective import ObjectiveWeights
 from solvers.nlp.statics_terms import (
@@ -98,7 +99,16 @@ class Parameterisation(Protocol):
         """The unit segment vectors x1, x2 of limb `k`, adding the constraints they need to `G`."""
         ...
 
-    def limb_limits(self, v: Variable, G: Constraints, limb: Limb, frame: TorsoFrame, x1: ca.SX, x2: ca.SX) -> None:
+    def limb_frame(
+        self, v: Variable, G: Constraints, limb: Limb, frame: TorsoFrame, x1: ca.SX, x2: ca.SX
+    ) -> tuple[ca.SX, ca.SX]:
+        """The middle-joint axis y1 and z1 = x1 × y1 of `limb` (joint limits or per-joint torque limits), adding
+        the constraints they need to `G`."""
+        ...
+
+    def limb_limits(
+        self, v: Variable, G: Constraints, limb: Limb, frame: TorsoFrame, x1: ca.SX, x2: ca.SX, y1: ca.SX, z1: ca.SX
+    ) -> None:
         """The joint-limit constraints of `limb` (variants I/III) that are constraints, not bounds."""
         ...
 
@@ -119,14 +129,18 @@ def build_nlp(
     joint_limits: bool,
     weights: ObjectiveWeights,
     friction: FrictionModel,
-    torque_limits: bool,
+    torque_limits: TorqueLimits,
 ) -> PostureNLP:
-    """The posture NLP of `posture`'s parameterisation for the structure of `task` (its numbers are parameters)."""
+    """The posture NLP of `posture`'s parameterisation for the structure of `task` (its numbers are parameters).
+    `torque_limits`: False, True (the limb moments as 3-vectors) or "joints" (`solvers.nlp.joint_torques`)."""
     H, M = robot.height, robot.total_mass
-    has_torques = weights.torque > 0 or torque_limits
+    torque_limits = check_torque_limits(torque_limits)
+    has_torques = weights.torque > 0 or torque_limits is not False
+    per_joint = torque_limits == "joints"
+    frames = joint_limits or per_joint  # the middle-joint axes y1 are needed
     limbs = [robot.limbs[n] for n in LIMB_NAMES]
     V = BlockLayout()
-    posture.declare(V, robot, joint_limits, lambda n: add_wrench_variables(V, task, n, has_torques))
+    posture.declare(V, robot, frames, lambda n: add_wrench_variables(V, task, n, has_torques))
     P = task_parameters(task)
     w = ca.SX.sym("w", V.size)
     p = ca.SX.sym("p", P.size)
@@ -158,11 +172,17 @@ def build_nlp(
             x2,
             mu_scale=mu_scale,
             has_torques=has_torques,
-            torque_limits=torque_limits,
+            torque_limits=torque_limits is True,
             sums=sums,
         )
+        if frames:
+            y1, z1 = posture.limb_frame(v, G, limb, frame, x1, x2)
+        if per_joint:
+            torso = (frame.e1, frame.e2, frame.e3)
+            t1, t2 = v(f"{limb.name}.t1"), v(f"{limb.name}.t2")
+            add_joint_torque_limits(G, limb, robot.weight * H, torso, x1, y1, z1, t1, t2)
         if joint_limits:
-            posture.limb_limits(v, G, limb, frame, x1, x2)
+            posture.limb_limits(v, G, limb, frame, x1, x2, y1, z1)
     add_equilibrium(G, task, com, sums)  # masses are normalised: Σ m̂ = 1, so com_sum is the CoM
     lbx, ubx = posture.bounds(V, robot, joint_limits)
     return PostureNLP(
@@ -198,7 +218,7 @@ class NLPBuilder:
         joint_limits: bool = False,
         weights: ObjectiveWeights = ObjectiveWeights(),
         friction: FrictionModel = "inscribed",
-        torque_limits: bool = False,
+        torque_limits: TorqueLimits = False,
     ) -> PostureNLP:
         return build_nlp(
             robot,

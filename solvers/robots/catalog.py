@@ -152,12 +152,24 @@ def _read_cached(stamps: tuple[tuple[str, int, int], ...], name: str, has_mappin
     return robot_from_urdf(Path(stamps[0][0]), mapping=mapping, name=name)
 
 
-def load_robot(robot: str | os.PathLike[str] = "coman", mapping: str | os.PathLike[str] | None = None) -> RobotModel:
+def load_robot(
+    robot: str | os.PathLike[str] = "coman",
+    mapping: str | os.PathLike[str] | None = None,
+    *,
+    joint_efforts: bool = False,
+) -> RobotModel:
     """A name ("coman", "g1", "talos", ...) or a URDF path → `RobotModel`, e.g. `load_robot("g1")`,
-    `load_robot("/path/to/robot.urdf", mapping="map.json")`."""
+    `load_robot("/path/to/robot.urdf", mapping="map.json")`. `joint_efforts`: a URDF robot's limbs carry their
+    joints' own effort limits (`Limb.joint_efforts`, for `torque_limits="joints"`; another fingerprint, so a
+    warm-start model of the plain robot does not take it); coman() has none (each joint takes its 40 N·m)."""
     source = resolve_robot(robot, mapping)
     if source.urdf is None:
         from solvers.robots.model import coman
 
         return coman()
-    return load_urdf_robot(robot, mapping).model
+    lumped = load_urdf_robot(robot, mapping)
+    if not joint_efforts:
+        return lumped.model
+    from solvers.robots.joints import with_joint_efforts
+
+    return with_joint_efforts(lumped.model, lumped.limbs)

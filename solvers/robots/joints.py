@@ -13,7 +13,8 @@ yaw-roll-yaw at the reference). Angles [rad].
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -22,6 +23,7 @@ from solvers.robots.euler import DEFAULT_ORDER, batch_root_angles, is_tait_bryan
 from solvers.robots.geometry import axis_role, rotations, wrap
 from solvers.robots.kinematics import root_and_middle_angles
 from solvers.robots.limbs import LimbChain
+from solvers.robots.model import RobotModel
 
 ROOT_SAMPLES = 9  # grid points per root joint when mapping its ranges into the model's angles
 
@@ -155,3 +157,24 @@ def _root_ranges(
         unwrapped = ref[key] + wrap(values - ref[key])
         out[key] = (float(unwrapped.min()), float(unwrapped.max()))
     return out
+
+
+def limb_efforts(info: UrdfLimb) -> tuple[float, float, float, float]:
+    """The per-joint torque limits [N·m] of a limb (`Limb.joint_efforts`: root pitch, roll, yaw, middle): each
+    model axis takes the effort of the URDF root joint of that role (the distal one when two share it, as for
+    the ranges: the Talos shoulder's arm_3 for yaw), an axis no root joint has at the reference the smallest
+    root effort (the Talos shoulder's pitch); the middle joint its own."""
+    root = info.joints[:3]
+    smallest = min(j.effort for j in root)
+    efforts = []
+    for role in ("pitch", "roll", "yaw"):
+        same = [j for j in root if j.role == role]
+        efforts.append(same[-1].effort if same else smallest)
+    return (efforts[0], efforts[1], efforts[2], info.joints[3].effort)
+
+
+def with_joint_efforts(model: RobotModel, limbs: Mapping[str, UrdfLimb]) -> RobotModel:
+    """`model` with each limb's `joint_efforts` from its URDF joints (`limb_efforts`). A new fingerprint: the
+    per-joint limits are part of the model (`load_robot(..., joint_efforts=True)`)."""
+    new = {n: replace(limb, joint_efforts=limb_efforts(limbs[n])) for n, limb in model.limbs.items()}
+    return model.with_changes(limbs=new)

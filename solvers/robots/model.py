@@ -35,6 +35,7 @@ ROBOT_SCHEMA = "mol_env.robot/1"
 GRAVITY = 9.81  # [m/s²]
 UP = np.array([0.0, 0.0, 1.0])  # world up (unit); gravity acts along -UP
 MIN_SURFACE_ANGLE = math.radians(20.0)  # coman(): lower segment vs contact surface [rad]
+JOINT_KEYS: tuple[str, str, str, str] = ("root_pitch", "root_roll", "root_yaw", "middle")  # `Limb.joint_efforts`
 
 
 @dataclass(frozen=True)
@@ -86,6 +87,10 @@ class Limb:
         root_order: the root joint's axis order, proximal first (a permutation of "pitch", "roll", "yaw"; the
             module docstring). The middle one's range must lie inside (-pi/2, pi/2). Left out of `to_dict` when
             it is the default, so that a pitch-roll-yaw robot's JSON and fingerprint are as before the field.
+        joint_efforts: per-joint torque limits [N·m] about the root's pitch, roll and yaw axes (of `root_order`)
+            and the middle joint, in that order (a URDF's `effort`s, `solvers.robots.urdf.with_joint_efforts`);
+            None: every joint takes `torque_limit`. Read by `torque_limits="joints"`
+            (`solvers.nlp.joint_torques`); left out of `to_dict` when None.
     """
 
     name: str
@@ -103,6 +108,13 @@ class Limb:
     segment_radius: float = 0.0
     min_surface_angle: float = 0.0
     root_order: tuple[str, str, str] = DEFAULT_ORDER
+    joint_efforts: tuple[float, float, float, float] | None = None
+
+    def joint_effort(self, joint: str) -> float:
+        """The torque limit [N·m] of `joint` ("root_pitch", "root_roll", "root_yaw" or "middle")."""
+        if self.joint_efforts is None:
+            return self.torque_limit
+        return self.joint_efforts[JOINT_KEYS.index(joint)]
 
     @property
     def reach(self) -> float:
@@ -179,6 +191,10 @@ class RobotModel:
                 del limb["root_order"]
             else:
                 limb["root_order"] = list(limb["root_order"])
+            if limb["joint_efforts"] is None:
+                del limb["joint_efforts"]
+            else:
+                limb["joint_efforts"] = list(limb["joint_efforts"])
         return data
 
     @classmethod
@@ -206,6 +222,7 @@ class RobotModel:
                     segment_radius=float(d.get("segment_radius", 0.0)),
                     min_surface_angle=float(d.get("min_surface_angle", 0.0)),
                     root_order=tuple(str(r) for r in d.get("root_order", DEFAULT_ORDER)),  # type: ignore[arg-type]
+                    joint_efforts=_efforts(d.get("joint_efforts")),
                 )
             return cls(
                 name=str(data["name"]),
@@ -224,6 +241,15 @@ def _vec3(v: Any) -> tuple[float, float, float]:
     if arr.shape != (3,):
         raise InvalidRobotError(f"expected 3 numbers, got {v!r}")
     return (float(arr[0]), float(arr[1]), float(arr[2]))
+
+
+def _efforts(v: Any) -> tuple[float, float, float, float] | None:
+    if v is None:
+        return None
+    arr = np.asarray(v, dtype=float).reshape(-1)
+    if arr.shape != (4,):
+        raise InvalidRobotError(f"joint_efforts needs 4 numbers (root pitch, roll, yaw, middle), got {v!r}")
+    return (float(arr[0]), float(arr[1]), float(arr[2]), float(arr[3]))
 
 
 def validate_robot(robot: RobotModel) -> None:
@@ -261,6 +287,9 @@ def validate_robot(robot: RobotModel) -> None:
             raise InvalidRobotError(f"{name}.{middle} must lie inside (-pi/2, pi/2) (the middle angle of {order})")
         if limb.torque_limit <= 0:
             raise InvalidRobotError(f"{name}.torque_limit must be positive")
+        efforts = limb.joint_efforts
+        if efforts is not None and (len(efforts) != 4 or not all(math.isfinite(e) and e > 0 for e in efforts)):
+            raise InvalidRobotError(f"{name}.joint_efforts must be 4 positive finite numbers, got {efforts!r}")
         if limb.end_effector not in ("foot", "hand"):
             raise InvalidRobotError(f"{name}.end_effector must be 'foot' or 'hand'")
         if limb.end_effector == "foot" and limb.patch_half_width <= 0:

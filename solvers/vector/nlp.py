@@ -13,7 +13,8 @@ forces by the body weight M g and torques by M g H. Decision variables (blocks o
     <limb>.F (3)             contact force of the environment on the robot, contact limbs only
     <limb>.T (3)             contact torque along Nx, Ny, Nz (patch contacts only)
     <limb>.t1, <limb>.t2     Cartesian joint torques, parent on child (only when the torque weight is > 0)
-    <limb>.y1, <limb>.z1     middle-joint axis and third axis of the upper-segment frame (joint limits only)
+    <limb>.y1, <limb>.z1     middle-joint axis and third axis of the upper-segment frame (joint limits, per-joint
+                             torque limits)
 
 Parameters p (blocks): <limb>.P target, <limb>.N surface frame rows (9), <limb>.mu friction.
 """
@@ -71,16 +72,25 @@ class VectorPosture:
         G.eq(f"{n}.unit", ca.vertcat(ca.dot(x1, x1) - 1, ca.dot(x2, x2) - 1))
         return x1, x2
 
-    def limb_limits(self, v: Variable, G: Constraints, limb: Limb, frame: TorsoFrame, x1: ca.SX, x2: ca.SX) -> None:
+    def limb_frame(
+        self, v: Variable, G: Constraints, limb: Limb, frame: TorsoFrame, x1: ca.SX, x2: ca.SX
+    ) -> tuple[ca.SX, ca.SX]:
+        """The variables y1, z1 with their constraints: y1 a unit vector ⟂ x1, x2 and z1 = x1 × y1."""
+        n = limb.name
+        y1, z1 = v(f"{n}.y1"), v(f"{n}.z1")
+        G.eq(f"{n}.frame", ca.vertcat(ca.dot(y1, y1) - 1, ca.dot(x1, y1), ca.dot(x2, y1)))
+        G.eq(f"{n}.frame_z", z1 - ca.cross(x1, y1))
+        return y1, z1
+
+    def limb_limits(
+        self, v: Variable, G: Constraints, limb: Limb, frame: TorsoFrame, x1: ca.SX, x2: ca.SX, y1: ca.SX, z1: ca.SX
+    ) -> None:
         """The joint ranges as constraints on entries of the upper segment's frame B = (z1, y1, -x1) in the
         torso frame, in the limb's root order (`solvers.robots.euler`): the middle angle's sine between the
         sines of its range, the first and last angles as half-plane pairs on their (sin, cos) entries (scaled
         by cos of the middle angle > 0), the middle joint likewise on (-x2·z1, x1·x2). For coman()'s
         pitch-roll-yaw these are the expressions e2·x1, (-e1·x1, -e3·x1) and (e2·z1, e2·y1), in this order."""
         n = limb.name
-        y1, z1 = v(f"{n}.y1"), v(f"{n}.z1")
-        G.eq(f"{n}.frame", ca.vertcat(ca.dot(y1, y1) - 1, ca.dot(x1, y1), ca.dot(x2, y1)))
-        G.eq(f"{n}.frame_z", z1 - ca.cross(x1, y1))
         torso, vectors = (frame.e1, frame.e2, frame.e3), (z1, y1, x1)
 
         def entry(e: Entry) -> ca.SX:
