@@ -30,6 +30,24 @@ QLin = Annotated[float, typer.Option("--q-lin", help="weight of the linear terms
 Beta = Annotated[float, typer.Option("--beta", help="β of the limb-orientation term")]
 
 
+TorqueLimitsOpt = Annotated[
+    str,
+    typer.Option(
+        "--torque-limits",
+        help="off; limb: |t1|, |t2| <= each limb's limit; joints: each joint's torque about its own axis <= its "
+        "URDF effort (docs/robots.md)",
+    ),
+]
+TORQUE_LIMIT_OPTIONS = {"off": False, "limb": True, "joints": "joints"}
+
+
+def torque_limits_option(value: str) -> bool | str:
+    """`PostureProblem`'s `torque_limits` of `--torque-limits off|limb|joints` (else exit 2)."""
+    if value not in TORQUE_LIMIT_OPTIONS:
+        fail(f"--torque-limits must be one of {', '.join(TORQUE_LIMIT_OPTIONS)}, got {value!r}")
+    return TORQUE_LIMIT_OPTIONS[value]
+
+
 def objective_weights(q_tau: float, q_f: float, q_lin: float, beta: float) -> ObjectiveWeights:
     from solvers import ObjectiveWeights
 

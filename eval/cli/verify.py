@@ -10,7 +10,7 @@ from typing import Annotated
 import typer
 
 from eval.cli.app import app
-from eval.cli.common import MAX_DURATION_S, check_output, fail
+from eval.cli.common import MAX_DURATION_S, TorqueLimitsOpt, check_output, fail, torque_limits_option
 from solvers.atomic import write_text_atomic
 
 
@@ -38,6 +38,7 @@ def verify(
         bool,
         typer.Option("--flat-soles", help="URDF robots: each foot's collision replaced by a flat box over its sole"),
     ] = False,
+    torque_limits: TorqueLimitsOpt = "off",
 ) -> None:
     """Check in PyBullet that a posture holds statically; exit 0 only when every criterion passes.
 
@@ -59,6 +60,9 @@ def verify(
             f"--duration {duration:g} s is longer than the {MAX_DURATION_S:g} s this hold test allows; "
             "give a shorter one (the default is 2 s)"
         )
+    limits = torque_limits_option(torque_limits)
+    if limits is not False and solution is not None:
+        fail("--torque-limits applies to the solve of --task, not to a --solution file")
     names = [] if task is None else canonical_task_names() if task == "all" else [canonical_task(task).name]
     lumped = None if resolve_robot(robot).urdf is None else load_urdf_robot(robot)
     if hand_pad is not None and (lumped is None or not (0 < hand_pad < 0.1)):
@@ -67,7 +71,7 @@ def verify(
         fail(f"--flat-soles is for a URDF robot, not --robot {robot}")
     if lumped is not None and gui:
         fail("--gui is for coman; a URDF robot is verified in DIRECT mode (use --image)")
-    model = lumped.model if lumped is not None else load_robot(robot)
+    model = load_robot(robot, joint_efforts=limits == "joints") if lumped is not None else load_robot(robot)
     check_output(json_out, "--json")
     check_output(image, "--image", (".png",))
     if image is not None and len(names) > 1:
@@ -80,7 +84,8 @@ def verify(
     else:
         sols = {}
         for name in names:
-            problem = PostureProblem(model, canonical_task(name, model), variant=variant)  # type: ignore[arg-type]
+            task_ = canonical_task(name, model)
+            problem = PostureProblem(model, task_, variant=variant, torque_limits=limits)  # type: ignore[arg-type]
             sol = problem.solve(seed=seed)
             if not sol.success and len(names) == 1:
                 fail(f"solver failed on {name}: {sol.status}", code=1)
