@@ -114,7 +114,7 @@ class PostureProblem:
         torque_limits: False (default), True: |t1|, |t2| ≤ each limb's `torque_limit` (the root and middle
             joint moments as 3-vectors), or "joints": each joint's torque about its own axis (the root's three in
             the limb's `root_order`, the middle joint's about y1) ≤ its effort (`Limb.joint_effort`;
-            `solvers.nlp.joint_torques`).
+            `solvers.nlp.joint_torques`); in variant III only in its joint-limited stage.
         ipopt_options: overrides of `DEFAULT_IPOPT`.
         model: the formulation, "vector" (default) or "joint" (`FORMULATIONS`).
     """
@@ -151,13 +151,19 @@ class PostureProblem:
             self.stages.append(self._build(joint_limits=True))
 
     def _build(self, joint_limits: bool) -> IpoptStage[PostureNLP]:
+        torque_limits = self.torque_limits
+        if torque_limits == "joints" and self.variant == "III" and not joint_limits:
+            # per-joint limits come with the joint-limited stage (its knee and elbow axes), as the ranges do: stage
+            # II stays the unlimited one, so its start and result are those without limits (measured: where the
+            # limits are not active, variant III reaches the same optimum in as many iterations)
+            torque_limits = False
         nlp = self.formulation.build_nlp(
             self.robot,
             self.task,
             joint_limits=joint_limits,
             weights=self.weights,
             friction=self.friction,
-            torque_limits=self.torque_limits,
+            torque_limits=torque_limits,
         )
         self.n_builds += 1
         return build_stage(nlp, self.ipopt_options)

@@ -129,3 +129,15 @@ def test_efforts_leave_comans_json_and_fingerprint_alone():
 def test_the_option_is_checked():
     with pytest.raises(MolEnvError, match="torque_limits"):
         PostureProblem(coman(), canonical_task("standing"), torque_limits="joint")  # type: ignore[arg-type]
+
+
+def test_inactive_limits_leave_variant_three_where_it_was():
+    """Stage II of variant III stays the unlimited one; limits that do not bind reach the same optimum."""
+    robot = with_efforts(coman(), {n: (1000.0,) * 4 for n in LIMB_NAMES})
+    task = canonical_task("quadruped_asym")
+    off = PostureProblem(robot, task, variant="III").solve(seed=0)
+    joints = PostureProblem(robot, task, variant="III", torque_limits="joints").solve(seed=0)
+    assert off.success and joints.success
+    assert joints.stages[0]["iterations"] == off.stages[0]["iterations"]
+    assert joints.objective == pytest.approx(off.objective, abs=1e-7)
+    assert np.allclose(joints.limbs["rarm"].joints, off.limbs["rarm"].joints, atol=1e-6)
