@@ -39,6 +39,10 @@ def verify(
         typer.Option("--flat-soles", help="URDF robots: each foot's collision replaced by a flat box over its sole"),
     ] = False,
     torque_limits: TorqueLimitsOpt = "off",
+    effort_scale: Annotated[
+        float,
+        typer.Option(help="with --torque-limits joints: the URDF efforts times this in the solve (a margin, (0, 1])"),
+    ] = 1.0,
 ) -> None:
     """Check in PyBullet that a posture holds statically; exit 0 only when every criterion passes.
 
@@ -63,15 +67,22 @@ def verify(
     limits = torque_limits_option(torque_limits)
     if limits is not False and solution is not None:
         fail("--torque-limits applies to the solve of --task, not to a --solution file")
+    if not 0 < effort_scale <= 1 or (effort_scale != 1 and limits != "joints"):
+        fail(f"--effort-scale is in (0, 1] and needs --torque-limits joints, got {effort_scale:g} with {torque_limits}")
     names = [] if task is None else canonical_task_names() if task == "all" else [canonical_task(task).name]
     lumped = None if resolve_robot(robot).urdf is None else load_urdf_robot(robot)
     if hand_pad is not None and (lumped is None or not (0 < hand_pad < 0.1)):
         fail(f"--hand-pad is a half-width in (0, 0.1) m for a URDF robot, got {hand_pad:g} with --robot {robot}")
+    if effort_scale != 1 and lumped is None:
+        fail(f"--effort-scale is for a URDF robot's efforts, not --robot {robot} (coman() has one 40 N·m limit)")
     if flat_soles and lumped is None:
         fail(f"--flat-soles is for a URDF robot, not --robot {robot}")
     if lumped is not None and gui:
         fail("--gui is for coman; a URDF robot is verified in DIRECT mode (use --image)")
-    model = load_robot(robot, joint_efforts=limits == "joints") if lumped is not None else load_robot(robot)
+    if lumped is not None:
+        model = load_robot(robot, joint_efforts=limits == "joints", effort_scale=effort_scale)
+    else:
+        model = load_robot(robot)
     check_output(json_out, "--json")
     check_output(image, "--image", (".png",))
     if image is not None and len(names) > 1:

@@ -157,11 +157,13 @@ def load_robot(
     mapping: str | os.PathLike[str] | None = None,
     *,
     joint_efforts: bool = False,
+    effort_scale: float = 1.0,
 ) -> RobotModel:
     """A name ("coman", "g1", "talos", ...) or a URDF path → `RobotModel`, e.g. `load_robot("g1")`,
     `load_robot("/path/to/robot.urdf", mapping="map.json")`. `joint_efforts`: a URDF robot's limbs carry their
     joints' own effort limits (`Limb.joint_efforts`, for `torque_limits="joints"`; another fingerprint, so a
-    warm-start model of the plain robot does not take it); coman() has none (each joint takes its 40 N·m)."""
+    warm-start model of the plain robot does not take it), times `effort_scale` in (0, 1] (a margin); coman()
+    has none (each joint takes its 40 N·m)."""
     source = resolve_robot(robot, mapping)
     if source.urdf is None:
         from solvers.robots.model import coman
@@ -172,4 +174,4 @@ def load_robot(
         return lumped.model
     from solvers.robots.joints import with_joint_efforts
 
-    return with_joint_efforts(lumped.model, lumped.limbs)
+    return with_joint_efforts(lumped.model, lumped.limbs, effort_scale)

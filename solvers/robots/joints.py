@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from solvers.errors import InvalidRobotError
 from solvers.robots.euler import DEFAULT_ORDER, batch_root_angles, is_tait_bryan
 from solvers.robots.geometry import axis_role, rotations, wrap
 from solvers.robots.kinematics import root_and_middle_angles
@@ -173,8 +174,14 @@ def limb_efforts(info: UrdfLimb) -> tuple[float, float, float, float]:
     return (efforts[0], efforts[1], efforts[2], info.joints[3].effort)
 
 
-def with_joint_efforts(model: RobotModel, limbs: Mapping[str, UrdfLimb]) -> RobotModel:
-    """`model` with each limb's `joint_efforts` from its URDF joints (`limb_efforts`). A new fingerprint: the
-    per-joint limits are part of the model (`load_robot(..., joint_efforts=True)`)."""
-    new = {n: replace(limb, joint_efforts=limb_efforts(limbs[n])) for n, limb in model.limbs.items()}
+def with_joint_efforts(model: RobotModel, limbs: Mapping[str, UrdfLimb], scale: float = 1.0) -> RobotModel:
+    """`model` with each limb's `joint_efforts` from its URDF joints (`limb_efforts`), times `scale` (a margin
+    for what the model does not carry, e.g. 0.97). A new fingerprint: the per-joint limits are part of the
+    model (`load_robot(..., joint_efforts=True)`)."""
+    if not 0.0 < scale <= 1.0:
+        raise InvalidRobotError(f"the effort scale must lie in (0, 1], got {scale!r}")
+    new = {
+        n: replace(limb, joint_efforts=tuple(scale * e for e in limb_efforts(limbs[n])))  # type: ignore[arg-type]
+        for n, limb in model.limbs.items()
+    }
     return model.with_changes(limbs=new)

@@ -12,6 +12,7 @@ import pytest
 from eval.verify.angles import posture_from_solution
 from eval.verify.urdf import build_urdf, end_link_name
 from solvers import PostureProblem, canonical_task
+from solvers.errors import InvalidRobotError
 from solvers.nlp.base import parameter_vector
 from solvers.nlp.joint_torques import joint_torques
 from solvers.robots.kinematics import root_and_middle_angles, solution_middle_axis
@@ -130,6 +131,10 @@ def test_urdf_efforts_by_joint_role():
     assert talos.limbs["lleg"].joint_efforts == pytest.approx(leg)
     assert talos.limbs["rarm"].joint_efforts == pytest.approx([min(arm[:3]), arm[1], arm[2], arm[3]])
     assert load_robot("talos").limbs["lleg"].joint_efforts is None
+    margin = load_robot("talos", joint_efforts=True, effort_scale=0.97)
+    assert margin.limbs["lleg"].joint_efforts == pytest.approx([0.97 * e for e in leg])
+    with pytest.raises(InvalidRobotError, match="effort scale"):
+        load_robot("talos", joint_efforts=True, effort_scale=0.0)
     g1 = load_robot("g1")
     assert g1.limbs["lleg"].joint_efforts is None and "joint_efforts" not in str(g1.to_dict())
     assert robot_fingerprint(load_robot("g1", joint_efforts=True)) != robot_fingerprint(g1)
