@@ -50,7 +50,7 @@ from solvers.joint.formulation import JOINT
 from solvers.nlp.base import PostureNLP, parameter_vector
 from solvers.nlp.contact_model import FrictionModel
 from solvers.nlp.formulation import Formulation
-from solvers.nlp.joint_torques import TorqueLimits, check_torque_limits
+from solvers.nlp.joint_torques import TorqueLimits, check_torque_limits, stage_torque_limits
 from solvers.nlp.objective import ObjectiveWeights, Variant
 from solvers.robots.model import RobotModel
 from solvers.solution import Solution
@@ -151,12 +151,9 @@ class PostureProblem:
             self.stages.append(self._build(joint_limits=True))
 
     def _build(self, joint_limits: bool) -> IpoptStage[PostureNLP]:
-        torque_limits = self.torque_limits
-        if torque_limits == "joints" and self.variant == "III" and not joint_limits:
-            # per-joint limits come with the joint-limited stage (its knee and elbow axes), as the ranges do: stage
-            # II stays the unlimited one, so its start and result are those without limits (measured: where the
-            # limits are not active, variant III reaches the same optimum in as many iterations)
-            torque_limits = False
+        # measured: where per-joint limits are not active, variant III reaches the optimum without them in as many
+        # iterations (docs/robots-torques.md)
+        torque_limits = stage_torque_limits(self.torque_limits, self.variant, joint_limits)
         nlp = self.formulation.build_nlp(
             self.robot,
             self.task,

@@ -32,7 +32,8 @@ class SolveJob:
             random start.
         weights: `ObjectiveWeights` fields (eq. 8), or None for the defaults.
         friction: "inscribed" or "paper".
-        torque_limits: bound the joint torques by the robot's limits.
+        torque_limits: False, True (each limb's limit on its joint moments) or "joints" (each joint within its
+            effort; a URDF robot is then loaded with its per-joint efforts), as `PostureProblem` takes it.
         ipopt_options: overrides of `solvers.problem.DEFAULT_IPOPT` (e.g. {"max_iter": 50}).
         robot: the robot, as `solvers.robots.load_robot` takes it: "coman" (embedded), a catalog name ("g1",
             "talos", ...) or a URDF path; each worker loads it once (the catalog caches the file's reading).
@@ -52,7 +53,7 @@ class SolveJob:
     init: list[float] | None = None
     weights: dict[str, Any] | None = None
     friction: str = "inscribed"
-    torque_limits: bool = False
+    torque_limits: bool | str = False
     ipopt_options: dict[str, Any] | None = None
     robot: str = "coman"
     model: str = "vector"
@@ -130,7 +131,7 @@ def _problem(job: SolveJob, task: Any) -> Any:
     key = job.problem_key(task)
     if key not in _PROBLEMS:
         _PROBLEMS[key] = make_problem(
-            load_robot(job.robot),
+            load_robot(job.robot, joint_efforts=job.torque_limits == "joints"),
             task,
             job.variant,  # type: ignore[arg-type]
             model=job.model,
@@ -261,6 +262,7 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
     duplicate ids, a task that is not a valid task file, unknown variant/friction/robot, bad weights, a random
     start without an int seed, an init that is not finite or has the size of no stage of its problem."""
     from solvers import Task, build_posture_nlp, validate_task
+    from solvers.nlp.joint_torques import stage_torque_limits
     from solvers.robots import load_robot
 
     robots: dict[str, Any] = {}  # job.robot -> RobotModel, each read once
@@ -295,6 +297,8 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
             raise bad(f"model must be 'vector' or 'joint', got {job.model!r}")
         if job.friction not in ("inscribed", "paper"):
             raise bad(f"friction must be 'inscribed' or 'paper', got {job.friction!r}")
+        if not (isinstance(job.torque_limits, bool) or job.torque_limits == "joints"):
+            raise bad(f"torque_limits must be False, True or 'joints', got {job.torque_limits!r}")
         task = tasks.get((id(job.task), job.robot))
         if task is None:
             task = Task.from_dict(job.task)
@@ -332,8 +336,12 @@ def check_jobs(jobs: Sequence[SolveJob]) -> None:
             kw = {"weights": weights} if weights is not None else {}
             stages = {"I": [True], "II": [False], "III": [False, True]}[job.variant]
             build = build_posture_nlp if job.model == "vector" else _joint_builder()
+
+            def limits(jl: bool, job: SolveJob = job) -> Any:
+                return stage_torque_limits(job.torque_limits, job.variant, jl)  # type: ignore[arg-type]
+
             nlps = [
-                build(robot, task, joint_limits=jl, friction=job.friction, torque_limits=job.torque_limits, **kw)  # type: ignore[arg-type]
+                build(robot, task, joint_limits=jl, friction=job.friction, torque_limits=limits(jl), **kw)  # type: ignore[arg-type]
                 for jl in stages
             ]
             sizes[key] = [(nlp.n_variables, nlp.n_constraints) for nlp in nlps]

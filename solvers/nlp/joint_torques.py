@@ -46,6 +46,15 @@ def check_torque_limits(value: Any) -> TorqueLimits:
     raise MolEnvError(f"torque_limits must be False, True or 'joints', got {value!r}")
 
 
+def stage_torque_limits(value: TorqueLimits, variant: str, joint_limits: bool) -> TorqueLimits:
+    """The `torque_limits` one stage of `variant` is built with: "joints" comes with the joint-limited stage of
+    variant III (its knee and elbow axes, as the ranges do); stage II stays the unlimited one, so that its start
+    and result are those without limits."""
+    if value == "joints" and variant == "III" and not joint_limits:
+        return False
+    return value
+
+
 def _vec(m: Any, v: Any) -> Any:
     return v if m is ca else np.asarray(v, dtype=float)
 

@@ -141,3 +141,18 @@ def test_inactive_limits_leave_variant_three_where_it_was():
     assert joints.stages[0]["iterations"] == off.stages[0]["iterations"]
     assert joints.objective == pytest.approx(off.objective, abs=1e-7)
     assert np.allclose(joints.limbs["rarm"].joints, off.limbs["rarm"].joints, atol=1e-6)
+
+
+def test_batch_jobs_take_the_option():
+    from solvers.batch import solve_many
+    from solvers.batch.jobs import check_jobs, random_start_jobs
+    from solvers.errors import InvalidJobError
+
+    task = canonical_task("single_support")
+    jobs = random_start_jobs([task], 1, "III", torque_limits="joints")
+    check_jobs(jobs)  # the layouts of both stages (stage II without the per-joint rows)
+    (result,) = solve_many(jobs, workers=1, progress=False)
+    direct = PostureProblem(coman(), task, variant="III", torque_limits="joints").solve(seed=0)
+    assert result["success"] and result["objective"] == direct.objective
+    with pytest.raises(InvalidJobError, match="torque_limits"):
+        check_jobs(random_start_jobs([task], 1, "III", torque_limits="joint"))
