@@ -5,6 +5,8 @@ both the numeric torques and the NLP's own constraint rows."""
 
 from __future__ import annotations
 
+import json
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -138,3 +140,25 @@ def test_urdf_efforts_by_joint_role():
     g1 = load_robot("g1")
     assert g1.limbs["lleg"].joint_efforts is None and "joint_efforts" not in str(g1.to_dict())
     assert robot_fingerprint(load_robot("g1", joint_efforts=True)) != robot_fingerprint(g1)
+
+
+def test_verify_takes_per_joint_limits(tmp_path):
+    """`verify --torque-limits joints` solves with the URDF's efforts: the Talos on one foot (flat soles) holds
+    with them and a 3 % margin, and fails without them (its shoulder saturates); bad values are one-line errors."""
+    from tests.eval.cli_run import run_cli
+
+    common = ("verify", "--robot", "talos", "--task", "single_support", "--flat-soles")
+    out = tmp_path / "r.json"
+    res = run_cli(*common, "--torque-limits", "joints", "--effort-scale", "0.97", "--json", str(out))
+    assert res.returncode == 0, res.stderr
+    ratio = json.loads(out.read_text())["figures"]["model_to_robot"]["highest_torque_over_limit"]["ratio"]
+    assert ratio < 1.0
+    assert run_cli(*common).returncode == 1
+    for args, what in (
+        (("--torque-limits", "joint"), "--torque-limits"),
+        (("--effort-scale", "0.9"), "--effort-scale"),
+        (("--torque-limits", "joints", "--effort-scale", "1.5"), "--effort-scale"),
+    ):
+        bad = run_cli("verify", "--robot", "talos", "--task", "standing", *args)
+        assert bad.returncode == 2 and bad.stderr.startswith("error: ") and what in bad.stderr
+        assert len(bad.stderr.strip().splitlines()) == 1
