@@ -51,6 +51,7 @@ from solvers.joint.formulation import JOINT
 from solvers.nlp.base import PostureNLP, parameter_vector
 from solvers.nlp.contact_model import FrictionModel
 from solvers.nlp.formulation import Formulation
+from solvers.nlp.joint_torques import TorqueLimits, check_torque_limits, stage_torque_limits
 from solvers.nlp.objective import ObjectiveWeights, Variant
 from solvers.robots.model import RobotModel
 from solvers.solution import Solution
@@ -112,7 +113,10 @@ class PostureProblem:
         weights: objective weights (eq. 8); defaults Q_tau = Q_lin = 1, Q_F = 0, β = 0.01.
         friction: "inscribed" (each tangential axis ≤ μ/√2·fn, inside Coulomb's cone; default) or
             "paper" (eq. 14 as written: ≤ μ·fn per axis, corners outside the cone).
-        torque_limits: bound |t| ≤ the robot's torque limit at every joint.
+        torque_limits: False (default), True: |t1|, |t2| ≤ each limb's `torque_limit` (the root and middle
+            joint moments as 3-vectors), or "joints": each joint's torque about its own axis (the root's three in
+            the limb's `root_order`, the middle joint's about y1) ≤ its effort (`Limb.joint_effort`;
+            `solvers.nlp.joint_torques`); in variant III only in its joint-limited stage.
         ipopt_options: overrides of `DEFAULT_IPOPT`.
         model: the formulation, "vector" (default) or "joint" (`FORMULATIONS`).
         limb_turn: variant III only: before the joint-limited stage, turn each limb of stage II's optimum bent
@@ -129,7 +133,7 @@ class PostureProblem:
         variant: Variant = "II",
         weights: ObjectiveWeights | None = None,
         friction: FrictionModel = "inscribed",
-        torque_limits: bool = False,
+        torque_limits: TorqueLimits = False,
         ipopt_options: dict[str, Any] | None = None,
         model: str = "vector",
         limb_turn: TurnMode | None = "nearest",
@@ -145,7 +149,7 @@ class PostureProblem:
         self.formulation = FORMULATIONS[model]
         self.weights = weights or ObjectiveWeights()
         self.friction: FrictionModel = friction
-        self.torque_limits = torque_limits
+        self.torque_limits = check_torque_limits(torque_limits)
         if limb_turn not in (None, *TURN_MODES):
             raise MolEnvError(f"limb_turn must be one of {TURN_MODES} or None, got {limb_turn!r}")
         self.limb_turn = limb_turn
@@ -158,13 +162,16 @@ class PostureProblem:
             self.stages.append(self._build(joint_limits=True))
 
     def _build(self, joint_limits: bool) -> IpoptStage[PostureNLP]:
+        # measured: where per-joint limits are not active, variant III reaches the optimum without them in as many
+        # iterations (docs/robots-torques.md)
+        torque_limits = stage_torque_limits(self.torque_limits, self.variant, joint_limits)
         nlp = self.formulation.build_nlp(
             self.robot,
             self.task,
             joint_limits=joint_limits,
             weights=self.weights,
             friction=self.friction,
-            torque_limits=self.torque_limits,
+            torque_limits=torque_limits,
         )
         self.n_builds += 1
         return build_stage(nlp, self.ipopt_options)
