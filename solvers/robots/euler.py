@@ -22,6 +22,7 @@ the numeric angles build the same expressions (the sign is applied once, as a ne
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass
 
@@ -74,7 +75,12 @@ def _entry(row: int, column: int, sign: int) -> Entry:
 
 
 def order_entries(order: tuple[str, str, str]) -> OrderEntries:
-    """Which entries of B carry the angles of `order` (the module docstring's formulas)."""
+    """Which entries of B carry the angles of `order` (the module docstring's formulas; computed once per order)."""
+    return _order_entries(tuple(order))
+
+
+@functools.cache
+def _order_entries(order: tuple[str, str, str]) -> OrderEntries:
     if not is_tait_bryan(order):
         raise ValueError(f"root order {order!r} is not a Tait-Bryan order (a permutation of {ROLES})")
     i, j, k = (AXIS_INDEX[r] for r in order)
