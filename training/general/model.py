@@ -46,6 +46,8 @@ from training.versions import package_versions, robot_fingerprint
 GENERAL_SCHEMA = "mol_env.general_net/1"
 N_OUT = 2 * UNIVERSAL.n_x + UNIVERSAL.n_g
 ARCHITECTURES = ("mlp", "limbs")
+LOSSES = ("mse", "huber")
+VALIDATIONS = ("mean", "trimmed")
 # [normalised multiplier units] an inequality's multiplier that is ~0 on every training row (inactive) but not on
 # a new one would otherwise weigh 1e6 in the standardised loss: with a floor of 1e-6 the validation loss of a
 # half-data model read 29.0 where 0.15 was typical, from one such friction multiplier
@@ -61,6 +63,10 @@ class GeneralConfig:
     activation: str = "silu"
     multiplier_weight: float = 0.5
     architecture: str = "limbs"  # "limbs": per-limb encoder and decoders (`LimbsBody`); "mlp": one MLP
+    loss: str = "mse"  # per entry on standardised targets: "mse" or "huber" (quadratic within huber_delta)
+    huber_delta: float = 1.0  # [standard deviations] where the Huber loss turns linear
+    validation: str = "mean"  # early stopping on the validation rows' "mean" loss, or a "trimmed" mean
+    val_trim: float = 0.02  # share of validation rows with the largest loss that the trimmed mean drops
 
     def __post_init__(self) -> None:
         if not self.hidden or any(
@@ -73,6 +79,14 @@ class GeneralConfig:
             raise MolEnvError(f"activation must be one of {sorted(ACTIVATIONS)}, got {self.activation!r}")
         if self.architecture not in ARCHITECTURES:
             raise MolEnvError(f"architecture must be one of {list(ARCHITECTURES)}, got {self.architecture!r}")
+        if self.loss not in LOSSES:
+            raise MolEnvError(f"loss must be one of {list(LOSSES)}, got {self.loss!r}")
+        if not (self.huber_delta > 0 and np.isfinite(self.huber_delta)):
+            raise MolEnvError(f"huber_delta must be a finite number > 0, got {self.huber_delta}")
+        if self.validation not in VALIDATIONS:
+            raise MolEnvError(f"validation must be one of {list(VALIDATIONS)}, got {self.validation!r}")
+        if not 0.0 <= self.val_trim < 1.0:
+            raise MolEnvError(f"val_trim must be in [0, 1), got {self.val_trim}")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self) | {"hidden": list(self.hidden)}
@@ -93,10 +107,41 @@ def masked_stats(targets: np.ndarray, masks: np.ndarray) -> tuple[np.ndarray, np
     return mean, np.maximum(np.sqrt(var), STD_FLOOR), count > 0
 
 
-def masked_loss(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
-    """Σ mask·w·(pred − target)² / Σ mask·w over a batch (batch, N_OUT)."""
+def entry_loss(pred: torch.Tensor, target: torch.Tensor, loss: str = "mse", delta: float = 1.0) -> torch.Tensor:
+    """Per entry: (pred − target)² ("mse"), or Huber's 2·(δ|e| − δ²/2) beyond |e| = δ ("huber": e² within δ,
+    the same value and slope at δ, linear beyond, so one row whose multiplier is 40 standard deviations out pulls
+    the weights 40 times less than under the MSE)."""
+    e = pred - target
+    if loss == "mse":
+        return e**2
+    a = e.abs()
+    return torch.where(a <= delta, e**2, 2.0 * delta * a - delta**2)
+
+
+def masked_loss(
+    pred: torch.Tensor,
+    target: torch.Tensor,
+    mask: torch.Tensor,
+    weights: torch.Tensor,
+    loss: str = "mse",
+    delta: float = 1.0,
+) -> torch.Tensor:
+    """Σ mask·w·ℓ(pred − target) / Σ mask·w over a batch (batch, N_OUT), ℓ of `entry_loss`."""
     w = mask * weights
-    return (w * (pred - target) ** 2).sum() / w.sum().clamp_min(1e-12)
+    return (w * entry_loss(pred, target, loss, delta)).sum() / w.sum().clamp_min(1e-12)
+
+
+def row_losses(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+    """(batch,) each row's masked, weighted mean squared error (rows with no entry: 0)."""
+    w = mask * weights
+    return (w * (pred - target) ** 2).sum(1) / w.sum(1).clamp_min(1e-12)
+
+
+def trimmed_mean(values: torch.Tensor, trim: float) -> float:
+    """The mean of `values` without its round(trim · n) largest (at least one value kept)."""
+    v = torch.sort(values.flatten()).values
+    keep = max(1, v.numel() - round(trim * v.numel()))
+    return float(v[:keep].mean())
 
 
 class GeneralNet(nn.Module):

@@ -21,7 +21,7 @@ import torch
 from training.errors import TrainingError
 from training.general.data import GeneralData
 from training.general.limbwise import Limbwise, to_task_frame
-from training.general.model import GeneralConfig, GeneralNet, masked_loss, targets_of
+from training.general.model import GeneralConfig, GeneralNet, masked_loss, row_losses, targets_of, trimmed_mean
 from training.train import TrainConfig, TrainResult, split
 
 
@@ -34,6 +34,17 @@ def training_rows(data: GeneralData) -> tuple[np.ndarray, np.ndarray, np.ndarray
     if not (np.all(np.isfinite(targets)) and np.all(np.isfinite(a["encoding"]))):
         raise TrainingError("the general data holds NaN or inf; regenerate it")
     return np.asarray(a["encoding"], dtype=np.float32), targets, masks
+
+
+def validation_loss(
+    pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor, weights: torch.Tensor, net_config: GeneralConfig
+) -> float:
+    """The early-stopping score: the masked MSE over all validation rows ("mean"), or the mean of the rows' own
+    MSEs without the `val_trim` share of largest ("trimmed": a few degenerate rows, whose multipliers sit tens of
+    standard deviations out, no longer decide the epoch)."""
+    if net_config.validation == "mean":
+        return float(masked_loss(pred, target, mask, weights))
+    return trimmed_mean(row_losses(pred, target, mask, weights), net_config.val_trim)
 
 
 def train_general(
@@ -65,7 +76,9 @@ def train_general(
         net.train()
         total = 0.0
         for rows in torch.randperm(e_tr.shape[0]).split(config.batch_size):
-            loss = masked_loss(net(e_tr[rows]), y_tr[rows], m_tr[rows], weights)
+            loss = masked_loss(
+                net(e_tr[rows]), y_tr[rows], m_tr[rows], weights, net_config.loss, net_config.huber_delta
+            )
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -73,7 +86,7 @@ def train_general(
         net.eval()
         with torch.no_grad():
             e_va, y_va, m_va = tensors["val"]
-            val = float(masked_loss(net(e_va), y_va, m_va, weights)) if len(va) else math.nan
+            val = validation_loss(net(e_va), y_va, m_va, weights, net_config) if len(va) else math.nan
         row = {"epoch": epoch, "train_loss": total / len(tr), "val_loss": val}
         result.history.append(row)
         score = val if len(va) else row["train_loss"]

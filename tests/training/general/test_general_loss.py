@@ -1,0 +1,70 @@
+"""The robust loss and the trimmed validation of the general network (`training.general.model`, `.train`), and the
+inequality-multiplier clean-up of its guesser."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from solvers.errors import MolEnvError
+from training.general.guesser import clean_inequality_multipliers
+from training.general.model import GeneralConfig, entry_loss, masked_loss, row_losses, trimmed_mean
+from training.general.train import validation_loss
+
+
+def test_huber_is_the_mse_inside_delta_and_linear_beyond():
+    e = torch.tensor([0.0, 0.5, -1.0, 3.0, -40.0], requires_grad=True)
+    h = entry_loss(e, torch.zeros(5), "huber", 1.0)
+    np.testing.assert_allclose(h.detach().numpy(), [0.0, 0.25, 1.0, 5.0, 79.0])
+    h.sum().backward()
+    assert e.grad is not None
+    np.testing.assert_allclose(e.grad.numpy(), [0.0, 1.0, -2.0, 2.0, -2.0])  # the slope is bounded by 2δ
+    np.testing.assert_allclose(entry_loss(e, torch.zeros(5), "mse").detach().numpy(), (e**2).detach().numpy())
+
+
+def test_an_outlier_entry_pulls_less_under_huber():
+    pred = torch.zeros(1, 3, requires_grad=True)
+    target = torch.tensor([[0.5, 0.5, 50.0]])
+    ones = torch.ones(1, 3)
+    masked_loss(pred, target, ones, torch.ones(3), "huber", 1.0).backward()
+    assert pred.grad is not None
+    g = pred.grad.abs()[0]
+    assert float(g[2]) == pytest.approx(float(g[0]) * 2.0)  # 2δ against 2·0.5: bounded
+    pred.grad = None
+    masked_loss(pred, target, ones, torch.ones(3)).backward()
+    assert float(pred.grad.abs()[0, 2]) == pytest.approx(float(pred.grad.abs()[0, 0]) * 100.0)
+
+
+def test_the_trimmed_validation_ignores_one_degenerate_row():
+    pred = torch.zeros(50, 2)
+    target = torch.full((50, 2), 0.1)
+    target[7, 1] = 60.0  # one multiplier far out
+    mask, w = torch.ones(50, 2), torch.ones(2)
+    rows = row_losses(pred, target, mask, w)
+    assert float(rows[7]) == pytest.approx((0.01 + 3600.0) / 2)
+    mean = validation_loss(pred, target, mask, w, GeneralConfig())
+    trimmed = validation_loss(pred, target, mask, w, GeneralConfig(validation="trimmed", val_trim=0.02))
+    assert mean > 30.0 and trimmed == pytest.approx(0.01)
+    assert trimmed_mean(torch.tensor([5.0]), 0.5) == 5.0  # at least one value kept
+
+
+def test_the_loss_settings_are_checked_and_stored():
+    for bad in ({"loss": "l1"}, {"huber_delta": 0.0}, {"validation": "median"}, {"val_trim": 1.0}):
+        with pytest.raises(MolEnvError):
+            GeneralConfig(**bad)
+    c = GeneralConfig(loss="huber", huber_delta=2.0, validation="trimmed", val_trim=0.05)
+    assert GeneralConfig.from_dict(c.to_dict()) == c
+    assert GeneralConfig.from_dict({"hidden": [256, 256]}).loss == "mse"  # a checkpoint from before the settings
+
+
+def test_inactive_inequalities_lose_their_multipliers_and_active_ones_keep_their_sign():
+    inf = np.inf
+    lbg = np.array([0.0, -inf, -inf, -inf, 0.0, -1.0])
+    ubg = np.array([0.0, 0.0, 0.0, 0.0, inf, 1.0])
+    g = np.array([0.3, -0.5, -1e-6, 0.0, 1e-7, 0.2])
+    lam = np.array([2.0, 0.4, 0.3, -0.2, 0.6, 0.1])
+    out = clean_inequality_multipliers(lam, g, lbg, ubg, 1e-3)
+    # equality kept; inactive upper → 0; active upper kept; wrong-sign upper → 0; wrong-sign lower → 0; inside → 0
+    np.testing.assert_allclose(out, [2.0, 0.0, 0.3, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(lam, [2.0, 0.4, 0.3, -0.2, 0.6, 0.1])  # the input is not changed
