@@ -87,7 +87,7 @@ endif
 # The general warm-starter (training/pretrained/general/, any contact structure; `init="learned"` uses it for the
 # structures no family has): 13 600 tasks of the general generator's training split (four seeds), 300 of the six
 # families and 210 of the hand-made structures, 2 random starts each (each step resumable), then the per-limb
-# network on the four joined (about an hour on 2 cores).
+# network on the four joined, Huber loss (δ 0.5) and trimmed validation (about an hour on 2 cores).
 GENERAL_DATA ?= data/general
 train-general: $(STAMP)
 	$(VENV)/bin/mol-env general data --out $(GENERAL_DATA)/0 --per-family 50 --per-structure 30 --general 1200 \
@@ -99,7 +99,7 @@ train-general: $(STAMP)
 	$(VENV)/bin/mol-env general data --out $(GENERAL_DATA)/3 --per-family 0 --per-structure 0 --general 6000 \
 		--starts 2 --seed 3
 	$(VENV)/bin/mol-env general train --data $(GENERAL_DATA)/0 --data $(GENERAL_DATA)/1 --data $(GENERAL_DATA)/2 \
-		--data $(GENERAL_DATA)/3 --out training/pretrained/general
+		--data $(GENERAL_DATA)/3 --loss huber --huber-delta 0.5 --validation trimmed --out training/pretrained/general
 
 # The shipped SB3 policy (training/pretrained/rl/): PPO fine-tuning the network (residual action), a fixed step budget.
 train-rl: $(STAMP)

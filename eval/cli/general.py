@@ -56,6 +56,14 @@ def train(
     lr: Annotated[float, typer.Option(min=1e-8, help="AdamW learning rate")] = 1e-3,
     fraction: Annotated[float, typer.Option(min=0.01, max=1.0, help="train on this share of the tasks")] = 1.0,
     seed: Annotated[int, typer.Option(min=0)] = 0,
+    loss: Annotated[str, typer.Option(help="per-entry loss on standardised targets: huber or mse")] = "huber",
+    huber_delta: Annotated[float, typer.Option(min=1e-6, help="[standard deviations] where Huber turns linear")] = 0.5,
+    validation: Annotated[str, typer.Option(help="early stopping on the validation rows' trimmed or mean loss")] = (
+        "trimmed"
+    ),
+    val_trim: Annotated[
+        float, typer.Option(min=0.0, max=0.5, help="share of worst validation rows the trimmed mean drops")
+    ] = 0.02,
     force: Annotated[bool, typer.Option("--force", help="write into a non-empty folder mol-env did not write")] = False,
 ) -> None:
     """Train the one network that predicts a limbwise start for any contact structure."""
@@ -75,7 +83,16 @@ def train(
     cfg = TrainConfig(epochs=epochs, patience=patience, lr=lr, seed=seed)
     if architecture not in ("limbs", "mlp"):
         fail(f"--architecture must be limbs or mlp, got {architecture!r}")
-    net_config = GeneralConfig(hidden=widths, architecture=architecture)
+    if loss not in ("huber", "mse") or validation not in ("trimmed", "mean"):
+        fail(f"--loss must be huber or mse and --validation trimmed or mean, got {loss!r}, {validation!r}")
+    net_config = GeneralConfig(
+        hidden=widths,
+        architecture=architecture,
+        loss=loss,
+        huber_delta=huber_delta,
+        validation=validation,
+        val_trim=val_trim,
+    )
     s = train_general_model(data, out, net_config, cfg, force=force, fraction=fraction)
     typer.echo(
         f"trained on {s['n_train']} tasks ({s['n_val']} validation): best epoch {s['best_epoch']}, "

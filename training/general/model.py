@@ -15,8 +15,12 @@ best-optimum rate of 86.7 % against 70.0 % (random 83.3 %), on the same 60 tasks
 Output: [x (n_x), lam_x (n_x), lam_g (n_g)] of `training.general.limbwise.UNIVERSAL` in the task's reference
 frame (`to_task_frame`), each entry standardised by the mean and standard deviation of the training rows whose
 source layout had it (`masked_stats`; a multiplier's at least `MULTIPLIER_STD_FLOOR`). The loss (`masked_loss`)
-is the MSE over the entries a row has (its mask), the multipliers weighted `multiplier_weight`: a free hand's
-absent wrench, or a stage's absent joint limits, never train. An entry no training row had is `trained` False;
+is the Huber loss (`GeneralConfig.loss`, δ `huber_delta` standard deviations; or the MSE) over the entries a row
+has (its mask), the multipliers weighted `multiplier_weight`: a free hand's absent wrench, or a stage's absent
+joint limits, never train. Early stopping reads a trimmed mean of the validation rows' MSEs (`validation`): a few
+degenerate tasks whose multipliers sit tens of standard deviations out no longer decide the epoch. Against the
+MSE and the plain mean: 14 against 16 median iterations on the generator's training split, 16 against 19 held
+out (docs/general-warm-start.md). An entry no training row had is `trained` False;
 the guesser reads it as the representation's default (`from_limbwise`), never as an untrained output.
 """
 
@@ -63,9 +67,9 @@ class GeneralConfig:
     activation: str = "silu"
     multiplier_weight: float = 0.5
     architecture: str = "limbs"  # "limbs": per-limb encoder and decoders (`LimbsBody`); "mlp": one MLP
-    loss: str = "mse"  # per entry on standardised targets: "mse" or "huber" (quadratic within huber_delta)
-    huber_delta: float = 1.0  # [standard deviations] where the Huber loss turns linear
-    validation: str = "mean"  # early stopping on the validation rows' "mean" loss, or a "trimmed" mean
+    loss: str = "huber"  # per entry on standardised targets: "huber" (quadratic within huber_delta) or "mse"
+    huber_delta: float = 0.5  # [standard deviations] where the Huber loss turns linear
+    validation: str = "trimmed"  # early stopping on a "trimmed" mean of the validation rows' losses, or the "mean"
     val_trim: float = 0.02  # share of validation rows with the largest loss that the trimmed mean drops
 
     def __post_init__(self) -> None:
@@ -95,7 +99,8 @@ class GeneralConfig:
     def from_dict(cls, d: Mapping[str, Any]) -> GeneralConfig:
         if unknown := set(d) - set(cls.__dataclass_fields__):
             raise MolEnvError(f"unknown network settings {sorted(unknown)}")
-        return cls(**(dict(d) | {"hidden": tuple(int(h) for h in d.get("hidden", (256, 256)))}))
+        legacy = {"loss": "mse", "validation": "mean"}  # a checkpoint from before these settings was trained so
+        return cls(**(legacy | dict(d) | {"hidden": tuple(int(h) for h in d.get("hidden", (256, 256)))}))
 
 
 def masked_stats(targets: np.ndarray, masks: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -43,7 +43,7 @@ def test_the_trimmed_validation_ignores_one_degenerate_row():
     mask, w = torch.ones(50, 2), torch.ones(2)
     rows = row_losses(pred, target, mask, w)
     assert float(rows[7]) == pytest.approx((0.01 + 3600.0) / 2)
-    mean = validation_loss(pred, target, mask, w, GeneralConfig())
+    mean = validation_loss(pred, target, mask, w, GeneralConfig(validation="mean"))
     trimmed = validation_loss(pred, target, mask, w, GeneralConfig(validation="trimmed", val_trim=0.02))
     assert mean > 30.0 and trimmed == pytest.approx(0.01)
     assert trimmed_mean(torch.tensor([5.0]), 0.5) == 5.0  # at least one value kept
