@@ -52,7 +52,6 @@ N_OUT = 2 * UNIVERSAL.n_x + UNIVERSAL.n_g
 ARCHITECTURES = ("mlp", "limbs")
 LOSSES = ("mse", "huber")
 VALIDATIONS = ("mean", "trimmed")
-SCHEDULES = ("constant", "cosine")
 # [normalised multiplier units] an inequality's multiplier that is ~0 on every training row (inactive) but not on
 # a new one would otherwise weigh 1e6 in the standardised loss: with a floor of 1e-6 the validation loss of a
 # half-data model read 29.0 where 0.15 was typical, from one such friction multiplier
@@ -72,7 +71,6 @@ class GeneralConfig:
     huber_delta: float = 0.5  # [standard deviations] where the Huber loss turns linear
     validation: str = "trimmed"  # early stopping on a "trimmed" mean of the validation rows' losses, or the "mean"
     val_trim: float = 0.02  # share of validation rows with the largest loss that the trimmed mean drops
-    lr_schedule: str = "constant"  # the learning rate: "constant", or "cosine" from lr to 0 over the epochs
 
     def __post_init__(self) -> None:
         if not self.hidden or any(
@@ -91,8 +89,6 @@ class GeneralConfig:
             raise MolEnvError(f"huber_delta must be a finite number > 0, got {self.huber_delta}")
         if self.validation not in VALIDATIONS:
             raise MolEnvError(f"validation must be one of {list(VALIDATIONS)}, got {self.validation!r}")
-        if self.lr_schedule not in SCHEDULES:
-            raise MolEnvError(f"lr_schedule must be one of {list(SCHEDULES)}, got {self.lr_schedule!r}")
         if not 0.0 <= self.val_trim < 1.0:
             raise MolEnvError(f"val_trim must be in [0, 1), got {self.val_trim}")
 

@@ -69,8 +69,6 @@ def train_general(
         for name, rows in (("train", tr), ("val", va))
     }
     opt = torch.optim.AdamW(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
-    cosine = net_config.lr_schedule == "cosine"  # lr · (1 + cos(π · epoch / epochs)) / 2, stepped per epoch
-    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=config.epochs) if cosine else None
     result = TrainResult(net, n_train=len(tr), n_val=len(va))
     best_state, since, t0 = copy.deepcopy(net.state_dict()), 0, time.perf_counter()
     e_tr, y_tr, m_tr = tensors["train"]
@@ -85,8 +83,6 @@ def train_general(
             loss.backward()
             opt.step()
             total += loss.item() * rows.numel()
-        if schedule is not None:
-            schedule.step()
         net.eval()
         with torch.no_grad():
             e_va, y_va, m_va = tensors["val"]

@@ -68,38 +68,3 @@ def test_inactive_inequalities_lose_their_multipliers_and_active_ones_keep_their
     # equality kept; inactive upper → 0; active upper kept; wrong-sign upper → 0; wrong-sign lower → 0; inside → 0
     np.testing.assert_allclose(out, [2.0, 0.0, 0.3, 0.0, 0.0, 0.0])
     np.testing.assert_allclose(lam, [2.0, 0.4, 0.3, -0.2, 0.6, 0.1])  # the input is not changed
-
-
-def _synthetic(n: int = 24):
-    from training.general.data import GeneralData
-    from training.general.encoding import GENERAL_SIZE
-    from training.general.limbwise import UNIVERSAL
-
-    rng = np.random.default_rng(0)
-    nx, ng = UNIVERSAL.n_x, UNIVERSAL.n_g
-    arrays = {
-        "encoding": rng.normal(size=(n, GENERAL_SIZE)),
-        "x": rng.normal(size=(n, nx)),
-        "lam_x": np.zeros((n, nx)),
-        "lam_g": rng.normal(size=(n, ng)),
-        "x_mask": np.ones((n, nx), dtype=bool),
-        "g_mask": np.ones((n, ng), dtype=bool),
-        "reference": np.zeros((n, 3)),
-        "group": np.array(["pp_ff"] * n),
-    }
-    return GeneralData(arrays, {"counts": {"pp_ff": n}})
-
-
-def test_the_cosine_schedule_lowers_the_learning_rate_from_the_second_epoch():
-    from training.general.train import train_general
-    from training.train import TrainConfig
-
-    cfg = TrainConfig(epochs=2, patience=5, batch_size=8, val_fraction=0.0)
-    runs = {
-        s: train_general(_synthetic(), GeneralConfig(hidden=(16, 16), lr_schedule=s), cfg).history
-        for s in ("constant", "cosine")
-    }
-    assert runs["cosine"][0]["train_loss"] == pytest.approx(runs["constant"][0]["train_loss"])  # lr the same
-    assert runs["cosine"][1]["train_loss"] != pytest.approx(runs["constant"][1]["train_loss"], rel=1e-6)
-    with pytest.raises(MolEnvError):
-        GeneralConfig(lr_schedule="step")
