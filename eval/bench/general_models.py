@@ -44,16 +44,12 @@ class AveragedNets:
 
 
 def provider(spec: str) -> Any:
-    """A general provider of `spec`: a model folder, or folders joined by '+' (their average), optionally
-    followed by '@slack' (`GeneralGuesser`'s `inactive_slack`)."""
+    """A general provider of `spec`: a model folder, or folders joined by '+' (their average)."""
     from training.general.guesser import GENERAL_FILE, GeneralGuesser
     from training.general.model import load_general_checkpoint
 
-    spec, _, slack = spec.partition("@")
-    inactive = float(slack) if slack else None
     nets = [load_general_checkpoint(Path(f) / GENERAL_FILE)[0] for f in spec.split("+")]
-    net = nets[0] if len(nets) == 1 else AveragedNets(nets)
-    return GeneralGuesser(net, inactive_slack=inactive)  # type: ignore[arg-type]
+    return GeneralGuesser(nets[0] if len(nets) == 1 else AveragedNets(nets))  # type: ignore[arg-type]
 
 
 def paired(records: Sequence[dict[str, Any]], method: str, base: str) -> dict[str, Any]:

@@ -23,8 +23,6 @@ from typing import Any
 import numpy as np
 
 from mol_env.projection import project_vector
-from solvers.ipopt import merit_function
-from solvers.nlp.base import parameter_vector
 from solvers.robots.model import RobotModel
 from solvers.starts import InitialGuess, Prediction
 from solvers.tasks.task import Task
@@ -42,26 +40,15 @@ class GeneralGuesser:
 
     source = "general"
 
-    def __init__(
-        self,
-        net: GeneralNet,
-        primal_only: bool = False,
-        meta: Mapping[str, Any] | None = None,
-        inactive_slack: float | None = None,
-    ) -> None:
+    def __init__(self, net: GeneralNet, primal_only: bool = False, meta: Mapping[str, Any] | None = None) -> None:
         self.net, self.primal_only, self.meta = net.eval(), primal_only, dict(meta or {})
-        self.inactive_slack = inactive_slack
 
     @classmethod
     def load(
-        cls,
-        path: str | os.PathLike[str],
-        robot: RobotModel | None = None,
-        primal_only: bool = False,
-        inactive_slack: float | None = None,
+        cls, path: str | os.PathLike[str], robot: RobotModel | None = None, primal_only: bool = False
     ) -> GeneralGuesser:
         net, meta = load_general_checkpoint(path, robot)
-        return cls(net, primal_only, meta, inactive_slack)
+        return cls(net, primal_only, meta)
 
     def limbwise(self, tasks: Sequence[Task]) -> Limbwise:
         """The network's limbwise solutions of `tasks` (world frame); masks: the entries it was trained on."""
@@ -81,11 +68,6 @@ class GeneralGuesser:
         nlp = problem.stages[-1].nlp
         x, lam_g, lam_x = from_limbwise(nlp, self.limbwise(tasks))
         x = project_vector(x, nlp.variables)
-        if self.inactive_slack is not None and not self.primal_only:
-            stage, fg = problem.stages[-1], merit_function(problem.stages[-1])
-            for k, task in enumerate(tasks):
-                g = np.asarray(fg(x[k], parameter_vector(stage.nlp, task))[1]).reshape(-1)
-                lam_g[k] = clean_inequality_multipliers(lam_g[k], g, nlp.lbg, nlp.ubg, self.inactive_slack)
         out = []
         for k in range(len(tasks)):
             g = InitialGuess(x[k], source=self.source)
@@ -94,24 +76,6 @@ class GeneralGuesser:
             out.append(g)
         share = (time.perf_counter() - t0) / max(len(tasks), 1)
         return [Prediction([g], self.source, share) for g in out]
-
-
-def clean_inequality_multipliers(
-    lam_g: np.ndarray, g: np.ndarray, lbg: np.ndarray, ubg: np.ndarray, slack: float
-) -> np.ndarray:
-    """`lam_g` with each inequality's multiplier set to what its side allows at the point's constraint values `g`
-    (CasADi's sign: > 0 pushes against the upper bound, < 0 against the lower): 0 where the constraint is more than
-    `slack` [normalised units] inside both bounds (inactive), and clipped to its active side's sign otherwise.
-    Equalities (lbg == ubg) keep theirs."""
-    lam = np.array(lam_g, dtype=float)
-    ineq = lbg < ubg
-    inside = (g < ubg - slack) & (g > lbg + slack)
-    lam[ineq & inside] = 0.0
-    only_upper = ineq & ~inside & ~np.isfinite(lbg)
-    only_lower = ineq & ~inside & ~np.isfinite(ubg)
-    lam[only_upper] = np.maximum(lam[only_upper], 0.0)
-    lam[only_lower] = np.minimum(lam[only_lower], 0.0)
-    return lam
 
 
 class LimbwiseNearestGuesser:

@@ -1,5 +1,4 @@
-"""The robust loss and the trimmed validation of the general network (`training.general.model`, `.train`), and the
-inequality-multiplier clean-up of its guesser."""
+"""The robust loss and the trimmed validation of the general network (`training.general.model`, `.train`)."""
 
 from __future__ import annotations
 
@@ -8,7 +7,6 @@ import pytest
 import torch
 
 from solvers.errors import MolEnvError
-from training.general.guesser import clean_inequality_multipliers
 from training.general.model import GeneralConfig, entry_loss, masked_loss, row_losses, trimmed_mean
 from training.general.train import validation_loss
 
@@ -56,15 +54,3 @@ def test_the_loss_settings_are_checked_and_stored():
     c = GeneralConfig(loss="huber", huber_delta=2.0, validation="trimmed", val_trim=0.05)
     assert GeneralConfig.from_dict(c.to_dict()) == c
     assert GeneralConfig.from_dict({"hidden": [256, 256]}).loss == "mse"  # a checkpoint from before the settings
-
-
-def test_inactive_inequalities_lose_their_multipliers_and_active_ones_keep_their_sign():
-    inf = np.inf
-    lbg = np.array([0.0, -inf, -inf, -inf, 0.0, -1.0])
-    ubg = np.array([0.0, 0.0, 0.0, 0.0, inf, 1.0])
-    g = np.array([0.3, -0.5, -1e-6, 0.0, 1e-7, 0.2])
-    lam = np.array([2.0, 0.4, 0.3, -0.2, 0.6, 0.1])
-    out = clean_inequality_multipliers(lam, g, lbg, ubg, 1e-3)
-    # equality kept; inactive upper → 0; active upper kept; wrong-sign upper → 0; wrong-sign lower → 0; inside → 0
-    np.testing.assert_allclose(out, [2.0, 0.0, 0.3, 0.0, 0.0, 0.0])
-    np.testing.assert_allclose(lam, [2.0, 0.4, 0.3, -0.2, 0.6, 0.1])  # the input is not changed
