@@ -156,7 +156,10 @@ def merit_function(stage: IpoptStage[Any]) -> ca.Function:
         out = ca.fmax(ca.fmax(lbx - nlp.w, nlp.w - ubx), 0)
         value = nlp.f + penalty * (ca.sum1(over) + ca.sum1(out))
         names = ["w", "p", "lbx", "ubx", "lbg", "ubg", "penalty"]
-        stage.merit_fn = ca.Function("merit", [nlp.w, nlp.p, lbx, ubx, lbg, ubg, penalty], [value], names, ["merit"])
+        outputs = [value, ca.sum1(nlp.g)]  # fmax drops a NaN row: the sum of g says whether g is finite
+        stage.merit_fn = ca.Function(
+            "merit", [nlp.w, nlp.p, lbx, ubx, lbg, ubg, penalty], outputs, names, ["merit", "g_sum"]
+        )
     return stage.fg
 
 
@@ -175,7 +178,7 @@ def violations(stage: IpoptStage[Any], x: np.ndarray, p: np.ndarray) -> tuple[fl
 def merit(stage: IpoptStage[Any], x: np.ndarray, p: np.ndarray, penalty: float = MERIT_PENALTY) -> float:
     """The merit f(x) + penalty · (Σ constraint violations + Σ bound violations) of a point `x` of the stage
     (normalised units): a cheap score (one compiled call, no solve) to choose between candidate starts. NaN
-    where `x` or f is not finite."""
+    where `x` or g is not finite."""
     merit_function(stage)
     assert stage.merit_fn is not None
     x = np.asarray(x, dtype=float).reshape(-1)
@@ -184,6 +187,8 @@ def merit(stage: IpoptStage[Any], x: np.ndarray, p: np.ndarray, penalty: float =
     nlp = stage.nlp
     run = _call_buffer(stage.merit_fn)
     run({"w": x, "p": p, "lbx": nlp.lbx, "ubx": nlp.ubx, "lbg": nlp.lbg, "ubg": nlp.ubg, "penalty": penalty})
+    if not math.isfinite(float(run.res["g_sum"][0])):
+        return math.nan
     return float(run.res["merit"][0])
 
 

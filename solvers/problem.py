@@ -41,6 +41,7 @@ from solvers.ipopt import (
     WARM_IPOPT,
     IpoptStage,
     build_stage,
+    merit,
     merit_function,
     nlp_layout,
     run_stage,
@@ -300,7 +301,9 @@ class PostureProblem:
                 prev = self._solution(Run(k - 1, x, result, summaries), task)
                 x, lam, label = self.formulation.from_solution(stage.nlp, self.robot, prev, True), None, "cold"
                 if self.limb_turn is not None and self.formulation.turn_into_range is not None:
-                    x, _ = self.formulation.turn_into_range(stage.nlp, self.robot, x, p, self.limb_turn)
+                    turned, turns = self.formulation.turn_into_range(stage.nlp, self.robot, x, p, self.limb_turn)
+                    if turns and merit(stage, turned, p) < merit(stage, x, p):  # a turn that looks worse is not made
+                        x = turned
             result = run_stage(stage, x, p, lam, label)
             x = result["x"]
             summaries.append(stage_summary(result, stage.nlp.joint_limits))

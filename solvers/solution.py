@@ -220,8 +220,9 @@ class Solution:
 
     @property
     def ipopt_time_s(self) -> float:
-        """IPOPT's own wall time [s] of every solve behind this solution: its stages, plus for predicted starts
-        the failed attempts (`guess["total"]`); NaN when IPOPT did not report it."""
+        """IPOPT's time [s] of every solve behind this solution: its stages, plus for predicted starts the failed
+        attempts (`guess["total"]`). Each stage's is the compiled solver call's wall time (IPOPT and CasADi's C++
+        layer, no Python; about 1 % above IPOPT's own `t_wall_total`, docs/speed.md); NaN for a stage without it."""
         if self.guess is not None and self.guess.get("total", {}).get("ipopt_time_s") is not None:
             return float(self.guess["total"]["ipopt_time_s"])
         return float(sum(st.get("ipopt_time_s", math.nan) for st in self.stages))

@@ -136,3 +136,38 @@ def test_merit_is_f_plus_penalty_times_every_violation(problem):
     for penalty in (ipopt.MERIT_PENALTY, 3.0):
         assert ipopt.merit(stage, x, p, penalty) == pytest.approx(f + penalty * viol.sum(), rel=1e-13)
     assert np.isnan(ipopt.merit(stage, np.full_like(x, np.nan), p))
+
+
+def test_merit_is_nan_where_a_constraint_is_nan_at_a_finite_point():
+    """CasADi's fmax drops NaN: a row of g that is NaN at a finite x must not score as satisfied."""
+    from types import SimpleNamespace
+
+    import casadi as ca
+
+    from solvers.nlp.layout import BlockLayout
+
+    w, p = ca.SX.sym("w", 2), ca.SX.sym("p", 0)
+    variables, constraints = BlockLayout(), BlockLayout()
+    variables.add("w", 2)
+    constraints.add("root", 1)
+    nlp = SimpleNamespace(
+        w=w, p=p, f=w[0] ** 2, g=ca.sqrt(w[1]), lbx=np.full(2, -10.0), ubx=np.full(2, 10.0),
+        lbg=np.zeros(1), ubg=np.full(1, np.inf), variables=variables, constraints=constraints,
+    )  # fmt: skip
+    stage = ipopt.IpoptStage(nlp, {}, None)
+    assert ipopt.merit(stage, np.array([1.0, 4.0]), np.zeros(0)) == pytest.approx(1.0)
+    assert np.isnan(ipopt.merit(stage, np.array([1.0, -4.0]), np.zeros(0)))
+
+
+def test_a_cold_call_after_a_warm_one_on_the_same_solver_starts_from_zero_duals(problem):
+    stage = problem.stages[0]
+    nlp, warm = stage.nlp, ipopt.warm_solver(stage)
+    x0, p = problem.random_start(seed=8), problem.parameters()
+    first = ipopt.call(nlp, warm, x0, p, {"lam_g0": np.ones(nlp.n_constraints), "lam_x0": np.ones(nlp.n_variables)})
+    buffer = ipopt._call_buffer(warm)
+    assert np.all(buffer.args["lam_g0"] == 1.0)
+    again = ipopt.call(nlp, warm, x0, p, {})
+    assert not np.any(buffer.args["lam_g0"]) and not np.any(buffer.args["lam_x0"])
+    ref, stats = _keyword_call(nlp, warm, x0, p, {})
+    assert again["iterations"] == stats["iter_count"] and np.array_equal(again["x"], ref["x"])
+    assert first["status"]
