@@ -161,8 +161,9 @@ def result_record(job: SolveJob, sol: Any, keep: Sequence[str] = ()) -> dict[str
 
     Always: id, task (name), variant, seed, status, success, objective (normalised, eq. 8; None when not
     finite), iterations, solve_time_s (wall time in the solver calls [s]), ipopt_time_s (the compiled solver
-    calls' wall time summed over stages [s], `Solution.ipopt_time_s`; None when not reported), max_residual (normalised), start, and the SI
-    posture: base [m], torso_frame (rows e1, e2, e3) and joints {limb: [root, middle, end] [m]}.
+    calls' wall time summed over stages [s], `Solution.ipopt_time_s`; None when not reported), max_residual
+    (normalised), start, and the SI posture: base [m], torso_frame (rows e1, e2, e3) and joints {limb: [root,
+    middle, end] [m]}.
     With `keep`: "x" (the final stage's normalised solver vector), "multipliers" ("lam_g", "lam_x"),
     "solution" (`Solution.to_dict()`).
     """
