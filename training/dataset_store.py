@@ -24,7 +24,7 @@ constraints (`metadata["families"][f]["sizes"]`):
 | `start_success` | (n, K) bool | each start's success |
 | `start_objective` | (n, K) float64 | each start's objective (NaN when not finite) |
 | `start_iterations` | (n, K) int64 | IPOPT iterations, summed over both stages |
-| `start_ipopt_time_s` | (n, K) float64 | IPOPT's own wall time [s], summed over the stages (NaN if not reported) |
+| `start_ipopt_time_s` | (n, K) float64 | `Solution.ipopt_time_s` [s], summed over the stages (NaN if not reported) |
 | `start_solve_time_s` | (n, K) float64 | wall time in the solver calls [s] |
 | `start_status` | (n, K) unicode | IPOPT's status of each start |
 | `at_best` | (n,) float64 | share of the K starts within `SAME_OBJECTIVE_TOL` of the best objective (NaN: none) |

@@ -164,6 +164,8 @@ def load_robot(
     joints' own effort limits (`Limb.joint_efforts`, for `torque_limits="joints"`; another fingerprint, so a
     warm-start model of the plain robot does not take it), times `effort_scale` in (0, 1] (a margin); coman()
     has none (each joint takes its 40 N·m)."""
+    if effort_scale != 1.0 and not joint_efforts:
+        raise InvalidRobotError("effort_scale scales the joints' own efforts: pass joint_efforts=True with it")
     source = resolve_robot(robot, mapping)
     if source.urdf is None:
         from solvers.robots.model import coman

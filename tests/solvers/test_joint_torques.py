@@ -156,3 +156,11 @@ def test_batch_jobs_take_the_option():
     assert result["success"] and result["objective"] == direct.objective
     with pytest.raises(InvalidJobError, match="torque_limits"):
         check_jobs(random_start_jobs([task], 1, "III", torque_limits="joint"))
+
+
+def test_an_effort_scale_without_joint_efforts_is_refused():
+    from solvers.errors import InvalidRobotError
+    from solvers.robots import load_robot
+
+    with pytest.raises(InvalidRobotError, match="joint_efforts=True"):
+        load_robot("coman", effort_scale=0.9)

@@ -7,7 +7,7 @@ Each method solves the same tasks (drawn with `rng([COMPARE_SEED, seed, family i
 training) on one built `PostureProblem` per family; "random" is the paper's random start with seed
 `seed + k` (also the fallback seed of predicted starts). Per family and overall, per method: success rate,
 best rate (objective within 1e-6 + 1e-4·|best| of the best of all methods on that task), median and p90 IPOPT
-iterations, median and p90 `ipopt_time_s` (IPOPT's own wall time, summed over stages and, for predicted
+iterations, median and p90 `ipopt_time_s` (IPOPT's time, `Solution.ipopt_time_s`, summed over stages and, for predicted
 starts, over a failed attempt and its fallback) [s], and the number of random fallbacks.
 """
 
@@ -43,7 +43,7 @@ class ActionGuesser:
 
 
 def ipopt_time(sol: Solution) -> float:
-    """IPOPT's own wall time of a solve [s]: summed over stages, or the guess total (attempt + fallback)."""
+    """`Solution.ipopt_time_s` of a solve [s]: summed over stages, or the guess total (attempt + fallback)."""
     if sol.guess is not None:
         t = sol.guess["total"]["ipopt_time_s"]
         return math.nan if t is None else float(t)
