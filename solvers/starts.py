@@ -497,7 +497,7 @@ def _first_stage_rows(nlp: PostureNLP, first: PostureNLP) -> np.ndarray | None:
     if id(first) not in cache:
         src, dst = nlp.variables, first.variables
         if all(n in src and src[n].stop - src[n].start == sl.stop - sl.start for n, sl in dst.blocks.items()):
-            cache[id(first)] = np.concatenate([np.arange(src[n].start, src[n].stop) for n in dst.blocks])
+            cache[id(first)] = np.concatenate([src.rows(n) for n in dst.blocks])
         else:
             cache[id(first)] = None
     return cache[id(first)]

@@ -27,14 +27,18 @@ def root_and_middle_angles(
     """Joint angles [rad] of one limb, the root's in `order` (the limb's `root_order`). `torso_frame` has rows
     e1, e2, e3; y1 ⟂ x1 is the middle-joint axis."""
     root = root_angles(torso_frame, x1, y1, order)
-    z1 = cross3(x1, y1)
-    middle = float(np.arctan2(-(x2 @ z1), x1 @ x2))
     return {
         "root_pitch": root["root_pitch"],
         "root_roll": root["root_roll"],
         "root_yaw": root["root_yaw"],
-        "middle": middle,
+        "middle": middle_angle(x1, x2, y1),
     }
+
+
+def middle_angle(x1: np.ndarray, x2: np.ndarray, y1: np.ndarray) -> float:
+    """The middle joint's angle [rad] between the unit segments x1, x2 about the axis y1 ⟂ x1: sin = -x2·z1,
+    cos = x1·x2 with z1 = x1 × y1."""
+    return float(np.arctan2(-(x2 @ cross3(x1, y1)), x1 @ x2))
 
 
 def middle_axis(torso_frame: np.ndarray, x1: np.ndarray, x2: np.ndarray, limb: Limb) -> np.ndarray:

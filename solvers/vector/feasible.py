@@ -31,8 +31,10 @@ import casadi as ca
 import numpy as np
 
 from solvers.nlp.base import PostureNLP, parameter_vector
+from solvers.robots.kinematics import middle_angle
 from solvers.robots.model import LIMB_NAMES, Limb, RobotModel
 from solvers.tasks.task import Task
+from solvers.vectors import cross3
 
 _TINY = 1e-12
 REACH_MARGIN = 1e-3  # a target is brought within (1 - this) of the limb's full reach by moving the base
@@ -79,22 +81,12 @@ def _unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     return v / n if n > _TINY else fallback
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b of two 3-vectors (np.cross costs about 20 µs a call)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
 def _across(v: np.ndarray, u: np.ndarray) -> np.ndarray:
     """The part of `v` orthogonal to the unit `u`, normalised; an axis orthogonal to `u` where it vanishes."""
     w = v - u * float(v @ u)
     if float(w @ w) < 1e-18:
-        w = _cross(u, np.array([0.0, 0.0, 1.0]) if abs(u[2]) < 0.9 else np.array([1.0, 0.0, 0.0]))
+        w = cross3(u, np.array([0.0, 0.0, 1.0]) if abs(u[2]) < 0.9 else np.array([1.0, 0.0, 0.0]))
     return _unit(w, w)
-
-
-def _middle_angle(x1: np.ndarray, x2: np.ndarray, y1: np.ndarray) -> float:
-    """The middle joint angle [rad] of `solvers.robots.model` (sin = -x2·z1, cos = x1·x2, z1 = x1 × y1)."""
-    return float(np.arctan2(-(x2 @ _cross(x1, y1)), x1 @ x2))
 
 
 def _swivel(
@@ -127,11 +119,11 @@ def _swivel(
     if y1 is None:
         return (*place(_across(side, u)), None)
     axis = _across(y1, u)
-    w = _cross(axis, u)
+    w = cross3(axis, u)
     options = []
     for sign in (1.0, -1.0):
         n1, n2 = place(sign * w)
-        theta = _middle_angle(n1, n2, axis)
+        theta = middle_angle(n1, n2, axis)
         outside = max(limb.middle.lower - theta, theta - limb.middle.upper, 0.0)
         options.append((outside, -sign * float(w @ side), n1, n2))
     best = min(options, key=lambda o: (o[0], o[1]))
@@ -187,7 +179,7 @@ def project_posture(nlp: PostureNLP, robot: RobotModel, task: Task, x: np.ndarra
     e1 = _unit(V.get(x, "e1"), np.array([1.0, 0.0, 0.0]))
     e2 = V.get(x, "e2")
     e2 = _unit(e2 - e1 * float(e2 @ e1), np.array([0.0, 1.0, 0.0]))
-    e3 = _cross(e1, e2)
+    e3 = cross3(e1, e2)
     for name, e in (("e1", e1), ("e2", e2), ("e3", e3)):
         V.put(x, name, e)
     b = _within_reach(robot, task, V.get(x, "b"), (e1, e2, e3))
@@ -207,7 +199,7 @@ def project_posture(nlp: PostureNLP, robot: RobotModel, task: Task, x: np.ndarra
         if y1 is not None:
             V.put(x, f"{n}.y1", y1)
             if f"{n}.z1" in V:
-                V.put(x, f"{n}.z1", _cross(x1, y1))
+                V.put(x, f"{n}.z1", cross3(x1, y1))
     return x
 
 

@@ -28,6 +28,7 @@ import numpy as np
 
 from solvers.nlp.base import PostureNLP
 from solvers.robots.euler import batch_root_angles
+from solvers.robots.kinematics import middle_angle
 from solvers.robots.model import LIMB_NAMES, Limb, RobotModel
 from solvers.vector.feasible import project_wrenches
 from solvers.vectors import cross3
@@ -76,11 +77,6 @@ def _root_excess(E: np.ndarray, X1: np.ndarray, Y1: np.ndarray, limb: Limb) -> n
     return total
 
 
-def _middle_angle(x1: np.ndarray, x2: np.ndarray, y1: np.ndarray) -> float:
-    """The middle angle [rad] (sin = -x2·z1, cos = x1·x2, z1 = x1 × y1; `solvers.robots.kinematics`)."""
-    return float(np.arctan2(-(x2 @ cross3(x1, y1)), x1 @ x2))
-
-
 def turn_limb(
     E: np.ndarray, x1: np.ndarray, x2: np.ndarray, y1: np.ndarray, limb: Limb, mode: TurnMode = "nearest"
 ) -> tuple[LimbTurn | None, np.ndarray, np.ndarray, np.ndarray]:
@@ -90,7 +86,7 @@ def turn_limb(
     whose root angles then leave their ranges least, the nearest to 0 among equals ("nearest"; 1° steps), or by π
     ("mirror": the middle joint reflected through the root-end line). Otherwise (None, x1, x2, y1) unchanged."""
     L1, L2 = limb.upper.length, limb.lower.length
-    theta = _middle_angle(x1, x2, y1)
+    theta = middle_angle(x1, x2, y1)
     rng = limb.middle
     if (
         float(_outside(theta, rng.lower, rng.upper)) <= MIN_MIDDLE_EXCESS
@@ -111,7 +107,7 @@ def turn_limb(
     ok = np.flatnonzero(excess <= float(excess.min()) + 1e-12)
     i = int(ok[np.argmin(np.abs(phi[ok]))])
     before = float(_root_excess(E, x1[None], y1[None], limb)[0])
-    turn = LimbTurn(limb.name, float(phi[i]), before, float(excess[i]), theta, _middle_angle(X1[i], X2[i], Y1[i]))
+    turn = LimbTurn(limb.name, float(phi[i]), before, float(excess[i]), theta, middle_angle(X1[i], X2[i], Y1[i]))
     return turn, X1[i], X2[i], Y1[i]
 
 
