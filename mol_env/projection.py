@@ -34,11 +34,13 @@ DEGENERATE = 1e-6
 
 
 def unit_rows(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
-    """Row-wise normalisation of (batch, 3) vectors; rows shorter than DEGENERATE become `fallback`."""
+    """Row-wise normalisation of (batch, 3) vectors; rows shorter than DEGENERATE become `fallback` ((3,), or
+    one row per vector)."""
     norm = np.sqrt(np.einsum("ij,ij->i", v, v))[:, None]
     out = v / np.maximum(norm, DEGENERATE)
     bad = norm[:, 0] < DEGENERATE
-    out[bad] = fallback
+    if np.any(bad):
+        out[bad] = fallback[bad] if fallback.ndim == 2 else fallback
     return out
 
 
@@ -55,11 +57,16 @@ def orthogonal_unit_rows(v: np.ndarray, to: np.ndarray, fallback: np.ndarray) ->
 
 @dataclass(frozen=True)
 class _Blocks:
-    """The column indices of a layout's projected blocks, stacked (one row of 3 per vector)."""
+    """The column indices of a layout's projected blocks in three stacked passes (one row of 3 per vector):
+    every unit vector normalised (e1 and the segments), every orthogonal vector made orthogonal to its unit
+    partner and normalised (e2 to e1, each y1 to its x1), every cross product (e3 = e1 × e2, z1 = x1 × y1)."""
 
-    e: tuple[np.ndarray, np.ndarray, np.ndarray | None] | None  # e1, e2, e3 (None without e3)
-    segments: np.ndarray  # (n_segments, 3): every <limb>.x1, <limb>.x2
-    axes: tuple[np.ndarray, np.ndarray, np.ndarray | None] | None  # y1 rows, their x1 rows, z1 rows (or None)
+    unit: np.ndarray  # (k, 3): the e1 row, then every <limb>.x1, <limb>.x2
+    unit_fallback: np.ndarray  # (k, 3): DEFAULT_E1 for e1, HANGING for a segment
+    ortho: np.ndarray  # (m, 3): the e2 row, then every y1
+    ortho_to: np.ndarray  # (m, 3): the unit partner of each (e1, the limb's x1)
+    cross: np.ndarray  # (c, 3): e3, then every z1
+    cross_of: np.ndarray  # (c, 2, 3): the two rows whose cross product each is
 
 
 def _blocks(variables: BlockLayout) -> _Blocks:
@@ -67,24 +74,49 @@ def _blocks(variables: BlockLayout) -> _Blocks:
     return variables.memo("projection", _build_blocks)
 
 
+def _rows(rows: list[np.ndarray]) -> np.ndarray:
+    return np.stack(rows) if rows else np.zeros((0, 3), dtype=int)
+
+
 def _build_blocks(variables: BlockLayout) -> _Blocks:
     cols = variables.rows
-    e = None
+    unit, fallback, ortho, ortho_to, cross, cross_of = [], [], [], [], [], []
     if "e1" in variables:
-        e = (cols("e1"), cols("e2"), cols("e3") if "e3" in variables else None)
-    segs = [cols(f"{n}.{seg}") for n in LIMB_NAMES for seg in ("x1", "x2") if f"{n}.{seg}" in variables]
+        unit.append(cols("e1"))
+        fallback.append(DEFAULT_E1)
+        ortho.append(cols("e2"))
+        ortho_to.append(cols("e1"))
+        if "e3" in variables:
+            cross.append(cols("e3"))
+            cross_of.append(np.stack([cols("e1"), cols("e2")]))
+    for n in LIMB_NAMES:
+        for seg in ("x1", "x2"):
+            if f"{n}.{seg}" in variables:
+                unit.append(cols(f"{n}.{seg}"))
+                fallback.append(HANGING)
     with_y = [n for n in LIMB_NAMES if f"{n}.y1" in variables]
-    axes = None
-    if with_y:
-        z = [cols(f"{n}.z1") for n in with_y if f"{n}.z1" in variables]
-        z_rows = np.stack(z) if len(z) == len(with_y) else None
-        axes = (np.stack([cols(f"{n}.y1") for n in with_y]), np.stack([cols(f"{n}.x1") for n in with_y]), z_rows)
-    return _Blocks(e, np.stack(segs) if segs else np.zeros((0, 3), dtype=int), axes)
+    for n in with_y:
+        ortho.append(cols(f"{n}.y1"))
+        ortho_to.append(cols(f"{n}.x1"))
+    # z1 = x1 × y1 only when every limb with an axis has its z1 (as the NLP builds them)
+    if with_y and all(f"{n}.z1" in variables for n in with_y):
+        for n in with_y:
+            cross.append(cols(f"{n}.z1"))
+            cross_of.append(np.stack([cols(f"{n}.x1"), cols(f"{n}.y1")]))
+    return _Blocks(
+        _rows(unit),
+        np.stack(fallback) if fallback else np.zeros((0, 3)),
+        _rows(ortho),
+        _rows(ortho_to),
+        _rows(cross),
+        np.stack(cross_of) if cross_of else np.zeros((0, 2, 3), dtype=int),
+    )
 
 
 def project_vector(x: np.ndarray, variables: BlockLayout) -> np.ndarray:
     """The projected copy of `x` ((n,) or (batch, n)) on `variables`' blocks (see the module docstring). Each
-    kind of block is projected in one stacked call (every segment at once, every knee/elbow axis at once)."""
+    kind of operation runs in one stacked call over every block it applies to (normalisation, orthogonalisation,
+    cross product), in that order."""
     x = np.array(x, dtype=float)
     flat = x.ndim == 1
     xb = x[None, :] if flat else x
@@ -92,21 +124,16 @@ def project_vector(x: np.ndarray, variables: BlockLayout) -> np.ndarray:
         raise ValueError(f"a vector of this layout has {variables.size} numbers, got {xb.shape[1]}")
     blocks = _blocks(variables)
     batch = xb.shape[0]
-    if blocks.e is not None:
-        c1, c2, c3 = blocks.e
-        e1 = unit_rows(xb[:, c1], DEFAULT_E1)
-        e2 = orthogonal_unit_rows(xb[:, c2], e1, DEFAULT_E2)
-        xb[:, c1], xb[:, c2] = e1, e2
-        if c3 is not None:
-            xb[:, c3] = cross_rows(e1, e2)
-    seg = blocks.segments
-    if seg.size:
-        xb[:, seg] = unit_rows(xb[:, seg].reshape(-1, 3), HANGING).reshape(batch, -1, 3)
-    if blocks.axes is not None:
-        y_cols, x_cols, z_cols = blocks.axes
-        x1 = xb[:, x_cols].reshape(-1, 3)
-        y1 = orthogonal_unit_rows(xb[:, y_cols].reshape(-1, 3), x1, DEFAULT_E2)
-        xb[:, y_cols] = y1.reshape(batch, -1, 3)
-        if z_cols is not None:
-            xb[:, z_cols] = cross_rows(x1, y1).reshape(batch, -1, 3)
+    if blocks.unit.size:
+        fallback = np.broadcast_to(blocks.unit_fallback, (batch, *blocks.unit_fallback.shape)).reshape(-1, 3)
+        xb[:, blocks.unit] = unit_rows(xb[:, blocks.unit].reshape(-1, 3), fallback).reshape(batch, -1, 3)
+    if blocks.ortho.size:
+        to = xb[:, blocks.ortho_to].reshape(-1, 3)
+        ortho = orthogonal_unit_rows(xb[:, blocks.ortho].reshape(-1, 3), to, DEFAULT_E2)
+        xb[:, blocks.ortho] = ortho.reshape(batch, -1, 3)
+    if blocks.cross.size:
+        pairs = xb[:, blocks.cross_of]  # (batch, c, 2, 3)
+        xb[:, blocks.cross] = cross_rows(pairs[:, :, 0].reshape(-1, 3), pairs[:, :, 1].reshape(-1, 3)).reshape(
+            batch, -1, 3
+        )
     return xb[0] if flat else xb

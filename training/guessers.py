@@ -87,10 +87,20 @@ def family_of(task: Task, known: Sequence[str]) -> str:
     return families_of(task, known)[0]
 
 
+_LAYOUTS: dict[int, tuple[Mapping[str, Any], BlockLayout]] = {}
+
+
 def _layout(d: Mapping[str, Any]) -> BlockLayout:
+    """The `BlockLayout` of a head's layout dict, built once per dict (a head's layout never changes once loaded;
+    the projection keeps its index tables on the layout, `BlockLayout.memo`, so a fresh one each call rebuilt them:
+    ~0.1 ms a prediction)."""
+    cached = _LAYOUTS.get(id(d))
+    if cached is not None and cached[0] is d:
+        return cached[1]
     out = BlockLayout()
     for name, (a, b) in sorted(d["variables"].items(), key=lambda kv: kv[1][0]):
         out.add(name, b - a)
+    _LAYOUTS[id(d)] = (d, out)
     return out
 
 

@@ -33,6 +33,23 @@ def test_projection_gives_unit_segments_and_a_right_handed_torso_frame(problems)
     assert np.array_equal(x[:, V["b"]], raw[:, V["b"]])  # the base position is kept
 
 
+def test_each_degenerate_vector_of_a_batch_gets_its_own_blocks_fallback(problems):
+    V = problems["standing"].stages[-1].nlp.variables
+    raw = np.random.default_rng(1).normal(size=(6, V.size))
+    raw[3, V["e1"]] = 0.0  # the torso's forward axis: +x
+    raw[1, V["rleg.x1"]] = 1e-9  # segments: hanging
+    raw[4, V["larm.x2"]] = 0.0
+    raw[5, V["lleg.y1"]] = raw[5, V["lleg.x1"]] * 2.0  # an axis parallel to its segment: an orthogonal one
+    x = project_vector(raw, V)
+    assert np.array_equal(x[3, V["e1"]], [1.0, 0.0, 0.0])
+    assert np.array_equal(x[1, V["rleg.x1"]], [0.0, 0.0, -1.0])
+    assert np.array_equal(x[4, V["larm.x2"]], [0.0, 0.0, -1.0])
+    assert abs(x[5, V["lleg.y1"]] @ x[5, V["lleg.x1"]]) < 1e-12
+    assert np.isclose(np.linalg.norm(x[5, V["lleg.y1"]]), 1.0)
+    for k in range(6):  # every row alone gives the same numbers as in the batch
+        assert np.allclose(project_vector(raw[k], V), x[k], rtol=0, atol=1e-15)
+
+
 def test_winner_takes_all_trains_the_closest_candidate():
     target = torch.zeros(1, 2)
     pred = torch.tensor([[[0.0, 0.0], [3.0, 3.0]]], requires_grad=True)
