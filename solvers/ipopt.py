@@ -253,17 +253,21 @@ def _call_buffer(solver: ca.Function) -> _CallBuffer:
     return buffers[key]
 
 
-def _block_maxima(viol: np.ndarray, blocks: Mapping[str, slice]) -> dict[str, float]:
-    """The largest entry of `viol` in each block; one `reduceat` when the blocks tile `viol` in order (as a
-    `BlockLayout`'s do), else block by block."""
-    slices = list(blocks.values())
+def _block_maxima(viol: np.ndarray, layout: BlockLayout) -> dict[str, float]:
+    """The largest entry of `viol` in each of `layout`'s blocks: one `reduceat` when the blocks tile `viol` in
+    order (as a built NLP's do; checked once per layout, `BlockLayout.memo`), else block by block."""
+    starts = layout.memo("tiled_starts", _tiled_starts)
+    if starts is not None and starts.size and layout.size == viol.size:
+        return dict(zip(layout.blocks, np.maximum.reduceat(viol, starts).tolist(), strict=True))
+    return {name: float(viol[sl].max()) for name, sl in layout.blocks.items()}
+
+
+def _tiled_starts(layout: BlockLayout) -> np.ndarray | None:
+    """The first index of each block when the blocks are non-empty and tile 0..size in order, else None."""
+    slices = list(layout.blocks.values())
     bounds = [0, *(sl.stop for sl in slices)]
-    tiled = (
-        all(sl.start == a and sl.stop > a for sl, a in zip(slices, bounds, strict=False)) and bounds[-1] == viol.size
-    )
-    if slices and tiled:
-        return dict(zip(blocks, np.maximum.reduceat(viol, bounds[:-1]).tolist(), strict=True))
-    return {name: float(viol[sl].max()) for name, sl in blocks.items()}
+    tiled = all(sl.start == a and sl.stop > a for sl, a in zip(slices, bounds, strict=False))
+    return np.array(bounds[:-1]) if tiled and bounds[-1] == layout.size else None
 
 
 def call(
@@ -293,7 +297,7 @@ def call(
         "ipopt_time_s": solver_s,
         "objective": float(r["f"][0]),
         "max_residual": max_res,
-        "residuals": _block_maxima(viol, nlp.constraints.blocks),
+        "residuals": _block_maxima(viol, nlp.constraints),
         "lam_g": r["lam_g"].copy(),
         "lam_x": r["lam_x"].copy(),
     }

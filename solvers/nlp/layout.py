@@ -46,10 +46,10 @@ class BlockLayout:
 
     def memo(self, key: str, build: Callable[[BlockLayout], Any]) -> Any:
         """`build(self)`, computed once and kept on this layout under `key` (index tables of its blocks: a layout
-        only grows while its NLP is built, so a table made for another size is made again)."""
+        only grows while its NLP is built, so a table made for another size or block count is made again)."""
         cached = self.__dict__.get(f"_memo_{key}")
-        if cached is None or cached[0] != self.size:
-            cached = (self.size, build(self))
+        if cached is None or cached[0] != (self.size, len(self.blocks)):
+            cached = ((self.size, len(self.blocks)), build(self))
             self.__dict__[f"_memo_{key}"] = cached
         return cached[1]
 

@@ -11,6 +11,7 @@ import pytest
 
 import solvers.ipopt as ipopt
 from solvers import PostureProblem, canonical_task
+from solvers.nlp.layout import BlockLayout
 
 
 @pytest.fixture(scope="module")
@@ -84,12 +85,23 @@ def test_each_thread_has_its_own_buffer(problem):
 
 def test_block_maxima_per_block_and_for_any_layout():
     viol = np.array([0.0, 2.0, 1.0, 5.0, 3.0, 0.5])
-    blocks = {"a": slice(0, 2), "b": slice(2, 3), "c": slice(3, 6)}
-    assert ipopt._block_maxima(viol, blocks) == {"a": 2.0, "b": 1.0, "c": 5.0}
-    assert ipopt._block_maxima(viol, {"c": slice(3, 6), "a": slice(0, 2)}) == {"c": 5.0, "a": 2.0}
+
+    def layout(blocks: dict[str, slice]) -> BlockLayout:
+        return BlockLayout(dict(blocks), size=6)
+
+    tiled = layout({"a": slice(0, 2), "b": slice(2, 3), "c": slice(3, 6)})
+    assert ipopt._block_maxima(viol, tiled) == {"a": 2.0, "b": 1.0, "c": 5.0}
+    assert ipopt._block_maxima(viol[::-1].copy(), tiled) == {"a": 3.0, "b": 5.0, "c": 2.0}  # the table is kept
+    assert ipopt._block_maxima(viol, layout({"c": slice(3, 6), "a": slice(0, 2)})) == {"c": 5.0, "a": 2.0}
     gap = np.array([0.0, 9.0, 1.0, 5.0, 3.0, 0.5])  # the largest entry in no block
-    assert ipopt._block_maxima(gap, {"a": slice(0, 1), "c": slice(2, 6)}) == {"a": 0.0, "c": 5.0}
-    assert ipopt._block_maxima(viol, {"a": slice(0, 2), "b": slice(2, 4)}) == {"a": 2.0, "b": 5.0}  # not to the end
+    assert ipopt._block_maxima(gap, layout({"a": slice(0, 1), "c": slice(2, 6)})) == {"a": 0.0, "c": 5.0}
+    not_to_the_end = layout({"a": slice(0, 2), "b": slice(2, 4)})
+    assert ipopt._block_maxima(viol, not_to_the_end) == {"a": 2.0, "b": 5.0}
+    grown = BlockLayout()
+    grown.add("a", 2)
+    assert ipopt._block_maxima(viol[:2], grown) == {"a": 2.0}
+    grown.add("b", 4)  # a layout that grows gets its table again
+    assert ipopt._block_maxima(viol, grown) == {"a": 2.0, "b": 5.0}
 
 
 def test_jit_without_a_compiler_is_the_interpreted_instance(problem, monkeypatch):
