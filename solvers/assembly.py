@@ -17,9 +17,9 @@ import numpy as np
 from solvers.nlp.contact_model import FrictionModel, cop_half_width, friction_factor, torsion_coefficient
 from solvers.nlp.objective import ObjectiveWeights
 from solvers.robots.kinematics import range_violations, root_and_middle_angles
-from solvers.robots.model import LIMB_NAMES, UP, RobotModel
+from solvers.robots.model import LIMB_NAMES, UP, Limb, RobotModel
 from solvers.solution import LimbSolution, Solution
-from solvers.tasks.task import Task
+from solvers.tasks.task import LimbTask, Task
 from solvers.vectors import cross3
 
 
@@ -89,6 +89,19 @@ class SolveRecord:
     timings: dict[str, float] | None = None
 
 
+def _lower_end(limb: Limb, lt: LimbTask, mid: np.ndarray, x2: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
+    """(The ankle, the end point) [m] of a limb whose middle joint is at `mid`: for a foot with an ankle height
+    (`Limb.sole_height` > 0) the lower segment ends at the ankle, and the end point (the sole) lies that height
+    below it along the surface normal when flat on a surface (a patch contact), else along the segment; the
+    ankle is None for a limb without one (the end point is the lower segment's end)."""
+    if limb.sole_height <= 0:
+        return None, mid + limb.lower.length * x2
+    ankle = mid + limb.lower.length * x2
+    if lt.mode == "contact" and lt.contact_type == "patch":
+        return ankle, ankle - limb.sole_height * np.asarray(lt.frame[2], dtype=float)
+    return ankle, ankle + limb.sole_height * x2
+
+
 def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record: SolveRecord) -> Solution:
     """The `Solution` (SI units, world frame) of `state` for `task`, with the solver metadata of `record`."""
     base, E = state.base, state.torso_frame
@@ -100,7 +113,7 @@ def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record:
         x1, x2, force, torque = st.x1, st.x2, st.force, st.contact_torque
         root = base + E.T @ np.asarray(limb.root_offset)
         mid = root + limb.upper.length * x1
-        end = mid + limb.lower.length * x2
+        ankle, end = _lower_end(limb, lt, mid, x2)
         c1 = root + limb.upper.com_ratio * limb.upper.length * x1
         c2 = mid + limb.lower.com_ratio * limb.lower.length * x2
         if st.joint_torques is not None:
@@ -132,6 +145,8 @@ def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record:
             cop_half_width=cop_half_width(limb) if lt.contact_type == "patch" else 0.0,
             torsion_limit=(torsion_coefficient(limb, lt.friction * mu_scale) if lt.contact_type == "patch" else 0.0),
         )
+        if ankle is not None:
+            ls.ankle = ankle
         if st.middle_axis is not None:
             ls.middle_axis = st.middle_axis
             ls.joint_angles = root_and_middle_angles(E, x1, st.middle_axis, x2, limb.root_order)

@@ -47,6 +47,8 @@ class LimbSolution:
             in the limb's `root_order`).
         cop_half_width: the CoP stays within ±this along Nx and Ny [m] (patches).
         torsion_limit: |contact_torque·Nz| <= torsion_limit · fn [m] (patches).
+        ankle: the lower segment's end [m] when it is not the end point: a foot with an ankle height
+            (`Limb.sole_height`), whose end point (`joints[2]`, where the force acts) is its sole; else None.
     """
 
     mode: str
@@ -65,12 +67,18 @@ class LimbSolution:
     middle_axis: np.ndarray | None = None
     joint_angles: dict[str, float] | None = None
     range_violations: dict[str, float] = field(default_factory=dict)
+    ankle: np.ndarray | None = None
+
+    @property
+    def lower_end(self) -> np.ndarray:
+        """The lower segment's end [m]: the ankle where the limb has one, else the end point."""
+        return self.joints[2] if self.ankle is None else self.ankle
 
     @property
     def directions(self) -> tuple[np.ndarray, np.ndarray]:
         """Unit segment vectors x1, x2."""
         d1 = self.joints[1] - self.joints[0]
-        d2 = self.joints[2] - self.joints[1]
+        d2 = self.lower_end - self.joints[1]
         return d1 / np.linalg.norm(d1), d2 / np.linalg.norm(d2)
 
     def to_dict(self) -> dict[str, Any]:
@@ -91,6 +99,8 @@ class LimbSolution:
             "cop_half_width": self.cop_half_width,
             "torsion_limit": self.torsion_limit,
         }
+        if self.ankle is not None:
+            out["ankle"] = self.ankle.tolist()
         if self.middle_axis is not None:
             out["middle_axis"] = self.middle_axis.tolist()
             out["joint_angles"] = self.joint_angles
@@ -150,6 +160,7 @@ class LimbSolution:
             middle_axis=arr("middle_axis", (3,), required=False),
             joint_angles=_numbers(d.get("joint_angles"), f"{where}.joint_angles", optional=True),
             range_violations=_numbers(d.get("range_violations"), f"{where}.range_violations", optional=True) or {},
+            ankle=arr("ankle", (3,), required=False),
         )
         if mode == "contact" and (out.friction is None or out.friction <= 0):
             raise InvalidSolutionError(

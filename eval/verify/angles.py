@@ -112,8 +112,9 @@ def check_solution(sol: Solution, robot: RobotModel) -> None:
                 f"{name}: root joint at {ls.joints[0].round(4).tolist()} m, the robot puts it at "
                 f"{root_expected.round(4).tolist()} m (base + torso_frame · root_offset)"
             )
+        ends = (ls.joints[1], ls.lower_end)  # the lower segment ends at the ankle where the limb has one
         for k, seg in enumerate((limb.upper, limb.lower)):
-            length = float(np.linalg.norm(ls.joints[k + 1] - ls.joints[k]))
+            length = float(np.linalg.norm(ends[k] - ls.joints[k]))
             which = ("upper", "lower")[k]
             if abs(length - seg.length) > LENGTH_TOL:
                 raise _bad(f"{name}.{which} segment is {length:.4f} m long, the robot's is {seg.length:.4f} m")

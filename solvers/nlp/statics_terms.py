@@ -115,19 +115,35 @@ def add_limb_terms(
     sums: Sums,
 ) -> None:
     """One limb's task (eq. 10/11), contact (eq. 14, CoP square, twist bound, eq. 15) and joint-moment
-    (eq. 6/13) constraints; `v` and `par` give the variable and parameter blocks by name."""
+    (eq. 6/13) constraints; `v` and `par` give the variable and parameter blocks by name.
+
+    A foot with an ankle height h (`Limb.sole_height` > 0) in a patch contact: the lower segment ends at the
+    ankle, which the task puts at the contact point plus h along the surface normal (still linear in the vector
+    model: the surface frame is a parameter), and the contact wrench acts at the sole, h below the ankle, in the
+    joint moments. Otherwise its task point is the sole folded along the segment (`Limb.end_reach`)."""
     H, M = robot.height, robot.total_mass
     n = limb.name
     mode, ctype = task.limbs[n].mode, task.limbs[n].contact_type
+    flat_sole = mode == "contact" and ctype == "patch"
     L1, L2 = limb.upper.length / H, limb.lower.length / H
+    Le = limb.end_reach(flat_sole) / H  # middle joint to the task's point along x2: L2 unless folded
     m1, m2 = limb.upper.mass / M, limb.lower.mass / M
     u1, u2 = limb.upper.com_ratio, limb.lower.com_ratio
     grav = -ca.DM(UP)  # normalised gravity acceleration direction; force of gravity on mass fraction m̂ is m̂·grav
     F = ca.SX.zeros(3)
     T = ca.SX.zeros(3)
+    sole = None  # the sole below the ankle along the surface normal (normalised), for a flat sole with h > 0
     if mode != "free":
         target = par(f"{n}.P") / H
-        G.eq(f"{n}.task", root + L1 * x1 + L2 * x2 - target)  # eq. 10 (linear in the vector model)
+        if flat_sole and limb.sole_height > 0:
+            sole = (limb.sole_height / H) * ca.reshape(par(f"{n}.N"), 3, 3).T[2, :].T
+            G.eq(f"{n}.task", root + L1 * x1 + L2 * x2 - (target + sole))  # eq. 10, the ankle above the target
+        else:
+            G.eq(f"{n}.task", root + L1 * x1 + Le * x2 - target)  # eq. 10 (linear in the vector model)
+
+    def end() -> ca.SX:  # middle joint to the end point, where the contact force acts (a fresh expression each
+        return Le * x2 if sole is None else L2 * x2 - sole  # time, as the terms were written before the ankle)
+
     if mode == "contact":
         N = ca.reshape(par(f"{n}.N"), 3, 3).T  # rows Nx, Ny, Nz
         nx, ny, nz = N[0, :].T, N[1, :].T, N[2, :].T
@@ -163,10 +179,10 @@ def add_limb_terms(
         t1, t2 = v(f"{n}.t1"), v(f"{n}.t2")
         g1, g2 = m1 * grav, m2 * grav
         # moment balance of everything distal to each joint (static eq. 6), torques parent → child
-        G.eq(f"{n}.t2", t2 + ca.cross(u2 * L2 * x2, g2) + ca.cross(L2 * x2, F) + T)
+        G.eq(f"{n}.t2", t2 + ca.cross(u2 * L2 * x2, g2) + ca.cross(end(), F) + T)
         G.eq(
             f"{n}.t1",
-            t1 + ca.cross(u1 * L1 * x1, g1) + ca.cross(L1 * x1 + u2 * L2 * x2, g2) + ca.cross(L1 * x1 + L2 * x2, F) + T,
+            t1 + ca.cross(u1 * L1 * x1, g1) + ca.cross(L1 * x1 + u2 * L2 * x2, g2) + ca.cross(L1 * x1 + end(), F) + T,
         )
         sums.tau += ca.sumsqr(t1) + ca.sumsqr(t2)
         if torque_limits:

@@ -35,16 +35,19 @@ EMBEDDED = ("coman",)
 
 @dataclass(frozen=True)
 class CatalogEntry:
-    """A named robot: its URDF relative to example-robot-data's `robots` folder, and its limb mapping file
-    (in `solvers/robots/mappings/`) when its joint names do not make the limbs plain."""
+    """A named robot: its URDF relative to example-robot-data's `robots` folder, its limb mapping file
+    (in `solvers/robots/mappings/`) when its joint names do not make the limbs plain, and whether its model
+    ends the legs at the ankles by default (`ankle`, `robot_from_urdf`): off where a shipped warm-start model
+    was trained on the folded legs (the G1's, `training/pretrained/g1`), whose fingerprint it would change."""
 
     urdf: str
     mapping: str | None = None
     description: str = ""
+    ankle: bool = True
 
 
 CATALOG: dict[str, CatalogEntry] = {
-    "g1": CatalogEntry("g1_description/urdf/g1_29dof_rev_1_0.urdf", None, "Unitree G1, 29 DOF, 1.3 m, 33 kg"),
+    "g1": CatalogEntry("g1_description/urdf/g1_29dof_rev_1_0.urdf", None, "Unitree G1, 29 DOF, 1.3 m, 33 kg", False),
     "talos": CatalogEntry("talos_data/robots/talos_reduced.urdf", "talos.json", "PAL Talos with grippers, 90 kg"),
     "talos_full": CatalogEntry("talos_data/robots/talos_full_v2.urdf", "talos.json", "PAL Talos, full hands"),
     "icub": CatalogEntry("icub_description/robots/icub_reduced.urdf", None, "iCub, reduced"),
@@ -131,25 +134,36 @@ def resolve_robot(robot: str | os.PathLike[str], mapping: str | os.PathLike[str]
     raise InvalidRobotError(f"unknown robot {text!r}: give a URDF path or one of {robot_names()}")
 
 
-def load_urdf_robot(robot: str | os.PathLike[str], mapping: str | os.PathLike[str] | None = None) -> UrdfRobot:
+def default_ankle(robot: str | os.PathLike[str]) -> bool:
+    """Whether `robot`'s legs end at their ankles by default (`CatalogEntry.ankle`; a URDF path: yes)."""
+    entry = CATALOG.get(os.fspath(robot))
+    return True if entry is None else entry.ankle
+
+
+def load_urdf_robot(
+    robot: str | os.PathLike[str], mapping: str | os.PathLike[str] | None = None, *, ankle: bool | None = None
+) -> UrdfRobot:
     """A catalog name or URDF path → `UrdfRobot` (the lumped model, its fidelity table and the file's
-    defects), read once per file version. `InvalidRobotError` for an embedded robot, which has no URDF."""
+    defects), read once per file version. `InvalidRobotError` for an embedded robot, which has no URDF.
+    `ankle`: the legs' lower segments end at the ankles (`solvers.robots.urdf.robot_from_urdf`); None: the
+    robot's default (`default_ankle`)."""
     source = resolve_robot(robot, mapping)
     if source.urdf is None:
         raise InvalidRobotError(f"{source.name!r} is embedded, not read from a URDF")
     files = [source.urdf.resolve(), *([source.mapping.resolve()] if source.mapping else [])]
     stamps = tuple((str(f), f.stat().st_mtime_ns, f.stat().st_size) for f in files)
-    return _read_cached(stamps, source.name, source.mapping is not None)
+    use_ankle = default_ankle(robot) if ankle is None else bool(ankle)
+    return _read_cached(stamps, source.name, source.mapping is not None, use_ankle)
 
 
 @functools.lru_cache(maxsize=16)
-def _read_cached(stamps: tuple[tuple[str, int, int], ...], name: str, has_mapping: bool) -> UrdfRobot:
-    """One read per file version (path, mtime, size): envs and batch workers load the same robot often. The
-    result is shared: treat it as read-only."""
+def _read_cached(stamps: tuple[tuple[str, int, int], ...], name: str, has_mapping: bool, ankle: bool) -> UrdfRobot:
+    """One read per file version (path, mtime, size) and ankle model: envs and batch workers load the same
+    robot often. The result is shared: treat it as read-only."""
     from solvers.robots.urdf import robot_from_urdf
 
     mapping = Path(stamps[1][0]) if has_mapping else None
-    return robot_from_urdf(Path(stamps[0][0]), mapping=mapping, name=name)
+    return robot_from_urdf(Path(stamps[0][0]), mapping=mapping, name=name, ankle=ankle)
 
 
 def load_robot(
@@ -158,20 +172,25 @@ def load_robot(
     *,
     joint_efforts: bool = False,
     effort_scale: float = 1.0,
+    ankle: bool | None = None,
 ) -> RobotModel:
     """A name ("coman", "g1", "talos", ...) or a URDF path → `RobotModel`, e.g. `load_robot("g1")`,
     `load_robot("/path/to/robot.urdf", mapping="map.json")`. `joint_efforts`: a URDF robot's limbs carry their
     joints' own effort limits (`Limb.joint_efforts`, for `torque_limits="joints"`; another fingerprint, so a
     warm-start model of the plain robot does not take it), times `effort_scale` in (0, 1] (a margin); coman()
-    has none (each joint takes its 40 N·m)."""
+    has none (each joint takes its 40 N·m). `ankle`: a URDF robot's legs end at their ankles, the sole's height
+    below them a field of the model (`Limb.sole_height`; another fingerprint); None: the robot's default
+    (`default_ankle`: every robot but the G1, whose shipped warm-start model has the folded legs)."""
     if effort_scale != 1.0 and not joint_efforts:
         raise InvalidRobotError("effort_scale scales the joints' own efforts: pass joint_efforts=True with it")
     source = resolve_robot(robot, mapping)
     if source.urdf is None:
+        if ankle:
+            raise InvalidRobotError(f"{source.name!r} is embedded: its legs end at the soles (ankle: URDF robots)")
         from solvers.robots.model import coman
 
         return coman()
-    lumped = load_urdf_robot(robot, mapping)
+    lumped = load_urdf_robot(robot, mapping, ankle=ankle)
     if not joint_efforts:
         return lumped.model
     from solvers.robots.joints import with_joint_efforts

@@ -86,7 +86,8 @@ def urdf_limb(
     reference: dict[str, float],
 ) -> UrdfLimb:
     x1 = (g["middle"] - g["root"]) / np.linalg.norm(g["middle"] - g["root"])
-    x2 = (g["end"] - g["middle"]) / np.linalg.norm(g["end"] - g["middle"])
+    lower = g.get("lower_end", g["end"]) - g["middle"]  # to the ankle in the ankle model, else to the end point
+    x2 = lower / np.linalg.norm(lower)
     y1 = g["y1"] - x1 * float(g["y1"] @ x1)
     y1 /= np.linalg.norm(y1)
     joints = []

@@ -91,6 +91,11 @@ class Limb:
             and the middle joint, in that order (a URDF's `effort`s, `solvers.robots.urdf.with_joint_efforts`);
             None: every joint takes `torque_limit`. Read by `torque_limits="joints"`
             (`solvers.nlp.joint_torques`); left out of `to_dict` when None.
+        sole_height: a foot's ankle height above its sole [m] (0: the sole is the lower segment's end, coman()).
+            The lower segment then ends at the ankle: in a patch contact the sole lies flat on the surface, so the
+            ankle sits `sole_height` above the contact point along the surface normal and the contact wrench acts
+            at the sole; otherwise (free, reach, point contact) the sole hangs along the segment, `sole_height`
+            beyond its end (`Limb.end_reach`). Left out of `to_dict` when 0.
     """
 
     name: str
@@ -109,6 +114,7 @@ class Limb:
     min_surface_angle: float = 0.0
     root_order: tuple[str, str, str] = DEFAULT_ORDER
     joint_efforts: tuple[float, float, float, float] | None = None
+    sole_height: float = 0.0
 
     def joint_effort(self, joint: str) -> float:
         """The torque limit [N·m] of `joint` ("root_pitch", "root_roll", "root_yaw" or "middle")."""
@@ -118,8 +124,15 @@ class Limb:
 
     @property
     def reach(self) -> float:
-        """Maximal root-to-end distance [m]."""
-        return self.upper.length + self.lower.length
+        """Maximal root-to-end distance [m] (the sole folded along the lower segment, `sole_height` beyond it)."""
+        return self.upper.length + self.lower.length + self.sole_height
+
+    def end_reach(self, flat_sole: bool) -> float:
+        """Distance [m] along the lower segment from the middle joint to the point the limb's task constraint
+        places: the lower segment's end (the ankle) for a sole flat on a surface (a patch contact; the sole then
+        lies `sole_height` below it along the surface normal), else the end point, the sole folded along the
+        segment (`lower.length + sole_height`)."""
+        return self.lower.length if flat_sole else self.lower.length + self.sole_height
 
     @property
     def mass(self) -> float:
@@ -195,6 +208,8 @@ class RobotModel:
                 del limb["joint_efforts"]
             else:
                 limb["joint_efforts"] = list(limb["joint_efforts"])
+            if limb["sole_height"] == 0.0:
+                del limb["sole_height"]
         return data
 
     @classmethod
@@ -223,6 +238,7 @@ class RobotModel:
                     min_surface_angle=float(d.get("min_surface_angle", 0.0)),
                     root_order=tuple(str(r) for r in d.get("root_order", DEFAULT_ORDER)),  # type: ignore[arg-type]
                     joint_efforts=_efforts(d.get("joint_efforts")),
+                    sole_height=float(d.get("sole_height", 0.0)),
                 )
             return cls(
                 name=str(data["name"]),
@@ -294,6 +310,10 @@ def validate_robot(robot: RobotModel) -> None:
             raise InvalidRobotError(f"{name}.end_effector must be 'foot' or 'hand'")
         if limb.end_effector == "foot" and limb.patch_half_width <= 0:
             raise InvalidRobotError(f"{name}: a foot needs patch_half_width > 0")
+        if not (math.isfinite(limb.sole_height) and limb.sole_height >= 0):
+            raise InvalidRobotError(f"{name}.sole_height must be >= 0 [m], got {limb.sole_height!r}")
+        if limb.sole_height > 0 and limb.end_effector != "foot":
+            raise InvalidRobotError(f"{name}: sole_height is a foot's ankle height; a hand has none")
         if limb.segment_radius < 0 or not 0 <= limb.min_surface_angle < math.pi / 2:
             raise InvalidRobotError(f"{name}: segment_radius must be >= 0 and min_surface_angle in [0, pi/2)")
         if limb.middle_joint_points not in ("forward", "backward"):

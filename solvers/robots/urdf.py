@@ -118,9 +118,16 @@ def _reference_q(pin: Any, model: Any, mapping: RobotMapping) -> tuple[np.ndarra
     return q, reference
 
 
-def robot_from_urdf(path: str | Path, mapping: str | Path | None = None, name: str | None = None) -> UrdfRobot:
+def robot_from_urdf(
+    path: str | Path, mapping: str | Path | None = None, name: str | None = None, ankle: bool = False
+) -> UrdfRobot:
     """Read the URDF at `path` (and the limb mapping file, if any) into a lumped `UrdfRobot`.
-    `InvalidRobotError` names the file, limb and joints when the robot does not fit the model."""
+    `InvalidRobotError` names the file, limb and joints when the robot does not fit the model.
+
+    `ankle`: each leg's lower segment ends at its ankle (where its last two end axes cross) and the model
+    carries the ankle's height above the sole (`Limb.sole_height`, along the sole's normal at the reference),
+    so that a flat sole puts its ankle above the contact point; False folds the ankle-to-sole height into the
+    lower segment (it runs from the knee to the sole), as before the field existed."""
     pin = _pinocchio()
     path = Path(path)
     try:
@@ -148,7 +155,7 @@ def robot_from_urdf(path: str | Path, mapping: str | Path | None = None, name: s
         return total
 
     links = read_links(path)
-    geo = {limb: _limb_geometry(pin, model, data, links, chain) for limb, chain in chains.items()}
+    geo = {limb: _limb_geometry(pin, model, data, links, chain, ankle) for limb, chain in chains.items()}
     base = 0.5 * (geo["rleg"]["root"] + geo["lleg"]["root"])
     limbs, urdf_limbs, fidelity, in_limbs = {}, {}, [], set()
     for limb, chain in chains.items():
@@ -158,7 +165,7 @@ def robot_from_urdf(path: str | Path, mapping: str | Path | None = None, name: s
         in_limbs |= set(model.subtrees[jid[0]])
         g = geo[limb]
         upper, fid_u = lump_segment(inertia_of(upper_ids), g["root"], g["middle"])
-        lower, fid_l = lump_segment(inertia_of(lower_ids), g["middle"], g["end"])
+        lower, fid_l = lump_segment(inertia_of(lower_ids), g["middle"], g["lower_end"])
         urdf_limbs[limb] = urdf_limb(model, chain, g, robot_mapping.ranges.get(limb, {}), reference)
         limbs[limb] = _limb(model, limb, chain, g, base, upper, lower, urdf_limbs[limb])
         fidelity.append({"segment": f"{limb}.upper", **fid_u, **g["fid_upper"]})
@@ -260,8 +267,12 @@ def _axis_line(model: Any, data: Any, name: str) -> tuple[np.ndarray, np.ndarray
     return oMi.translation.copy(), axis / np.linalg.norm(axis)
 
 
-def _limb_geometry(pin: Any, model: Any, data: Any, links: Any, chain: LimbChain) -> dict[str, Any]:
-    """Root, middle and end points [m] in the torso frame, the model's y1, and the joint offsets it loses."""
+def _limb_geometry(
+    pin: Any, model: Any, data: Any, links: Any, chain: LimbChain, ankle_model: bool = False
+) -> dict[str, Any]:
+    """Root, middle and end points [m] in the torso frame, the lower segment's end (the ankle with
+    `ankle_model`, for a leg with end joints, else the end point) and the sole's height below it along the
+    sole's normal [m] (0 without), the model's y1, and the joint offsets it loses."""
     lines = {j: _axis_line(model, data, j) for j in chain.joints}
     (p1, d1), (p2, d2) = lines[chain.root[1]], lines[chain.root[2]]
     root = closest_point_of_lines(p1, d1, p2, d2)
@@ -294,18 +305,29 @@ def _limb_geometry(pin: Any, model: Any, data: Any, links: Any, chain: LimbChain
         "end_axis_offset_m": end_offset,
         "middle_axis_tilt_deg": axis_role(dm)[2],
     }
+    end_z = _end_z(pin, model, data, chain, end_link)
+    lower_end, sole_height = end, 0.0
     if limb_kind(chain.limb) == "leg":
         fid_lower["sole_below_ankle_m"] = float(np.linalg.norm(end - (ankle if ankle is not None else pm)))
+        if ankle_model and ankle is not None:
+            drop = ankle - end
+            sole_height = float(drop @ end_z)
+            fid_lower["sole_offset_m"] = float(np.linalg.norm(drop - end_z * sole_height))  # dropped: not along n
+            lower_end = ankle
+            if sole_height <= 0:
+                raise InvalidRobotError(f"{chain.limb}: the ankle of {list(chain.end)} is not above the sole")
     return {
         "root": root,
         "middle": middle,
         "end": end,
+        "lower_end": lower_end,
+        "sole_height": sole_height,
         "y1": y1,
         "lines": lines,
         "end_link": end_link,
         "sole": sole,
         "sole_support": support,
-        "end_z": _end_z(pin, model, data, chain, end_link),
+        "end_z": end_z,
         "fid_upper": fid_upper,
         "fid_lower": fid_lower,
     }
@@ -472,6 +494,7 @@ def _limb(
         segment_radius=SEGMENT_RADIUS[kind],
         min_surface_angle=MIN_SURFACE_ANGLE,
         root_order=info.root_order,
+        sole_height=g["sole_height"],
     )
 
 

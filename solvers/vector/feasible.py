@@ -33,7 +33,7 @@ import numpy as np
 from solvers.nlp.base import PostureNLP, parameter_vector
 from solvers.robots.kinematics import middle_angle
 from solvers.robots.model import LIMB_NAMES, Limb, RobotModel
-from solvers.tasks.task import Task
+from solvers.tasks.task import LimbTask, Task
 from solvers.vectors import cross3
 
 _TINY = 1e-12
@@ -89,15 +89,32 @@ def _across(v: np.ndarray, u: np.ndarray) -> np.ndarray:
     return _unit(w, w)
 
 
+def chain_end(limb: Limb, lt: LimbTask) -> tuple[np.ndarray, float]:
+    """(The point [m] the limb's two segments must reach for its task, the lower length [m] that reaches it): the
+    target and `Limb.end_reach`, or for a flat sole with an ankle height the ankle above the target."""
+    flat = lt.mode == "contact" and lt.contact_type == "patch"
+    if flat and limb.sole_height > 0:
+        return lt.point + limb.sole_height * lt.frame[2], limb.lower.length
+    return lt.point, limb.end_reach(flat)
+
+
 def _swivel(
-    root: np.ndarray, target: np.ndarray, limb: Limb, H: float, x1: np.ndarray, x2: np.ndarray, y1: np.ndarray | None
+    root: np.ndarray,
+    target: np.ndarray,
+    limb: Limb,
+    H: float,
+    x1: np.ndarray,
+    x2: np.ndarray,
+    y1: np.ndarray | None,
+    lower: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """(x1, x2, y1) of the limb from `root` to `target` (normalised) whose middle joint lies on the swivel circle
     (see the module docstring). Without a knee axis `y1`, the circle point closest to the guess's middle joint;
     with one, the circle point in the plane orthogonal to `y1` made orthogonal to the root-target line (the
     axis then changes least: it must be orthogonal to that line), on the side whose middle angle lies in the
-    joint's range (else the side nearer the guess's middle joint), and y1 is that axis."""
-    L1, L2 = limb.upper.length / H, limb.lower.length / H
+    joint's range (else the side nearer the guess's middle joint), and y1 is that axis. `lower`: the lower
+    segment's length to `target` [m] (default `Limb.lower.length`)."""
+    L1, L2 = limb.upper.length / H, (limb.lower.length if lower is None else lower) / H
     d = target - root
     dist = float(np.sqrt(d @ d))
     if dist < _TINY:
@@ -160,9 +177,10 @@ def _within_reach(
             limb, lt = robot.limbs[n], task.limbs[n]
             if lt.mode == "free":
                 continue
-            d = lt.point / H - _root(limb, H, b, frame)
+            point, lower = chain_end(limb, lt)
+            d = point / H - _root(limb, H, b, frame)
             dist = float(np.sqrt(d @ d))
-            reach = (1.0 - REACH_MARGIN) * limb.reach / H
+            reach = (1.0 - REACH_MARGIN) * (limb.upper.length + lower) / H
             if dist > reach:
                 shift += (dist - reach) * d / dist
                 short += 1
@@ -191,7 +209,8 @@ def project_posture(nlp: PostureNLP, robot: RobotModel, task: Task, x: np.ndarra
         y1 = V.get(x, f"{n}.y1") if f"{n}.y1" in V else None
         if lt.mode != "free":
             root = _root(limb, H, b, (e1, e2, e3))
-            x1, x2, y1 = _swivel(root, lt.point / H, limb, H, x1, x2, y1)
+            point, lower = chain_end(limb, lt)
+            x1, x2, y1 = _swivel(root, point / H, limb, H, x1, x2, y1, lower)
         elif y1 is not None:
             x2, y1 = _free_limb(x1, x2, y1)
         V.put(x, f"{n}.x1", x1)

@@ -78,14 +78,21 @@ def _root_excess(E: np.ndarray, X1: np.ndarray, Y1: np.ndarray, limb: Limb) -> n
 
 
 def turn_limb(
-    E: np.ndarray, x1: np.ndarray, x2: np.ndarray, y1: np.ndarray, limb: Limb, mode: TurnMode = "nearest"
+    E: np.ndarray,
+    x1: np.ndarray,
+    x2: np.ndarray,
+    y1: np.ndarray,
+    limb: Limb,
+    mode: TurnMode = "nearest",
+    flat_sole: bool = False,
 ) -> tuple[LimbTurn | None, np.ndarray, np.ndarray, np.ndarray]:
     """(the turn, x1, x2, y1) of one limb: `E` the torso frame (rows e1..e3), x1, x2 the unit segment vectors, y1
     the middle-joint axis (⟂ x1, x2). A turn only when the middle angle lies outside its range (by more than
     `MIN_MIDDLE_EXCESS`) and its negative (the axis -y1) inside: the limb turned about its root-end line by the φ
     whose root angles then leave their ranges least, the nearest to 0 among equals ("nearest"; 1° steps), or by π
-    ("mirror": the middle joint reflected through the root-end line). Otherwise (None, x1, x2, y1) unchanged."""
-    L1, L2 = limb.upper.length, limb.lower.length
+    ("mirror": the middle joint reflected through the root-end line). Otherwise (None, x1, x2, y1) unchanged.
+    `flat_sole`: the limb is a sole in a patch contact, whose task point is its ankle (`Limb.end_reach`)."""
+    L1, L2 = limb.upper.length, limb.end_reach(flat_sole)
     theta = middle_angle(x1, x2, y1)
     rng = limb.middle
     if (
@@ -126,7 +133,7 @@ def turn_into_range(
         if f"{n}.y1" not in V:
             continue
         x1, x2, y1 = V.get(x, f"{n}.x1"), V.get(x, f"{n}.x2"), V.get(x, f"{n}.y1")
-        turn, x1, x2, y1 = turn_limb(E, x1, x2, y1, robot.limbs[n], mode)
+        turn, x1, x2, y1 = turn_limb(E, x1, x2, y1, robot.limbs[n], mode, flat_sole=f"{n}.T" in V)
         if turn is not None:
             V.put(x, f"{n}.x1", x1)
             V.put(x, f"{n}.x2", x2)

@@ -61,7 +61,7 @@ def test_a_broken_swivel_leaves_the_targets_missed(robot, optima, monkeypatch):
     pb, x, p = optima["quadruped_sym"]
     stage = pb.stages[-1]
     guess = perturbed(x, stage.nlp, seed=2)
-    monkeypatch.setattr(feasible, "_swivel", lambda root, target, limb, H, x1, x2, y1: (x1, x2, y1))
+    monkeypatch.setattr(feasible, "_swivel", lambda root, target, limb, H, x1, x2, y1, lower=None: (x1, x2, y1))
     _, after = violations(stage, feasible_guess(stage.nlp, robot, pb.task, guess), p)
     task_rows = [stage.nlp.constraints[f"{n}.task"] for n in ("rleg", "lleg", "rarm", "larm")]
     assert max(after[sl].max() for sl in task_rows) > 1e-3

@@ -138,7 +138,13 @@ def test_synthetic_humanoid_numbers(tmp_path):
     assert robot.total_mass == pytest.approx(synthetic.total_mass(), rel=1e-12)
     leg, arm = robot.limbs["lleg"], robot.limbs["rarm"]
     assert leg.upper.length == pytest.approx(synthetic.THIGH)
-    assert leg.lower.length == pytest.approx(synthetic.SHANK + synthetic.ANKLE_TO_SOLE)
+    assert leg.lower.length == pytest.approx(synthetic.SHANK)  # a URDF path's legs end at the ankles
+    assert leg.sole_height == pytest.approx(synthetic.ANKLE_TO_SOLE)
+    assert leg.reach == pytest.approx(synthetic.THIGH + synthetic.SHANK + synthetic.ANKLE_TO_SOLE)
+    folded = load_urdf_robot(write(tmp_path), ankle=False).model.limbs["lleg"]
+    assert folded.lower.length == pytest.approx(synthetic.SHANK + synthetic.ANKLE_TO_SOLE)
+    assert folded.sole_height == 0.0
+    assert folded.lower.mass == leg.lower.mass and folded.reach == pytest.approx(leg.reach)
     assert arm.lower.length == pytest.approx(synthetic.FOREARM + synthetic.WRIST_TO_HAND)
     m = synthetic.MASSES
     assert leg.upper.mass == pytest.approx(m["hip_a"] + m["hip_b"] + m["thigh"])
