@@ -43,6 +43,14 @@ def verify(
         float,
         typer.Option(help="with --torque-limits joints: the URDF efforts times this in the solve (a margin, (0, 1])"),
     ] = 1.0,
+    ankle: Annotated[
+        bool | None,
+        typer.Option(
+            "--ankle/--folded-ankle",
+            help="URDF robots: the legs end at the ankles, the sole's height below them along the surface normal "
+            "(--ankle), or run to the soles (--folded-ankle); default: the robot's (every robot but the g1: ankle)",
+        ),
+    ] = None,
 ) -> None:
     """Check in PyBullet that a posture holds statically; exit 0 only when every criterion passes.
 
@@ -70,7 +78,9 @@ def verify(
     if not 0 < effort_scale <= 1 or (effort_scale != 1 and limits != "joints"):
         fail(f"--effort-scale is in (0, 1] and needs --torque-limits joints, got {effort_scale:g} with {torque_limits}")
     names = [] if task is None else canonical_task_names() if task == "all" else [canonical_task(task).name]
-    lumped = None if resolve_robot(robot).urdf is None else load_urdf_robot(robot)
+    lumped = None if resolve_robot(robot).urdf is None else load_urdf_robot(robot, ankle=ankle)
+    if ankle is not None and lumped is None:
+        fail(f"--ankle/--folded-ankle is for a URDF robot, not --robot {robot} (coman()'s legs end at the soles)")
     if hand_pad is not None and (lumped is None or not (0 < hand_pad < 0.1)):
         fail(f"--hand-pad is a half-width in (0, 0.1) m for a URDF robot, got {hand_pad:g} with --robot {robot}")
     if effort_scale != 1 and lumped is None:
@@ -80,7 +90,7 @@ def verify(
     if lumped is not None and gui:
         fail("--gui is for coman; a URDF robot is verified in DIRECT mode (use --image)")
     if lumped is not None:
-        model = load_robot(robot, joint_efforts=limits == "joints", effort_scale=effort_scale)
+        model = load_robot(robot, joint_efforts=limits == "joints", effort_scale=effort_scale, ankle=ankle)
     else:
         model = load_robot(robot)
     check_output(json_out, "--json")

@@ -35,9 +35,14 @@ def statics_failures(d: dict[str, Any], tol_force: float = 1e-3, tol_len: float 
         F, T = np.asarray(L["force"]), np.asarray(L["contact_torque"])
         net_f = net_f + F
         net_m = net_m + np.cross(J[2], F) + T
+        ends = (J[1], np.asarray(L["ankle"]) if L.get("ankle") is not None else J[2])  # a sole's ankle
         for k, seg in enumerate(L["segments"]):
-            if abs(np.linalg.norm(J[k + 1] - J[k]) - seg["length"]) > tol_len:
+            if abs(np.linalg.norm(ends[k] - J[k]) - seg["length"]) > tol_len:
                 out.append(f"{n}: segment {k} length is off")
+        if L.get("ankle") is not None and L["mode"] == "contact" and L["contact_type"] == "patch":
+            drop = ends[1] - J[2]  # a flat sole: the ankle above the sole point along the surface normal
+            if np.linalg.norm(drop - np.asarray(L["surface_frame"])[2] * np.linalg.norm(drop)) > tol_len:
+                out.append(f"{n}: ankle not above its sole along the surface normal")
         if L["mode"] in ("contact", "reach") and np.linalg.norm(J[2] - np.asarray(L["target"])) > tol_len:
             out.append(f"{n}: end point misses the target")
         if L["mode"] != "contact":
@@ -63,7 +68,7 @@ def statics_failures(d: dict[str, Any], tol_force: float = 1e-3, tol_len: float 
                     out.append(f"{n}: twisting moment beyond the torsion bound")
             elif np.linalg.norm(T) > 1e-9:
                 out.append(f"{n}: contact torque at a point contact")
-            if (J[2] - J[1]) @ nz > tol_len:
+            if (ends[1] - J[1]) @ nz > tol_len:
                 out.append(f"{n}: limb behind its contact surface")
         # joint torques: parent on child = -(moment of every distal external force about the joint)
         segs = L["segments"]
