@@ -33,7 +33,8 @@ def draw_posture(ax: plt.Axes, sol: Solution, title: str | None = None) -> None:
     pts = [torso, head[None]]
     for n in LIMB_NAMES:
         ls = sol.limbs[n]
-        ax.plot(*ls.joints.T, color=LIMB_COLORS[n], lw=3, marker="o", ms=4)
+        line = ls.joints if ls.ankle is None else np.insert(ls.joints, 2, ls.ankle, axis=0)  # a sole's ankle
+        ax.plot(*line.T, color=LIMB_COLORS[n], lw=3, marker="o", ms=4)
         pts.append(ls.joints)
         if ls.mode == "contact" and ls.surface_frame is not None and ls.target is not None:
             nx, ny, _ = ls.surface_frame

@@ -64,8 +64,9 @@ def _echo_model(r: Any) -> None:
     typer.echo(f"{r.name}: {r.total_mass:.1f} kg, height {r.height:.2f} m")
     for n, limb in r.limbs.items():
         typer.echo(
-            f"  {n}: {limb.upper.length:.3f} m + {limb.lower.length:.3f} m, {limb.mass:.1f} kg, "
-            f"torque limit {limb.torque_limit:.0f} N·m"
+            f"  {n}: {limb.upper.length:.3f} m + {limb.lower.length:.3f} m"
+            + (f" + an ankle {limb.sole_height:.3f} m above the sole" if limb.sole_height > 0 else "")
+            + f", {limb.mass:.1f} kg, torque limit {limb.torque_limit:.0f} N·m"
         )
 
 

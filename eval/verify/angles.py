@@ -12,7 +12,8 @@ Feed-forward torques: a revolute joint with world axis a transmits τ = a·t of 
 parent exerts on the child at that joint (all joints of a root or an ankle share one point, so the projection
 is exact). Root joints take t = joint_torques[0], the middle joint joint_torques[1], and the ankle joints of a
 contact foot t = -contact_torque (the foot is held between the ground, which exerts `contact_torque` at the end
-point, and the shank). The axes are those of the solution's posture.
+point, and the shank), minus (end point - ankle) × force for a foot with an ankle height (`LimbSolution.ankle`:
+the force acts at the sole, below the ankle joints). The axes are those of the solution's posture.
 """
 
 from __future__ import annotations
@@ -185,6 +186,8 @@ def posture_from_solution(sol: Solution, robot: RobotModel) -> Posture:
             R_ankle = R_lower @ rot_y(pitch)
             R_foot = R_ankle @ rot_x(roll)
             t_end = -np.asarray(ls.contact_torque, dtype=float) if contact else np.zeros(3)
+            if contact and ls.ankle is not None:  # the force acts at the sole, below the ankle joints
+                t_end = t_end - np.cross(ls.joints[2] - ls.ankle, ls.force)
             for jname, angle, axis in (
                 ("end_pitch", pitch, R_lower[:, 1]),
                 ("end_roll", roll, R_ankle[:, 0]),

@@ -25,12 +25,13 @@ The intermediate links of the 3-DOF root and 2-DOF ankle joints and the foot/han
 rigid group are exactly the model's: the statics of the URDF and of the model are the same.
 (The donors' inertia tensors are not corrected for that shift; it changes the dynamics by < 1e-3.)
 
-End effectors. In the model the end point of the lower segment is the contact point. A foot is a thin box
+End effectors. In the model the end point of the lower segment is the contact point, or for a foot with an
+ankle height (`Limb.sole_height`) the ankle, the sole that height below it. A foot is a thin box
 of the patch size (2·patch_half_width square, `FOOT_THICKNESS` thick) whose bottom face passes through the
-end point (the box lies on +z of the foot frame, i.e. on the robot's side of the surface once the foot is
-flat). A hand is a sphere of radius `HAND_RADIUS` whose centre is offset from the end point by
-`hand_offsets[limb]` (in the lower-segment frame): for a contact the verifier puts it at P + r·Nz, so the
-sphere touches the surface exactly at P. Without an offset the sphere sits at +r along the forearm (its
+sole point, (0, 0, -sole_height) in the foot frame (the box lies on +z of that point, i.e. on the robot's side
+of the surface once the foot is flat). A hand is a sphere of radius `HAND_RADIUS` whose centre is offset from
+the end point by `hand_offsets[limb]` (in the lower-segment frame): for a contact the verifier puts it at
+P + r·Nz, so the sphere touches the surface exactly at P. Without an offset the sphere sits at +r along the forearm (its
 distal surface passes through the end point).
 
 Collision shapes are coarse: capsules of the limb's `segment_radius` around the segments, with no collision shape on
@@ -317,7 +318,7 @@ def build_urdf(robot: RobotModel, hand_offsets: Mapping[str, tuple[float, float,
                 )
             )
             sole = f'<box size="{_v((2 * hw, 2 * hw, FOOT_THICKNESS))}"/>'
-            centre = (0.0, 0.0, FOOT_THICKNESS / 2)
+            centre = (0.0, 0.0, -limb.sole_height + FOOT_THICKNESS / 2)  # the sole `sole_height` below the ankle
             parts.append(
                 _link(
                     f"{name}_foot",

@@ -68,10 +68,11 @@ SCREEN_GRID = 9  # pelvis candidates per axis, in the box every placed limb allo
 
 
 def folded_length(robot: RobotModel, name: str) -> float:
-    """The shortest root-to-end distance of a limb [m]: its middle joint at its largest flexion (|angle| ≤ π)."""
+    """The shortest root-to-end distance of a limb [m]: its middle joint at its largest flexion (|angle| ≤ π), a
+    sole folded along the lower segment (`Limb.end_reach`: the screen is the same with and without an ankle)."""
     limb = robot.limbs[name]
     bend = min(max(abs(limb.middle.lower), abs(limb.middle.upper)), math.pi)
-    u, low = limb.upper.length, limb.lower.length
+    u, low = limb.upper.length, limb.end_reach(False)
     return math.sqrt(max(u * u + low * low + 2.0 * u * low * math.cos(bend), 0.0))
 
 

@@ -44,9 +44,11 @@ def pinocchio_torques(robot: RobotModel, sol) -> dict[str, float]:
         if ls.mode != "contact":
             continue
         fid = model.getFrameId(end_link_name(robot.limbs[n]), pin.FrameType.BODY)
-        assert np.allclose(data.oMf[fid].translation, ls.joints[2], atol=1e-6)  # wrenches act at the end point
-        J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-        tau = tau - J.T @ np.concatenate([ls.force, ls.contact_torque])
+        sole = data.oMf[fid].act(np.array([0.0, 0.0, -robot.limbs[n].sole_height]))  # the foot frame is the ankle
+        assert np.allclose(sole, ls.joints[2], atol=1e-6)  # wrenches act at the end point, the sole
+        J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)  # about the frame's origin
+        moment = ls.contact_torque + np.cross(sole - data.oMf[fid].translation, ls.force)
+        tau = tau - J.T @ np.concatenate([ls.force, moment])
     return {name: float(tau[model.joints[model.getJointId(name)].idx_v]) for name in post.angles}
 
 
@@ -105,13 +107,20 @@ def test_joint_torques_match_pinocchio_in_every_root_order(order):
     check_against_pinocchio(robot, task, sol)
 
 
-def test_joint_torques_match_pinocchio_on_the_lumped_talos():
+@pytest.mark.parametrize("ankle", [True, False], ids=["ankle", "folded"])
+def test_joint_torques_match_pinocchio_on_the_lumped_talos(ankle):
+    """Also with the legs ending at the ankles (`Limb.sole_height`, the default): the generated foot holds its
+    sole 0.107 m below the ankle joints, where pinocchio applies the contact wrench. single_support as before
+    (one foot: its force is the weight, along the normal), and pick_object, whose feet push outwards: the sole's
+    moment arm is 7.9 N·m there on each foot."""
     from solvers.robots import load_robot
 
-    robot = load_robot("talos", joint_efforts=True)  # legs yaw-roll-pitch, arms pitch-roll-yaw; unequal efforts
+    robot = load_robot("talos", joint_efforts=True, ankle=ankle)  # legs yaw-roll-pitch, arms pitch-roll-yaw
     assert robot.limbs["lleg"].root_order == ("yaw", "roll", "pitch")
-    task, sol = solved(robot, "single_support")
-    check_against_pinocchio(robot, task, sol)
+    assert (robot.limbs["lleg"].sole_height > 0.1) == ankle
+    for name in ("single_support", "pick_object"):
+        task, sol = solved(robot, name)
+        check_against_pinocchio(robot, task, sol)
 
 
 def test_urdf_efforts_by_joint_role():
