@@ -35,12 +35,20 @@ def robot(
     mapping: Annotated[
         str | None, typer.Option("--mapping", help="JSON naming each limb's joints, for robots whose names do not")
     ] = None,
+    ankle: Annotated[
+        bool | None,
+        typer.Option(
+            "--ankle/--folded-ankle",
+            help="URDF robots: the legs end at the ankles (--ankle) or run to the soles; default: the robot's",
+        ),
+    ] = None,
 ) -> None:
     """Show a robot model: the embedded COMAN-like default, or one lumped from a URDF with its fidelity table
     (what the lumping loses, per segment) and the file's defects."""
-    from solvers.robots import resolve_robot
+    from solvers.robots import default_ankle, resolve_robot
 
-    source = resolve_robot(urdf if urdf is not None else name, mapping)
+    spec = urdf if urdf is not None else name
+    source = resolve_robot(spec, mapping)
     if source.urdf is None:
         from solvers import coman
 
@@ -52,7 +60,8 @@ def robot(
         return
     from solvers.robots.urdf import robot_from_urdf
 
-    lumped = robot_from_urdf(source.urdf, mapping=source.mapping, name=source.name)
+    use_ankle = default_ankle(spec) if ankle is None else ankle
+    lumped = robot_from_urdf(source.urdf, mapping=source.mapping, name=source.name, ankle=use_ankle)
     if as_json:
         typer.echo(json.dumps(lumped.to_dict(), indent=2))
         return
@@ -95,7 +104,8 @@ def _echo_urdf_facts(lumped: Any) -> None:
                 f"{100 * row['inertia_off_diagonal']:.0f} %, {row['locked_joints']} locked joints"
             )
             continue
-        offsets = [v for k, v in row.items() if k.endswith("_m") and k != "length_m"]
+        modelled = ("length_m", "sole_below_ankle_m") if "sole_offset_m" in row else ("length_m",)  # an ankle's
+        offsets = [v for k, v in row.items() if k.endswith("_m") and k not in modelled]
         tilts = [v for k, v in row.items() if k.endswith("_deg")]
         typer.echo(
             f"{row['segment']:12s} {row['length_m']:10.3f}  {row['mass_kg']:9.3f}  {row['com_ratio']:9.3f}  "

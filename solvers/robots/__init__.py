@@ -12,7 +12,14 @@ from __future__ import annotations
 
 from typing import Any
 
-from solvers.robots.catalog import example_robot_data_dir, load_robot, load_urdf_robot, resolve_robot, robot_names
+from solvers.robots.catalog import (
+    default_ankle,
+    example_robot_data_dir,
+    load_robot,
+    load_urdf_robot,
+    resolve_robot,
+    robot_names,
+)
 from solvers.robots.model import (
     LIMB_NAMES,
     UP,
@@ -36,6 +43,7 @@ __all__ = [
     "Torso",
     "UrdfRobot",
     "coman",
+    "default_ankle",
     "example_robot_data_dir",
     "load_robot",
     "load_urdf_robot",
