@@ -184,7 +184,7 @@ def robot_from_urdf(
     tops += [data.oMi[j].act(model.inertias[j]).lever[2] for j in range(model.njoints)]
     bottom = min(geo["rleg"]["end"][2], geo["lleg"]["end"][2])
     robot_name = name or path.stem
-    notes = _notes(path, urdf_limbs, locked)
+    notes = _notes(path, urdf_limbs, locked, ankle)
     robot = RobotModel(name=robot_name, torso=torso, limbs=limbs, height=float(max(tops) - bottom), notes=notes)
 
     def placement(link: str) -> tuple[np.ndarray, np.ndarray] | None:
@@ -498,8 +498,12 @@ def _limb(
     )
 
 
-def _notes(path: Path, limbs: dict[str, UrdfLimb], locked: dict[str, float]) -> dict[str, str]:
+def _notes(path: Path, limbs: dict[str, UrdfLimb], locked: dict[str, float], ankle: bool) -> dict[str, str]:
     return {
+        "legs": "each lower leg ends at its ankle (where its last two end axes cross), the sole sole_height below it "
+        "along the sole's normal"
+        if ankle
+        else "each lower leg runs from the knee to the sole, the ankle-to-sole height folded into it",
         "source": f"lumped from {path.name} with pinocchio at the reference configuration (solvers.robots.urdf)",
         "root_axes": "; ".join(f"{n}: {'-'.join(u.root_axes)}" for n, u in limbs.items()),
         "root_order": "; ".join(f"{n}: {'-'.join(u.root_order)}" for n, u in limbs.items()),
