@@ -11,7 +11,7 @@ import json
 import numpy as np
 import pytest
 
-from solvers import PostureProblem, canonical_task, coman, make_problem
+from solvers import PostureProblem, Solution, canonical_task, coman, make_problem
 from solvers.errors import InvalidRobotError
 from solvers.robots.model import RobotModel, robot_fingerprint
 from solvers.tasks.task import Task, contact
@@ -35,6 +35,11 @@ def slope_task() -> Task:
     normal = np.array([np.sin(0.26), -0.1, np.cos(0.26)])
     lleg = contact(base.limbs["lleg"].point + np.array([0.0, 0.0, 0.02]), normal, contact_type="patch")
     return Task("slope", {**base.limbs, "lleg": lleg})
+
+
+def x2_of(sol: Solution) -> np.ndarray:
+    ls = sol.limbs["lleg"]
+    return (ls.ankle - ls.joints[1]) / np.linalg.norm(ls.ankle - ls.joints[1])
 
 
 @pytest.fixture(scope="module")
@@ -69,6 +74,8 @@ def test_a_flat_soles_ankle_sits_its_height_above_the_contact_along_the_normal(s
             x2 = (ls.ankle - ls.joints[1]) / robot.limbs[n].lower.length
             assert ls.joints[2] - ls.ankle == pytest.approx(SOLE * x2, abs=1e-6)
     assert statics_failures(json.loads(sol.to_json())) == []  # the wrench at the sole in the joint torques
+    again = Solution.from_json(sol.to_json()).limbs["lleg"]
+    assert np.array_equal(again.ankle, sol.limbs["lleg"].ankle) and np.array_equal(again.directions[1], x2_of(sol))
 
 
 @pytest.mark.parametrize("name", ["standing", "single_support", "slope"])
