@@ -20,6 +20,7 @@ from typing import Protocol
 import casadi as ca
 import numpy as np
 
+from solvers.nlp.ankle_limits import add_ankle_limits
 from solvers.nlp.contact_model import FrictionModel, friction_factor
 from solvers.nlp.joint_torques import TorqueLimits, add_joint_torque_limits, check_torque_limits
 from solvers.nlp.layout import BlockLayout
@@ -183,6 +184,9 @@ def build_nlp(
             add_joint_torque_limits(G, limb, robot.weight * H, torso, x1, y1, z1, t1, t2)
         if joint_limits:
             posture.limb_limits(v, G, limb, frame, x1, x2, y1, z1)
+            if task.limbs[limb.name].mode == "contact" and task.limbs[limb.name].contact_type == "patch":
+                normal = ca.reshape(par(f"{limb.name}.N"), 3, 3).T[2, :].T
+                add_ankle_limits(G, limb, normal, x2, y1)
     add_equilibrium(G, task, com, sums)  # masses are normalised: Σ m̂ = 1, so com_sum is the CoM
     lbx, ubx = posture.bounds(V, robot, joint_limits)
     return PostureNLP(

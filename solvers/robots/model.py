@@ -66,6 +66,28 @@ class JointRange:
         return self.lower - tol <= angle <= self.upper + tol
 
 
+IDENTITY_AXES = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+
+
+@dataclass(frozen=True)
+class AnkleReach:
+    """The ankle's reach for a flat sole, in the model's angles of the surface normal n (`solvers.nlp.ankle_limits`).
+
+    With the shank's frame (u, y1, w) = (x2 × y1, y1, −x2) (x2 along the lower segment, y1 the knee axis) and the
+    ankle's frame (u', y', w') whose rows in it are `axes` (y' the ankle pitch axis, u' its roll axis at the
+    reference; the identity when they are the knee axis and the shank's forward axis):
+    pitch = atan2(n·u', n·w'), roll = asin(−n·y'); a pitch about y', then a roll, turns the sole onto n.
+
+    Attributes:
+        pitch, roll: their ranges [rad] (the URDF's ankle joints, through the angles at the reference).
+        axes: rows u', y', w' in (u, y1, w) coordinates.
+    """
+
+    pitch: JointRange
+    roll: JointRange
+    axes: tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]] = IDENTITY_AXES
+
+
 @dataclass(frozen=True)
 class Limb:
     """A two-segment limb: a 3-DOF root joint (hip/shoulder), a 1-DOF middle joint (knee/elbow), an end effector.
@@ -96,6 +118,9 @@ class Limb:
             ankle sits `sole_height` above the contact point along the surface normal and the contact wrench acts
             at the sole; otherwise (free, reach, point contact) the sole hangs along the segment, `sole_height`
             beyond its end (`Limb.end_reach`). Left out of `to_dict` when 0.
+        ankle: a foot's ankle reach for a flat sole (`AnkleReach`; a leg read from a URDF with its ankle,
+            `solvers.robots.ankles`): in a patch contact the joint-limited stage keeps the sole's angles in
+            range (`solvers.nlp.ankle_limits`). None (coman()): not modelled. Left out of `to_dict` when None.
     """
 
     name: str
@@ -115,6 +140,7 @@ class Limb:
     root_order: tuple[str, str, str] = DEFAULT_ORDER
     joint_efforts: tuple[float, float, float, float] | None = None
     sole_height: float = 0.0
+    ankle: AnkleReach | None = None
 
     def joint_effort(self, joint: str) -> float:
         """The torque limit [N·m] of `joint` ("root_pitch", "root_roll", "root_yaw" or "middle")."""
@@ -210,6 +236,10 @@ class RobotModel:
                 limb["joint_efforts"] = list(limb["joint_efforts"])
             if limb["sole_height"] == 0.0:
                 del limb["sole_height"]
+            if limb["ankle"] is None:
+                del limb["ankle"]
+            else:
+                limb["ankle"]["axes"] = [list(row) for row in limb["ankle"]["axes"]]
         return data
 
     @classmethod
@@ -239,6 +269,7 @@ class RobotModel:
                     root_order=tuple(str(r) for r in d.get("root_order", DEFAULT_ORDER)),  # type: ignore[arg-type]
                     joint_efforts=_efforts(d.get("joint_efforts")),
                     sole_height=float(d.get("sole_height", 0.0)),
+                    ankle=_ankle_or_none(d.get("ankle")),
                 )
             return cls(
                 name=str(data["name"]),
@@ -250,6 +281,31 @@ class RobotModel:
             )
         except (KeyError, TypeError) as exc:
             raise InvalidRobotError(f"robot JSON is missing or mistypes a field: {exc!r}") from exc
+
+
+def _validate_ankle(limb: Limb) -> None:
+    """A foot's ankle reach: a foot's, each range nonempty, the roll inside (-pi/2, pi/2) (its sine is bounded),
+    the pitch narrower than pi (a half-plane pair), the axes a rotation."""
+    ankle, name = limb.ankle, limb.name
+    if ankle is None:
+        return
+    if limb.end_effector != "foot":
+        raise InvalidRobotError(f"{name}: an ankle reach is a foot's")
+    pitch, roll = ankle.pitch, ankle.roll
+    if not (pitch.lower < pitch.upper and pitch.upper - pitch.lower < math.pi):
+        raise InvalidRobotError(f"{name}.ankle.pitch must be a range narrower than pi [rad], got {pitch}")
+    if not -math.pi / 2 < roll.lower < roll.upper < math.pi / 2:
+        raise InvalidRobotError(f"{name}.ankle.roll must lie inside (-pi/2, pi/2) [rad], got {roll}")
+    axes = np.asarray(ankle.axes, dtype=float)
+    if axes.shape != (3, 3) or not np.allclose(axes @ axes.T, np.eye(3), atol=1e-9) or np.linalg.det(axes) < 0:
+        raise InvalidRobotError(f"{name}.ankle.axes must be a rotation (3 orthonormal rows, right-handed)")
+
+
+def _ankle_or_none(d: Any) -> AnkleReach | None:
+    if d is None:
+        return None
+    axes = tuple(_vec3(row) for row in d.get("axes", IDENTITY_AXES))
+    return AnkleReach(JointRange(**d["pitch"]), JointRange(**d["roll"]), axes)  # type: ignore[arg-type]
 
 
 def _vec3(v: Any) -> tuple[float, float, float]:
@@ -314,6 +370,7 @@ def validate_robot(robot: RobotModel) -> None:
             raise InvalidRobotError(f"{name}.sole_height must be >= 0 [m], got {limb.sole_height!r}")
         if limb.sole_height > 0 and limb.end_effector != "foot":
             raise InvalidRobotError(f"{name}: sole_height is a foot's ankle height; a hand has none")
+        _validate_ankle(limb)
         if limb.segment_radius < 0 or not 0 <= limb.min_surface_angle < math.pi / 2:
             raise InvalidRobotError(f"{name}: segment_radius must be >= 0 and min_surface_angle in [0, pi/2)")
         if limb.middle_joint_points not in ("forward", "backward"):

@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from solvers.errors import InvalidRobotError
+from solvers.robots.ankles import AnkleFit, fit_ankle
 from solvers.robots.geometry import axis_role, closest_point_of_lines, distance_to_line, fit_range
 from solvers.robots.joints import UrdfLimb, urdf_limb
 from solvers.robots.limbs import (
@@ -158,6 +159,7 @@ def robot_from_urdf(
     geo = {limb: _limb_geometry(pin, model, data, links, chain, ankle) for limb, chain in chains.items()}
     base = 0.5 * (geo["rleg"]["root"] + geo["lleg"]["root"])
     limbs, urdf_limbs, fidelity, in_limbs = {}, {}, [], set()
+    ankle_notes: dict[str, str] = {}
     for limb, chain in chains.items():
         jid = [model.getJointId(j) for j in chain.joints]
         lower_ids = set(model.subtrees[jid[3]])
@@ -167,9 +169,13 @@ def robot_from_urdf(
         upper, fid_u = lump_segment(inertia_of(upper_ids), g["root"], g["middle"])
         lower, fid_l = lump_segment(inertia_of(lower_ids), g["middle"], g["lower_end"])
         urdf_limbs[limb] = urdf_limb(model, chain, g, robot_mapping.ranges.get(limb, {}), reference)
-        limbs[limb] = _limb(model, limb, chain, g, base, upper, lower, urdf_limbs[limb])
+        fit = _ankle_fit(pin, model, q, torso_axes.T, chain, g) if g["sole_height"] > 0 else None
+        limbs[limb] = _limb(model, limb, chain, g, base, upper, lower, urdf_limbs[limb], fit)
         fidelity.append({"segment": f"{limb}.upper", **fid_u, **g["fid_upper"]})
-        fidelity.append({"segment": f"{limb}.lower", **fid_l, **g["fid_lower"]})
+        ankle_row = {} if fit is None else {"ankle_fit_miss_rad": fit.miss_rad}
+        fidelity.append({"segment": f"{limb}.lower", **fid_l, **g["fid_lower"], **ankle_row})
+        if fit is not None and fit.reason:
+            ankle_notes[limb] = fit.reason
     torso_ids = set(range(model.njoints)) - in_limbs
     torso, fid_t = lump_torso(inertia_of(torso_ids), base)
     locked = {model.names[j]: reference.get(model.names[j], 0.0) for j in sorted(torso_ids - {0})}
@@ -185,6 +191,8 @@ def robot_from_urdf(
     bottom = min(geo["rleg"]["end"][2], geo["lleg"]["end"][2])
     robot_name = name or path.stem
     notes = _notes(path, urdf_limbs, locked, ankle)
+    if ankle_notes:
+        notes["ankles"] = "no ankle reach: " + "; ".join(f"{n}: {why}" for n, why in ankle_notes.items())
     robot = RobotModel(name=robot_name, torso=torso, limbs=limbs, height=float(max(tops) - bottom), notes=notes)
 
     def placement(link: str) -> tuple[np.ndarray, np.ndarray] | None:
@@ -460,6 +468,7 @@ def _limb(
     upper: Segment,
     lower: Segment,
     info: UrdfLimb,
+    ankle: AnkleFit | None = None,
 ) -> Limb:
     kind = limb_kind(limb)
     fitted = {}
@@ -495,7 +504,24 @@ def _limb(
         min_surface_angle=MIN_SURFACE_ANGLE,
         root_order=info.root_order,
         sole_height=g["sole_height"],
+        ankle=None if ankle is None else ankle.reach(),
     )
+
+
+def _ankle_fit(
+    pin: Any, model: Any, q: np.ndarray, to_torso: np.ndarray, chain: LimbChain, g: dict[str, Any]
+) -> AnkleFit:
+    """The leg's ankle reach (`solvers.robots.ankles.fit_ankle`) with the model's x2 and y1 at the reference: x2
+    from the knee to the ankle, y1 the knee axis made orthogonal to both segments (as the NLP's y1)."""
+    x1 = (g["middle"] - g["root"]) / np.linalg.norm(g["middle"] - g["root"])
+    x2 = (g["lower_end"] - g["middle"]) / np.linalg.norm(g["lower_end"] - g["middle"])
+    y1 = np.asarray(g["y1"], dtype=float).copy()
+    basis = np.linalg.qr(np.column_stack([x1, x2]))[0] if np.linalg.norm(np.cross(x1, x2)) > 1e-9 else x1[:, None]
+    y1 -= basis @ (basis.T @ y1)
+    y1 /= np.linalg.norm(y1)
+    frame = g["end_link"] or chain.joints[-1]
+    end_axes = tuple(g["lines"][j][1] for j in chain.end)
+    return fit_ankle(pin, model, q, to_torso, tuple(chain.end), frame, x2, y1, end_axes)
 
 
 def _notes(path: Path, limbs: dict[str, UrdfLimb], locked: dict[str, float], ankle: bool) -> dict[str, str]:

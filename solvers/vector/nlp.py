@@ -27,6 +27,7 @@ from collections.abc import Callable
 import casadi as ca
 import numpy as np
 
+from solvers.nlp.angles import angle_sector
 from solvers.nlp.base import NLPBuilder, TorsoFrame, Variable
 from solvers.nlp.layout import BlockLayout
 from solvers.nlp.statics_terms import Constraints
@@ -36,11 +37,6 @@ from solvers.robots.model import LIMB_NAMES, Limb, RobotModel
 __all__ = ["UNIT_BLOCKS", "VectorPosture", "build_posture_nlp"]
 
 UNIT_BLOCKS = ("e1", "e2", "e3", "x1", "x2", "y1", "z1")  # unit-vector blocks, no variable bounds
-
-
-def _sector(S: ca.SX, C: ca.SX, lo: float, hi: float) -> ca.SX:
-    """Two expressions ≥ 0 that hold iff atan2(S, C) ∈ [lo, hi] (for hi - lo < π, C and S scaled alike)."""
-    return ca.vertcat(S * math.cos(lo) - C * math.sin(lo), C * math.sin(hi) - S * math.cos(hi))
 
 
 class VectorPosture:
@@ -103,8 +99,8 @@ class VectorPosture:
         G.between(f"{n}.{middle}", entry(ent.middle), math.sin(mid.lower), math.sin(mid.upper))
         for key, (S, C) in ((first, ent.first), (last, ent.last)):
             rng = limb.ranges[key]
-            G.geq(f"{n}.{key}", _sector(entry(S), entry(C), rng.lower, rng.upper))
-        G.geq(f"{n}.middle", _sector(-ca.dot(x2, z1), ca.dot(x1, x2), limb.middle.lower, limb.middle.upper))
+            G.geq(f"{n}.{key}", angle_sector(entry(S), entry(C), rng.lower, rng.upper))
+        G.geq(f"{n}.middle", angle_sector(-ca.dot(x2, z1), ca.dot(x1, x2), limb.middle.lower, limb.middle.upper))
 
     def bounds(self, V: BlockLayout, robot: RobotModel, joint_limits: bool) -> tuple[np.ndarray, np.ndarray]:
         """Unit vectors (e1..e3, x1, x2, y1, z1) have no bounds: |v| = 1 already implies |v_i| <= 1, and a
