@@ -187,15 +187,28 @@ def original_simulation(
 
 def contact_geometry(sim: _OriginalSim, solution: Any, surfaces: list[Surface]) -> dict[str, dict[str, Any]]:
     """Per contact limb, at the placed posture: the signed distance [m] of its collision shapes to its surface
-    (negative: through it) and the point of its shapes nearest to it, in the end body's frame [m]."""
+    (negative: through it) and the point of its shapes nearest to it, in the end body's frame [m].
+
+    A slab is probed by the plane of its top face (a `GEOM_PLANE` added for the query, then removed): a slab is
+    `SLAB_THICKNESS` thin and a few centimetres wide, and shapes that reach more than half its thickness
+    through it, or past its edges, read the distance to its other faces (a Talos fingertip 113 mm through the
+    wall read 63 mm outside it). Against the plane a convex shape gives its support point along the normal at
+    any depth; at the placement the contact point is the slab's target, on its top face."""
+    from scipy.spatial.transform import Rotation
+
     pb, c = sim.pb, sim.client
     ids = {v: k for k, v in sim.surface_name.items()}
     out = {}
     for s in surfaces:
+        probe = ids[s.name]
+        if s.kind != "ground":
+            quat = Rotation.from_matrix(np.asarray(s.frame, dtype=float).T).as_quat().tolist()
+            shape = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
+            probe = pb.createMultiBody(0.0, shape, -1, list(s.point), quat, physicsClientId=c)
         for n in s.limbs:
             best = None
             for li in sim.contact_links[n]:
-                for p in pb.getClosestPoints(sim.body, ids[s.name], PROBE_DISTANCE, li, -1, physicsClientId=c):
+                for p in pb.getClosestPoints(sim.body, probe, PROBE_DISTANCE, li, -1, physicsClientId=c):
                     if best is None or p[8] < best[8]:
                         best = p
             if best is None:
@@ -206,4 +219,6 @@ def contact_geometry(sim: _OriginalSim, solution: Any, surfaces: list[Surface]) 
             R = np.asarray(pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)
             local = R.T @ (np.asarray(best[5]) - np.asarray(st[4]))
             out[n] = {"distance_m": float(best[8]), "point": local, "normal_in_body": R.T @ np.asarray(s.frame[2])}
+        if probe != ids[s.name]:
+            pb.removeBody(probe, physicsClientId=c)
     return out
