@@ -44,17 +44,21 @@ def place_contacts(
         normal_body = _normal_in_body(model, lumped, body, np.asarray(info.sole_normal)) if patch else None
         x0 = np.clip(q[idx], lo, hi)
 
-        def residual(x: np.ndarray, idx=idx, body=body, local=local, target=target, nt=normal_target,
+        def residual(x: np.ndarray, stay: float, idx=idx, body=body, local=local, target=target, nt=normal_target,
                      nb=normal_body, x0=x0) -> np.ndarray:  # fmt: skip
             q[idx] = x
             pinocchio.forwardKinematics(model, data, q)
             placement = data.oMi[body]
-            parts = [placement.act(local) - target, STAY_WEIGHT * (x - x0)]
+            parts = [placement.act(local) - target, stay * (x - x0)]
             if nt is not None:
                 parts.insert(1, NORMAL_WEIGHT * (placement.rotation @ nb - nt))
             return np.concatenate(parts)
 
-        fit = least_squares(residual, x0, bounds=(lo - 1e-12, hi + 1e-12), xtol=1e-12, ftol=1e-12, gtol=1e-12)
+        bounds = (lo - 1e-12, hi + 1e-12)
+        fit = least_squares(residual, x0, args=(STAY_WEIGHT,), bounds=bounds, xtol=1e-12, ftol=1e-12, gtol=1e-12)
+        # then the contact alone from there: the pull towards x0 leaves up to 0.01 mm of position error (the Talos
+        # grippers), as much as the verifier's placement tolerance; a redundant chain moves least from fit.x
+        fit = least_squares(residual, fit.x, args=(0.0,), bounds=bounds, xtol=1e-15, ftol=1e-15, gtol=1e-15)
         q[idx] = fit.x
         pinocchio.forwardKinematics(model, data, q)
         errors[name] = float(np.linalg.norm(data.oMi[body].act(local) - target))
