@@ -19,13 +19,22 @@ STAY_WEIGHT = 1e-3  # [m/rad] pull towards the mapped angles, so that a redundan
 
 
 def place_contacts(
-    model: Any, lumped: Any, solution: Any, q: np.ndarray, body_points: dict[str, tuple[int, np.ndarray]]
+    model: Any,
+    lumped: Any,
+    solution: Any,
+    q: np.ndarray,
+    body_points: dict[str, tuple[int, np.ndarray]],
+    geometry_points: frozenset[str] = frozenset(),
 ) -> tuple[np.ndarray, dict[str, float]]:
     """(pinocchio configuration with every contact or reach limb placed, remaining position error [m] per limb).
 
     `q`: the free-flyer configuration of the mapped posture; `body_points[limb]` = (joint id of the body
-    carrying the contact point, the point in that body's frame)."""
+    carrying the contact point, the point in that body's frame). A point contact in `geometry_points` (its
+    point taken from its collision geometry) is then posed by `solvers.robots.hands.place_hand`: its shapes
+    outside the surface, its joints' torque ratios smallest (kept as placed here if no such posture is found)."""
     import pinocchio
+
+    from solvers.robots.hands import place_hand
 
     data = model.createData()
     q = q.copy()
@@ -62,6 +71,10 @@ def place_contacts(
         q[idx] = fit.x
         pinocchio.forwardKinematics(model, data, q)
         errors[name] = float(np.linalg.norm(data.oMi[body].act(local) - target))
+        if name in geometry_points and ls.mode == "contact" and not patch:
+            posed = place_hand(model, info, ls, q, body, local, lumped.source)
+            if posed is not None:
+                errors[name] = posed[1]
     return q, errors
 
 

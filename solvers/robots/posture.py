@@ -207,7 +207,7 @@ def real_posture(
             name: (model.getJointId(info.chain.joints[-1]), np.asarray(points[name]))
             for name, info in lumped.limbs.items()
         }
-        q, errors = place(model, lumped, solution, q, body_points)
+        q, errors = place(model, lumped, solution, q, body_points, frozenset(contact_points or ()))
         q_map = {name: float(q[model.joints[model.getJointId(name)].idx_q]) for name in q_map}
     com = pinocchio.centerOfMass(model, data, q)  # also places every joint (data.oMi)
     gaps = {}
