@@ -3,19 +3,22 @@
 The lumped model has no wrist: its hand is a point at the end of the forearm. The real hand's joints (the
 forearm roll and the wrist) are then free, and a hand placed by position alone (`solvers.robots.contacts`)
 takes whatever wrist angles the least-squares fit leaves: on the Talos stairs_walls walls the wrist turned
-1.1 rad and put the left gripper's fingertip 0.24 m off the force's line, 1.9× the wrist roll's effort.
+1.1 rad to put the left gripper's fingertip, 0.24 m from the wrist, on the wall, and its roll (arm_left_5)
+then needs 1.9× its effort.
 
 `place_hand` keeps the contact point (a point of the hand's collision geometry, in its end body's frame) on
 the target and every collision shape of the hand on or outside the surface's plane, and among those postures
 within the URDF ranges takes the limb's joint angles with the smallest Σ (τ_j / effort_j)², τ the real
-joints' static torques (gravity and the solved contact force at the point). Collision shapes: pinocchio's
-collision model of the file (coal); a mesh's lowest point is its lowest vertex, a primitive's comes from coal's
-distance to the half-space. Units: [m], [N], [N·m], [rad].
+joints' static torques (gravity and the solved contact force at the point). Only a hand whose position fit
+needs more than a joint's effort is posed so (the G1's hands, at most 0.65×, stay as fitted). Collision
+shapes: pinocchio's collision model of the file; a mesh's lowest point is its lowest vertex, a primitive's its
+distance to the half-space (coal, or hpp-fcl with pin 3). Units: [m], [N], [N·m], [rad].
 """
 
 from __future__ import annotations
 
 import functools
+import importlib
 from pathlib import Path
 from typing import Any
 
@@ -66,10 +69,9 @@ def lowest_points(
     data: Any, shapes: list[tuple[int, Any, Any]], point: np.ndarray, normal: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """(points (m, 3) [m], their signed heights (m,) [m]) above the plane through `point` with outward `normal`
-    (world), at the joint placements in `data`: every mesh vertex and each primitive's lowest point (coal's
-    nearest point to the half-space below the plane); negative: through the plane."""
-    import coal
-
+    (world), at the joint placements in `data`: every mesh vertex and each primitive's lowest point (its nearest
+    point to the half-space below the plane, by the shape's own library: coal, or hpp-fcl with pin 3);
+    negative: through the plane."""
     points, heights = [], []
     for joint, placement, shape in shapes:
         M = data.oMi[joint] * placement
@@ -78,15 +80,12 @@ def lowest_points(
             points.append(world)
             heights.append((world - point) @ normal)
             continue
-        solid = coal.Halfspace(normal, float(normal @ point))  # {x: n·x <= n·point}
-        result = coal.DistanceResult()
-        depth = coal.distance(
-            shape,
-            coal.Transform3s(M.rotation, M.translation),
-            solid,
-            coal.Transform3s(),
-            coal.DistanceRequest(),
-            result,
+        fcl = importlib.import_module(type(shape).__module__.split(".")[0])  # coal (pin 4) or hppfcl (pin 3)
+        transform = getattr(fcl, "Transform3s", None) or fcl.Transform3f
+        solid = fcl.Halfspace(normal, float(normal @ point))  # {x: n·x <= n·point}
+        result = fcl.DistanceResult()
+        depth = fcl.distance(
+            shape, transform(M.rotation, M.translation), solid, transform(), fcl.DistanceRequest(), result
         )
         points.append(np.asarray(result.getNearestPoint1()).reshape(1, 3))
         heights.append(np.array([depth]))
