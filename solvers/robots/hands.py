@@ -10,7 +10,9 @@ then needs 1.9× its effort.
 the target and every collision shape of the hand on or outside the surface's plane, and among those postures
 within the URDF ranges takes the limb's joint angles with the smallest Σ (τ_j / effort_j)², τ the real
 joints' static torques (gravity and the solved contact force at the point). Only a hand whose position fit
-needs more than a joint's effort is posed so (the G1's hands, at most 0.65×, stay as fitted). Collision
+needs more than a joint's effort is posed so (the G1's hands, at most 0.65×, stay as fitted), and only if
+the posture found has every joint of the limb within its effort (the Talos quadrupeds' elbows, 2.7-3.4×,
+carry the weight whatever the wrist does: they stay as fitted). Collision
 shapes: pinocchio's collision model of the file; a mesh's lowest point is its lowest vertex, a primitive's its
 distance to the half-space (coal, or hpp-fcl with pin 3). Units: [m], [N], [N·m], [rad].
 """
@@ -100,7 +102,7 @@ def place_hand(
     """The limb `info` (a `UrdfLimb`) of the free-flyer configuration `q` (modified in place on success) with its
     contact point `local` (in joint `body`'s frame) on `solution_limb`'s target, the hand's shapes outside the
     surface and the smallest torque ratios (module docstring). Returns (q, the point's error [m]), or None
-    (q unchanged) when no such posture was found from `q`."""
+    (q unchanged) when the fit is within its efforts already or no such posture within them was found."""
     import pinocchio
 
     data = model.createData()
@@ -158,7 +160,7 @@ def place_hand(
         options={"maxiter": MAX_ITERATIONS, "ftol": 1e-12},
     )
     error = float(np.linalg.norm(on_target(fit.x)))
-    if error > FEASIBLE_TOL or clear(fit.x).min() < -FEASIBLE_TOL:
-        return None
+    if error > FEASIBLE_TOL or clear(fit.x).min() < -FEASIBLE_TOL or np.abs(ratios(fit.x)).max() > 1.0:
+        return None  # not within the efforts either (the Talos quadrupeds' elbows): the fit stays
     q[idx] = fit.x
     return q, error
