@@ -8,9 +8,10 @@ robot's original file in PyBullet instead of a URDF generated from the lumped mo
   to put its contact point on the target, a sole flat on its surface. The other joints sit at the reference;
 * **contact points from the collision geometry** (`contact_geometry`): with the robot placed in PyBullet, the
   signed distance of each contact limb's collision shapes (the end body and everything fixed to it) to its
-  surface. Where they reach through it or stop short of it by more than `GEOMETRY_TOL`, the contact point moves
-  to the geometry: a sole along its normal by the distance, a hand to the point of its shapes nearest to the
-  surface; the limb is placed again (at most `GEOMETRY_PASSES` times);
+  surface (a slab by the plane of its top face). Where they reach through it or stop short of it by more than
+  `GEOMETRY_TOL`, the contact point moves to the geometry: a sole along its normal by the distance, a hand to
+  the point of its shapes nearest to the surface; the limb is placed again (at most `GEOMETRY_PASSES` times;
+  a hand whose fit needs more than a joint's effort is posed by its torques, `solvers.robots.hands`);
 * **feed-forward**: the real robot's inverse statics at that configuration with the solved contact wrenches
   applied at those points (`real_statics`: g(q) − Σ Jᵀ w, pinocchio), on every joint, locked ones too;
 * **scene**: `eval.verify.scene` (ground, slabs for contacts off z = 0, walls), each sole's slab turned with

@@ -76,3 +76,16 @@ def test_probing_the_slab_itself_leaves_the_grippers_in_the_walls(talos, stairs_
     monkeypatch.setattr(original_verify, "contact_geometry", slab_probe)
     depths = hand_depths(talos, stairs_walls)
     assert min(deepest for deepest, _ in depths.values()) < -0.005
+
+
+def test_stairs_walls_holds_on_flat_soles_with_the_grippers_on_the_walls_and_0_9_fails(talos, stairs_walls):
+    """The grippers on the walls, the left arm posed within its efforts (solvers.robots.hands): on flat soles
+    (the file's sole meshes are not flat, docs/robots-verify.md) the posture holds; 0.9 of the feed-forward
+    fails the open loop."""
+    from eval.verify.original_verify import verify_on_original
+
+    held = verify_on_original(talos, stairs_walls, flat_soles=True)
+    assert held.passed, held.failed
+    assert held.figures["model_to_robot"]["highest_torque_over_limit"]["ratio"] < 1.0
+    weak = verify_on_original(talos, stairs_walls, flat_soles=True, feedforward_scale=0.9, duration_s=0.3)
+    assert "open_loop" in weak.failed
