@@ -114,7 +114,6 @@ def place_hand(
     target = np.asarray(solution_limb.joints[2], dtype=float)
     normal = np.asarray(solution_limb.surface_frame, dtype=float)[2]
     force = np.asarray(solution_limb.force, dtype=float)
-    shapes = hand_shapes(path, body)
     q_work = q.copy()
     x0 = np.clip(q[idx], [b[0] for b in bounds], [b[1] for b in bounds])
 
@@ -132,6 +131,7 @@ def place_hand(
 
     if np.abs(ratios(x0)).max() <= 1.0:
         return None  # every joint within its effort as the position fit left it (the G1's hands: at most 0.65)
+    shapes = hand_shapes(path, body)
 
     def objective(x: np.ndarray) -> float:
         return float(ratios(x) @ ratios(x) + STAY_WEIGHT * (x - x0) @ (x - x0))
