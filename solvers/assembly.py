@@ -16,6 +16,7 @@ import numpy as np
 
 from solvers.nlp.contact_model import FrictionModel, cop_half_width, friction_factor, torsion_coefficient
 from solvers.nlp.objective import ObjectiveWeights
+from solvers.nlp.sole_polygon import polygon_on_surface
 from solvers.robots.kinematics import range_violations, root_and_middle_angles
 from solvers.robots.model import LIMB_NAMES, UP, Limb, RobotModel
 from solvers.solution import LimbSolution, Solution
@@ -147,6 +148,9 @@ def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record:
         )
         if ankle is not None:
             ls.ankle = ankle
+        polygon_stage = record.variant in ("I", "III") and lt.mode == "contact" and lt.contact_type == "patch"
+        if polygon_stage and limb.sole_polygon is not None and limb.ankle is not None and st.middle_axis is not None:
+            ls.cop_polygon = polygon_on_surface(limb, np.asarray(lt.frame), x2, st.middle_axis)
         if st.middle_axis is not None:
             ls.middle_axis = st.middle_axis
             ls.joint_angles = root_and_middle_angles(E, x1, st.middle_axis, x2, limb.root_order)

@@ -45,7 +45,9 @@ class LimbSolution:
         middle_axis: y1, the knee/elbow axis (variant I/III), else None.
         joint_angles: {"root_pitch", "root_roll", "root_yaw", "middle"} [rad] when middle_axis exists (the root's
             in the limb's `root_order`).
-        cop_half_width: the CoP stays within ±this along Nx and Ny [m] (patches).
+        cop_half_width: the CoP stays within ±this along Nx and Ny [m] (patches), unless `cop_polygon` is set.
+        cop_polygon: (k, 2) vertices [m], counter-clockwise in (Nx, Ny) around the contact point, of the foot's
+            support polygon that holds the CoP instead (a foot with `Limb.sole_polygon`, joint-limited stage).
         torsion_limit: |contact_torque·Nz| <= torsion_limit · fn [m] (patches).
         ankle: the lower segment's end [m] when it is not the end point: a foot with an ankle height
             (`Limb.sole_height`), whose end point (`joints[2]`, where the force acts) is its sole; else None.
@@ -68,6 +70,7 @@ class LimbSolution:
     joint_angles: dict[str, float] | None = None
     range_violations: dict[str, float] = field(default_factory=dict)
     ankle: np.ndarray | None = None
+    cop_polygon: np.ndarray | None = None
 
     @property
     def lower_end(self) -> np.ndarray:
@@ -101,6 +104,8 @@ class LimbSolution:
         }
         if self.ankle is not None:
             out["ankle"] = self.ankle.tolist()
+        if self.cop_polygon is not None:
+            out["cop_polygon"] = self.cop_polygon.tolist()
         if self.middle_axis is not None:
             out["middle_axis"] = self.middle_axis.tolist()
             out["joint_angles"] = self.joint_angles
@@ -161,6 +166,7 @@ class LimbSolution:
             joint_angles=_numbers(d.get("joint_angles"), f"{where}.joint_angles", optional=True),
             range_violations=_numbers(d.get("range_violations"), f"{where}.range_violations", optional=True) or {},
             ankle=arr("ankle", (3,), required=False),
+            cop_polygon=_polygon(d.get("cop_polygon"), f"{where}.cop_polygon"),
         )
         if mode == "contact" and (out.friction is None or out.friction <= 0):
             raise InvalidSolutionError(
@@ -402,6 +408,15 @@ def _array(value: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
     if value is None:
         raise InvalidSolutionError(f"{what} is missing; give {jsonio.shape_text(shape)}")
     return np.asarray(jsonio.nested(value, shape, what, InvalidSolutionError, max_abs=MAX_ABS), dtype=float)
+
+
+def _polygon(value: Any, what: str) -> np.ndarray | None:
+    """An optional (k, 2) array of k >= 3 polygon vertices [m]."""
+    if value is None:
+        return None
+    if not isinstance(value, list) or len(value) < 3:
+        raise InvalidSolutionError(f"{what} must be a list of 3 or more [x, y] vertices, got {jsonio.short(value)}")
+    return _array(value, (len(value), 2), what)
 
 
 VARIANTS = ("I", "II", "III")

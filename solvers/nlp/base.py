@@ -25,6 +25,7 @@ from solvers.nlp.contact_model import FrictionModel, friction_factor
 from solvers.nlp.joint_torques import TorqueLimits, add_joint_torque_limits, check_torque_limits
 from solvers.nlp.layout import BlockLayout
 from solvers.nlp.objective import ObjectiveWeights
+from solvers.nlp.sole_polygon import add_sole_polygon
 from solvers.nlp.statics_terms import (
     Constraints,
     Sums,
@@ -158,6 +159,9 @@ def build_nlp(
     sums = Sums()
     mu_scale = friction_factor(friction)
     for k, limb in enumerate(limbs):
+        lt = task.limbs[limb.name]
+        flat_sole = lt.mode == "contact" and lt.contact_type == "patch"
+        polygon = joint_limits and flat_sole and limb.sole_polygon is not None and limb.ankle is not None
         x1, x2 = posture.limb(v, G, k, limb, frame)
         root = posture.torso_point(frame, np.divide(limb.root_offset, H))
         com += limb_mass_moment(robot, limb, root, x1, x2)
@@ -175,6 +179,7 @@ def build_nlp(
             has_torques=has_torques,
             torque_limits=torque_limits is True,
             sums=sums,
+            cop_square=not polygon,
         )
         if frames:
             y1, z1 = posture.limb_frame(v, G, limb, frame, x1, x2)
@@ -184,9 +189,14 @@ def build_nlp(
             add_joint_torque_limits(G, limb, robot.weight * H, torso, x1, y1, z1, t1, t2)
         if joint_limits:
             posture.limb_limits(v, G, limb, frame, x1, x2, y1, z1)
-            if task.limbs[limb.name].mode == "contact" and task.limbs[limb.name].contact_type == "patch":
-                normal = ca.reshape(par(f"{limb.name}.N"), 3, 3).T[2, :].T
+            if flat_sole:
+                N = ca.reshape(par(f"{limb.name}.N"), 3, 3).T  # rows Nx, Ny, Nz
+                normal = N[2, :].T
                 add_ankle_limits(G, limb, normal, x2, y1)
+                if polygon:
+                    Tl, F = v(f"{limb.name}.T"), v(f"{limb.name}.F")
+                    moment = Tl[0] * N[0, :].T + Tl[1] * N[1, :].T + Tl[2] * normal
+                    add_sole_polygon(G, limb, H, normal, x2, y1, moment, ca.dot(F, normal))
     add_equilibrium(G, task, com, sums)  # masses are normalised: Σ m̂ = 1, so com_sum is the CoM
     lbx, ubx = posture.bounds(V, robot, joint_limits)
     return PostureNLP(

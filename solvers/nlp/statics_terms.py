@@ -113,6 +113,7 @@ def add_limb_terms(
     has_torques: bool,
     torque_limits: bool,
     sums: Sums,
+    cop_square: bool = True,
 ) -> None:
     """One limb's task (eq. 10/11), contact (eq. 14, CoP square, twist bound, eq. 15) and joint-moment
     (eq. 6/13) constraints; `v` and `par` give the variable and parameter blocks by name.
@@ -165,7 +166,10 @@ def add_limb_terms(
             T = Tl[0] * nx + Tl[1] * ny + Tl[2] * nz
             half = cop_half_width(limb) / H  # CoP square inscribed in the sole at any yaw
             twist = torsion_coefficient(limb, 1.0) / H * mu  # |T·Nz| <= this · fn
-            G.geq(f"{n}.cop", ca.vertcat(half * fn - Tl[0], half * fn + Tl[0], half * fn - Tl[1], half * fn + Tl[1]))
+            if cop_square:  # else the foot's polygon, `solvers.nlp.sole_polygon` (joint-limited stage)
+                G.geq(
+                    f"{n}.cop", ca.vertcat(half * fn - Tl[0], half * fn + Tl[0], half * fn - Tl[1], half * fn + Tl[1])
+                )
             G.geq(f"{n}.torsion", ca.vertcat(twist * fn - Tl[2], twist * fn + Tl[2]))
         # eq. 15 with a margin: the lower segment leaves the surface at >= min_surface_angle
         G.geq(f"{n}.in_front", -ca.dot(x2, nz), math.sin(limb.min_surface_angle))

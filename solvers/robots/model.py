@@ -118,6 +118,11 @@ class Limb:
             ankle sits `sole_height` above the contact point along the surface normal and the contact wrench acts
             at the sole; otherwise (free, reach, point contact) the sole hangs along the segment, `sole_height`
             beyond its end (`Limb.end_reach`). Left out of `to_dict` when 0.
+        sole_polygon: a foot's support polygon for the CoP [m]: vertices (x, y), counter-clockwise, around the
+            contact point in the foot's frame (x along the ankle's roll axis, y along its pitch axis), with the
+            contact point inside. Needs `ankle` (the foot's frame follows the knee axis): the joint-limited stage
+            then bounds the CoP by the polygon's edges instead of the square inscribed at any yaw
+            (`solvers.nlp.sole_polygon`). None: the square. Left out of `to_dict` when None.
         ankle: a foot's ankle reach for a flat sole (`AnkleReach`; a leg read from a URDF with its ankle,
             `solvers.robots.ankles`): in a patch contact the joint-limited stage keeps the sole's angles in
             range (`solvers.nlp.ankle_limits`). None (coman()): not modelled. Left out of `to_dict` when None.
@@ -141,6 +146,7 @@ class Limb:
     joint_efforts: tuple[float, float, float, float] | None = None
     sole_height: float = 0.0
     ankle: AnkleReach | None = None
+    sole_polygon: tuple[tuple[float, float], ...] | None = None
 
     def joint_effort(self, joint: str) -> float:
         """The torque limit [N·m] of `joint` ("root_pitch", "root_roll", "root_yaw" or "middle")."""
@@ -240,6 +246,10 @@ class RobotModel:
                 del limb["ankle"]
             else:
                 limb["ankle"]["axes"] = [list(row) for row in limb["ankle"]["axes"]]
+            if limb["sole_polygon"] is None:
+                del limb["sole_polygon"]
+            else:
+                limb["sole_polygon"] = [list(v) for v in limb["sole_polygon"]]
         return data
 
     @classmethod
@@ -270,6 +280,7 @@ class RobotModel:
                     joint_efforts=_efforts(d.get("joint_efforts")),
                     sole_height=float(d.get("sole_height", 0.0)),
                     ankle=_ankle_or_none(d.get("ankle")),
+                    sole_polygon=_polygon_or_none(d.get("sole_polygon")),
                 )
             return cls(
                 name=str(data["name"]),
@@ -299,6 +310,32 @@ def _validate_ankle(limb: Limb) -> None:
     axes = np.asarray(ankle.axes, dtype=float)
     if axes.shape != (3, 3) or not np.allclose(axes @ axes.T, np.eye(3), atol=1e-9) or np.linalg.det(axes) < 0:
         raise InvalidRobotError(f"{name}.ankle.axes must be a rotation (3 orthonormal rows, right-handed)")
+
+
+def _polygon_or_none(d: Any) -> tuple[tuple[float, float], ...] | None:
+    if d is None:
+        return None
+    return tuple((float(v[0]), float(v[1])) for v in d)
+
+
+def _validate_sole_polygon(limb: Limb) -> None:
+    """A foot's support polygon: with an ankle reach, 3 or more vertices, convex and counter-clockwise, the
+    contact point strictly inside."""
+    poly, name = limb.sole_polygon, limb.name
+    if poly is None:
+        return
+    if limb.ankle is None:
+        raise InvalidRobotError(f"{name}.sole_polygon needs the foot's frame: give the limb its ankle reach")
+    pts = np.asarray(poly, dtype=float)
+    if pts.ndim != 2 or pts.shape[0] < 3 or pts.shape[1] != 2 or not np.all(np.isfinite(pts)):
+        raise InvalidRobotError(f"{name}.sole_polygon needs 3 or more finite (x, y) vertices [m]")
+    edges = np.roll(pts, -1, axis=0) - pts
+    turns = edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
+    inside = edges[:, 0] * -pts[:, 1] - edges[:, 1] * -pts[:, 0]  # the origin left of every edge
+    if not (np.all(turns > 0) and np.all(inside > 0)):
+        raise InvalidRobotError(
+            f"{name}.sole_polygon must be convex and counter-clockwise with the contact point strictly inside"
+        )
 
 
 def _ankle_or_none(d: Any) -> AnkleReach | None:
@@ -371,6 +408,7 @@ def validate_robot(robot: RobotModel) -> None:
         if limb.sole_height > 0 and limb.end_effector != "foot":
             raise InvalidRobotError(f"{name}: sole_height is a foot's ankle height; a hand has none")
         _validate_ankle(limb)
+        _validate_sole_polygon(limb)
         if limb.segment_radius < 0 or not 0 <= limb.min_surface_angle < math.pi / 2:
             raise InvalidRobotError(f"{name}: segment_radius must be >= 0 and min_surface_angle in [0, pi/2)")
         if limb.middle_joint_points not in ("forward", "backward"):

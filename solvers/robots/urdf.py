@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -78,6 +78,7 @@ class UrdfRobot:
     torso_axes: tuple[tuple[float, float, float], ...] = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
     base_point: tuple[float, float, float] = (0.0, 0.0, 0.0)
     notes: dict[str, str] = field(default_factory=dict)
+    sole_polygons: dict[str, tuple[tuple[float, float], ...]] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         out = asdict(self)
@@ -160,6 +161,7 @@ def robot_from_urdf(
     base = 0.5 * (geo["rleg"]["root"] + geo["lleg"]["root"])
     limbs, urdf_limbs, fidelity, in_limbs = {}, {}, [], set()
     ankle_notes: dict[str, str] = {}
+    sole_polygons: dict[str, tuple[tuple[float, float], ...]] = {}
     for limb, chain in chains.items():
         jid = [model.getJointId(j) for j in chain.joints]
         lower_ids = set(model.subtrees[jid[3]])
@@ -176,6 +178,9 @@ def robot_from_urdf(
         fidelity.append({"segment": f"{limb}.lower", **fid_l, **g["fid_lower"], **ankle_row})
         if fit is not None and fit.reason:
             ankle_notes[limb] = fit.reason
+        polygon = _foot_polygon(urdf_limbs[limb].sole_polygon, fit, g) if limb_kind(limb) == "leg" else None
+        if polygon is not None:
+            sole_polygons[limb] = polygon
     torso_ids = set(range(model.njoints)) - in_limbs
     torso, fid_t = lump_torso(inertia_of(torso_ids), base)
     locked = {model.names[j]: reference.get(model.names[j], 0.0) for j in sorted(torso_ids - {0})}
@@ -215,7 +220,19 @@ def robot_from_urdf(
         axes,  # type: ignore[arg-type]
         (float(base[0]), float(base[1]), float(base[2])),
         notes,
+        sole_polygons,
     )
+
+
+def with_sole_polygons(urdf: UrdfRobot) -> RobotModel:
+    """`urdf.model` with each leg's support polygon for the CoP (`Limb.sole_polygon`, from the file's sole in the
+    foot's frame; legs with an ankle reach only). Off by default: measured on the Talos (docs/robots-ankle.md),
+    the polygon's optimum puts a CoP at its edge and the model-to-robot gap then leaves the real robot's outside
+    (pick_object on flat soles falls, 5 mm outside), where the square inscribed at any yaw holds."""
+    limbs = dict(urdf.model.limbs)
+    for name, polygon in urdf.sole_polygons.items():
+        limbs[name] = replace(limbs[name], sole_polygon=polygon)
+    return urdf.model.with_changes(limbs=limbs)
 
 
 def _find_chains(model: Any, mapping: RobotMapping) -> dict[str, LimbChain]:
@@ -511,17 +528,47 @@ def _limb(
 def _ankle_fit(
     pin: Any, model: Any, q: np.ndarray, to_torso: np.ndarray, chain: LimbChain, g: dict[str, Any]
 ) -> AnkleFit:
-    """The leg's ankle reach (`solvers.robots.ankles.fit_ankle`) with the model's x2 and y1 at the reference: x2
-    from the knee to the ankle, y1 the knee axis made orthogonal to both segments (as the NLP's y1)."""
+    """The leg's ankle reach (`solvers.robots.ankles.fit_ankle`) with the model's x2 and y1 at the reference."""
+    x2, y1 = _shank_axes(g)
+    frame = g["end_link"] or chain.joints[-1]
+    end_axes = tuple(g["lines"][j][1] for j in chain.end)
+    return fit_ankle(pin, model, q, to_torso, tuple(chain.end), frame, x2, y1, end_axes)
+
+
+def _shank_axes(g: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """The model's x2 and y1 at the reference (torso frame): x2 from the knee to the ankle, y1 the knee axis made
+    orthogonal to both segments (as the NLP's y1)."""
     x1 = (g["middle"] - g["root"]) / np.linalg.norm(g["middle"] - g["root"])
     x2 = (g["lower_end"] - g["middle"]) / np.linalg.norm(g["lower_end"] - g["middle"])
     y1 = np.asarray(g["y1"], dtype=float).copy()
     basis = np.linalg.qr(np.column_stack([x1, x2]))[0] if np.linalg.norm(np.cross(x1, x2)) > 1e-9 else x1[:, None]
     y1 -= basis @ (basis.T @ y1)
-    y1 /= np.linalg.norm(y1)
-    frame = g["end_link"] or chain.joints[-1]
-    end_axes = tuple(g["lines"][j][1] for j in chain.end)
-    return fit_ankle(pin, model, q, to_torso, tuple(chain.end), frame, x2, y1, end_axes)
+    return x2, y1 / np.linalg.norm(y1)
+
+
+def _foot_polygon(
+    polygon: tuple[tuple[float, float], ...] | None, fit: AnkleFit | None, g: dict[str, Any]
+) -> tuple[tuple[float, float], ...] | None:
+    """The sole's support polygon (torso x, y around the end point at the reference [m]) in the foot's frame of
+    `Limb.sole_polygon` (forward across the ankle's pitch axis, left), or None without an ankle reach or a
+    polygon that holds the end point inside."""
+    if polygon is None or fit is None or fit.axes is None:
+        return None
+    x2, y1 = _shank_axes(g)
+    a = fit.axes[1]
+    pitch_axis = a[0] * np.cross(x2, y1) + a[1] * y1 - a[2] * x2
+    normal = np.asarray(g["end_z"], dtype=float)
+    forward = np.cross(pitch_axis, normal)
+    forward /= np.linalg.norm(forward)
+    left = np.cross(normal, forward)
+    pts = tuple((float(p @ forward[:2]), float(p @ left[:2])) for p in np.asarray(polygon, dtype=float))
+    return pts if _holds_origin(pts) else None
+
+
+def _holds_origin(pts: tuple[tuple[float, float], ...]) -> bool:
+    p = np.asarray(pts, dtype=float)
+    e = np.roll(p, -1, axis=0) - p
+    return len(p) >= 3 and bool(np.all(e[:, 0] * -p[:, 1] - e[:, 1] * -p[:, 0] > 0))
 
 
 def _notes(path: Path, limbs: dict[str, UrdfLimb], locked: dict[str, float], ankle: bool) -> dict[str, str]:

@@ -59,7 +59,16 @@ def statics_failures(d: dict[str, Any], tol_force: float = 1e-3, tol_len: float 
                 h = L["cop_half_width"]
                 if h > L["patch_half_width"] / math.sqrt(2.0) + 1e-12:
                     out.append(f"{n}: CoP bound larger than the sole allows at any yaw")
-                if abs(T @ nx) > h * fn + slack or abs(T @ ny) > h * fn + slack:
+                polygon = L.get("cop_polygon")
+                if polygon is not None and fn > slack:  # the CoP, n × T / fn in (Nx, Ny), left of every edge
+                    c = np.cross(nz, T) / fn
+                    c2 = np.array([c @ nx, c @ ny])
+                    P = np.asarray(polygon, dtype=float)
+                    E = np.roll(P, -1, axis=0) - P
+                    E /= np.linalg.norm(E, axis=1, keepdims=True)
+                    if np.any(E[:, 0] * (c2[1] - P[:, 1]) - E[:, 1] * (c2[0] - P[:, 0]) < -slack / fn):
+                        out.append(f"{n}: centre of pressure outside the sole's polygon")
+                elif abs(T @ nx) > h * fn + slack or abs(T @ ny) > h * fn + slack:
                     out.append(f"{n}: centre of pressure outside the sole")
                 # a flat square sole under uniform pressure resists at most ~0.77·μ·w·fn of twist
                 if L["torsion_limit"] > 0.77 * mu * L["patch_half_width"]:
