@@ -119,3 +119,36 @@ def test_a_reach_is_a_foots_and_round_trips_through_json(talos):
     wide = dataclasses.replace(robot.limbs["lleg"].ankle, roll=JointRange(-2.0, 0.3))
     with pytest.raises(InvalidRobotError, match="roll"):
         robot.with_changes(limbs={**robot.limbs, "lleg": dataclasses.replace(robot.limbs["lleg"], ankle=wide)})
+
+
+def forwards(deg: float) -> np.ndarray:
+    a = math.radians(deg)
+    return np.array([math.sin(a), 0.0, math.cos(a)])
+
+
+def mirrored_pitch(robot: RobotModel) -> RobotModel:
+    """The reach with each pitch range mirrored about 0 (a sign slip in the fit's range): as wide, the wrong way."""
+    limbs = {}
+    for n, limb in robot.limbs.items():
+        if limb.ankle is not None:
+            p = limb.ankle.pitch
+            flipped = dataclasses.replace(limb.ankle, pitch=JointRange(-p.upper, -p.lower))
+            limb = dataclasses.replace(limb, ankle=flipped)
+        limbs[n] = limb
+    return robot.with_changes(limbs=limbs)
+
+
+def test_on_a_50_degree_fore_aft_slope_the_pitch_range_has_its_sign(talos):
+    """The Talos ankle pitch range (-1.309, 0.768) is not symmetric: on a 50-degree slope the optimum puts
+    leg_left_5 at its 0.768 bound and the real ankle still lays the sole flat. The case that must fail: the same
+    range mirrored about 0 (its width unchanged, so the range-width test cannot see it) leaves the real ankle
+    4 deg short."""
+    task = slope(talos.model, forwards(50))
+    misses = {}
+    for label, robot in (("reach", talos.model), ("mirrored", mirrored_pitch(talos.model))):
+        sol = PostureProblem(robot, task, "III").solve(seed=0)
+        assert sol.success, (label, sol.status)
+        sol = dataclasses.replace(sol, robot=talos.model.name)
+        misses[label] = joint_configuration(talos, sol)[1]["lleg.end"]
+    assert misses["reach"] < 1e-3
+    assert misses["mirrored"] > math.radians(2)
