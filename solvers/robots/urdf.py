@@ -536,14 +536,18 @@ def _ankle_fit(
 
 
 def _shank_axes(g: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
-    """The model's x2 and y1 at the reference (torso frame): x2 from the knee to the ankle, y1 the knee axis made
-    orthogonal to both segments (as the NLP's y1)."""
+    """The model's x2 and y1 at the reference (torso frame), as the model's reference angles define them
+    (`solvers.robots.joints.urdf_limb`, which the real joints are mapped through): y1 the knee axis made orthogonal
+    to x1, x2 the knee-to-ankle direction in the plane orthogonal to y1 (the model's lower segment at the
+    reference's middle angle). Not y1 orthogonal to the file's x2 as well: on a nearly straight knee that plane
+    normal turns far from the knee axis on a small offset (the G1: 4.8 deg on 2 mm), and the ankle's frame read in
+    it would be turned from the one the NLP's y1 carries on the real robot."""
     x1 = (g["middle"] - g["root"]) / np.linalg.norm(g["middle"] - g["root"])
-    x2 = (g["lower_end"] - g["middle"]) / np.linalg.norm(g["lower_end"] - g["middle"])
-    y1 = np.asarray(g["y1"], dtype=float).copy()
-    basis = np.linalg.qr(np.column_stack([x1, x2]))[0] if np.linalg.norm(np.cross(x1, x2)) > 1e-9 else x1[:, None]
-    y1 -= basis @ (basis.T @ y1)
-    return x2, y1 / np.linalg.norm(y1)
+    y1 = np.asarray(g["y1"], dtype=float) - x1 * float(np.asarray(g["y1"], dtype=float) @ x1)
+    y1 /= np.linalg.norm(y1)
+    x2 = g["lower_end"] - g["middle"]
+    x2 = x2 - y1 * float(x2 @ y1)
+    return x2 / np.linalg.norm(x2), y1
 
 
 def _foot_polygon(

@@ -63,11 +63,23 @@ def test_the_talos_reach_is_its_ankle_joints_ranges(talos):
     assert row["ankle_fit_miss_rad"] < 1e-9
 
 
-def test_a_g1_ankle_frame_carries_its_tilted_knee_axis():
+def test_the_g1_reach_is_what_its_real_ankle_reaches():
+    """The G1's ankle frame is read in the shank frame the model's reference angles define (y1 its knee axis
+    orthogonal to x1; `solvers.robots.joints.urdf_limb`): on a 25-degree side slope the optimum puts the model's
+    roll at its bound and the real joints then lay the sole flat at the model's angles. The case that must fail:
+    a frame read with y1 orthogonal to the file's x2 too was turned 4.8 deg about the shank (a 2 mm offset on a
+    nearly straight knee) and left the real ankle 1.1 deg short there."""
     g1 = load_urdf_robot("g1", ankle=True)
-    reach = g1.model.limbs["lleg"].ankle
-    assert reach is not None and abs(reach.axes[0][1]) > 0.05  # the knee axis is 4.8 deg off the ankle pitch's
     assert next(f for f in g1.fidelity if f["segment"] == "lleg.lower")["ankle_fit_miss_rad"] < 1e-9
+    sol = PostureProblem(g1.model, slope(g1.model, sideways(25)), "III").solve(seed=0)
+    assert sol.success, sol.status
+    ls = sol.limbs["lleg"]
+    reach = g1.model.limbs["lleg"].ankle
+    pitch, roll = model_ankle_angles(np.asarray(ls.surface_frame)[2], ls.directions[1], ls.middle_axis, reach.axes)
+    assert roll == pytest.approx(reach.roll.upper, abs=1e-6)
+    q, misses = joint_configuration(g1, dataclasses.replace(sol, robot=g1.model.name))
+    assert misses["lleg.end"] < 1e-4
+    assert (q["left_ankle_pitch_joint"], q["left_ankle_roll_joint"]) == pytest.approx((pitch, roll), abs=1e-4)
 
 
 def test_on_a_35_degree_side_slope_the_real_ankle_reaches_only_with_the_reach(talos):
