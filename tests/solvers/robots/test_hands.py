@@ -75,6 +75,9 @@ def test_the_left_gripper_is_posed_within_its_efforts_on_the_same_contact_point(
     assert error < 1e-9
     assert heights.min() > -1e-9  # nothing lower than the contact point, which lies on the wall
     assert ratios.max() < 1.0, ratios
+    # the posture of smallest sum of squared ratios, read by the test's own statics: 0.60 measured; place_hand
+    # with the contact force's sign flipped in its torques still ends within the efforts (0.86x) but at 1.54
+    assert ratios @ ratios < 0.75, ratios
 
     monkeypatch.setattr(hands, "place_hand", lambda *args: None)  # the position fit alone, same point
     fitted = real_posture(talos, stairs_walls, place_contacts=True, contact_points=point)
