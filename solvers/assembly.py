@@ -148,8 +148,9 @@ def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record:
         )
         if ankle is not None:
             ls.ankle = ankle
-        polygon_stage = record.variant in ("I", "III") and lt.mode == "contact" and lt.contact_type == "patch"
-        if polygon_stage and limb.sole_polygon is not None and limb.ankle is not None and st.middle_axis is not None:
+        # the polygon bounds the CoP where this stage's NLP has its rows (the joint-limited stage), not the square
+        polygon_rows = f"{n}.cop_polygon" in record.nlp_layout.get("constraints", {})
+        if polygon_rows and limb.sole_polygon is not None and limb.ankle is not None and st.middle_axis is not None:
             ls.cop_polygon = polygon_on_surface(limb, np.asarray(lt.frame), x2, st.middle_axis)
         if st.middle_axis is not None:
             ls.middle_axis = st.middle_axis

@@ -10,7 +10,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from solvers import PostureProblem, canonical_task
+from solvers import PostureProblem, canonical_task, make_problem
 from solvers.errors import InvalidRobotError
 from solvers.robots.model import RobotModel
 from tests.solvers.statics_check import statics_failures
@@ -75,3 +75,15 @@ def test_a_polygon_needs_the_feet_frame_and_the_contact_point_inside(talos):
         talos.with_changes(limbs={**talos.limbs, "lleg": dataclasses.replace(leg, sole_polygon=shifted)})
     round_trip = RobotModel.from_dict(talos.to_dict())
     assert round_trip.limbs["lleg"].sole_polygon == leg.sole_polygon
+
+
+def test_only_a_stage_with_the_polygon_rows_reports_the_polygon(talos):
+    """`LimbSolution.cop_polygon` says the polygon held the CoP: the joint-limited stage's posture has it, the
+    first stage of variant III (the square) has none. The case that must fail: the joint formulation has its knee
+    axes in every stage, and a variant-III check let its first stage report a polygon its rows never bounded."""
+    task = canonical_task("single_support", talos)
+    for variant, rows in (("I", True), ("III", False)):
+        problem = make_problem(talos, task, variant, model="joint")
+        posture = problem.posture_solution(problem.random_start(seed=0))
+        feet = [ls for ls in posture.limbs.values() if ls.mode == "contact" and ls.contact_type == "patch"]
+        assert feet and all((ls.cop_polygon is not None) == rows for ls in feet), variant
