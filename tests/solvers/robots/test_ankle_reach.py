@@ -63,11 +63,23 @@ def test_the_talos_reach_is_its_ankle_joints_ranges(talos):
     assert row["ankle_fit_miss_rad"] < 1e-9
 
 
-def test_a_g1_ankle_frame_carries_its_tilted_knee_axis():
+def test_the_g1_reach_is_what_its_real_ankle_reaches():
+    """The G1's ankle frame is read in the shank frame the model's reference angles define (y1 its knee axis
+    orthogonal to x1; `solvers.robots.joints.urdf_limb`): on a 25-degree side slope the optimum puts the model's
+    roll at its bound and the real joints then lay the sole flat at the model's angles. The case that must fail:
+    a frame read with y1 orthogonal to the file's x2 too was turned 4.8 deg about the shank (a 2 mm offset on a
+    nearly straight knee) and left the real ankle 1.1 deg short there."""
     g1 = load_urdf_robot("g1", ankle=True)
-    reach = g1.model.limbs["lleg"].ankle
-    assert reach is not None and abs(reach.axes[0][1]) > 0.05  # the knee axis is 4.8 deg off the ankle pitch's
     assert next(f for f in g1.fidelity if f["segment"] == "lleg.lower")["ankle_fit_miss_rad"] < 1e-9
+    sol = PostureProblem(g1.model, slope(g1.model, sideways(25)), "III").solve(seed=0)
+    assert sol.success, sol.status
+    ls = sol.limbs["lleg"]
+    reach = g1.model.limbs["lleg"].ankle
+    pitch, roll = model_ankle_angles(np.asarray(ls.surface_frame)[2], ls.directions[1], ls.middle_axis, reach.axes)
+    assert roll == pytest.approx(reach.roll.upper, abs=1e-6)
+    q, misses = joint_configuration(g1, dataclasses.replace(sol, robot=g1.model.name))
+    assert misses["lleg.end"] < 1e-4
+    assert (q["left_ankle_pitch_joint"], q["left_ankle_roll_joint"]) == pytest.approx((pitch, roll), abs=1e-4)
 
 
 def test_on_a_35_degree_side_slope_the_real_ankle_reaches_only_with_the_reach(talos):
@@ -119,3 +131,36 @@ def test_a_reach_is_a_foots_and_round_trips_through_json(talos):
     wide = dataclasses.replace(robot.limbs["lleg"].ankle, roll=JointRange(-2.0, 0.3))
     with pytest.raises(InvalidRobotError, match="roll"):
         robot.with_changes(limbs={**robot.limbs, "lleg": dataclasses.replace(robot.limbs["lleg"], ankle=wide)})
+
+
+def forwards(deg: float) -> np.ndarray:
+    a = math.radians(deg)
+    return np.array([math.sin(a), 0.0, math.cos(a)])
+
+
+def mirrored_pitch(robot: RobotModel) -> RobotModel:
+    """The reach with each pitch range mirrored about 0 (a sign slip in the fit's range): as wide, the wrong way."""
+    limbs = {}
+    for n, limb in robot.limbs.items():
+        if limb.ankle is not None:
+            p = limb.ankle.pitch
+            flipped = dataclasses.replace(limb.ankle, pitch=JointRange(-p.upper, -p.lower))
+            limb = dataclasses.replace(limb, ankle=flipped)
+        limbs[n] = limb
+    return robot.with_changes(limbs=limbs)
+
+
+def test_on_a_50_degree_fore_aft_slope_the_pitch_range_has_its_sign(talos):
+    """The Talos ankle pitch range (-1.309, 0.768) is not symmetric: on a 50-degree slope the optimum puts
+    leg_left_5 at its 0.768 bound and the real ankle still lays the sole flat. The case that must fail: the same
+    range mirrored about 0 (its width unchanged, so the range-width test cannot see it) leaves the real ankle
+    4 deg short."""
+    task = slope(talos.model, forwards(50))
+    misses = {}
+    for label, robot in (("reach", talos.model), ("mirrored", mirrored_pitch(talos.model))):
+        sol = PostureProblem(robot, task, "III").solve(seed=0)
+        assert sol.success, (label, sol.status)
+        sol = dataclasses.replace(sol, robot=talos.model.name)
+        misses[label] = joint_configuration(talos, sol)[1]["lleg.end"]
+    assert misses["reach"] < 1e-3
+    assert misses["mirrored"] > math.radians(2)
