@@ -64,6 +64,13 @@ def train(
     val_trim: Annotated[
         float, typer.Option(min=0.0, max=0.5, help="share of worst validation rows the trimmed mean drops")
     ] = 0.02,
+    structure_heads: Annotated[
+        bool,
+        typer.Option(
+            "--structure-heads",
+            help="then fit each training structure its own last decoder layers, kept where they help on validation",
+        ),
+    ] = False,
     force: Annotated[bool, typer.Option("--force", help="write into a non-empty folder mol-env did not write")] = False,
 ) -> None:
     """Train the one network that predicts a limbwise start for any contact structure."""
@@ -93,7 +100,13 @@ def train(
         validation=validation,
         val_trim=val_trim,
     )
-    s = train_general_model(data, out, net_config, cfg, force=force, fraction=fraction)
+    from training.general.heads import HeadsConfig
+
+    heads = HeadsConfig(seed=seed) if structure_heads else None
+    s = train_general_model(data, out, net_config, cfg, force=force, fraction=fraction, heads=heads)
+    kept = sum(r["kept"] for r in s.get("structure_heads", {}).get("structures", {}).values())
+    if structure_heads:
+        typer.echo(f"structure heads: {kept} of {len(s['structure_heads']['structures'])} structures kept one")
     typer.echo(
         f"trained on {s['n_train']} tasks ({s['n_val']} validation): best epoch {s['best_epoch']}, "
         f"val loss {s['best_val_loss']:.4f}, {s['wall_time_s']:.0f} s; wrote {out}"

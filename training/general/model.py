@@ -22,6 +22,8 @@ degenerate tasks whose multipliers sit tens of standard deviations out no longer
 MSE and the plain mean: 14 against 16 median iterations on the generator's training split, 16 against 19 held
 out (docs/general-warm-start.md). An entry no training row had is `trained` False;
 the guesser reads it as the representation's default (`from_limbwise`), never as an untrained output.
+`GeneralConfig.structure_heads`: structures whose rows are decoded by their own last layers
+(`training.general.heads`; fitted by `training.general.train.fit_structure_heads`).
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ from solvers.robots.model import RobotModel, coman
 from training.checkpoint import read_payload, write_payload
 from training.errors import CheckpointError, CheckpointMismatchError
 from training.general.encoding import GENERAL_ENCODING_VERSION, GENERAL_SIZE
+from training.general.heads import check_structure_keys, head_index, structure_codes
 from training.general.limbwise import UNIVERSAL
 from training.model import ACTIVATIONS, MAX_TRUNK_PARAMETERS, STD_FLOOR, run_layers
 from training.versions import package_versions, robot_fingerprint
@@ -71,6 +74,8 @@ class GeneralConfig:
     huber_delta: float = 0.5  # [standard deviations] where the Huber loss turns linear
     validation: str = "trimmed"  # early stopping on a "trimmed" mean of the validation rows' losses, or the "mean"
     val_trim: float = 0.02  # share of validation rows with the largest loss that the trimmed mean drops
+    # structure keys ("pp_cf", `training.general.heads`) with their own last decoder layers ("limbs" only)
+    structure_heads: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.hidden or any(
@@ -91,16 +96,22 @@ class GeneralConfig:
             raise MolEnvError(f"validation must be one of {list(VALIDATIONS)}, got {self.validation!r}")
         if not 0.0 <= self.val_trim < 1.0:
             raise MolEnvError(f"val_trim must be in [0, 1), got {self.val_trim}")
+        if self.structure_heads:
+            if self.architecture != "limbs":
+                raise MolEnvError("structure_heads need the 'limbs' architecture")
+            check_structure_keys(self.structure_heads)
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self) | {"hidden": list(self.hidden)}
+        return asdict(self) | {"hidden": list(self.hidden), "structure_heads": list(self.structure_heads)}
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> GeneralConfig:
         if unknown := set(d) - set(cls.__dataclass_fields__):
             raise MolEnvError(f"unknown network settings {sorted(unknown)}")
         legacy = {"loss": "mse", "validation": "mean"}  # a checkpoint from before these settings was trained so
-        return cls(**(legacy | dict(d) | {"hidden": tuple(int(h) for h in d.get("hidden", (256, 256)))}))
+        tuples = {"hidden": tuple(int(h) for h in d.get("hidden", (256, 256)))}
+        tuples["structure_heads"] = tuple(str(k) for k in d.get("structure_heads", ()))
+        return cls(**(legacy | dict(d) | tuples))
 
 
 def masked_stats(targets: np.ndarray, masks: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -157,13 +168,14 @@ class GeneralNet(nn.Module):
         self.config = config
         act = ACTIVATIONS[config.activation]
         if config.architecture == "limbs":
-            self.mlp: nn.Module = LimbsBody(config.hidden, act)
+            self.mlp: nn.Module = LimbsBody(config.hidden, act, len(config.structure_heads))
         else:
             self.mlp = _mlp((GENERAL_SIZE, *config.hidden, N_OUT), act)
         for name, size, fill in (("in_mean", GENERAL_SIZE, 0.0), ("in_std", GENERAL_SIZE, 1.0)):
             self.register_buffer(name, torch.full((size,), fill))
         for name, fill in (("out_mean", 0.0), ("out_std", 1.0), ("out_trained", 0.0)):
             self.register_buffer(name, torch.full((N_OUT,), fill))
+        self.register_buffer("head_codes", structure_codes(config.structure_heads), persistent=False)
 
     def set_stats(self, encodings: np.ndarray, targets: np.ndarray, masks: np.ndarray) -> None:
         e = np.asarray(encodings, dtype=float)
@@ -179,9 +191,12 @@ class GeneralNet(nn.Module):
         return (t - self.out_mean) / self.out_std
 
     def forward(self, encoding: torch.Tensor) -> torch.Tensor:
-        """(batch, N_OUT) standardised outputs of `encoding` (batch, GENERAL_SIZE)."""
+        """(batch, N_OUT) standardised outputs of `encoding` (batch, GENERAL_SIZE); a row whose structure has a
+        head (`GeneralConfig.structure_heads`) is decoded by that head's last layers."""
         z = (encoding - self.in_mean) / self.in_std
-        return run_layers(self.mlp, z) if isinstance(self.mlp, nn.Sequential) else self.mlp.forward(z)
+        if isinstance(self.mlp, nn.Sequential):
+            return run_layers(self.mlp, z)
+        return self.mlp.decode(self.mlp.features(z), head_index(encoding, self.head_codes))
 
     def loss_weights(self) -> torch.Tensor:
         w = torch.ones(N_OUT)
@@ -223,9 +238,10 @@ def _native_order() -> np.ndarray:
 class LimbsBody(nn.Module):
     """Per limb: an embedding of its 14 encoded numbers and its identity (shared weights); the context is the
     mean of the four embeddings; the torso's blocks are decoded from the context, each limb's blocks from its
-    embedding and the context (shared weights), so a limb's contact says the same wherever it appears."""
+    embedding and the context (shared weights), so a limb's contact says the same wherever it appears.
+    `n_heads` structure heads: each its own copy of the two decoders' last layers (`torso_heads`, `limb_heads`)."""
 
-    def __init__(self, hidden: tuple[int, ...], act: type[nn.Module]) -> None:
+    def __init__(self, hidden: tuple[int, ...], act: type[nn.Module], n_heads: int = 0) -> None:
         super().__init__()
         w = int(hidden[0])
         tx, tg = 12, 12
@@ -233,17 +249,41 @@ class LimbsBody(nn.Module):
         self.embed = _mlp((LIMB_CODE + N_LIMBS, *hidden), act)
         self.torso = _mlp((w, w, 2 * tx + tg), act)
         self.limb = _mlp((2 * w, w, 2 * lx + lg), act)
+        self.torso_heads = nn.ModuleList(nn.Linear(w, 2 * tx + tg) for _ in range(n_heads))
+        self.limb_heads = nn.ModuleList(nn.Linear(w, 2 * lx + lg) for _ in range(n_heads))
         self.register_buffer("order", torch.as_tensor(_native_order()))
         self.register_buffer("ids", torch.eye(N_LIMBS))
 
-    def forward(self, z: torch.Tensor) -> torch.Tensor:
+    def features(self, z: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(torso features (n, w), limb features (n, 4, w)): the decoders' inputs to their last layers."""
         n = z.shape[0]
         per = torch.cat([z.reshape(n, N_LIMBS, LIMB_CODE), self.ids.expand(n, -1, -1)], dim=-1)
         h = torch.nn.functional.silu(run_layers(self.embed, per))  # (n, 4, w)
         c = h.mean(1)
-        t = run_layers(self.torso, c)
-        limbs = run_layers(self.limb, torch.cat([h, c[:, None, :].expand_as(h)], dim=-1)).reshape(n, -1)
+        return run_layers(self.torso[:-1], c), run_layers(self.limb[:-1], torch.cat([h, c[:, None].expand_as(h)], -1))
+
+    def decode(
+        self,
+        features: tuple[torch.Tensor, torch.Tensor],
+        head: torch.Tensor | None = None,
+        layers: tuple[nn.Linear, nn.Linear] | None = None,
+    ) -> torch.Tensor:
+        """(n, N_OUT) from `features`: the shared last layers, or for rows with head[i] = k ≥ 0 head k's; or
+        `layers` (torso, limb) for every row (a head being fitted)."""
+        ft, fl = features
+        n = ft.shape[0]
+        lt, ll = layers or (self.torso[-1], self.limb[-1])
+        t, limbs = lt.forward(ft), ll.forward(fl).reshape(n, -1)
+        if layers is None and head is not None and len(self.torso_heads):
+            t, limbs = t.clone(), limbs.clone()
+            for k in torch.unique(head[head >= 0]).tolist():
+                rows = head == k
+                t[rows] = self.torso_heads[k].forward(ft[rows])
+                limbs[rows] = self.limb_heads[k].forward(fl[rows]).reshape(int(rows.sum()), -1)
         return torch.cat([t, limbs], dim=1)[:, self.order]
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        return self.decode(self.features(z))
 
 
 def targets_of(x: np.ndarray, lam_x: np.ndarray, lam_g: np.ndarray) -> np.ndarray:

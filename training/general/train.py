@@ -14,12 +14,15 @@ from __future__ import annotations
 import copy
 import math
 import time
+from typing import Any
 
 import numpy as np
 import torch
+from torch import nn
 
 from training.errors import TrainingError
 from training.general.data import GeneralData
+from training.general.heads import HeadsConfig, key_name, structure_keys
 from training.general.limbwise import Limbwise, to_task_frame
 from training.general.model import GeneralConfig, GeneralNet, masked_loss, row_losses, targets_of, trimmed_mean
 from training.train import TrainConfig, TrainResult, split
@@ -34,6 +37,12 @@ def training_rows(data: GeneralData) -> tuple[np.ndarray, np.ndarray, np.ndarray
     if not (np.all(np.isfinite(targets)) and np.all(np.isfinite(a["encoding"]))):
         raise TrainingError("the general data holds NaN or inf; regenerate it")
     return np.asarray(a["encoding"], dtype=np.float32), targets, masks
+
+
+def general_split(n: int, config: TrainConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(training rows, validation rows) of `n` rows: the split of `train_general` (and of the structure heads'
+    fit, `training.general.heads`, so a head is chosen on rows the shared network never trained on)."""
+    return split(n, config.val_fraction, np.random.default_rng(config.seed))
 
 
 def validation_loss(
@@ -56,7 +65,7 @@ def train_general(
         raise TrainingError("training needs at least two solved tasks")
     torch.manual_seed(config.seed)
     enc, targets, masks = training_rows(data)
-    tr, va = split(len(data), config.val_fraction, np.random.default_rng(config.seed))
+    tr, va = general_split(len(data), config)
     net = GeneralNet(net_config)
     net.set_stats(enc[tr], targets[tr], masks[tr])
     weights = net.loss_weights()
@@ -103,3 +112,69 @@ def train_general(
     result.wall_time_s = time.perf_counter() - t0
     net.eval()
     return result
+
+
+def fit_structure_heads(
+    net: GeneralNet,
+    enc: np.ndarray,
+    targets: np.ndarray,
+    masks: np.ndarray,
+    train_rows: np.ndarray,
+    val_rows: np.ndarray,
+    config: HeadsConfig | None = None,
+) -> tuple[GeneralNet, dict[str, dict[str, Any]]]:
+    """(a new `GeneralNet`: `net`'s weights and the kept heads, report per structure), as
+    `training.general.heads` describes."""
+    if net.config.structure_heads:
+        raise TrainingError("the network already has structure heads; fit them on the shared network")
+    config = config or HeadsConfig()
+    torch.manual_seed(config.seed)
+    body, cfg, weights = net.mlp, net.config, net.loss_weights()
+    net.eval()
+    with torch.no_grad():
+        e = torch.as_tensor(np.asarray(enc, dtype=np.float32))
+        ft, fl = body.features((e - net.in_mean) / net.in_std)
+    y, m = net.standardise(targets), torch.as_tensor(masks, dtype=torch.float32)
+    keys = structure_keys(enc)
+    kept: dict[str, tuple[nn.Linear, nn.Linear]] = {}
+    report: dict[str, dict[str, Any]] = {}
+    for letters in sorted(set(keys[train_rows])):
+        tr, va = train_rows[keys[train_rows] == letters], val_rows[keys[val_rows] == letters]
+        if len(va) < config.min_val:
+            continue
+        layers = (copy.deepcopy(body.torso[-1]), copy.deepcopy(body.limb[-1]))
+
+        def score(rows: np.ndarray, lay: tuple[nn.Linear, nn.Linear] | None) -> float:
+            with torch.no_grad():
+                pred = body.decode((ft[rows], fl[rows]), layers=lay)
+            return validation_loss(pred, y[rows], m[rows], weights, cfg)
+
+        base = best = score(va, None)
+        best_state, best_epoch, since = None, -1, 0
+        opt = torch.optim.AdamW([p for lay in layers for p in lay.parameters()], config.lr,
+                                weight_decay=config.weight_decay)  # fmt: skip
+        for epoch in range(config.epochs):
+            for batch in torch.randperm(len(tr)).split(config.batch_size):
+                r = tr[batch.numpy()]
+                pred = body.decode((ft[r], fl[r]), layers=layers)
+                loss = masked_loss(pred, y[r], m[r], weights, cfg.loss, cfg.huber_delta)
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+            v = score(va, layers)
+            if v < best:
+                best, best_epoch, since, best_state = v, epoch, 0, copy.deepcopy(layers)
+            else:
+                since += 1
+                if since >= config.patience:
+                    break
+        report[key_name(letters)] = {"train": len(tr), "val": len(va), "shared_val_loss": base, "val_loss": best,
+                                 "best_epoch": best_epoch, "kept": best_state is not None}  # fmt: skip
+        if best_state is not None:
+            kept[key_name(letters)] = best_state
+    out = GeneralNet(GeneralConfig.from_dict(cfg.to_dict() | {"structure_heads": list(kept)}))
+    out.load_state_dict(net.state_dict(), strict=False)
+    for k, (lt, ll) in enumerate(kept.values()):
+        out.mlp.torso_heads[k].load_state_dict(lt.state_dict())
+        out.mlp.limb_heads[k].load_state_dict(ll.state_dict())
+    return out.eval(), report
