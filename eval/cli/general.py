@@ -64,6 +64,9 @@ def train(
     val_trim: Annotated[
         float, typer.Option(min=0.0, max=0.5, help="share of worst validation rows the trimmed mean drops")
     ] = 0.02,
+    balance: Annotated[
+        str, typer.Option(help="none, or structures: each structure's rows weighted by 1 / its mean loss")
+    ] = "none",
     structure_heads: Annotated[
         bool,
         typer.Option(
@@ -90,6 +93,8 @@ def train(
     cfg = TrainConfig(epochs=epochs, patience=patience, lr=lr, seed=seed)
     if architecture not in ("limbs", "mlp"):
         fail(f"--architecture must be limbs or mlp, got {architecture!r}")
+    if balance not in ("none", "structures"):
+        fail(f"--balance must be none or structures, got {balance!r}")
     if loss not in ("huber", "mse") or validation not in ("trimmed", "mean"):
         fail(f"--loss must be huber or mse and --validation trimmed or mean, got {loss!r}, {validation!r}")
     net_config = GeneralConfig(
@@ -99,6 +104,7 @@ def train(
         huber_delta=huber_delta,
         validation=validation,
         val_trim=val_trim,
+        balance=balance,
     )
     from training.general.heads import HeadsConfig
 

@@ -76,6 +76,9 @@ class GeneralConfig:
     val_trim: float = 0.02  # share of validation rows with the largest loss that the trimmed mean drops
     # structure keys ("pp_cf", `training.general.heads`) with their own last decoder layers ("limbs" only)
     structure_heads: tuple[str, ...] = ()
+    # "structures": each structure's training rows weighted by the mean loss over its own (previous epoch),
+    # early stopping on the geometric mean of the structures' validation losses (`training.general.train`)
+    balance: str = "none"
 
     def __post_init__(self) -> None:
         if not self.hidden or any(
@@ -96,6 +99,8 @@ class GeneralConfig:
             raise MolEnvError(f"validation must be one of {list(VALIDATIONS)}, got {self.validation!r}")
         if not 0.0 <= self.val_trim < 1.0:
             raise MolEnvError(f"val_trim must be in [0, 1), got {self.val_trim}")
+        if self.balance not in ("none", "structures"):
+            raise MolEnvError(f"balance must be 'none' or 'structures', got {self.balance!r}")
         if self.structure_heads:
             if self.architecture != "limbs":
                 raise MolEnvError("structure_heads need the 'limbs' architecture")

@@ -24,7 +24,15 @@ from training.errors import TrainingError
 from training.general.data import GeneralData
 from training.general.heads import HeadsConfig, key_name, structure_keys
 from training.general.limbwise import Limbwise, to_task_frame
-from training.general.model import GeneralConfig, GeneralNet, masked_loss, row_losses, targets_of, trimmed_mean
+from training.general.model import (
+    GeneralConfig,
+    GeneralNet,
+    entry_loss,
+    masked_loss,
+    row_losses,
+    targets_of,
+    trimmed_mean,
+)
 from training.train import TrainConfig, TrainResult, split
 
 
@@ -56,6 +64,35 @@ def validation_loss(
     return trimmed_mean(row_losses(pred, target, mask, weights), net_config.val_trim)
 
 
+BALANCE_CLIP = 10.0  # a structure's weight stays within [1/10, 10] of the mean loss's
+
+
+def _groups(enc: np.ndarray) -> tuple[torch.Tensor, int]:
+    """(the structure index of each row, the number of structures)."""
+    _, index = np.unique(structure_keys(enc).astype(str), return_inverse=True)
+    return torch.as_tensor(index, dtype=torch.long), int(index.max()) + 1
+
+
+def _balance_weights(num: torch.Tensor, den: torch.Tensor) -> torch.Tensor:
+    """Per structure: the epoch's mean loss over the structure's mean loss, clipped to [1/BALANCE_CLIP,
+    BALANCE_CLIP] (a structure absent from the epoch: 1)."""
+    seen = den > 0
+    per = torch.where(seen, num / den.clamp_min(1e-12), torch.ones_like(num))
+    mean = num.sum() / den.sum().clamp_min(1e-12)
+    w = (mean / per.clamp_min(1e-12)).clamp(1 / BALANCE_CLIP, BALANCE_CLIP)
+    return torch.where(seen, w, torch.ones_like(w))
+
+
+def balanced_validation(
+    pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor, weights: torch.Tensor, groups: torch.Tensor
+) -> float:
+    """The geometric mean over the structures of their validation rows' mean loss (`balance="structures"`: a
+    structure whose rows are easy counts as much as a hard one)."""
+    rows = row_losses(pred, target, mask, weights)
+    logs = [torch.log(rows[groups == g].mean().clamp_min(1e-12)) for g in torch.unique(groups)]
+    return float(torch.exp(torch.stack(logs).mean()))
+
+
 def train_general(
     data: GeneralData, net_config: GeneralConfig | None = None, config: TrainConfig | None = None
 ) -> TrainResult[GeneralNet]:
@@ -81,21 +118,36 @@ def train_general(
     result = TrainResult(net, n_train=len(tr), n_val=len(va))
     best_state, since, t0 = copy.deepcopy(net.state_dict()), 0, time.perf_counter()
     e_tr, y_tr, m_tr = tensors["train"]
+    groups, n_groups = _groups(enc)
+    g_tr, g_va = groups[tr], groups[va]
+    group_weight = torch.ones(n_groups)  # "structures" balance: each structure's rows weighted 1 / its loss
     for epoch in range(config.epochs):
         net.train()
-        total = 0.0
+        total, num, den = 0.0, torch.zeros(n_groups), torch.zeros(n_groups)
         for rows in torch.randperm(e_tr.shape[0]).split(config.batch_size):
-            loss = masked_loss(
-                net(e_tr[rows]), y_tr[rows], m_tr[rows], weights, net_config.loss, net_config.huber_delta
-            )
+            pred, m = net(e_tr[rows]), m_tr[rows]
+            if net_config.balance == "structures":
+                with torch.no_grad():
+                    w = m * weights
+                    e = entry_loss(pred, y_tr[rows], net_config.loss, net_config.huber_delta)
+                    num.index_add_(0, g_tr[rows], (w * e).sum(1))
+                    den.index_add_(0, g_tr[rows], w.sum(1))
+                m = m * group_weight[g_tr[rows], None]
+            loss = masked_loss(pred, y_tr[rows], m, weights, net_config.loss, net_config.huber_delta)
             opt.zero_grad()
             loss.backward()
             opt.step()
             total += loss.item() * rows.numel()
+        if net_config.balance == "structures":
+            group_weight = _balance_weights(num, den)
         net.eval()
         with torch.no_grad():
             e_va, y_va, m_va = tensors["val"]
-            val = validation_loss(net(e_va), y_va, m_va, weights, net_config) if len(va) else math.nan
+            val = math.nan
+            if len(va) and net_config.balance == "structures":
+                val = balanced_validation(net(e_va), y_va, m_va, weights, g_va)
+            elif len(va):
+                val = validation_loss(net(e_va), y_va, m_va, weights, net_config)
         row = {"epoch": epoch, "train_loss": total / len(tr), "val_loss": val}
         result.history.append(row)
         score = val if len(va) else row["train_loss"]

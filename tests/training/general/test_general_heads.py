@@ -109,3 +109,27 @@ def test_the_pipeline_writes_the_heads_it_kept(tmp_path):
     assert list(report) == ["pp_ff"] and s["structure_heads"]["config"] == heads.to_dict()
     net, _ = load_general_checkpoint(tmp_path / "model" / "general.pt")
     assert net.config.structure_heads == (("pp_ff",) if report["pp_ff"]["kept"] else ())
+
+
+def test_training_with_the_structure_balance_stops_on_the_balanced_score():
+    from training.general.data import GeneralData
+    from training.general.limbwise import UNIVERSAL
+    from training.general.train import _groups, balanced_validation, general_split, train_general, training_rows
+    from training.train import TrainConfig
+
+    enc, _ = _encodings()
+    rng = np.random.default_rng(1)
+    n, nx, ng = len(enc), UNIVERSAL.n_x, UNIVERSAL.n_g
+    arrays = {"encoding": enc.astype(np.float32), "reference": np.zeros((n, 3)), "x": rng.normal(size=(n, nx)),
+              "lam_x": np.zeros((n, nx)), "lam_g": rng.normal(size=(n, ng)), "x_mask": np.ones((n, nx), bool),
+              "g_mask": np.ones((n, ng), bool)}  # fmt: skip
+    data, config = GeneralData(arrays, {}), TrainConfig(epochs=3, patience=3, val_fraction=0.3)
+    result = train_general(data, GeneralConfig(hidden=(8,), balance="structures"), config)
+    e, t, m = training_rows(data)
+    _, va = general_split(n, config)
+    net = result.net
+    with torch.no_grad():
+        pred = net(torch.as_tensor(e[va]))
+    want = balanced_validation(pred, net.standardise(t[va]), torch.as_tensor(m[va], dtype=torch.float32),
+                               net.loss_weights(), _groups(e)[0][va])  # fmt: skip
+    assert result.best_val_loss == pytest.approx(want, rel=1e-5)

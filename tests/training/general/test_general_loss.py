@@ -54,3 +54,19 @@ def test_the_loss_settings_are_checked_and_stored():
     c = GeneralConfig(loss="huber", huber_delta=2.0, validation="trimmed", val_trim=0.05)
     assert GeneralConfig.from_dict(c.to_dict()) == c
     assert GeneralConfig.from_dict({"hidden": [256, 256]}).loss == "mse"  # a checkpoint from before the settings
+
+
+def test_the_structure_balance_weights_easy_structures_up_and_clips():
+    from training.general.train import BALANCE_CLIP, _balance_weights, balanced_validation
+
+    num, den = torch.tensor([10.0, 100.0, 1e-9, 0.0]), torch.tensor([10.0, 10.0, 10.0, 0.0])  # losses 1, 10, ~0
+    w = _balance_weights(num, den)
+    mean = 110.0 / 30.0
+    np.testing.assert_allclose(w[:2].numpy(), [mean / 1.0, mean / 10.0], rtol=1e-6)
+    assert float(w[2]) == BALANCE_CLIP and float(w[3]) == 1.0  # a near-zero loss is clipped; an absent one is 1
+    pred, target = torch.zeros(11, 1), torch.tensor([[1.0]] * 10 + [[0.1]])  # ten hard rows, one easy row
+    groups = torch.tensor([0] * 10 + [1])
+    v = balanced_validation(pred, target, torch.ones(11, 1), torch.ones(1), groups)
+    assert v == pytest.approx(0.1)  # sqrt(1 * 0.01): the one easy row counts as much as the ten hard ones
+    with pytest.raises(MolEnvError):
+        GeneralConfig(balance="families")
