@@ -14,14 +14,25 @@ from __future__ import annotations
 import copy
 import math
 import time
+from typing import Any
 
 import numpy as np
 import torch
+from torch import nn
 
 from training.errors import TrainingError
 from training.general.data import GeneralData
+from training.general.heads import HeadsConfig, key_name, structure_keys
 from training.general.limbwise import Limbwise, to_task_frame
-from training.general.model import GeneralConfig, GeneralNet, masked_loss, row_losses, targets_of, trimmed_mean
+from training.general.model import (
+    GeneralConfig,
+    GeneralNet,
+    entry_loss,
+    masked_loss,
+    row_losses,
+    targets_of,
+    trimmed_mean,
+)
 from training.train import TrainConfig, TrainResult, split
 
 
@@ -36,6 +47,12 @@ def training_rows(data: GeneralData) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return np.asarray(a["encoding"], dtype=np.float32), targets, masks
 
 
+def general_split(n: int, config: TrainConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(training rows, validation rows) of `n` rows: the split of `train_general` (and of the structure heads'
+    fit, `training.general.heads`, so a head is chosen on rows the shared network never trained on)."""
+    return split(n, config.val_fraction, np.random.default_rng(config.seed))
+
+
 def validation_loss(
     pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor, weights: torch.Tensor, net_config: GeneralConfig
 ) -> float:
@@ -47,6 +64,35 @@ def validation_loss(
     return trimmed_mean(row_losses(pred, target, mask, weights), net_config.val_trim)
 
 
+BALANCE_CLIP = 10.0  # a structure's weight stays within [1/10, 10] of the mean loss's
+
+
+def _groups(enc: np.ndarray) -> tuple[torch.Tensor, int]:
+    """(the structure index of each row, the number of structures)."""
+    _, index = np.unique(structure_keys(enc).astype(str), return_inverse=True)
+    return torch.as_tensor(index, dtype=torch.long), int(index.max()) + 1
+
+
+def _balance_weights(num: torch.Tensor, den: torch.Tensor) -> torch.Tensor:
+    """Per structure: the epoch's mean loss over the structure's mean loss, clipped to [1/BALANCE_CLIP,
+    BALANCE_CLIP] (a structure absent from the epoch: 1)."""
+    seen = den > 0
+    per = torch.where(seen, num / den.clamp_min(1e-12), torch.ones_like(num))
+    mean = num.sum() / den.sum().clamp_min(1e-12)
+    w = (mean / per.clamp_min(1e-12)).clamp(1 / BALANCE_CLIP, BALANCE_CLIP)
+    return torch.where(seen, w, torch.ones_like(w))
+
+
+def balanced_validation(
+    pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor, weights: torch.Tensor, groups: torch.Tensor
+) -> float:
+    """The geometric mean over the structures of their validation rows' mean loss (`balance="structures"`: a
+    structure whose rows are easy counts as much as a hard one)."""
+    rows = row_losses(pred, target, mask, weights)
+    logs = [torch.log(rows[groups == g].mean().clamp_min(1e-12)) for g in torch.unique(groups)]
+    return float(torch.exp(torch.stack(logs).mean()))
+
+
 def train_general(
     data: GeneralData, net_config: GeneralConfig | None = None, config: TrainConfig | None = None
 ) -> TrainResult[GeneralNet]:
@@ -56,7 +102,7 @@ def train_general(
         raise TrainingError("training needs at least two solved tasks")
     torch.manual_seed(config.seed)
     enc, targets, masks = training_rows(data)
-    tr, va = split(len(data), config.val_fraction, np.random.default_rng(config.seed))
+    tr, va = general_split(len(data), config)
     net = GeneralNet(net_config)
     net.set_stats(enc[tr], targets[tr], masks[tr])
     weights = net.loss_weights()
@@ -72,21 +118,36 @@ def train_general(
     result = TrainResult(net, n_train=len(tr), n_val=len(va))
     best_state, since, t0 = copy.deepcopy(net.state_dict()), 0, time.perf_counter()
     e_tr, y_tr, m_tr = tensors["train"]
+    groups, n_groups = _groups(enc)
+    g_tr, g_va = groups[tr], groups[va]
+    group_weight = torch.ones(n_groups)  # "structures" balance: each structure's rows weighted 1 / its loss
     for epoch in range(config.epochs):
         net.train()
-        total = 0.0
+        total, num, den = 0.0, torch.zeros(n_groups), torch.zeros(n_groups)
         for rows in torch.randperm(e_tr.shape[0]).split(config.batch_size):
-            loss = masked_loss(
-                net(e_tr[rows]), y_tr[rows], m_tr[rows], weights, net_config.loss, net_config.huber_delta
-            )
+            pred, m = net(e_tr[rows]), m_tr[rows]
+            if net_config.balance == "structures":
+                with torch.no_grad():
+                    w = m * weights
+                    e = entry_loss(pred, y_tr[rows], net_config.loss, net_config.huber_delta)
+                    num.index_add_(0, g_tr[rows], (w * e).sum(1))
+                    den.index_add_(0, g_tr[rows], w.sum(1))
+                m = m * group_weight[g_tr[rows], None]
+            loss = masked_loss(pred, y_tr[rows], m, weights, net_config.loss, net_config.huber_delta)
             opt.zero_grad()
             loss.backward()
             opt.step()
             total += loss.item() * rows.numel()
+        if net_config.balance == "structures":
+            group_weight = _balance_weights(num, den)
         net.eval()
         with torch.no_grad():
             e_va, y_va, m_va = tensors["val"]
-            val = validation_loss(net(e_va), y_va, m_va, weights, net_config) if len(va) else math.nan
+            val = math.nan
+            if len(va) and net_config.balance == "structures":
+                val = balanced_validation(net(e_va), y_va, m_va, weights, g_va)
+            elif len(va):
+                val = validation_loss(net(e_va), y_va, m_va, weights, net_config)
         row = {"epoch": epoch, "train_loss": total / len(tr), "val_loss": val}
         result.history.append(row)
         score = val if len(va) else row["train_loss"]
@@ -103,3 +164,69 @@ def train_general(
     result.wall_time_s = time.perf_counter() - t0
     net.eval()
     return result
+
+
+def fit_structure_heads(
+    net: GeneralNet,
+    enc: np.ndarray,
+    targets: np.ndarray,
+    masks: np.ndarray,
+    train_rows: np.ndarray,
+    val_rows: np.ndarray,
+    config: HeadsConfig | None = None,
+) -> tuple[GeneralNet, dict[str, dict[str, Any]]]:
+    """(a new `GeneralNet`: `net`'s weights and the kept heads, report per structure), as
+    `training.general.heads` describes."""
+    if net.config.structure_heads:
+        raise TrainingError("the network already has structure heads; fit them on the shared network")
+    config = config or HeadsConfig()
+    torch.manual_seed(config.seed)
+    body, cfg, weights = net.mlp, net.config, net.loss_weights()
+    net.eval()
+    with torch.no_grad():
+        e = torch.as_tensor(np.asarray(enc, dtype=np.float32))
+        ft, fl = body.features((e - net.in_mean) / net.in_std)
+    y, m = net.standardise(targets), torch.as_tensor(masks, dtype=torch.float32)
+    keys = structure_keys(enc)
+    kept: dict[str, tuple[nn.Linear, nn.Linear]] = {}
+    report: dict[str, dict[str, Any]] = {}
+    for letters in sorted(set(keys[train_rows])):
+        tr, va = train_rows[keys[train_rows] == letters], val_rows[keys[val_rows] == letters]
+        if len(va) < config.min_val:
+            continue
+        layers = (copy.deepcopy(body.torso[-1]), copy.deepcopy(body.limb[-1]))
+
+        def score(rows: np.ndarray, lay: tuple[nn.Linear, nn.Linear] | None) -> float:
+            with torch.no_grad():
+                pred = body.decode((ft[rows], fl[rows]), layers=lay)
+            return validation_loss(pred, y[rows], m[rows], weights, cfg)
+
+        base = best = score(va, None)
+        best_state, best_epoch, since = None, -1, 0
+        opt = torch.optim.AdamW([p for lay in layers for p in lay.parameters()], config.lr,
+                                weight_decay=config.weight_decay)  # fmt: skip
+        for epoch in range(config.epochs):
+            for batch in torch.randperm(len(tr)).split(config.batch_size):
+                r = tr[batch.numpy()]
+                pred = body.decode((ft[r], fl[r]), layers=layers)
+                loss = masked_loss(pred, y[r], m[r], weights, cfg.loss, cfg.huber_delta)
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+            v = score(va, layers)
+            if v < best:
+                best, best_epoch, since, best_state = v, epoch, 0, copy.deepcopy(layers)
+            else:
+                since += 1
+                if since >= config.patience:
+                    break
+        report[key_name(letters)] = {"train": len(tr), "val": len(va), "shared_val_loss": base, "val_loss": best,
+                                 "best_epoch": best_epoch, "kept": best_state is not None}  # fmt: skip
+        if best_state is not None:
+            kept[key_name(letters)] = best_state
+    out = GeneralNet(GeneralConfig.from_dict(cfg.to_dict() | {"structure_heads": list(kept)}))
+    out.load_state_dict(net.state_dict(), strict=False)
+    for k, (lt, ll) in enumerate(kept.values()):
+        out.mlp.torso_heads[k].load_state_dict(lt.state_dict())
+        out.mlp.limb_heads[k].load_state_dict(ll.state_dict())
+    return out.eval(), report
