@@ -82,16 +82,22 @@ def test_the_g1_reach_is_what_its_real_ankle_reaches():
     assert (q["left_ankle_pitch_joint"], q["left_ankle_roll_joint"]) == pytest.approx((pitch, roll), abs=1e-4)
 
 
-def test_on_a_35_degree_side_slope_the_real_ankle_reaches_only_with_the_reach(talos):
-    """The case that must fail: without the reach the optimum rolls the ankle past its 30 deg (7.6 deg short on
-    the real joints); with it the real joints lay the sole flat."""
-    task = slope(talos.model, sideways(35))
+def real_ankle_misses(talos, task: Task, others: dict[str, RobotModel]) -> dict[str, float]:
+    """The real left ankle's miss [rad] (`joint_configuration`) at the optimum of `task` (variant III, seed 0)
+    on the robot with its reach ("reach") and on each of `others`."""
     misses = {}
-    for label, robot in (("reach", talos.model), ("none", without_reach(talos.model))):
+    for label, robot in {"reach": talos.model, **others}.items():
         sol = PostureProblem(robot, task, "III").solve(seed=0)
         assert sol.success, (label, sol.status)
         sol = dataclasses.replace(sol, robot=talos.model.name)
         misses[label] = joint_configuration(talos, sol)[1]["lleg.end"]
+    return misses
+
+
+def test_on_a_35_degree_side_slope_the_real_ankle_reaches_only_with_the_reach(talos):
+    """The case that must fail: without the reach the optimum rolls the ankle past its 30 deg (7.6 deg short on
+    the real joints); with it the real joints lay the sole flat."""
+    misses = real_ankle_misses(talos, slope(talos.model, sideways(35)), {"none": without_reach(talos.model)})
     assert misses["reach"] < 1e-3
     assert misses["none"] > math.radians(5)
 
@@ -155,12 +161,6 @@ def test_on_a_50_degree_fore_aft_slope_the_pitch_range_has_its_sign(talos):
     leg_left_5 at its 0.768 bound and the real ankle still lays the sole flat. The case that must fail: the same
     range mirrored about 0 (its width unchanged, so the range-width test cannot see it) leaves the real ankle
     4 deg short."""
-    task = slope(talos.model, forwards(50))
-    misses = {}
-    for label, robot in (("reach", talos.model), ("mirrored", mirrored_pitch(talos.model))):
-        sol = PostureProblem(robot, task, "III").solve(seed=0)
-        assert sol.success, (label, sol.status)
-        sol = dataclasses.replace(sol, robot=talos.model.name)
-        misses[label] = joint_configuration(talos, sol)[1]["lleg.end"]
+    misses = real_ankle_misses(talos, slope(talos.model, forwards(50)), {"mirrored": mirrored_pitch(talos.model)})
     assert misses["reach"] < 1e-3
     assert misses["mirrored"] > math.radians(2)
