@@ -88,6 +88,7 @@ def family_of(task: Task, known: Sequence[str]) -> str:
 
 
 _LAYOUTS: dict[int, tuple[Mapping[str, Any], BlockLayout]] = {}
+MAX_CACHED_LAYOUTS = 256  # heads' layouts kept (a model has one per family head)
 
 
 def _layout(d: Mapping[str, Any]) -> BlockLayout:
@@ -100,6 +101,8 @@ def _layout(d: Mapping[str, Any]) -> BlockLayout:
     out = BlockLayout()
     for name, (a, b) in sorted(d["variables"].items(), key=lambda kv: kv[1][0]):
         out.add(name, b - a)
+    if len(_LAYOUTS) >= MAX_CACHED_LAYOUTS:  # models loaded again and again: forget the oldest
+        del _LAYOUTS[next(iter(_LAYOUTS))]
     _LAYOUTS[id(d)] = (d, out)
     return out
 

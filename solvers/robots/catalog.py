@@ -135,9 +135,23 @@ def resolve_robot(robot: str | os.PathLike[str], mapping: str | os.PathLike[str]
 
 
 def default_ankle(robot: str | os.PathLike[str]) -> bool:
-    """Whether `robot`'s legs end at their ankles by default (`CatalogEntry.ankle`; a URDF path: yes)."""
+    """Whether `robot`'s legs end at their ankles by default (`CatalogEntry.ankle`): a catalog name, or a path to
+    a catalog robot's own file, takes its entry's; any other URDF path: yes."""
     entry = CATALOG.get(os.fspath(robot))
-    return True if entry is None else entry.ankle
+    if entry is not None:
+        return entry.ankle
+    path = Path(os.fspath(robot))
+    if path.suffix.lower() != ".urdf" or not path.is_file():
+        return True
+    try:
+        robots = example_robot_data_dir() / "robots"
+    except InvalidRobotError:  # example-robot-data is not installed: no catalog file to be
+        return True
+    for known in CATALOG.values():
+        file = robots / known.urdf
+        if file.is_file() and file.resolve() == path.resolve():
+            return known.ankle
+    return True
 
 
 def load_urdf_robot(

@@ -132,6 +132,8 @@ def place_hand(
     if np.abs(ratios(x0)).max() <= 1.0:
         return None  # every joint within its effort as the position fit left it (the G1's hands: at most 0.65)
     shapes = hand_shapes(path, body)
+    if not shapes:  # no collision shapes on the hand in pinocchio's model: nothing to keep clear, no re-pose
+        return None
 
     def objective(x: np.ndarray) -> float:
         return float(ratios(x) @ ratios(x) + STAY_WEIGHT * (x - x0) @ (x - x0))

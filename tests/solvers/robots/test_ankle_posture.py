@@ -50,3 +50,17 @@ def test_the_g1_keeps_its_folded_legs_and_fingerprint_by_default():
     assert with_ankles.limbs["lleg"].sole_height == pytest.approx(0.0438, abs=1e-4)
     assert robot_fingerprint(with_ankles) != robot_fingerprint(g1)
     assert np.isclose(with_ankles.limbs["lleg"].reach, g1.limbs["lleg"].reach, atol=1e-5)
+
+
+def test_the_g1_by_its_file_path_keeps_its_folded_legs_as_by_its_name():
+    """The default ankle model follows the robot, not how it is named: the G1's own file given by path takes
+    the G1's folded legs (and its fingerprint, which its shipped warm-start model carries); another URDF path the
+    ankle model."""
+    from solvers.robots import default_ankle, resolve_robot
+
+    path = resolve_robot("g1").urdf
+    assert default_ankle("g1") is False and default_ankle(path) is False and default_ankle(str(path)) is False
+    assert default_ankle(resolve_robot("talos").urdf) is True
+    by_path, by_name = load_urdf_robot(path).model, load_robot("g1")
+    assert all(leg.sole_height == 0.0 for leg in by_path.limbs.values())
+    assert by_path.limbs == by_name.limbs

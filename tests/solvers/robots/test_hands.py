@@ -84,3 +84,17 @@ def test_the_left_gripper_is_posed_within_its_efforts_on_the_same_contact_point(
     heights, ratios, error = hand_state(talos, stairs_walls, fitted, "larm")
     assert error < 1e-9
     assert ratios.max() > 1.5  # the left wrist roll (arm_left_5_joint), about 1.9x its effort
+
+
+def test_a_hand_without_collision_shapes_is_left_as_the_position_fit_put_it(talos, stairs_walls, monkeypatch):
+    """No shape to keep clear of the wall (a file whose hand pinocchio loads no collision geometry for): no
+    re-pose, the posture of the position fit alone."""
+    import solvers.robots.hands as hands
+    from solvers.robots.posture import real_posture
+
+    point = {"larm": lowest_shape_point(talos, stairs_walls, "larm")}
+    monkeypatch.setattr(hands, "hand_shapes", lambda path, body: [])
+    fitted = real_posture(talos, stairs_walls, place_contacts=True, contact_points=point)
+    monkeypatch.setattr(hands, "place_hand", lambda *args: None)
+    alone = real_posture(talos, stairs_walls, place_contacts=True, contact_points=point)
+    assert fitted.q == alone.q
