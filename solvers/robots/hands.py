@@ -7,10 +7,13 @@ takes whatever wrist angles the least-squares fit leaves: on the Talos stairs_wa
 then needs 1.9× its effort.
 
 `place_hand` keeps the contact point (a point of the hand's collision geometry, in its end body's frame) on
-the target and every collision shape of the hand on or outside the surface's plane, and among those postures
-within the URDF ranges takes the limb's joint angles with the smallest Σ (τ_j / effort_j)², τ the real
-joints' static torques (gravity and the solved contact force at the point). Only a hand whose position fit
-needs more than a joint's effort is posed so (the G1's hands, at most 0.65×, stay as fitted), and only if
+the target and every collision shape of the forearm and all it carries (wrist links, hand) on or outside the
+surface's plane, and among those postures within the URDF ranges takes the limb's joint angles with the
+smallest Σ (τ_j / effort_j)², τ the real joints' static torques (gravity and the solved contact force at the
+point). Only a hand whose position fit needs more than a joint's effort, or leaves a shape of its forearm or
+wrist (not the hand's own) through the surface (the G1's right wrist pitch link 1.9 mm into its wall with its
+ankle model; a hand's own vertices 0.02-0.14 mm below its contact vertex on the ground are its contact), is posed so
+(the G1's hands otherwise, at most 0.65×, stay as fitted), and only if
 the posture found has every joint of the limb within its effort (the Talos quadrupeds' elbows, 2.7-3.4×,
 carry the weight whatever the wrist does: they stay as fitted). Collision
 shapes: pinocchio's collision model of the file; a mesh's lowest point is its lowest vertex, a primitive's its
@@ -96,13 +99,28 @@ def lowest_points(
     return np.concatenate(points), np.concatenate(heights)
 
 
+def _arm_through(
+    data: Any, shapes: list[tuple[int, Any, Any]], path: str, body: int, target: Any, normal: Any, nearest: int
+) -> bool:
+    """Whether a shape of the forearm or wrist (not the hand's own, carried by `body` and below: its points
+    a little below the contact point are the hand's own contact with the surface) lies lower than the contact
+    point's shape point (index `nearest` of all `shapes`' points) by more than `FEASIBLE_TOL`."""
+    hand = {j for j, _, _ in hand_shapes(path, body)}
+    arm = [s for s in shapes if s[0] not in hand]
+    if not arm:
+        return False
+    reference = lowest_points(data, shapes, target, normal)[1][nearest]
+    return bool(lowest_points(data, arm, target, normal)[1].min() - reference < -FEASIBLE_TOL)
+
+
 def place_hand(
     model: Any, info: Any, solution_limb: Any, q: np.ndarray, body: int, local: np.ndarray, path: str
 ) -> tuple[np.ndarray, float] | None:
     """The limb `info` (a `UrdfLimb`) of the free-flyer configuration `q` (modified in place on success) with its
-    contact point `local` (in joint `body`'s frame) on `solution_limb`'s target, the hand's shapes outside the
-    surface and the smallest torque ratios (module docstring). Returns (q, the point's error [m]), or None
-    (q unchanged) when the fit is within its efforts already or no such posture within them was found."""
+    contact point `local` (in joint `body`'s frame) on `solution_limb`'s target, the shapes of the forearm and
+    all it carries outside the surface and the smallest torque ratios (module docstring). Returns (q, the
+    point's error [m]), or None (q unchanged) when the fit is within its efforts and clear of the surface
+    already, or no such posture within the efforts was found."""
     import pinocchio
 
     data = model.createData()
@@ -129,10 +147,9 @@ def place_hand(
         linear = M.rotation @ (jacobian[:3] + np.cross(jacobian[3:].T, local).T)  # the point's, world axes
         return (gravity - linear.T @ force)[iv] / effort
 
-    if np.abs(ratios(x0)).max() <= 1.0:
-        return None  # every joint within its effort as the position fit left it (the G1's hands: at most 0.65)
-    shapes = hand_shapes(path, body)
-    if not shapes:  # no collision shapes on the hand in pinocchio's model: nothing to keep clear, no re-pose
+    # the forearm and everything it carries (wrist links, hand): on or outside the surface's plane
+    shapes = hand_shapes(path, model.getJointId(info.joints[3].name))
+    if not shapes:  # no collision shapes on the arm in pinocchio's model: nothing to keep clear, no re-pose
         return None
 
     def objective(x: np.ndarray) -> float:
@@ -152,6 +169,8 @@ def place_hand(
     place(x0)
     points, _ = lowest_points(data, shapes, target, normal)
     nearest = int(np.argmin(np.linalg.norm(points - data.oMi[body].act(local), axis=1)))
+    if np.abs(ratios(x0)).max() <= 1.0 and not _arm_through(data, shapes, path, body, target, normal, nearest):
+        return None  # within its efforts, and no link but the hand's own at the surface, as fitted
 
     fit = minimize(
         objective,

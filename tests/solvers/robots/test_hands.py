@@ -98,3 +98,33 @@ def test_a_hand_without_collision_shapes_is_left_as_the_position_fit_put_it(talo
     monkeypatch.setattr(hands, "place_hand", lambda *args: None)
     alone = real_posture(talos, stairs_walls, place_contacts=True, contact_points=point)
     assert fitted.q == alone.q
+
+
+def forearm_heights(urdf, solution, posture, limb: str) -> np.ndarray:
+    """The heights [m] above its wall of every collision shape point of the forearm and what it carries."""
+    from solvers.robots.hands import hand_shapes, lowest_points
+    from solvers.robots.posture import free_flyer_configuration, free_flyer_model
+
+    model = free_flyer_model(urdf.source)
+    data = model.createData()
+    pin.forwardKinematics(model, data, free_flyer_configuration(model, urdf, solution, posture.q))
+    elbow = model.getJointId(urdf.limbs[limb].chain.middle)
+    ls = solution.limbs[limb]
+    return lowest_points(data, hand_shapes(urdf.source, elbow), np.asarray(ls.joints[2]), ls.surface_frame[2])[1]
+
+
+def test_a_g1_wrist_link_through_its_wall_is_posed_clear_of_it(monkeypatch):
+    """The G1 with its ankle model, stairs_walls: the position fit leaves the right wrist pitch link 1.9 mm in
+    the wall, within every effort; the forearm is posed clear (the case that must fail: the fit alone)."""
+    import solvers.robots.hands as hands
+    from solvers.robots.posture import real_posture
+
+    g1 = load_urdf_robot("g1", ankle=True)
+    sol = PostureProblem(g1.model, canonical_task("stairs_walls", g1.model), variant="III").solve(seed=0)
+    assert sol.success, sol.status
+    point = {"rarm": lowest_shape_point(g1, sol, "rarm")}
+    posed = real_posture(g1, sol, place_contacts=True, contact_points=point)
+    assert forearm_heights(g1, sol, posed, "rarm").min() > -1e-6
+    monkeypatch.setattr(hands, "place_hand", lambda *args: None)
+    fitted = real_posture(g1, sol, place_contacts=True, contact_points=point)
+    assert forearm_heights(g1, sol, fitted, "rarm").min() < -1e-3
