@@ -18,6 +18,7 @@ import casadi as ca
 import numpy as np
 
 from solvers.nlp.statics_terms import Constraints
+from solvers.robots.ankles import sole_axes
 from solvers.robots.model import Limb
 
 
@@ -60,11 +61,7 @@ def polygon_on_surface(limb: Limb, surface_frame: np.ndarray, x2: np.ndarray, y1
     CoP rows of this module put the polygon."""
     assert limb.ankle is not None and limb.sole_polygon is not None
     nx, ny, nz = np.asarray(surface_frame, dtype=float)
-    a = limb.ankle.axes[1]
-    pitch_axis = a[0] * np.cross(x2, y1) + a[1] * np.asarray(y1) - a[2] * np.asarray(x2)
-    forward = np.cross(pitch_axis, nz)
-    forward /= np.linalg.norm(forward)
-    left = np.cross(nz, forward)
+    forward, left = sole_axes(limb.ankle.axes, nz, x2, y1)
     pts = np.asarray(limb.sole_polygon, dtype=float)
     world = pts[:, :1] * forward + pts[:, 1:] * left
     return np.column_stack([world @ nx, world @ ny])

@@ -47,13 +47,29 @@ class AnkleFit:
         return AnkleReach(self.pitch, self.roll, rows)  # type: ignore[arg-type]
 
 
+def shank_frame(x2: np.ndarray, y1: np.ndarray) -> np.ndarray:
+    """The shank's frame (u, y1, w) = (x2 × y1, y1, −x2) as the columns of a 3 × 3 array (x2 along the lower
+    segment, y1 the knee axis)."""
+    return np.column_stack([np.cross(x2, y1), y1, -np.asarray(x2, dtype=float)])
+
+
+def sole_axes(axes: Any, normal: np.ndarray, x2: np.ndarray, y1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(forward, left) unit axes of a flat sole on the surface of unit `normal`, the ankle's frame `axes` (rows u',
+    y', w' in the shank's frame): forward across the ankle's pitch axis y' and in the surface, left = n × forward
+    (`solvers.nlp.sole_polygon`, in plain numbers)."""
+    pitch_axis = shank_frame(x2, y1) @ np.asarray(axes, dtype=float)[1]
+    forward = np.cross(pitch_axis, normal)
+    forward /= np.linalg.norm(forward)
+    return forward, np.cross(normal, forward)
+
+
 def model_ankle_angles(
     normal: np.ndarray, x2: np.ndarray, y1: np.ndarray, axes: np.ndarray | None = None
 ) -> tuple[float, float]:
     """(pitch, roll) [rad] of a flat sole of unit `normal` below a shank of direction `x2` and knee axis `y1`,
     the ankle's frame `axes` (rows u', y', w' in the shank's frame): the definitions of
     `solvers.nlp.ankle_limits`, in plain numbers."""
-    shank = np.column_stack([np.cross(x2, y1), y1, -x2])  # u, y1, w as columns
+    shank = shank_frame(x2, y1)
     u, y, w = (shank @ row for row in (np.eye(3) if axes is None else np.asarray(axes, dtype=float)))
     return math.atan2(float(normal @ u), float(normal @ w)), math.asin(float(np.clip(-normal @ y, -1.0, 1.0)))
 
@@ -62,7 +78,7 @@ def ankle_axes(x2: np.ndarray, y1: np.ndarray, pitch_axis: np.ndarray, roll_axis
     """The ankle's frame (rows u', y', w' in the shank's frame (x2 × y1, y1, −x2)) from the ankle joints' axes at
     the reference (torso frame): y' along the pitch axis (towards y1), u' the roll axis made orthogonal to it
     (forwards), w' = u' × y'."""
-    shank = np.column_stack([np.cross(x2, y1), y1, -x2])
+    shank = shank_frame(x2, y1)
     y = shank.T @ pitch_axis
     y = y / np.linalg.norm(y) * (1.0 if y[1] >= 0 else -1.0)
     u = shank.T @ roll_axis

@@ -100,17 +100,14 @@ def lowest_points(
 
 
 def _arm_through(
-    data: Any, shapes: list[tuple[int, Any, Any]], path: str, body: int, target: Any, normal: Any, nearest: int
+    data: Any, shapes: list[tuple[int, Any, Any]], path: str, body: int, target: Any, normal: Any, reference: float
 ) -> bool:
     """Whether a shape of the forearm or wrist (not the hand's own, carried by `body` and below: its points
     a little below the contact point are the hand's own contact with the surface) lies lower than the contact
-    point's shape point (index `nearest` of all `shapes`' points) by more than `FEASIBLE_TOL`."""
+    point's shape point (its height `reference` [m]) by more than `FEASIBLE_TOL`."""
     hand = {j for j, _, _ in hand_shapes(path, body)}
     arm = [s for s in shapes if s[0] not in hand]
-    if not arm:
-        return False
-    reference = lowest_points(data, shapes, target, normal)[1][nearest]
-    return bool(lowest_points(data, arm, target, normal)[1].min() - reference < -FEASIBLE_TOL)
+    return bool(arm) and bool(lowest_points(data, arm, target, normal)[1].min() - reference < -FEASIBLE_TOL)
 
 
 def place_hand(
@@ -167,9 +164,10 @@ def place_hand(
     # the shape point the contact point stands for: PyBullet's lies on a mesh's hull inflated by its collision
     # margin (about 1 mm), below the vertex it comes from; the others must not lie lower than that vertex
     place(x0)
-    points, _ = lowest_points(data, shapes, target, normal)
+    points, heights = lowest_points(data, shapes, target, normal)
     nearest = int(np.argmin(np.linalg.norm(points - data.oMi[body].act(local), axis=1)))
-    if np.abs(ratios(x0)).max() <= 1.0 and not _arm_through(data, shapes, path, body, target, normal, nearest):
+    reference = float(heights[nearest])
+    if np.abs(ratios(x0)).max() <= 1.0 and not _arm_through(data, shapes, path, body, target, normal, reference):
         return None  # within its efforts, and no link but the hand's own at the surface, as fitted
 
     fit = minimize(

@@ -22,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Literal
 
@@ -318,6 +319,14 @@ def _polygon_or_none(d: Any) -> tuple[tuple[float, float], ...] | None:
     return tuple((float(v[0]), float(v[1])) for v in d)
 
 
+def polygon_holds_origin(vertices: Sequence[tuple[float, float]]) -> bool:
+    """Whether the origin lies strictly left of every edge of the polygon `vertices` (3 or more, counter-clockwise
+    (x, y)): inside a convex one."""
+    p = np.asarray(vertices, dtype=float)
+    e = np.roll(p, -1, axis=0) - p
+    return len(p) >= 3 and bool(np.all(e[:, 0] * -p[:, 1] - e[:, 1] * -p[:, 0] > 0))
+
+
 def _validate_sole_polygon(limb: Limb) -> None:
     """A foot's support polygon: with an ankle reach, 3 or more vertices, convex and counter-clockwise, the
     contact point strictly inside."""
@@ -331,8 +340,7 @@ def _validate_sole_polygon(limb: Limb) -> None:
         raise InvalidRobotError(f"{name}.sole_polygon needs 3 or more finite (x, y) vertices [m]")
     edges = np.roll(pts, -1, axis=0) - pts
     turns = edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
-    inside = edges[:, 0] * -pts[:, 1] - edges[:, 1] * -pts[:, 0]  # the origin left of every edge
-    if not (np.all(turns > 0) and np.all(inside > 0)):
+    if not (np.all(turns > 0) and polygon_holds_origin(poly)):
         raise InvalidRobotError(
             f"{name}.sole_polygon must be convex and counter-clockwise with the contact point strictly inside"
         )

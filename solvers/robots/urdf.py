@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from solvers.errors import InvalidRobotError
-from solvers.robots.ankles import AnkleFit, fit_ankle
+from solvers.robots.ankles import AnkleFit, fit_ankle, sole_axes
 from solvers.robots.geometry import axis_role, closest_point_of_lines, distance_to_line, fit_range
 from solvers.robots.joints import UrdfLimb, urdf_limb
 from solvers.robots.limbs import (
@@ -48,7 +48,15 @@ from solvers.robots.limbs import (
     read_mapping,
 )
 from solvers.robots.lumping import lump_segment, lump_torso
-from solvers.robots.model import LIMB_NAMES, MIN_SURFACE_ANGLE, JointRange, Limb, RobotModel, Segment
+from solvers.robots.model import (
+    LIMB_NAMES,
+    MIN_SURFACE_ANGLE,
+    JointRange,
+    Limb,
+    RobotModel,
+    Segment,
+    polygon_holds_origin,
+)
 from solvers.robots.soles import sole_defect_detail, sole_flatness
 from solvers.robots.urdf_xml import Defect, find_defects, primitive_points, read_links
 
@@ -558,21 +566,9 @@ def _foot_polygon(
     polygon that holds the end point inside."""
     if polygon is None or fit is None or fit.axes is None:
         return None
-    x2, y1 = _shank_axes(g)
-    a = fit.axes[1]
-    pitch_axis = a[0] * np.cross(x2, y1) + a[1] * y1 - a[2] * x2
-    normal = np.asarray(g["end_z"], dtype=float)
-    forward = np.cross(pitch_axis, normal)
-    forward /= np.linalg.norm(forward)
-    left = np.cross(normal, forward)
+    forward, left = sole_axes(fit.axes, np.asarray(g["end_z"], dtype=float), *_shank_axes(g))
     pts = tuple((float(p @ forward[:2]), float(p @ left[:2])) for p in np.asarray(polygon, dtype=float))
-    return pts if _holds_origin(pts) else None
-
-
-def _holds_origin(pts: tuple[tuple[float, float], ...]) -> bool:
-    p = np.asarray(pts, dtype=float)
-    e = np.roll(p, -1, axis=0) - p
-    return len(p) >= 3 and bool(np.all(e[:, 0] * -p[:, 1] - e[:, 1] * -p[:, 0] > 0))
+    return pts if polygon_holds_origin(pts) else None
 
 
 def _notes(path: Path, limbs: dict[str, UrdfLimb], locked: dict[str, float], ankle: bool) -> dict[str, str]:

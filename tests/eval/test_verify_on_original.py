@@ -13,6 +13,7 @@ from solvers import PostureProblem
 from solvers.robots import load_urdf_robot
 from solvers.tasks import canonical_task
 from tests.eval.cli_run import run_cli
+from tests.robot_solutions import canonical_solution
 
 pin = pytest.importorskip("pinocchio")
 
@@ -24,7 +25,7 @@ def g1():
 
 @pytest.fixture(scope="module")
 def single_support(g1):
-    return PostureProblem(g1.model, canonical_task("single_support", g1.model), variant="III").solve(seed=0)
+    return canonical_solution("g1", "single_support")
 
 
 @pytest.fixture(scope="module")

@@ -10,9 +10,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from solvers import PostureProblem
 from solvers.robots import load_urdf_robot
-from solvers.tasks import canonical_task
+from tests.robot_solutions import canonical_solution
 
 pin = pytest.importorskip("pinocchio")
 
@@ -26,7 +25,7 @@ def talos():
 
 @pytest.fixture(scope="module")
 def stairs_walls(talos):
-    return PostureProblem(talos.model, canonical_task("stairs_walls", talos.model), variant="III").solve(seed=0)
+    return canonical_solution("talos", "stairs_walls")
 
 
 def hand_depths(talos, solution) -> dict[str, tuple[float, float]]:

@@ -9,6 +9,7 @@ import pytest
 
 from solvers import PostureProblem, canonical_task
 from solvers.robots import load_urdf_robot
+from tests.robot_solutions import canonical_solution
 
 pin = pytest.importorskip("pinocchio")
 
@@ -20,7 +21,7 @@ def talos():
 
 @pytest.fixture(scope="module")
 def stairs_walls(talos):
-    return PostureProblem(talos.model, canonical_task("stairs_walls", talos.model), variant="III").solve(seed=0)
+    return canonical_solution("talos", "stairs_walls")
 
 
 def hand_state(talos, solution, posture, limb: str) -> tuple[np.ndarray, np.ndarray, float]:
