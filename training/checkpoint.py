@@ -97,7 +97,7 @@ def load_checkpoint(
             f"{path} uses task encoding version {meta['encoding_version']}, this code has {encoding_version()}; "
             "retrain it (`mol-env train`)"
         )
-    check_layouts(path, {f: h["layout"] for f, h in meta["heads"].items()})
+    check_layouts(path, {f: h["layout"] for f, h in meta["heads"].items()}, robot)
     heads = {f: HeadSpec(int(h["n_x"]), int(h["n_g"]), h["layout"]) for f, h in meta["heads"].items()}
     net = WarmStartNet(NetConfig.from_dict(meta["net_config"]), heads)
     try:

@@ -90,7 +90,7 @@ def read_memory(
             f"{path} uses task encoding version {meta['encoding_version']}, this code has {encoding_version()}; "
             "retrain (`mol-env train`)"
         )
-    check_layouts(path, meta["layouts"])
+    check_layouts(path, meta["layouts"], robot)
     out = {}
     for f, layout in meta["layouts"].items():
         try:
@@ -107,16 +107,17 @@ def read_memory(
     return out, meta
 
 
-def check_layouts(path: Path, layouts: Mapping[str, Any]) -> None:
+def check_layouts(path: Path, layouts: Mapping[str, Any], robot: RobotModel | None = None) -> None:
     """Refuse (`CheckpointMismatchError`) stored solver layouts that differ from this code's: each family's
-    final-stage NLP layout, built now for its nominal task (`training.dataset_store.family_layout`)."""
+    final-stage NLP layout, built now for its nominal task on `robot` (default `coman()`;
+    `training.dataset_store.family_layout`): a robot's own constraints (an ankle's reach) are in its layout."""
     from solvers.tasks.sampling import family_names
     from training.dataset_store import family_layout
 
     for f, layout in layouts.items():
         if f not in family_names():
             raise CheckpointMismatchError(f"{path}: unknown family {f!r}; retrain (`mol-env train`)")
-        if layout != family_layout(f)[0]:
+        if layout != family_layout(f, robot)[0]:
             raise CheckpointMismatchError(
                 f"{path}: the solver layout of family {f!r} is not this code's (the NLP changed since it was "
                 "trained); regenerate the dataset and retrain (`make train`)"

@@ -45,7 +45,7 @@ def robot(
 ) -> None:
     """Show a robot model: the embedded COMAN-like default, or one lumped from a URDF with its fidelity table
     (what the lumping loses, per segment) and the file's defects."""
-    from solvers.robots import default_ankle, resolve_robot
+    from solvers.robots import resolve_robot
 
     spec = urdf if urdf is not None else name
     source = resolve_robot(spec, mapping)
@@ -60,7 +60,7 @@ def robot(
         return
     from solvers.robots.urdf import robot_from_urdf
 
-    use_ankle = default_ankle(spec) if ankle is None else ankle
+    use_ankle = ankle is not False  # a URDF robot's legs end at their ankles unless --folded-ankle
     lumped = robot_from_urdf(source.urdf, mapping=source.mapping, name=source.name, ankle=use_ankle)
     if as_json:
         typer.echo(json.dumps(lumped.to_dict(), indent=2))

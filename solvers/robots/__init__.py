@@ -13,7 +13,6 @@ from __future__ import annotations
 from typing import Any
 
 from solvers.robots.catalog import (
-    default_ankle,
     example_robot_data_dir,
     load_robot,
     load_urdf_robot,
@@ -43,7 +42,6 @@ __all__ = [
     "Torso",
     "UrdfRobot",
     "coman",
-    "default_ankle",
     "example_robot_data_dir",
     "load_robot",
     "load_urdf_robot",

@@ -35,20 +35,20 @@ EMBEDDED = ("coman",)
 
 @dataclass(frozen=True)
 class CatalogEntry:
-    """A named robot: its URDF relative to example-robot-data's `robots` folder, its limb mapping file
-    (in `solvers/robots/mappings/`) when its joint names do not make the limbs plain, and whether its model
-    ends the legs at the ankles by default (`ankle`, `robot_from_urdf`): off where a shipped warm-start model
-    was trained on the folded legs (the G1's, `training/pretrained/g1`), whose fingerprint it would change."""
+    """A named robot: its URDF relative to example-robot-data's `robots` folder and its limb mapping file (in
+    `solvers/robots/mappings/`) when its joint names do not make the limbs plain."""
 
     urdf: str
     mapping: str | None = None
     description: str = ""
-    ankle: bool = True
 
 
 CATALOG: dict[str, CatalogEntry] = {
-    "g1": CatalogEntry("g1_description/urdf/g1_29dof_rev_1_0.urdf", None, "Unitree G1, 29 DOF, 1.3 m, 33 kg", False),
+    "g1": CatalogEntry("g1_description/urdf/g1_29dof_rev_1_0.urdf", None, "Unitree G1, 29 DOF, 1.3 m, 33 kg"),
     "talos": CatalogEntry("talos_data/robots/talos_reduced.urdf", "talos.json", "PAL Talos with grippers, 90 kg"),
+    "talos_box": CatalogEntry(
+        "talos_data/robots/talos_reduced_box.urdf", "talos.json", "PAL Talos with grippers, its authors' box soles"
+    ),
     "talos_full": CatalogEntry("talos_data/robots/talos_full_v2.urdf", "talos.json", "PAL Talos, full hands"),
     "icub": CatalogEntry("icub_description/robots/icub_reduced.urdf", None, "iCub, reduced"),
     "romeo": CatalogEntry("romeo_description/urdf/romeo_small.urdf", None, "Aldebaran Romeo, small"),
@@ -134,40 +134,19 @@ def resolve_robot(robot: str | os.PathLike[str], mapping: str | os.PathLike[str]
     raise InvalidRobotError(f"unknown robot {text!r}: give a URDF path or one of {robot_names()}")
 
 
-def default_ankle(robot: str | os.PathLike[str]) -> bool:
-    """Whether `robot`'s legs end at their ankles by default (`CatalogEntry.ankle`): a catalog name, or a path to
-    a catalog robot's own file, takes its entry's; any other URDF path: yes."""
-    entry = CATALOG.get(os.fspath(robot))
-    if entry is not None:
-        return entry.ankle
-    path = Path(os.fspath(robot))
-    if path.suffix.lower() != ".urdf" or not path.is_file():
-        return True
-    try:
-        robots = example_robot_data_dir() / "robots"
-    except InvalidRobotError:  # example-robot-data is not installed: no catalog file to be
-        return True
-    for known in CATALOG.values():
-        file = robots / known.urdf
-        if file.is_file() and file.resolve() == path.resolve():
-            return known.ankle
-    return True
-
-
 def load_urdf_robot(
     robot: str | os.PathLike[str], mapping: str | os.PathLike[str] | None = None, *, ankle: bool | None = None
 ) -> UrdfRobot:
     """A catalog name or URDF path → `UrdfRobot` (the lumped model, its fidelity table and the file's
     defects), read once per file version. `InvalidRobotError` for an embedded robot, which has no URDF.
-    `ankle`: the legs' lower segments end at the ankles (`solvers.robots.urdf.robot_from_urdf`); None: the
-    robot's default (`default_ankle`)."""
+    `ankle`: the legs' lower segments end at the ankles (`solvers.robots.urdf.robot_from_urdf`; None, the
+    default, too); False: they run to the soles (the folded model)."""
     source = resolve_robot(robot, mapping)
     if source.urdf is None:
         raise InvalidRobotError(f"{source.name!r} is embedded, not read from a URDF")
     files = [source.urdf.resolve(), *([source.mapping.resolve()] if source.mapping else [])]
     stamps = tuple((str(f), f.stat().st_mtime_ns, f.stat().st_size) for f in files)
-    use_ankle = default_ankle(robot) if ankle is None else bool(ankle)
-    return _read_cached(stamps, source.name, source.mapping is not None, use_ankle)
+    return _read_cached(stamps, source.name, source.mapping is not None, ankle is not False)
 
 
 @functools.lru_cache(maxsize=16)
@@ -193,8 +172,9 @@ def load_robot(
     joints' own effort limits (`Limb.joint_efforts`, for `torque_limits="joints"`; another fingerprint, so a
     warm-start model of the plain robot does not take it), times `effort_scale` in (0, 1] (a margin); coman()
     has none (each joint takes its 40 N·m). `ankle`: a URDF robot's legs end at their ankles, the sole's height
-    below them a field of the model (`Limb.sole_height`; another fingerprint); None: the robot's default
-    (`default_ankle`: every robot but the G1, whose shipped warm-start model has the folded legs)."""
+    below them a field of the model (`Limb.sole_height`); None: the robot's default (a URDF robot's legs end at
+    their ankles, the embedded coman()'s at its soles); False: a URDF robot's legs folded to the soles (another
+    fingerprint)."""
     if effort_scale != 1.0 and not joint_efforts:
         raise InvalidRobotError("effort_scale scales the joints' own efforts: pass joint_efforts=True with it")
     source = resolve_robot(robot, mapping)

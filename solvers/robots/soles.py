@@ -24,12 +24,14 @@ RESTING_TOL = 2e-5  # [m] points this close above the lowest one carry a foot pl
 class SoleFlatness:
     """The sole band of a foot (rows: its collision points near the lowest one, torso frame at the reference,
     z up): how far its heights spread [m], how many points it has, how many a flat-placed foot rests on
-    (within `RESTING_TOL` of the lowest), and the area of their hull over the band's hull [-]."""
+    (within `RESTING_TOL` of the lowest), the area of their hull over the band's hull [-], and that of the largest
+    face of the band's lower convex hull, on which a foot tilted to it would rest [-] (1 for a plane band)."""
 
     spread_m: float
     points: int
     resting_points: int
     resting_area_share: float
+    largest_face_share: float = 1.0
 
     @property
     def flat(self) -> bool:
@@ -46,6 +48,26 @@ def _hull_area(points: np.ndarray) -> float:
         return 0.0
 
 
+def largest_lower_face(band: np.ndarray) -> float:
+    """Area [m²] of the largest face of the lower convex hull of the 3-D `band` (faces whose outward normal is
+    within 8° of −z, coplanar triangles joined): a rigid foot on flat ground rests on one such face (PyBullet
+    collides a moving body's mesh as its convex hull). The 2-D hull's area when the band is a plane."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        hull = ConvexHull(band)
+    except (QhullError, ValueError):  # a plane band: one face
+        return _hull_area(band[:, :2])
+    faces: dict[tuple[float, ...], float] = {}
+    for simplex, eq in zip(hull.simplices, hull.equations, strict=True):
+        if eq[2] > -np.cos(np.radians(8.0)):
+            continue
+        a, b, c = band[simplex]
+        key = tuple(np.round(eq / np.linalg.norm(eq[:3]), 6))
+        faces[key] = faces.get(key, 0.0) + 0.5 * float(np.linalg.norm(np.cross(b - a, c - a)))
+    return max(faces.values(), default=0.0)
+
+
 def sole_flatness(band: np.ndarray) -> SoleFlatness:
     """`SoleFlatness` of the sole band `band` (rows x, y, z [m], z along the sole's normal)."""
     band = np.asarray(band, dtype=float)
@@ -53,7 +75,8 @@ def sole_flatness(band: np.ndarray) -> SoleFlatness:
     resting = band[z <= z.min() + RESTING_TOL]
     whole = _hull_area(band[:, :2])
     share = _hull_area(resting[:, :2]) / whole if whole > 0 else 1.0
-    return SoleFlatness(float(z.max() - z.min()), len(band), len(resting), float(share))
+    face = min(1.0, largest_lower_face(band) / whole) if whole > 0 else 1.0
+    return SoleFlatness(float(z.max() - z.min()), len(band), len(resting), float(share), float(face))
 
 
 def sole_defect_detail(flatness: SoleFlatness) -> str:
@@ -61,5 +84,6 @@ def sole_defect_detail(flatness: SoleFlatness) -> str:
     return (
         f"the sole's {flatness.points} collision points within 1 mm of its lowest span "
         f"{flatness.spread_m * 1e3:.2f} mm in height [m]; placed flat, the foot rests on {flatness.resting_points} "
-        f"of them, {100 * flatness.resting_area_share:.0f} % of the sole polygon's area"
+        f"of them, {100 * flatness.resting_area_share:.0f} % of the sole polygon's area; tilted onto the largest face "
+        f"of their lower convex hull, on {100 * flatness.largest_face_share:.0f} %"
     )

@@ -4,8 +4,9 @@ At a reference configuration (every joint at 0 unless the mapping file says othe
 
 * each limb's chain is found (`solvers.robots.limbs`); its root point is where the two root axes next to the
   upper segment cross (the midpoint of their common perpendicular), its middle point is the root point's
-  projection onto the middle joint's axis, its end point is the sole (legs: a frame named like a sole, else
-  the lowest collision primitive below the ankle) or the hand (arms: a frame named like a hand, else the wrist);
+  projection onto the middle joint's axis, its end point is the sole (legs: a frame named like a sole, at
+  the height of the foot's lowest collision point, else that lowest point below the ankle) or the hand (arms: a
+  frame named like a hand, else the wrist);
 * the bodies moved by the root joints but not by the middle joint form the upper segment; the middle joint's
   whole subtree (ankle, foot, wrist, hand, gripper, locked) forms the lower segment; everything else (pelvis,
   waist, trunk, head, locked at the reference) forms the torso. Masses, CoMs and inertias are summed exactly
@@ -441,6 +442,8 @@ def _end_point(
         band, _ = sole_band(pin, model, data, links, chain)
         if named:
             end = data.oMf[model.getFrameId(named[0].name)].translation.copy()
+            if band is not None:  # the sole frame's x, y on the collision sole (the Talos box file's: 3.0 mm below)
+                end[2] = float(band[:, 2].min())
         elif band is not None:
             end = np.array([ankle[0], ankle[1], float(band[:, 2].min())])
         else:

@@ -89,11 +89,14 @@ def test_cli_verify_takes_a_robot(tmp_path):
     assert data["settings"]["original_urdf"].endswith(".urdf")
 
 
-def test_contacts_placed_half_a_millimetre_off_their_surfaces_fail_the_open_loop(g1, monkeypatch):
+def test_contacts_placed_half_a_millimetre_off_their_surfaces_fail_the_open_loop(monkeypatch):
     """On all fours the G1's hands land on their surfaces within `GEOMETRY_TOL` (0.01 mm) and the open loop
     passes; accepting 0.5 mm (the old tolerance: the hands started 0.08-0.15 mm deep) it fails on the impulse
-    that pushes them out at release."""
+    that pushes them out at release. Measured on the folded G1 (`ankle=False`), whose first placement left its
+    hands that deep; with the ankle model's posture the first pass lands them within 0.011 mm."""
     import eval.verify.original_verify as original_verify
+
+    g1 = load_urdf_robot("g1", ankle=False)
 
     sol = PostureProblem(g1.model, canonical_task("quadruped_sym", g1.model), variant="III").solve(seed=0)
     placed = original_verify.verify_on_original(g1, sol, duration_s=0.05)  # the open loop does not depend on it

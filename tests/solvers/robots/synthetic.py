@@ -32,6 +32,7 @@ class Options:
     no_inertial: list[str] = field(default_factory=list)
     flipped: list[str] = field(default_factory=list)  # joints whose axis points the other way (xyz negated)
     sole_pitch: float = 0.0  # [rad] the sole boxes turned about y: their bottom corners at different heights
+    sole_frame_z: float | None = None  # [m] a fixed `<side>_sole_link` frame this far below the ankle (the box: 0.06)
 
 
 def _inertial(mass: float, com: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> str:
@@ -97,6 +98,9 @@ def _leg(w: _Writer, side: str, sign: float) -> None:
     )
     w.link(f"{s}_foot_link", MASSES["foot"], (0.02, 0.0, -0.03), sole)
     w.joint(f"{s}_ankle_roll_joint", side, f"{s}_ankle_link", f"{s}_foot_link", (0.0, 0.0, 0.0), "x")
+    if w.opt.sole_frame_z is not None:
+        w.parts.append(f'<link name="{s}_sole_link"/>')
+        w.joint(f"{s}_sole_fixed", side, f"{s}_foot_link", f"{s}_sole_link", (0.03, 0.0, -w.opt.sole_frame_z), None)
 
 
 def _arm(w: _Writer, side: str, sign: float) -> None:

@@ -6,6 +6,8 @@ after the verifier's contact-geometry passes, docs/robots-verify.md)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -27,7 +29,8 @@ def placed_pick_object(ankle: bool):
 def test_talos_soles_land_on_their_targets_with_the_ankle_model():
     lumped, sol, real = placed_pick_object(ankle=True)
     leg = lumped.model.limbs["lleg"]
-    assert leg.sole_height == pytest.approx(0.107, abs=1e-9) and leg.lower.length == pytest.approx(0.325, abs=1e-9)
+    assert leg.sole_height == pytest.approx(0.1074, abs=1e-4)  # the sole frame 0.107 m, its mesh 0.4 mm lower
+    assert leg.lower.length == pytest.approx(0.325, abs=1e-9)
     assert real.q["leg_left_3_joint"] == pytest.approx(-2.095, abs=1e-6)  # the leg at its two bounds
     assert real.q["leg_left_4_joint"] == pytest.approx(0.0, abs=1e-6)
     for n in ("rleg", "lleg"):
@@ -42,25 +45,21 @@ def test_the_folded_talos_leg_misses_its_sole_target():
     assert real.placement_errors["lleg"] > 0.01
 
 
-def test_the_g1_keeps_its_folded_legs_and_fingerprint_by_default():
-    """The shipped G1 warm-start model records the folded model's fingerprint: the ankle model is an option."""
+def test_the_g1_legs_end_at_their_ankles_and_the_folded_model_is_an_option():
+    """Every URDF robot's legs end at their ankles by default (the G1's shipped warm-start model is trained on
+    that model); `ankle=False` folds the ankle-to-sole height into the shank, another fingerprint, the same reach."""
     g1 = load_robot("g1")
-    assert all(limb.sole_height == 0.0 for limb in g1.limbs.values())
-    with_ankles = load_robot("g1", ankle=True)
-    assert with_ankles.limbs["lleg"].sole_height == pytest.approx(0.0438, abs=1e-4)
-    assert robot_fingerprint(with_ankles) != robot_fingerprint(g1)
-    assert np.isclose(with_ankles.limbs["lleg"].reach, g1.limbs["lleg"].reach, atol=1e-5)
+    assert g1.limbs["lleg"].sole_height == pytest.approx(0.0438, abs=1e-4)
+    folded = load_robot("g1", ankle=False)
+    assert all(limb.sole_height == 0.0 for limb in folded.limbs.values())
+    assert robot_fingerprint(folded) != robot_fingerprint(g1)
+    assert np.isclose(folded.limbs["lleg"].reach, g1.limbs["lleg"].reach, atol=1e-5)
 
 
-def test_the_g1_by_its_file_path_keeps_its_folded_legs_as_by_its_name():
-    """The default ankle model follows the robot, not how it is named: the G1's own file given by path takes
-    the G1's folded legs (and its fingerprint, which its shipped warm-start model carries); another URDF path the
-    ankle model."""
-    from solvers.robots import default_ankle, resolve_robot
+def test_a_robot_by_its_file_path_is_the_robot_by_its_name():
+    """The G1's own file given by path reads the same model (and fingerprint) as the name `g1`."""
+    from solvers.robots import resolve_robot
 
-    path = resolve_robot("g1").urdf
-    assert default_ankle("g1") is False and default_ankle(path) is False and default_ankle(str(path)) is False
-    assert default_ankle(resolve_robot("talos").urdf) is True
-    by_path, by_name = load_urdf_robot(path).model, load_robot("g1")
-    assert all(leg.sole_height == 0.0 for leg in by_path.limbs.values())
+    by_path, by_name = load_urdf_robot(resolve_robot("g1").urdf).model, load_robot("g1")
     assert by_path.limbs == by_name.limbs
+    assert robot_fingerprint(dataclasses.replace(by_path, name="g1")) == robot_fingerprint(by_name)

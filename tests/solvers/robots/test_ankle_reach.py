@@ -156,11 +156,11 @@ def mirrored_pitch(robot: RobotModel) -> RobotModel:
     return robot.with_changes(limbs=limbs)
 
 
-def test_on_a_50_degree_fore_aft_slope_the_pitch_range_has_its_sign(talos):
-    """The Talos ankle pitch range (-1.309, 0.768) is not symmetric: on a 50-degree slope the optimum puts
-    leg_left_5 at its 0.768 bound and the real ankle still lays the sole flat. The case that must fail: the same
-    range mirrored about 0 (its width unchanged, so the range-width test cannot see it) leaves the real ankle
-    4 deg short."""
-    misses = real_ankle_misses(talos, slope(talos.model, forwards(50)), {"mirrored": mirrored_pitch(talos.model)})
+def test_on_a_55_degree_fore_aft_slope_the_pitch_range_has_its_sign(talos):
+    """The Talos ankle pitch range (-1.309, 0.768) is not symmetric: on a 55-degree slope the real ankle still
+    lays the sole flat at the optimum. The case that must fail: the same range mirrored about 0 (its width
+    unchanged, so the range-width test cannot see it) leaves the real ankle 10 deg short (at 50 degrees the
+    mirrored optimum happens to stay within the real range since the leg ends on its collision sole)."""
+    misses = real_ankle_misses(talos, slope(talos.model, forwards(55)), {"mirrored": mirrored_pitch(talos.model)})
     assert misses["reach"] < 1e-3
-    assert misses["mirrored"] > math.radians(2)
+    assert misses["mirrored"] > math.radians(5)

@@ -105,7 +105,7 @@ def test_solved_feet_lie_flat_on_the_real_robot():
     """G1 stairs_walls: the real foot's sole normal, from pinocchio at the mapped configuration, is the step's
     normal in the solved torso frame."""
     lumped = load_urdf_robot("g1")
-    sol = PostureProblem(lumped.model, canonical_task("stairs_walls"), variant="III").solve(seed=0)
+    sol = PostureProblem(lumped.model, canonical_task("stairs_walls", lumped.model), variant="III").solve(seed=0)
     assert sol.success
     q_map, misses = joint_configuration(lumped, sol)
     assert max(misses.values()) < 1e-6
@@ -172,7 +172,7 @@ def test_real_statics_base_wrench_is_the_net_wrench_on_the_real_robot():
     )
 
     lumped = load_urdf_robot("g1")
-    sol = PostureProblem(lumped.model, canonical_task("stairs_walls"), variant="III").solve(seed=0)
+    sol = PostureProblem(lumped.model, canonical_task("stairs_walls", lumped.model), variant="III").solve(seed=0)
     posture = real_posture(lumped, sol)
     statics = real_statics(lumped, sol, posture)
     model = free_flyer_model(lumped.source)
@@ -206,7 +206,7 @@ def test_placed_contacts_lie_on_their_targets_on_the_real_robot():
     from solvers.robots.posture import real_posture
 
     lumped = load_urdf_robot("g1")
-    sol = PostureProblem(lumped.model, canonical_task("stairs_walls"), variant="III").solve(seed=0)
+    sol = PostureProblem(lumped.model, canonical_task("stairs_walls", lumped.model), variant="III").solve(seed=0)
     mapped, placed = real_posture(lumped, sol), real_posture(lumped, sol, place_contacts=True)
     assert max(mapped.point_gaps[leg][1] for leg in ("rleg", "lleg")) > 0.02
     assert max(g[1] for g in placed.point_gaps.values()) < 1e-4

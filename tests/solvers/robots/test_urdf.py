@@ -159,6 +159,17 @@ def test_synthetic_humanoid_numbers(tmp_path):
     assert lumped.defects == []
 
 
+def test_a_sole_frame_off_the_collision_sole_keeps_the_end_on_the_collision_sole(tmp_path):
+    """A file's sole frame 3 mm above (or below) its foot's collision box (the Talos box file's is 3.0 mm above):
+    the leg ends at the frame's x, y and the box's bottom, so the ankle's height above the sole is the box's."""
+    for frame_z in (synthetic.ANKLE_TO_SOLE - 0.003, synthetic.ANKLE_TO_SOLE + 0.003):
+        lumped = load_urdf_robot(write(tmp_path, Options(sole_frame_z=frame_z), f"sole_{frame_z:.3f}.urdf"))
+        leg = lumped.model.limbs["lleg"]
+        assert lumped.limbs["lleg"].end_link == "left_sole_link"
+        assert leg.sole_height == pytest.approx(synthetic.ANKLE_TO_SOLE, abs=1e-12)
+        assert lumped.limbs["lleg"].sole == pytest.approx((-0.1, 0.1, -0.05, 0.05))  # around the frame's x, 3 cm on
+
+
 def test_axis_order_and_signs_are_read(tmp_path):
     """A Talos-like yaw-roll-pitch hip keeps each joint's range on its own model angle."""
     lumped = load_urdf_robot(write(tmp_path, Options(hip_axes=("z", "x", "y"))))
@@ -277,11 +288,26 @@ def test_a_sole_that_is_not_flat_is_a_defect(tmp_path):
     assert np.allclose(tilted.limbs["lleg"].sole_polygon, flat.limbs["lleg"].sole_polygon, atol=1e-3)
 
 
+def test_a_sole_band_rests_on_the_largest_face_of_its_lower_hull():
+    """A 0.2 m square sole whose centre point is 0.5 mm lower: a rigid foot tilted onto one of the four triangles
+    of its lower hull rests on a quarter of the sole; a plane band (the corners alone, tilted) on all of it."""
+    from solvers.robots.soles import largest_lower_face, sole_flatness
+
+    corners = np.array([[0.1, 0.1, 0.0], [-0.1, 0.1, 0.0], [-0.1, -0.1, 0.0], [0.1, -0.1, 0.0]])
+    tent = np.vstack([corners, [0.0, 0.0, -0.0005]])
+    assert largest_lower_face(tent) == pytest.approx(0.01, rel=1e-3)  # 0.04 m² / 4
+    flatness = sole_flatness(tent)
+    assert flatness.largest_face_share == pytest.approx(0.25, rel=1e-3) and flatness.resting_points == 1
+    tilted = corners + np.array([[0.0, 0.0, 0.004 * x] for x in corners[:, 0]])
+    assert sole_flatness(tilted).largest_face_share == pytest.approx(1.0)
+
+
 def test_talos_feet_are_not_flat(talos):
     found = {d.links[0]: d for d in talos.defects if d.kind == "sole_not_flat"}
     assert set(found) == {"leg_left_6_link", "leg_right_6_link"}
     assert found["leg_left_6_link"].value == pytest.approx(0.000943, abs=1e-6)
     assert "rests on 3 of them" in found["leg_left_6_link"].detail
+    assert "lower convex hull, on 12 %" in found["leg_left_6_link"].detail  # its largest face: 26 of 217 cm²
 
 
 def test_names_resolve_and_coman_stays_embedded(tmp_path):
