@@ -74,6 +74,21 @@ def train(
             help="then fit each training structure its own last decoder layers, kept where they help on validation",
         ),
     ] = False,
+    structure_updates: Annotated[
+        int,
+        typer.Option(
+            min=0,
+            help="then fit each training structure a rank-R update of every layer, kept where it helps on validation "
+            "(R: this rank; 0: none)",
+        ),
+    ] = 0,
+    base: Annotated[
+        Path | None,
+        typer.Option(
+            help="take the shared network from this model folder instead of training it (trained on the same --data "
+            "and --fraction; its own settings replace the network and optimiser options)"
+        ),
+    ] = None,
     force: Annotated[bool, typer.Option("--force", help="write into a non-empty folder mol-env did not write")] = False,
 ) -> None:
     """Train the one network that predicts a limbwise start for any contact structure."""
@@ -107,12 +122,21 @@ def train(
         balance=balance,
     )
     from training.general.heads import HeadsConfig
+    from training.general.updates import UpdatesConfig
 
+    if structure_heads and structure_updates:
+        fail("give --structure-heads or --structure-updates, not both")
+    if base is not None and not (base / "general.pt").is_file():
+        fail(f"--base {base} holds no general.pt; give a folder of `mol-env general train`")
     heads = HeadsConfig(seed=seed) if structure_heads else None
-    s = train_general_model(data, out, net_config, cfg, force=force, fraction=fraction, heads=heads)
-    kept = sum(r["kept"] for r in s.get("structure_heads", {}).get("structures", {}).values())
-    if structure_heads:
-        typer.echo(f"structure heads: {kept} of {len(s['structure_heads']['structures'])} structures kept one")
+    updates = UpdatesConfig(rank=structure_updates, seed=seed) if structure_updates else None
+    s = train_general_model(
+        data, out, net_config, cfg, force=force, fraction=fraction, heads=heads, updates=updates, base=base
+    )
+    for key, what in (("structure_heads", "a head"), ("structure_updates", "an update")):
+        if key in s:
+            kept = sum(r["kept"] for r in s[key]["structures"].values())
+            typer.echo(f"{key.replace('_', ' ')}: {kept} of {len(s[key]['structures'])} structures kept {what}")
     typer.echo(
         f"trained on {s['n_train']} tasks ({s['n_val']} validation): best epoch {s['best_epoch']}, "
         f"val loss {s['best_val_loss']:.4f}, {s['wall_time_s']:.0f} s; wrote {out}"
@@ -122,6 +146,10 @@ def train(
 @general_app.command("evaluate")
 def evaluate(
     model: Annotated[Path | None, typer.Option(help="general model folder (default: shipped)")] = None,
+    compare: Annotated[
+        list[str] | None,
+        typer.Option(help="NAME=FOLDER: another general model, run as method NAME on the same tasks; repeat"),
+    ] = None,
     per_family_model: Annotated[
         Path | None,
         typer.Option(help="model folder of `mol-env train` for the learned/knn baselines (default: shipped)"),
@@ -149,6 +177,14 @@ def evaluate(
     check_output(json_out, "--json")
     from eval.evaluate.general import SPLITS
 
+    others = dict(c.split("=", 1) for c in compare or () if "=" in c)
+    taken = {"random", "learned", "knn", "knn_general", "general"}
+    if len(others) != len(compare or ()) or taken & set(others) or not all(others.values()):
+        fail(f"--compare takes NAME=FOLDER, NAME none of {sorted(taken)} and each once, got {compare}")
+    for name, folder in others.items():
+        if not (Path(folder) / "general.pt").is_file():
+            fail(f"--compare {name}={folder}: no general.pt there; give a folder of `mol-env general train`")
+
     splits = split or list(SPLITS)
     if bad := [s for s in splits if s not in SPLITS]:
         fail(f"--split must be among {', '.join(SPLITS)}, got {bad}")
@@ -170,6 +206,7 @@ def evaluate(
     if data:  # the rows the network trains on with the same --data and --fraction (`train_general_model`)
         methods["knn_general"] = LimbwiseNearestGuesser(load_joined(data).fraction(data_fraction))
     methods["general"] = general_provider(model_dir=model)
+    methods |= {name: general_provider(model_dir=Path(folder)) for name, folder in others.items()}
     summary = evaluate_general(
         methods,
         n_per,

@@ -24,6 +24,8 @@ out (docs/general-warm-start.md). An entry no training row had is `trained` Fals
 the guesser reads it as the representation's default (`from_limbwise`), never as an untrained output.
 `GeneralConfig.structure_heads`: structures whose rows are decoded by their own last layers
 (`training.general.heads`; fitted by `training.general.train.fit_structure_heads`).
+`GeneralConfig.structure_updates`: structures whose rows run the network with a rank-`update_rank` update of every
+layer (`training.general.updates`; fitted by `training.general.train.fit_structure_updates`).
 """
 
 from __future__ import annotations
@@ -47,6 +49,7 @@ from training.errors import CheckpointError, CheckpointMismatchError
 from training.general.encoding import GENERAL_ENCODING_VERSION, GENERAL_SIZE
 from training.general.heads import check_structure_keys, head_index, structure_codes
 from training.general.limbwise import UNIVERSAL
+from training.general.updates import StructureUpdate, layer_name
 from training.model import ACTIVATIONS, MAX_TRUNK_PARAMETERS, STD_FLOOR, run_layers
 from training.versions import package_versions, robot_fingerprint
 
@@ -79,6 +82,10 @@ class GeneralConfig:
     # "structures": each structure's training rows weighted by the mean loss over its own (previous epoch),
     # early stopping on the geometric mean of the structures' validation losses (`training.general.train`)
     balance: str = "none"
+    # structure keys whose rows run every layer with their own rank-`update_rank` update ("limbs" only,
+    # `training.general.updates`)
+    structure_updates: tuple[str, ...] = ()
+    update_rank: int = 0
 
     def __post_init__(self) -> None:
         if not self.hidden or any(
@@ -105,9 +112,16 @@ class GeneralConfig:
             if self.architecture != "limbs":
                 raise MolEnvError("structure_heads need the 'limbs' architecture")
             check_structure_keys(self.structure_heads)
+        if self.structure_updates:
+            if self.architecture != "limbs" or self.structure_heads:
+                raise MolEnvError("structure_updates need the 'limbs' architecture and no structure_heads")
+            check_structure_keys(self.structure_updates)
+            if isinstance(self.update_rank, bool) or not isinstance(self.update_rank, int) or self.update_rank < 1:
+                raise MolEnvError(f"structure_updates need an update_rank >= 1, got {self.update_rank!r}")
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self) | {"hidden": list(self.hidden), "structure_heads": list(self.structure_heads)}
+        lists = {k: list(getattr(self, k)) for k in ("hidden", "structure_heads", "structure_updates")}
+        return asdict(self) | lists
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> GeneralConfig:
@@ -116,6 +130,7 @@ class GeneralConfig:
         legacy = {"loss": "mse", "validation": "mean"}  # a checkpoint from before these settings was trained so
         tuples = {"hidden": tuple(int(h) for h in d.get("hidden", (256, 256)))}
         tuples["structure_heads"] = tuple(str(k) for k in d.get("structure_heads", ()))
+        tuples["structure_updates"] = tuple(str(k) for k in d.get("structure_updates", ()))
         return cls(**(legacy | dict(d) | tuples))
 
 
@@ -173,7 +188,9 @@ class GeneralNet(nn.Module):
         self.config = config
         act = ACTIVATIONS[config.activation]
         if config.architecture == "limbs":
-            self.mlp: nn.Module = LimbsBody(config.hidden, act, len(config.structure_heads))
+            self.mlp: nn.Module = LimbsBody(
+                config.hidden, act, len(config.structure_heads), len(config.structure_updates), config.update_rank
+            )
         else:
             self.mlp = _mlp((GENERAL_SIZE, *config.hidden, N_OUT), act)
         for name, size, fill in (("in_mean", GENERAL_SIZE, 0.0), ("in_std", GENERAL_SIZE, 1.0)):
@@ -181,6 +198,7 @@ class GeneralNet(nn.Module):
         for name, fill in (("out_mean", 0.0), ("out_std", 1.0), ("out_trained", 0.0)):
             self.register_buffer(name, torch.full((N_OUT,), fill))
         self.register_buffer("head_codes", structure_codes(config.structure_heads), persistent=False)
+        self.register_buffer("update_codes", structure_codes(config.structure_updates), persistent=False)
 
     def set_stats(self, encodings: np.ndarray, targets: np.ndarray, masks: np.ndarray) -> None:
         e = np.asarray(encodings, dtype=float)
@@ -197,11 +215,23 @@ class GeneralNet(nn.Module):
 
     def forward(self, encoding: torch.Tensor) -> torch.Tensor:
         """(batch, N_OUT) standardised outputs of `encoding` (batch, GENERAL_SIZE); a row whose structure has a
-        head (`GeneralConfig.structure_heads`) is decoded by that head's last layers."""
+        head (`GeneralConfig.structure_heads`) is decoded by that head's last layers, one whose structure has an
+        update (`GeneralConfig.structure_updates`) runs every layer with it. The other rows are the shared
+        network's outputs on the whole batch, bit for bit."""
         z = (encoding - self.in_mean) / self.in_std
         if isinstance(self.mlp, nn.Sequential):
             return run_layers(self.mlp, z)
-        return self.mlp.decode(self.mlp.features(z), head_index(encoding, self.head_codes))
+        update = head_index(encoding, self.update_codes)
+        if update is None:
+            return self.mlp.decode(self.mlp.features(z), head_index(encoding, self.head_codes))
+        if bool((update >= 0).all()):
+            y = torch.empty(z.shape[0], N_OUT)
+        else:
+            y = self.mlp.decode(self.mlp.features(z)).clone()
+        for k in torch.unique(update[update >= 0]).tolist():
+            rows = update == k
+            y[rows] = self.mlp.run_update(z[rows], self.mlp.updates[k])
+        return y
 
     def loss_weights(self) -> torch.Tensor:
         w = torch.ones(N_OUT)
@@ -244,9 +274,12 @@ class LimbsBody(nn.Module):
     """Per limb: an embedding of its 14 encoded numbers and its identity (shared weights); the context is the
     mean of the four embeddings; the torso's blocks are decoded from the context, each limb's blocks from its
     embedding and the context (shared weights), so a limb's contact says the same wherever it appears.
-    `n_heads` structure heads: each its own copy of the two decoders' last layers (`torso_heads`, `limb_heads`)."""
+    `n_heads` structure heads: each its own copy of the two decoders' last layers (`torso_heads`, `limb_heads`);
+    `n_updates` structure updates of rank `rank` of every linear layer (`updates`, `training.general.updates`)."""
 
-    def __init__(self, hidden: tuple[int, ...], act: type[nn.Module], n_heads: int = 0) -> None:
+    def __init__(
+        self, hidden: tuple[int, ...], act: type[nn.Module], n_heads: int = 0, n_updates: int = 0, rank: int = 0
+    ) -> None:
         super().__init__()
         w = int(hidden[0])
         tx, tg = 12, 12
@@ -256,16 +289,50 @@ class LimbsBody(nn.Module):
         self.limb = _mlp((2 * w, w, 2 * lx + lg), act)
         self.torso_heads = nn.ModuleList(nn.Linear(w, 2 * tx + tg) for _ in range(n_heads))
         self.limb_heads = nn.ModuleList(nn.Linear(w, 2 * lx + lg) for _ in range(n_heads))
+        self.updates = nn.ModuleList(StructureUpdate(self.linear_shapes(), rank) for _ in range(n_updates))
         self.register_buffer("order", torch.as_tensor(_native_order()))
         self.register_buffer("ids", torch.eye(N_LIMBS))
 
-    def features(self, z: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(torso features (n, w), limb features (n, 4, w)): the decoders' inputs to their last layers."""
+    PARTS = ("embed", "torso", "limb")
+
+    def linear_shapes(self) -> dict[str, tuple[int, int]]:
+        """Every linear layer's (in, out) features by `layer_name` (the layers a structure update changes)."""
+        return {
+            layer_name(part, i): (m.in_features, m.out_features)
+            for part in self.PARTS
+            for i, m in enumerate(getattr(self, part))
+            if isinstance(m, nn.Linear)
+        }
+
+    def _run(self, part: str, x: torch.Tensor, update: StructureUpdate | None, last: bool | None) -> torch.Tensor:
+        """`x` through the modules of `part`: all (`last` None), all but the last (False) or the last (True);
+        its linear layers with `update`'s change, or each module's own `forward` (None: `run_layers`)."""
+        seq = getattr(self, part)
+        index = range(len(seq))
+        for i in index if last is None else (index[-1:] if last else index[:-1]):
+            layer = seq[i]
+            if update is not None and isinstance(layer, nn.Linear):
+                x = nn.functional.linear(x, *update.layer(layer_name(part, i), layer.weight, layer.bias))
+            else:
+                x = layer.forward(x)
+        return x
+
+    def features(self, z: torch.Tensor, update: StructureUpdate | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """(torso features (n, w), limb features (n, 4, w)): the decoders' inputs to their last layers (every layer
+        with `update`'s change, if given)."""
         n = z.shape[0]
         per = torch.cat([z.reshape(n, N_LIMBS, LIMB_CODE), self.ids.expand(n, -1, -1)], dim=-1)
-        h = torch.nn.functional.silu(run_layers(self.embed, per))  # (n, 4, w)
+        h = torch.nn.functional.silu(self._run("embed", per, update, None))  # (n, 4, w)
         c = h.mean(1)
-        return run_layers(self.torso[:-1], c), run_layers(self.limb[:-1], torch.cat([h, c[:, None].expand_as(h)], -1))
+        lf = torch.cat([h, c[:, None].expand_as(h)], -1)
+        return self._run("torso", c, update, False), self._run("limb", lf, update, False)
+
+    def run_update(self, z: torch.Tensor, update: StructureUpdate) -> torch.Tensor:
+        """(n, N_OUT): every row of standardised encodings `z` through the network with `update`."""
+        ft, fl = self.features(z, update)
+        t = self._run("torso", ft, update, True)
+        limbs = self._run("limb", fl, update, True).reshape(z.shape[0], -1)
+        return torch.cat([t, limbs], dim=1)[:, self.order]
 
     def decode(
         self,

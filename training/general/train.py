@@ -14,6 +14,7 @@ from __future__ import annotations
 import copy
 import math
 import time
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -33,6 +34,7 @@ from training.general.model import (
     targets_of,
     trimmed_mean,
 )
+from training.general.updates import StructureUpdate, UpdatesConfig
 from training.train import TrainConfig, TrainResult, split
 
 
@@ -166,6 +168,55 @@ def train_general(
     return result
 
 
+def _fit_one(
+    params: list[nn.Parameter],
+    predict: Callable[[np.ndarray], torch.Tensor],
+    shared_val: torch.Tensor,
+    rows: tuple[np.ndarray, np.ndarray],
+    y: torch.Tensor,
+    m: torch.Tensor,
+    weights: torch.Tensor,
+    cfg: GeneralConfig,
+    config: HeadsConfig | UpdatesConfig,
+) -> tuple[dict[str, Any], list[torch.Tensor] | None]:
+    """One structure's fit: AdamW on `params` over its training rows (`rows` = (train, validation) indices,
+    `predict(rows)` the standardised outputs with `params`), the epoch with the lowest validation score kept,
+    early stopping after `config.patience` epochs without one. (report, the kept epoch's values of `params`, or
+    None when no epoch beat `shared_val`, the shared network's predictions on the validation rows)."""
+    tr, va = rows
+    base = best = validation_loss(shared_val, y[va], m[va], weights, cfg)
+    best_state, best_epoch, since = None, -1, 0
+    opt = torch.optim.AdamW(params, config.lr, weight_decay=config.weight_decay)
+    for epoch in range(config.epochs):
+        for batch in torch.randperm(len(tr)).split(config.batch_size):
+            r = tr[batch.numpy()]
+            loss = masked_loss(predict(r), y[r], m[r], weights, cfg.loss, cfg.huber_delta)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        with torch.no_grad():
+            v = validation_loss(predict(va), y[va], m[va], weights, cfg)
+        if v < best:  # the keep-only-if-better rule: `best` starts at the shared network's score
+            best, best_epoch, since, best_state = v, epoch, 0, [p.detach().clone() for p in params]
+        else:
+            since += 1
+            if since >= config.patience:
+                break
+    report = {"train": len(tr), "val": len(va), "shared_val_loss": base, "val_loss": best, "best_epoch": best_epoch,
+              "kept": best_state is not None}  # fmt: skip
+    return report, best_state
+
+
+def _structures(
+    keys: np.ndarray, train_rows: np.ndarray, val_rows: np.ndarray, min_val: int
+) -> Iterator[tuple[str, np.ndarray, np.ndarray]]:
+    """(letters, its training rows, its validation rows) per training structure with >= `min_val` validation rows."""
+    for letters in sorted(set(keys[train_rows])):
+        tr, va = train_rows[keys[train_rows] == letters], val_rows[keys[val_rows] == letters]
+        if len(va) >= min_val:
+            yield letters, tr, va
+
+
 def fit_structure_heads(
     net: GeneralNet,
     enc: np.ndarray,
@@ -177,8 +228,8 @@ def fit_structure_heads(
 ) -> tuple[GeneralNet, dict[str, dict[str, Any]]]:
     """(a new `GeneralNet`: `net`'s weights and the kept heads, report per structure), as
     `training.general.heads` describes."""
-    if net.config.structure_heads:
-        raise TrainingError("the network already has structure heads; fit them on the shared network")
+    if net.config.structure_heads or net.config.structure_updates:
+        raise TrainingError("the network already has structure heads or updates; fit them on the shared network")
     config = config or HeadsConfig()
     torch.manual_seed(config.seed)
     body, cfg, weights = net.mlp, net.config, net.loss_weights()
@@ -188,45 +239,76 @@ def fit_structure_heads(
         ft, fl = body.features((e - net.in_mean) / net.in_std)
     y, m = net.standardise(targets), torch.as_tensor(masks, dtype=torch.float32)
     keys = structure_keys(enc)
-    kept: dict[str, tuple[nn.Linear, nn.Linear]] = {}
+    kept: dict[str, list[torch.Tensor]] = {}
     report: dict[str, dict[str, Any]] = {}
-    for letters in sorted(set(keys[train_rows])):
-        tr, va = train_rows[keys[train_rows] == letters], val_rows[keys[val_rows] == letters]
-        if len(va) < config.min_val:
-            continue
+    for letters, tr, va in _structures(keys, train_rows, val_rows, config.min_val):
         layers = (copy.deepcopy(body.torso[-1]), copy.deepcopy(body.limb[-1]))
+        params = [p for lay in layers for p in lay.parameters()]
+        with torch.no_grad():
+            shared = body.decode((ft[va], fl[va]))
 
-        def score(rows: np.ndarray, lay: tuple[nn.Linear, nn.Linear] | None) -> float:
-            with torch.no_grad():
-                pred = body.decode((ft[rows], fl[rows]), layers=lay)
-            return validation_loss(pred, y[rows], m[rows], weights, cfg)
+        def predict(r: np.ndarray, layers: tuple[nn.Linear, nn.Linear] = layers) -> torch.Tensor:
+            return body.decode((ft[r], fl[r]), layers=layers)
 
-        base = best = score(va, None)
-        best_state, best_epoch, since = None, -1, 0
-        opt = torch.optim.AdamW([p for lay in layers for p in lay.parameters()], config.lr,
-                                weight_decay=config.weight_decay)  # fmt: skip
-        for epoch in range(config.epochs):
-            for batch in torch.randperm(len(tr)).split(config.batch_size):
-                r = tr[batch.numpy()]
-                pred = body.decode((ft[r], fl[r]), layers=layers)
-                loss = masked_loss(pred, y[r], m[r], weights, cfg.loss, cfg.huber_delta)
-                opt.zero_grad()
-                loss.backward()
-                opt.step()
-            v = score(va, layers)
-            if v < best:
-                best, best_epoch, since, best_state = v, epoch, 0, copy.deepcopy(layers)
-            else:
-                since += 1
-                if since >= config.patience:
-                    break
-        report[key_name(letters)] = {"train": len(tr), "val": len(va), "shared_val_loss": base, "val_loss": best,
-                                 "best_epoch": best_epoch, "kept": best_state is not None}  # fmt: skip
-        if best_state is not None:
-            kept[key_name(letters)] = best_state
+        report[key_name(letters)], state = _fit_one(params, predict, shared, (tr, va), y, m, weights, cfg, config)
+        if state is not None:
+            kept[key_name(letters)] = state
     out = GeneralNet(GeneralConfig.from_dict(cfg.to_dict() | {"structure_heads": list(kept)}))
     out.load_state_dict(net.state_dict(), strict=False)
-    for k, (lt, ll) in enumerate(kept.values()):
-        out.mlp.torso_heads[k].load_state_dict(lt.state_dict())
-        out.mlp.limb_heads[k].load_state_dict(ll.state_dict())
+    with torch.no_grad():
+        for k, state in enumerate(kept.values()):
+            head = [*out.mlp.torso_heads[k].parameters(), *out.mlp.limb_heads[k].parameters()]
+            for p, v in zip(head, state, strict=True):
+                p.copy_(v)
+    return out.eval(), report
+
+
+def fit_structure_updates(
+    net: GeneralNet,
+    enc: np.ndarray,
+    targets: np.ndarray,
+    masks: np.ndarray,
+    train_rows: np.ndarray,
+    val_rows: np.ndarray,
+    config: UpdatesConfig | None = None,
+) -> tuple[GeneralNet, dict[str, dict[str, Any]]]:
+    """(a new `GeneralNet`: `net`'s weights and the kept structure updates, report per structure), as
+    `training.general.updates` describes; `net`'s own weights are never changed."""
+    if net.config.structure_heads or net.config.structure_updates or net.config.architecture != "limbs":
+        raise TrainingError("structure updates are fitted on a shared 'limbs' network without heads or updates")
+    config = config or UpdatesConfig()
+    torch.manual_seed(config.seed)
+    body, cfg, weights = net.mlp, net.config, net.loss_weights()
+    net.eval()
+    z = (torch.as_tensor(np.asarray(enc, dtype=np.float32)) - net.in_mean) / net.in_std
+    y, m = net.standardise(targets), torch.as_tensor(masks, dtype=torch.float32)
+    keys = structure_keys(enc)
+    kept: dict[str, list[torch.Tensor]] = {}
+    report: dict[str, dict[str, Any]] = {}
+    frozen = [p.requires_grad for p in net.parameters()]
+    try:
+        for p in net.parameters():
+            p.requires_grad_(False)
+        for letters, tr, va in _structures(keys, train_rows, val_rows, config.min_val):
+            update = StructureUpdate(body.linear_shapes(), config.rank)
+            with torch.no_grad():
+                shared = body.decode(body.features(z[va]))
+
+            def predict(r: np.ndarray, update: StructureUpdate = update) -> torch.Tensor:
+                return body.run_update(z[r], update)
+
+            params = list(update.parameters())
+            report[key_name(letters)], state = _fit_one(params, predict, shared, (tr, va), y, m, weights, cfg, config)
+            if state is not None:
+                kept[key_name(letters)] = state
+    finally:
+        for p, g in zip(net.parameters(), frozen, strict=True):
+            p.requires_grad_(g)
+    settings = {"structure_updates": list(kept), "update_rank": config.rank if kept else 0}
+    out = GeneralNet(GeneralConfig.from_dict(cfg.to_dict() | settings))
+    out.load_state_dict(net.state_dict(), strict=False)
+    with torch.no_grad():
+        for k, state in enumerate(kept.values()):
+            for p, v in zip(out.mlp.updates[k].parameters(), state, strict=True):
+                p.copy_(v)
     return out.eval(), report
