@@ -3,15 +3,17 @@ was tried"): per-structure fine-tunes of a whole model, a second stage for the m
 inference-side changes, each screened against the shipped model on the first 200 + 200 tasks of seed 7.
 
     python -m eval.bench.general_probes finetune --data D ... --out out/ps_all --part all --lr 1e-4 --patience 30
-    python -m eval.bench.general_probes finetune --data D ... --out out/ps_lora16 --part lora16
+    python -m eval.bench.general_probes finetune --data D ... --out out/ps_lora16 --part lora16  # a model folder
     python -m eval.bench.general_probes dual --data D ... --out out/dual.pt --noise 0.3      # stage 2, label x
     python -m eval.bench.general_probes screen --json out/s.json ps=per_structure:out/ps_all \\
         dual=dual:out/dual.pt gn=gauss_newton:1 half=scale:0.8
 
 * `finetune`: per structure key (`training.general.heads.structure_keys`) with ≥ 5 validation rows, a copy of
   the base model trained on the structure's training rows (`--part` all: every weight; last: the decoders'
-  last layers, as `--structure-heads`; loraR: rank-R updates of every layer), kept where it lowers the
-  structure's validation loss; one file per structure (a whole model each: not shippable, 1.2 MB each).
+  last layers, as `--structure-heads`), kept where it lowers the structure's validation loss; one file per
+  structure (a whole model each: not shippable, 1.2 MB each). `--part loraR`: rank-R updates of every layer, now
+  the product's `training.general.train.fit_structure_updates` (`mol-env general train --structure-updates R`),
+  written as one model folder (`--out`/general.pt; screen it with `dir:`).
 * `dual`: an MLP (56 + 108 → 512 → 512 → 164) from the encoding and the first stage's x (both standardised) to
   the constraint multipliers, trained on the label x plus `--noise` standard deviations (`--input predicted`:
   the first stage's own x), early stopping on the validation rows fed the first stage's x.
@@ -56,55 +58,33 @@ def _base(folder: Path) -> Any:
     return load_general_checkpoint(folder / GENERAL_FILE)[0]
 
 
-class LowRank(nn.Module):
-    """A frozen `nn.Linear` plus a trainable rank-r update B·A and a trainable bias."""
-
-    def __init__(self, base: nn.Linear, rank: int) -> None:
-        super().__init__()
-        self.weight = base.weight.detach()
-        self.bias = nn.Parameter(base.bias.detach().clone())
-        self.a = nn.Parameter(torch.randn(rank, base.in_features) / base.in_features**0.5)
-        self.b = nn.Parameter(torch.zeros(base.out_features, rank))
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return nn.functional.linear(x, self.weight + self.b @ self.a, self.bias)
-
-    def merged(self) -> nn.Linear:
-        out = nn.Linear(self.weight.shape[1], self.weight.shape[0])
-        with torch.no_grad():
-            out.weight.copy_(self.weight + self.b @ self.a)
-            out.bias.copy_(self.bias)
-        return out
-
-
 def _trainable(net: Any, part: str) -> list[nn.Parameter]:
     body = net.mlp
     if part == "all":
         return list(net.parameters())
+    if part != "last":
+        raise SystemExit(f"--part must be all, last or lora<rank>, got {part!r}")
     for p in net.parameters():
         p.requires_grad_(False)
-    if part == "last":
-        params = [*body.torso[-1].parameters(), *body.limb[-1].parameters()]
-    elif part.startswith("lora"):
-        params = []
-        for seq in (body.embed, body.torso, body.limb):
-            for i, layer in enumerate(seq):
-                if isinstance(layer, nn.Linear):
-                    seq[i] = LowRank(layer, int(part[4:]))
-                    params += [seq[i].a, seq[i].b, seq[i].bias]
-    else:
-        raise SystemExit(f"--part must be all, last or lora<rank>, got {part!r}")
+    params = [*body.torso[-1].parameters(), *body.limb[-1].parameters()]
     for p in params:
         p.requires_grad_(True)
     return params
 
 
-def _merge(net: Any) -> Any:
-    for seq in (net.mlp.embed, net.mlp.torso, net.mlp.limb):
-        for i, layer in enumerate(seq):
-            if isinstance(layer, LowRank):
-                seq[i] = layer.merged()
-    return net
+def _low_rank(args: argparse.Namespace, rank: int) -> None:
+    """`finetune --part loraR`: the product's structure updates on the base model, one model folder."""
+    from training.general.guesser import GENERAL_FILE
+    from training.general.model import save_general_checkpoint
+    from training.general.train import fit_structure_updates
+    from training.general.updates import UpdatesConfig
+
+    enc, targets, masks, tr, va = _rows(args.data)
+    config = UpdatesConfig(rank=rank, lr=args.lr, epochs=args.epochs, patience=args.patience)
+    net, report = fit_structure_updates(_base(args.base), enc, targets, masks, tr, va, config)
+    args.out.mkdir(parents=True, exist_ok=True)
+    save_general_checkpoint(args.out / GENERAL_FILE, net, extra={"structure_updates": report})
+    (args.out / "report.json").write_text(json.dumps(report, indent=1))
 
 
 def finetune(args: argparse.Namespace) -> None:
@@ -113,6 +93,8 @@ def finetune(args: argparse.Namespace) -> None:
     from training.general.model import masked_loss
     from training.general.train import validation_loss
 
+    if args.part.startswith("lora") and args.part[4:].isdigit():
+        return _low_rank(args, int(args.part[4:]))
     torch.manual_seed(0)
     enc, targets, masks, tr, va = _rows(args.data)
     net0 = _base(args.base)
@@ -146,7 +128,7 @@ def finetune(args: argparse.Namespace) -> None:
         report[key_name(key)] = {"train": len(rows["tr"]), "val": len(rows["va"]), "base": base, "best": best}
         print(key_name(key), report[key_name(key)], flush=True)
         if best_state is not None:
-            torch.save(_merge(best_state).state_dict(), args.out / f"{key}.pt")
+            torch.save(best_state.state_dict(), args.out / f"{key}.pt")
     (args.out / "report.json").write_text(json.dumps(report, indent=1))
 
 

@@ -1,26 +1,17 @@
-"""The probes of eval.bench.general_probes: the low-rank update merges into the same layer, the per-structure
-models serve their own structure's rows, the multiplier scaling and the Gauss–Newton step act on a real guess."""
+"""The probes of eval.bench.general_probes: the per-structure models serve their own structure's rows, the
+multiplier scaling and the Gauss–Newton step act on a real guess (the low-rank updates are the product's,
+tests/training/general/test_general_updates.py)."""
 
 from __future__ import annotations
 
 import numpy as np
 import torch
 
-from eval.bench.general_probes import LowRank, PerStructure, gauss_newton, scaled
+from eval.bench.general_probes import PerStructure, gauss_newton, scaled
 from solvers import PostureProblem, coman
 from training.general.data import generator_tasks
 from training.general.encoding import general_encoding
 from training.general.heads import structure_keys
-
-
-def test_a_low_rank_update_merges_into_the_same_layer():
-    torch.manual_seed(0)
-    lr = LowRank(torch.nn.Linear(5, 3), 2)
-    with torch.no_grad():
-        lr.b.normal_()
-    x = torch.randn(4, 5)
-    torch.testing.assert_close(lr.merged()(x), lr(x))
-    assert not torch.allclose(lr(x), torch.nn.functional.linear(x, lr.weight, lr.bias))  # the update acts
 
 
 def test_per_structure_models_serve_only_their_structure(tmp_path):
