@@ -224,6 +224,11 @@ class GeneralNet(nn.Module):
         update = head_index(encoding, self.update_codes)
         if update is None:
             return self.mlp.decode(self.mlp.features(z), head_index(encoding, self.head_codes))
+        first = int(update[0]) if update.numel() else -1
+        if bool((update == first).all()):  # one structure (a single task's prediction): no row indexing
+            if first < 0:
+                return self.mlp.decode(self.mlp.features(z))
+            return self.mlp.run_update(z, self.mlp.updates[first])
         if bool((update >= 0).all()):
             y = torch.empty(z.shape[0], N_OUT)
         else:
