@@ -10,9 +10,18 @@ from training.pretrained import PRETRAINED_DIR, knn_provider, learned_provider
 
 
 def test_the_shipped_files_are_small_and_registered():
-    sizes = {p.name: p.stat().st_size for p in PRETRAINED_DIR.rglob("*") if p.is_file()}
-    assert {"warmstart.pt", "knn.npz", "train.json", "policy.zip", "policy.json"} <= set(sizes)
-    assert sum(sizes.values()) < 8e6  # a few MB in all
+    """Every shipped model folder (coman's files at the top, g1/, general/, rl/) stays under 10 MB, the shipped
+    models under 16 MB in all; sizes are summed by path (file names repeat across the folders)."""
+    sizes = {p: p.stat().st_size for p in PRETRAINED_DIR.rglob("*") if p.is_file()}
+    assert {"warmstart.pt", "knn.npz", "train.json", "policy.zip", "policy.json"} <= {p.name for p in sizes}
+    folders: dict[str, int] = {}
+    for path, size in sizes.items():
+        rel = path.relative_to(PRETRAINED_DIR)
+        key = rel.parts[0] if len(rel.parts) > 1 else "."
+        folders[key] = folders.get(key, 0) + size
+    assert {".", "g1", "general", "rl"} <= set(folders)
+    assert max(folders.values()) < 10e6, folders
+    assert sum(sizes.values()) < 16e6, sum(sizes.values())
     assert {"learned", "knn", "rl"} <= set(registered_providers())  # the package's entry points
 
 
