@@ -12,7 +12,7 @@ import contextlib
 import math
 import tempfile
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -57,6 +57,7 @@ class _OriginalSim(_Sim):
     contact_points: dict[str, tuple[int, np.ndarray]]
     base_point_in_root: np.ndarray
     kd_cap: np.ndarray | None = None
+    file_damping: dict[str, float] = field(default_factory=dict)
 
     def owner(self, link: int, other: int) -> str | None:
         for n, (_, surface) in self.expected.items():
@@ -150,6 +151,7 @@ def original_simulation(
                     pb.setCollisionFilterPair(body, scene_ids[s.name], li, -1, 0, physicsClientId=client)
         q_all = np.array([post.angles.get(n, 0.0) for n in names])
         inertia = np.diag(np.asarray(pb.calculateMassMatrix(body, q_all.tolist(), physicsClientId=client)))[6:]
+        file_damping = remove_file_damping(pb, client, body, names, jidx)
         feet = {
             j.name
             for n, limb in lumped.limbs.items()
@@ -179,10 +181,27 @@ def original_simulation(
             contact_points=points,
             base_point_in_root=np.asarray(lumped.torso_axes).T @ np.asarray(lumped.base_point),
             kd_cap=KD_STABILITY * inertia / settings.dt,
+            file_damping=file_damping,
         )
     finally:
         pb.disconnect(physicsClientId=client)
         work.cleanup()
+
+
+def remove_file_damping(pb: Any, client: int, body: int, names: list[str], jidx: list[int]) -> dict[str, float]:
+    """Set each joint's URDF damping (`<dynamics damping>`, PyBullet's `jointDamping` [N·m·s/rad]) to 0, as the
+    links' damping (`CONTACT_DYNAMICS`) and the generated URDF's verifier: a velocity term, 0 in statics, that
+    PyBullet integrates explicitly on top of the PD's own kd (bounded by `KD_STABILITY`). {joint: the file's
+    damping} for the joints that had one. Measured on the iCub (1 N·m·s/rad on every joint): with its own gravity
+    torques on a fixed base its wrists drift 0.03 rad in 40 ms at dt 0.5 ms (none at 0.1 ms, none without the
+    damping), and standing fell (drift 641 mm) while it holds at dt 0.1 ms."""
+    removed = {}
+    for name, j in zip(names, jidx, strict=True):
+        damping = float(pb.getJointInfo(body, j, physicsClientId=client)[6])
+        if damping > 0.0:
+            pb.changeDynamics(body, j, jointDamping=0.0, physicsClientId=client)
+            removed[name] = damping
+    return removed
 
 
 def contact_geometry(sim: _OriginalSim, solution: Any, surfaces: list[Surface]) -> dict[str, dict[str, Any]]:

@@ -285,6 +285,7 @@ def verify_on_original(
     t_wall = time.perf_counter()
     with original_simulation(lumped, solution, post, surfaces, **common) as sim:  # type: ignore[arg-type]
         hold = run_hold(sim, solution, duration_s, st, image, th.unexpected_force_n, t_wall)
+        file_damping = sim.file_damping
     simulation = Simulation(post, surfaces, hold, open_loop)  # type: ignore[arg-type]
     criteria = hold_criteria(solution, lumped.model, post, hold, open_loop, th)  # type: ignore[arg-type]
     run = {"duration_s": duration_s, "feedforward": feedforward, "friction_scale": friction_scale}
@@ -294,6 +295,7 @@ def verify_on_original(
     if hands:
         report.settings["hand_pad_half_width_m"] = hand_pad
     report.settings["flat_soles"] = flat_soles
+    report.settings["file_joint_damping_removed"] = file_damping
     shifted = {n: v for n, v in report.figures["model_to_robot"]["contact_point_shift_m"].items() if v > 1e-9}
     note = f"the robot's own URDF ({Path(lumped.source).name}); feed-forward: its inverse statics with the solved "
     note += "contact wrenches; torque limits: each joint's URDF effort"
@@ -310,6 +312,10 @@ def verify_on_original(
             + ", ".join(f"{p.size[0] * 1e3:.0f} x {p.size[1] * 1e3:.0f} mm" for p in soles)
             + ")"
         )
+    if file_damping:
+        values = sorted(set(file_damping.values()))
+        note += f"; the file's joint damping ({', '.join(f'{v:g}' for v in values[:3])} N·m·s/rad on "
+        note += f"{len(file_damping)} joints) set to 0, the PD's kd damping instead"
     report.notes.append(note)
     uneven = [d for d in getattr(lumped, "defects", []) if d.kind == "sole_not_flat"]
     if uneven and not flat_soles:
