@@ -154,7 +154,7 @@ def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record:
             ls.cop_polygon = polygon_on_surface(limb, np.asarray(lt.frame), x2, st.middle_axis)
         if st.middle_axis is not None:
             ls.middle_axis = st.middle_axis
-            ls.joint_angles = root_and_middle_angles(E, x1, st.middle_axis, x2, limb.root_order)
+            ls.joint_angles = root_and_middle_angles(E, x1, st.middle_axis, x2, limb.root)
             ls.range_violations = range_violations(ls.joint_angles, limb)
         limbs[n] = ls
     result, stages, outcome = record.result, record.stages, record.outcome or Outcome(0)

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from eval.verify.urdf import ANKLE_RANGE, HAND_RADIUS, default_hand_offset
+from eval.verify.urdf import ANKLE_RANGE, HAND_RADIUS, default_hand_offset, root_joints
 from solvers.errors import InvalidSolutionError
 from solvers.robots.euler import AXIS_INDEX
 from solvers.robots.kinematics import range_violations, root_and_middle_angles, solution_middle_axis
@@ -150,8 +150,8 @@ def posture_from_solution(sol: Solution, robot: RobotModel) -> Posture:
         limb, ls = robot.limbs[name], sol.limbs[name]
         x1, x2 = ls.directions
         y1 = solution_middle_axis(E, x1, x2, limb, ls.middle_axis)
-        first, second, third = limb.root_order
-        ang = root_and_middle_angles(E, x1, y1, x2, limb.root_order)
+        first, second, third = (k.removeprefix("root_") for k in root_joints(limb))
+        ang = root_and_middle_angles(E, x1, y1, x2, limb.root)
         for jname, excess in range_violations(ang, limb).items():
             post.range_violations[f"{name}_{jname}"] = excess
         R_upper = np.column_stack([np.cross(x1, y1), y1, -x1])

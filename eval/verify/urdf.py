@@ -50,6 +50,8 @@ from pathlib import Path
 import numpy as np
 
 from solvers.atomic import write_text_atomic
+from solvers.errors import InvalidRobotError
+from solvers.robots.euler import is_tait_bryan
 from solvers.robots.model import LIMB_NAMES, Limb, RobotModel
 
 DUMMY_MASS = 0.01  # [kg] mass of each intermediate / end-effector link
@@ -69,7 +71,13 @@ ROOT_AXES = ((0.0, 1.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0))
 
 
 def root_joints(limb: Limb) -> tuple[str, str, str]:
-    """The root joints in the limb's `root_order`, proximal first (coman()'s `ROOT_JOINTS`)."""
+    """The root joints in the limb's `root_order`, proximal first (coman()'s `ROOT_JOINTS`): a Tait–Bryan order
+    without a reference frame, else `InvalidRobotError` (a proper Euler root verifies on its robot's own URDF)."""
+    if not is_tait_bryan(limb.root_order) or limb.root_reference is not None:
+        raise InvalidRobotError(
+            f"{limb.name}: the generated verifier URDF chains a Tait-Bryan root without a reference frame, got "
+            f"{'-'.join(limb.root_order)}; verify this robot on its own URDF"
+        )
     return tuple(f"root_{r}" for r in limb.root_order)  # type: ignore[return-value]
 
 

@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from solvers.robots.euler import DEFAULT_ORDER, SCIPY_AXES
+from solvers.robots.euler import DEFAULT_ORDER, SCIPY_AXES, Convention, convention, is_proper, order_keys, root_angles
 from solvers.robots.model import LIMB_NAMES
 from solvers.vectors import cross3
 
@@ -63,12 +63,16 @@ def torso_rotation(euler: Any, m: Any = ca) -> Any:
 _AXIS_ROTATION = {"pitch": _ry, "roll": _rx, "yaw": _rz}
 
 
-def limb_vectors(R: Any, angles: Any, m: Any = ca, order: tuple[str, str, str] = DEFAULT_ORDER) -> tuple[Any, Any, Any]:
+def limb_vectors(R: Any, angles: Any, m: Any = ca, order: Convention = DEFAULT_ORDER) -> tuple[Any, Any, Any]:
     """(x1, x2, y1) in world coordinates of a limb with joint angles (pitch, roll, yaw, middle), the root's
-    rotations multiplied in `order` (the limb's `root_order`)."""
-    a, b, c = (JOINT_ORDER.index(f"root_{r}") for r in order)
-    ra, rb, rc = (_AXIS_ROTATION[r] for r in order)
+    rotations multiplied in `order` (the limb's `root_order`, or its `Limb.root`: a proper order's last angle in
+    its slot, times the reference frame N)."""
+    conv = convention(order)
+    a, b, c = (JOINT_ORDER.index(key) for key in order_keys(conv.order))
+    ra, rb, rc = (_AXIS_ROTATION[r] for r in conv.order)
     Rl = R @ ra(angles[a], m) @ rb(angles[b], m) @ rc(angles[c], m)
+    if conv.reference is not None:
+        Rl = Rl @ _mat(m, [list(row) for row in conv.reference])
     z1, y1, x1 = Rl[:, 0], Rl[:, 1], -Rl[:, 2]
     x2 = m.cos(angles[3]) * x1 - m.sin(angles[3]) * z1
     return x1, x2, y1
@@ -77,20 +81,23 @@ def limb_vectors(R: Any, angles: Any, m: Any = ca, order: tuple[str, str, str] =
 def coordinates_from_vectors(
     torso_frame: np.ndarray,
     limbs: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]],
-    orders: dict[str, tuple[str, str, str]] | None = None,
+    orders: dict[str, Convention] | None = None,
 ) -> np.ndarray:
     """The angles q[3:] of a posture: `torso_frame` has rows e1, e2, e3; `limbs` maps a limb to (x1, y1, x2)
-    with y1 a unit vector ⟂ x1 and x2 ⟂ y1 (a 1-DOF middle joint); `orders` a limb to its root order
-    (default pitch-roll-yaw)."""
+    with y1 a unit vector ⟂ x1 and x2 ⟂ y1 (a 1-DOF middle joint); `orders` a limb to its root order or
+    `Limb.root` (default pitch-roll-yaw)."""
     R = np.asarray(torso_frame, dtype=float).T
     q = list(Rotation.from_matrix(R).as_euler(BASE_EULER))
     for n in LIMB_NAMES:
         x1, y1, x2 = limbs[n]
         z1 = cross3(x1, y1)
         Rl = np.column_stack([z1, y1, -x1])
-        order = (orders or {}).get(n, DEFAULT_ORDER)  # coman()'s "YXZ" (ROOT_EULER)
-        turned = Rotation.from_matrix(R.T @ Rl).as_euler("".join(SCIPY_AXES[r] for r in order))
-        by_role = dict(zip(order, turned, strict=True))
-        q += [float(by_role[j.removeprefix("root_")]) for j in JOINT_ORDER[:3]]
+        conv = convention((orders or {}).get(n, DEFAULT_ORDER))  # coman()'s "YXZ" (ROOT_EULER)
+        if is_proper(conv.order) or conv.reference is not None:
+            by_slot = root_angles(torso_frame, x1, y1, conv)
+        else:
+            turned = Rotation.from_matrix(R.T @ Rl).as_euler("".join(SCIPY_AXES[r] for r in conv.order))
+            by_slot = dict(zip(order_keys(conv.order), turned, strict=True))
+        q += [float(by_slot[j]) for j in JOINT_ORDER[:3]]
         q.append(float(np.arctan2(-(x2 @ z1), x1 @ x2)))
     return np.array(q)

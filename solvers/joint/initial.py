@@ -69,7 +69,7 @@ def random_joint_guess(nlp: PostureNLP, robot: RobotModel, task: Task, rng: np.r
             y1 = cross3(x1, random_unit(rng))
         y1 = y1 / np.linalg.norm(y1) * (1.0 if rng.random() < 0.5 else -1.0)
         limbs[n] = (x1, y1, x2)
-    orders = {n: robot.limbs[n].root_order for n in LIMB_NAMES}
+    orders = {n: robot.limbs[n].root for n in LIMB_NAMES}
     q = np.concatenate([base, coordinates_from_vectors(R.T, limbs, orders)])
     V.put(x, "q", q)
     return into_bounds(nlp, x)
@@ -92,7 +92,7 @@ def joint_vector_from_solution(nlp: PostureNLP, robot: RobotModel, sol: Solution
         ls = sol.limbs[n]
         x1, x2 = ls.directions
         y1 = solution_middle_axis(E, x1, x2, robot.limbs[n], ls.middle_axis if keep_axes else None)
-        angles = root_and_middle_angles(E, x1, y1, x2, robot.limbs[n].root_order)
+        angles = root_and_middle_angles(E, x1, y1, x2, robot.limbs[n].root)
         q += [angles[j] for j in JOINT_ORDER]
         put_limb_wrenches(nlp, x, n, ls, robot)
     V.put(x, "q", np.array(q))

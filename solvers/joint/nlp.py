@@ -64,7 +64,7 @@ class JointPosture:
 
     def limb(self, v: Variable, G: Constraints, k: int, limb: Limb, frame: TorsoFrame) -> tuple[ca.SX, ca.SX]:
         angles = v("q")[N_BASE + N_LIMB * k : N_BASE + N_LIMB * (k + 1)]
-        x1, x2, _ = limb_vectors(frame.rotation, angles, ca, limb.root_order)
+        x1, x2, _ = limb_vectors(frame.rotation, angles, ca, limb.root)
         return x1, x2
 
     def limb_frame(
@@ -73,7 +73,7 @@ class JointPosture:
         """y1 and z1 = x1 × y1 by forward kinematics (no constraints)."""
         k = LIMB_NAMES.index(limb.name)
         angles = v("q")[N_BASE + N_LIMB * k : N_BASE + N_LIMB * (k + 1)]
-        _, _, y1 = limb_vectors(frame.rotation, angles, ca, limb.root_order)
+        _, _, y1 = limb_vectors(frame.rotation, angles, ca, limb.root)
         return y1, ca.cross(x1, y1)
 
     def limb_limits(

@@ -23,7 +23,7 @@ def joint_state(nlp: PostureNLP, robot: RobotModel, task: Task, x: np.ndarray) -
     for k, n in enumerate(LIMB_NAMES):
         lt = task.limbs[n]
         angles = q[N_BASE + N_LIMB * k : N_BASE + N_LIMB * (k + 1)]
-        x1, x2, y1 = limb_vectors(R, angles, np, robot.limbs[n].root_order)
+        x1, x2, y1 = limb_vectors(R, angles, np, robot.limbs[n].root)
         limbs[n] = LimbStatics(
             x1=x1,
             x2=x2,

@@ -29,7 +29,7 @@ import casadi as ca
 import numpy as np
 
 from solvers.errors import MolEnvError
-from solvers.robots.euler import AXIS_INDEX, parity
+from solvers.robots.euler import AXIS_INDEX, is_proper, order_keys, parity, turned_vectors
 from solvers.robots.model import Limb
 
 TorqueLimits = bool | Literal["joints"]
@@ -63,8 +63,15 @@ def root_axes(limb: Limb, torso: tuple[Any, Any, Any], z1: Any, y1: Any, x1: Any
     """(a1, a1 × a3, a3) of the limb's root in world coordinates (`m`: numpy or casadi); `torso` = (e1, e2, e3)."""
     i, _, k = (AXIS_INDEX[r] for r in limb.root_order)
     a1 = _vec(m, torso[i])
-    a3 = (_vec(m, z1), _vec(m, y1), -_vec(m, x1))[k]
+    z, y, x = turned_vectors(limb.root, _vec(m, z1), _vec(m, y1), _vec(m, x1))  # the reference frame's turn
+    a3 = (z, y, -x)[k]
     return a1, m.cross(a1, a3), a3
+
+
+def _middle_sign(limb: Limb) -> int:
+    """a2 = this · (a1 × a3) / |a1 × a3|: −ε for a Tait–Bryan order; a proper order's a1 × a3 = sin β a2, so
+    its branch (the sign of sin β)."""
+    return limb.root.branch if is_proper(limb.root_order) else -parity(limb.root_order)
 
 
 def joint_torques(limb: Limb, torso: tuple[Any, Any, Any], x1: Any, y1: Any, t1: Any, t2: Any) -> dict[str, float]:
@@ -73,12 +80,11 @@ def joint_torques(limb: Limb, torso: tuple[Any, Any, Any], x1: Any, y1: Any, t1:
     x1, y1, t1, t2 = (np.asarray(v, dtype=float) for v in (x1, y1, t1, t2))
     z1 = np.cross(x1, y1)
     a1, c13, a3 = root_axes(limb, torso, z1, y1, x1)
-    first, middle, last = limb.root_order
-    eps = parity(limb.root_order)
+    first, middle, last = order_keys(limb.root_order)
     return {
-        f"root_{first}": float(a1 @ t1),
-        f"root_{middle}": float(-eps * (c13 @ t1) / np.linalg.norm(c13)),
-        f"root_{last}": float(a3 @ t1),
+        first: float(a1 @ t1),
+        middle: float(_middle_sign(limb) * (c13 @ t1) / np.linalg.norm(c13)),
+        last: float(a3 @ t1),
         "middle": float(y1 @ t2),
     }
 
@@ -91,13 +97,13 @@ def add_joint_torque_limits(
     (M g H [N·m] in the NLP)."""
     n = limb.name
     a1, c13, a3 = root_axes(limb, torso, z1, y1, x1, ca)
-    first, middle, last = limb.root_order
+    first, middle, last = order_keys(limb.root_order)
 
     def unit(joint: str) -> float:
         return scale / limb.joint_effort(joint)  # t · this = τ / τ_max
 
-    G.between(f"{n}.torque_{first}", ca.dot(a1, t1) * unit(f"root_{first}"), -1.0, 1.0)
-    s = ca.dot(c13, t1) * unit(f"root_{middle}")
-    G.between(f"{n}.torque_{middle}", s * s - ca.dot(c13, c13), -math.inf, 0.0)
-    G.between(f"{n}.torque_{last}", ca.dot(a3, t1) * unit(f"root_{last}"), -1.0, 1.0)
+    G.between(f"{n}.torque_{first.removeprefix('root_')}", ca.dot(a1, t1) * unit(first), -1.0, 1.0)
+    s = ca.dot(c13, t1) * unit(middle)
+    G.between(f"{n}.torque_{middle.removeprefix('root_')}", s * s - ca.dot(c13, c13), -math.inf, 0.0)
+    G.between(f"{n}.torque_{last.removeprefix('root_')}", ca.dot(a3, t1) * unit(last), -1.0, 1.0)
     G.between(f"{n}.torque_middle", ca.dot(y1, t2) * unit("middle"), -1.0, 1.0)

@@ -1,13 +1,15 @@
 """A limb's URDF joints in the model's conventions (solvers.robots.model): roles, signs and ranges.
 
 The limb's root order (`Limb.root_order`) is the URDF's own axis order when its three root joints turn about
-the three torso axes at the reference (the Talos hips: yaw-roll-pitch), else pitch-roll-yaw. A model angle
+the three torso axes at the reference (the Talos hips: yaw-roll-pitch) or about a, b, a (a proper Euler order:
+the Talos shoulder, yaw-roll-yaw), else pitch-roll-yaw. A proper order reads its angles from the upper
+segment's turn from its frame at the reference (`Limb.root_reference`): each angle is then its joint's turn
+times the axis's sign, exactly, and its range the joint's URDF range (the middle one must keep one sign). A model angle
 (root pitch, roll, yaw in that order; middle) is the geometric angle at the reference configuration plus the
 angle of the URDF joint whose axis is that one at the reference, times the sign of that axis against the
 model's: with the URDF's order, axes along the torso's and the limb straight at the reference, the model's
 ranges are then exactly the URDF's reach. A root axis that no joint has at the reference takes the bounding
-box of the model angles over the URDF's root ranges, sampled in the URDF's own axis order (the Talos shoulder,
-yaw-roll-yaw at the reference). Angles [rad].
+box of the model angles over the URDF's root ranges, sampled in the URDF's own axis order. Angles [rad].
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from solvers.errors import InvalidRobotError
-from solvers.robots.euler import DEFAULT_ORDER, batch_root_angles, is_tait_bryan
+from solvers.robots.euler import DEFAULT_ORDER, RootConvention, batch_root_angles, is_proper, is_tait_bryan, order_keys
 from solvers.robots.geometry import axis_role, rotations, wrap
 from solvers.robots.kinematics import root_and_middle_angles
 from solvers.robots.limbs import LimbChain
@@ -59,8 +61,9 @@ class UrdfLimb:
     polygon: `sole_polygon`, counter-clockwise, around the end point in the sole's x, y [m]), the
     z axis of the end link (legs: the sole's normal) in the torso frame at the reference, the root, middle
     and end points there [m] (torso frame, origin at the root link's), and the model's root order
-    (`root_order`: `root_axes` when they are a permutation of pitch, roll, yaw, else pitch-roll-yaw; the
-    model angles, their ranges and `reference_angles` are in it)."""
+    (`root_order`: `root_axes` when they are a permutation of pitch, roll, yaw or a proper Euler order, else
+    pitch-roll-yaw; the model angles, their ranges and `reference_angles` are in it) with its reference frame
+    (`root_reference`, a proper order's: `Limb.root_reference`)."""
 
     chain: LimbChain
     joints: tuple[UrdfJoint, ...]
@@ -76,6 +79,15 @@ class UrdfLimb:
     sole_half_width: float | None = None
     sole_polygon: tuple[tuple[float, float], ...] | None = None
     root_order: tuple[str, str, str] = DEFAULT_ORDER
+    root_reference: tuple[tuple[float, float, float], ...] | None = None
+
+    @property
+    def root(self) -> RootConvention:
+        """The convention the model angles are read in (`Limb.root`)."""
+        branch = 1
+        if is_proper(self.root_order) and self.raw_ranges[order_keys(self.root_order)[1]][1] <= 0:
+            branch = -1
+        return RootConvention(self.root_order, branch, self.root_reference)
 
 
 def urdf_limb(
@@ -104,12 +116,26 @@ def urdf_limb(
         ref_q = reference.get(name, 0.0)
         joints.append(UrdfJoint(name, role, tuple(float(a) for a in axis), sign, (lo, hi), effort, tilt, ref_q))
     root_axes = (joints[0].role, joints[1].role, joints[2].role)
-    order = root_axes if is_tait_bryan(root_axes) else DEFAULT_ORDER
-    ref = root_and_middle_angles(np.eye(3), x1, y1, x2, order)
+    order = root_axes if is_tait_bryan(root_axes) or is_proper(root_axes) else DEFAULT_ORDER
+    reference = None
+    if is_proper(order):  # the angles of the turn from the reference frame: zero there
+        frame = np.column_stack([np.cross(x1, y1), y1, -x1])
+        reference = tuple(tuple(float(v) for v in row) for row in frame)
+    conv = RootConvention(order, 1, reference)
+    ref = root_and_middle_angles(np.eye(3), x1, y1, x2, conv)
     offsets = [(j.urdf_range[0] - j.reference, j.urdf_range[1] - j.reference) for j in joints[:3]]
-    box = _root_ranges(chain, g, x1, y1, ref, offsets, order)
+    if reference is not None:
+        ref |= dict.fromkeys(order_keys(order), 0.0)  # exactly (the numeric angles of the singular identity)
+        _check_proper_middle(joints[1], offsets[1])
+        conv = RootConvention(order, 1 if joints[1].sign * (offsets[1][0] + offsets[1][1]) > 0 else -1, reference)
+    box = _root_ranges(chain, g, x1, y1, ref, offsets, conv)
     raw, method = {}, {}
+    if reference is not None:  # each angle is its joint's turn times the axis's sign
+        for key, j, (lo, hi) in zip(order_keys(order), joints[:3], offsets, strict=True):
+            raw[key], method[key] = tuple(sorted((j.sign * lo, j.sign * hi))), f"joint:{j.name}"
     for key in ("root_pitch", "root_roll", "root_yaw"):
+        if key in raw:
+            continue
         same = [j for j in joints[:3] if j.role == key.removeprefix("root_")]
         if same:  # the distal joint of that role: with the others at the reference, exactly the model's angle
             j = same[-1]
@@ -126,8 +152,21 @@ def urdf_limb(
     points = tuple(tuple(float(v) for v in g[k]) for k in ("root", "middle", "end"))
     return UrdfLimb(
         chain, tuple(joints), root_axes, raw, method, box, ref, g["end_link"], g["sole"], normal, points,  # type: ignore[arg-type]
-        *g.get("sole_support", (None, None)), order,
+        *g.get("sole_support", (None, None)), order, reference,
     )  # fmt: skip
+
+
+def _check_proper_middle(joint: UrdfJoint, turns: tuple[float, float]) -> None:
+    """A proper Euler root's middle joint keeps one sign of its turn from the reference (where the first and last
+    axes coincide): else `InvalidRobotError` naming it."""
+    lo, hi = turns
+    if lo < 0 < hi:
+        raise InvalidRobotError(
+            f"root joint {joint.name}: its range [{joint.urdf_range[0]:.3f}, {joint.urdf_range[1]:.3f}] rad "
+            "crosses its reference angle, where the first and last root axes coincide (a proper Euler order's "
+            "singular configuration): the middle angle must keep one sign; give the limb's ranges in a mapping "
+            "file or a reference configuration off that range's interior"
+        )
 
 
 def urdf_range(model: Any, j: int) -> tuple[float, float]:
@@ -145,9 +184,9 @@ def _root_ranges(
     y1: np.ndarray,
     ref: dict[str, float],
     ranges: list[tuple[float, float]],
-    order: tuple[str, str, str],
+    order: RootConvention,
 ) -> dict[str, tuple[float, float]]:
-    """Bounding box [rad] of the model's root angles (in `order`) over the URDF's root ranges (a grid of
+    """Bounding box [rad] of the model's root angles (in the convention `order`) over the URDF's root ranges (a grid of
     ROOT_SAMPLES per joint, product of exponentials about the reference axes)."""
     grids = [np.linspace(lo, hi, ROOT_SAMPLES) for lo, hi in ranges]
     mats = [rotations(g["lines"][name][1], grid) for name, grid in zip(chain.root, grids, strict=True)]

@@ -61,7 +61,7 @@ def middle_axis(torso_frame: np.ndarray, x1: np.ndarray, x2: np.ndarray, limb: L
     candidates.append(lateral / np.linalg.norm(lateral))
 
     def cost(y1: np.ndarray) -> float:
-        angles = root_and_middle_angles(torso_frame, x1, y1, x2, limb.root_order)
+        angles = root_and_middle_angles(torso_frame, x1, y1, x2, limb.root)
         return sum(range_violations(angles, limb, tol=0.0).values()) + float(abs(x2 @ y1))
 
     return min(candidates, key=cost)

@@ -29,7 +29,7 @@ from typing import Any, Literal
 import numpy as np
 
 from solvers.errors import InvalidRobotError
-from solvers.robots.euler import DEFAULT_ORDER, is_tait_bryan
+from solvers.robots.euler import DEFAULT_ORDER, RootConvention, is_proper, is_root_order, order_keys
 
 LIMB_NAMES: tuple[str, ...] = ("rleg", "lleg", "rarm", "larm")
 ROBOT_SCHEMA = "mol_env.robot/1"
@@ -107,9 +107,17 @@ class Limb:
         segment_radius: radius of the segments' collision capsules [m] (the URDF uses it).
         min_surface_angle: smallest angle between the lower segment and a contact surface [rad]; eq. 15 of the
             paper is the case 0 (the segment may lie in the surface, which a segment of any thickness cannot).
-        root_order: the root joint's axis order, proximal first (a permutation of "pitch", "roll", "yaw"; the
-            module docstring). The middle one's range must lie inside (-pi/2, pi/2). Left out of `to_dict` when
-            it is the default, so that a pitch-roll-yaw robot's JSON and fingerprint are as before the field.
+        root_order: the root joint's axis order, proximal first (a permutation of "pitch", "roll", "yaw", or a
+            proper Euler order (a, b, a) such as the Talos shoulder's yaw-roll-yaw; the module docstring). A
+            Tait–Bryan order's middle range must lie inside (-pi/2, pi/2); a proper order's on one side of 0
+            (inside [0, pi) or (-pi, 0]: the sign of its sine, `RootConvention.branch`), and its last angle's
+            range is the slot of the role the order leaves out (`solvers.robots.euler.order_keys`: root_pitch of
+            yaw-roll-yaw). Left out of `to_dict` when it is the default, so that a pitch-roll-yaw robot's JSON and
+            fingerprint are as before the field.
+        root_reference: a constant frame N (3 rows of a rotation, in the torso frame) the root angles are read
+            from: those of B Nᵀ (`solvers.robots.euler.RootConvention`). A URDF limb in a proper order takes its
+            upper segment's frame at the reference configuration, so that the angles are its joints' turns. None
+            (every Tait–Bryan limb so far): the identity; left out of `to_dict` when None.
         joint_efforts: per-joint torque limits [N·m] about the root's pitch, roll and yaw axes (of `root_order`)
             and the middle joint, in that order (a URDF's `effort`s, `solvers.robots.urdf.with_joint_efforts`);
             None: every joint takes `torque_limit`. Read by `torque_limits="joints"`
@@ -148,6 +156,18 @@ class Limb:
     sole_height: float = 0.0
     ankle: AnkleReach | None = None
     sole_polygon: tuple[tuple[float, float], ...] | None = None
+    root_reference: tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]] | None = (
+        None
+    )
+
+    @property
+    def root(self) -> RootConvention:
+        """How the root angles are read (`solvers.robots.euler`): order, branch of a proper order's middle angle
+        (the side of 0 its range lies on), reference frame."""
+        branch = 1
+        if is_proper(self.root_order) and self.ranges[order_keys(self.root_order)[1]].upper <= 0:
+            branch = -1
+        return RootConvention(self.root_order, branch, self.root_reference)
 
     def joint_effort(self, joint: str) -> float:
         """The torque limit [N·m] of `joint` ("root_pitch", "root_roll", "root_yaw" or "middle")."""
@@ -251,6 +271,10 @@ class RobotModel:
                 del limb["sole_polygon"]
             else:
                 limb["sole_polygon"] = [list(v) for v in limb["sole_polygon"]]
+            if limb["root_reference"] is None:
+                del limb["root_reference"]
+            else:
+                limb["root_reference"] = [list(row) for row in limb["root_reference"]]
         return data
 
     @classmethod
@@ -282,6 +306,7 @@ class RobotModel:
                     sole_height=float(d.get("sole_height", 0.0)),
                     ankle=_ankle_or_none(d.get("ankle")),
                     sole_polygon=_polygon_or_none(d.get("sole_polygon")),
+                    root_reference=_rotation_or_none(d.get("root_reference")),
                 )
             return cls(
                 name=str(data["name"]),
@@ -293,6 +318,31 @@ class RobotModel:
             )
         except (KeyError, TypeError) as exc:
             raise InvalidRobotError(f"robot JSON is missing or mistypes a field: {exc!r}") from exc
+
+
+def _validate_root(limb: Limb) -> None:
+    """The root order is a Tait–Bryan order (its middle range inside ±pi/2) or a proper Euler order (its middle
+    range on one side of 0); the reference frame a rotation."""
+    name, order = limb.name, limb.root_order
+    if not is_root_order(order):
+        raise InvalidRobotError(
+            f"{name}.root_order {order!r} must be a permutation of ('pitch', 'roll', 'yaw') or a proper Euler "
+            "order (a, b, a)"
+        )
+    middle = order_keys(order)[1]
+    rng, text = limb.ranges[middle], "-".join(order)
+    if is_proper(order):
+        if rng.lower < 0 < rng.upper:
+            raise InvalidRobotError(
+                f"{name}.{middle} [{rng.lower:.3f}, {rng.upper:.3f}] crosses 0: the middle angle of the proper "
+                f"Euler order {text} must keep one sign (0 is its singular configuration)"
+            )
+    elif not -math.pi / 2 < rng.lower < rng.upper < math.pi / 2:
+        raise InvalidRobotError(f"{name}.{middle} must lie inside (-pi/2, pi/2) (the middle angle of {text})")
+    if limb.root_reference is not None:
+        N = np.asarray(limb.root_reference, dtype=float)
+        if N.shape != (3, 3) or not np.allclose(N @ N.T, np.eye(3), atol=1e-9) or np.linalg.det(N) < 0:
+            raise InvalidRobotError(f"{name}.root_reference must be a rotation (3 orthonormal rows, right-handed)")
 
 
 def _validate_ankle(limb: Limb) -> None:
@@ -311,6 +361,10 @@ def _validate_ankle(limb: Limb) -> None:
     axes = np.asarray(ankle.axes, dtype=float)
     if axes.shape != (3, 3) or not np.allclose(axes @ axes.T, np.eye(3), atol=1e-9) or np.linalg.det(axes) < 0:
         raise InvalidRobotError(f"{name}.ankle.axes must be a rotation (3 orthonormal rows, right-handed)")
+
+
+def _rotation_or_none(d: Any) -> tuple[tuple[float, float, float], ...] | None:
+    return None if d is None else tuple(_vec3(row) for row in d)
 
 
 def _polygon_or_none(d: Any) -> tuple[tuple[float, float], ...] | None:
@@ -393,15 +447,7 @@ def validate_robot(robot: RobotModel) -> None:
                     f"{name}.{jname}: range width {rng.upper - rng.lower:.3f} rad must be below pi; "
                     "joint limits are encoded as two half-plane constraints on (sin, cos)"
                 )
-        if not is_tait_bryan(limb.root_order):
-            raise InvalidRobotError(
-                f"{name}.root_order {limb.root_order!r} must be a permutation of ('pitch', 'roll', 'yaw')"
-            )
-        middle = f"root_{limb.root_order[1]}"
-        rng = limb.ranges[middle]
-        if not -math.pi / 2 < rng.lower < rng.upper < math.pi / 2:
-            order = "-".join(limb.root_order)
-            raise InvalidRobotError(f"{name}.{middle} must lie inside (-pi/2, pi/2) (the middle angle of {order})")
+        _validate_root(limb)
         if limb.torque_limit <= 0:
             raise InvalidRobotError(f"{name}.torque_limit must be positive")
         efforts = limb.joint_efforts

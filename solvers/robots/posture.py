@@ -24,16 +24,16 @@ from scipy.optimize import least_squares
 
 from solvers.errors import InvalidSolutionError
 from solvers.robots.contacts import placement_at_reference
-from solvers.robots.euler import DEFAULT_ORDER, root_frame
+from solvers.robots.euler import DEFAULT_ORDER, Convention, root_frame
 from solvers.robots.geometry import rotations
 from solvers.robots.kinematics import root_and_middle_angles, solution_middle_axis
 
 SOLVED_TOL = 1e-10  # squared residual below which a joint solve counts as exact
 
 
-def model_frame(angles: dict[str, float], order: tuple[str, str, str] = DEFAULT_ORDER) -> np.ndarray:
-    """L = Ry(pitch) Rx(roll) Rz(yaw) (the product in the limb's root `order`): the upper segment's frame
-    (columns z1, y1, -x1) in the torso frame."""
+def model_frame(angles: dict[str, float], order: Convention = DEFAULT_ORDER) -> np.ndarray:
+    """L = Ry(pitch) Rx(roll) Rz(yaw) (the product in the limb's root `order`, or its `root` convention: times
+    its reference frame): the upper segment's frame (columns z1, y1, -x1) in the torso frame."""
     return root_frame(angles, order)
 
 
@@ -82,7 +82,7 @@ def limb_angles(solution: Any, limb: str, robot: Any) -> dict[str, float]:
         return dict(ls.joint_angles)
     x1, x2 = ls.directions
     y1 = solution_middle_axis(solution.torso_frame, x1, x2, robot.limbs[limb], ls.middle_axis)
-    return root_and_middle_angles(solution.torso_frame, x1, y1, x2, robot.limbs[limb].root_order)
+    return root_and_middle_angles(solution.torso_frame, x1, y1, x2, robot.limbs[limb].root)
 
 
 def joint_configuration(lumped: Any, solution: Any) -> tuple[dict[str, float], dict[str, float]]:
@@ -115,7 +115,7 @@ def root_and_middle_joints(info: Any, angles: dict[str, float]) -> tuple[dict[st
     `angles` of the limb `info` (a `UrdfLimb`): the root joints within their URDF ranges whose rotation is
     nearest to the solved one, and the angle by which it misses (0: reachable)."""
     root, middle = info.joints[:3], info.joints[3]
-    order = getattr(info, "root_order", DEFAULT_ORDER)
+    order = getattr(info, "root", DEFAULT_ORDER)
     target = model_frame(angles, order) @ model_frame(info.reference_angles, order).T
     bounds = [(j.urdf_range[0] - j.reference, j.urdf_range[1] - j.reference) for j in root]
     turn, res = solve_rotation([np.asarray(j.axis) for j in root], target, bounds)  # from the reference

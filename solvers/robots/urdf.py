@@ -36,6 +36,7 @@ import numpy as np
 
 from solvers.errors import InvalidRobotError
 from solvers.robots.ankles import AnkleFit, fit_ankle, sole_axes
+from solvers.robots.euler import is_proper
 from solvers.robots.geometry import axis_role, closest_point_of_lines, distance_to_line, fit_range
 from solvers.robots.joints import UrdfLimb, urdf_limb
 from solvers.robots.limbs import (
@@ -498,8 +499,11 @@ def _limb(
     kind = limb_kind(limb)
     fitted = {}
     for key, (lo, hi) in info.raw_ranges.items():
-        # the order's middle angle (the roll in pitch-roll-yaw and yaw-roll-pitch) must lie inside ±pi/2
+        # a Tait–Bryan order's middle angle (the roll in pitch-roll-yaw and yaw-roll-pitch) must lie inside ±pi/2;
+        # a proper order's angles are its joints' turns: each range only narrower than pi
         fit_kind = "roll" if key == f"root_{info.root_order[1]}" else {"root_pitch": "pitch"}.get(key, "other")
+        if is_proper(info.root_order) and key != "middle":
+            fit_kind = "other"
         lo2, hi2, _ = fit_range(lo, hi, info.reference_angles[key], fit_kind)
         if not lo2 < hi2:
             raise InvalidRobotError(f"{limb}.{key}: the range [{lo:.3f}, {hi:.3f}] rad from {chain.joints} is empty")
@@ -528,6 +532,7 @@ def _limb(
         segment_radius=SEGMENT_RADIUS[kind],
         min_surface_angle=MIN_SURFACE_ANGLE,
         root_order=info.root_order,
+        root_reference=info.root_reference,  # type: ignore[arg-type]
         sole_height=g["sole_height"],
         ankle=None if ankle is None else ankle.reach(),
     )

@@ -31,7 +31,7 @@ from solvers.nlp.angles import angle_sector
 from solvers.nlp.base import NLPBuilder, TorsoFrame, Variable
 from solvers.nlp.layout import BlockLayout
 from solvers.nlp.statics_terms import Constraints
-from solvers.robots.euler import Entry, order_entries
+from solvers.robots.euler import Entry, order_entries, order_keys, turned_vectors
 from solvers.robots.model import LIMB_NAMES, Limb, RobotModel
 
 __all__ = ["UNIT_BLOCKS", "VectorPosture", "build_posture_nlp"]
@@ -84,22 +84,34 @@ class VectorPosture:
         """The joint ranges as constraints on entries of the upper segment's frame B = (z1, y1, -x1) in the
         torso frame, in the limb's root order (`solvers.robots.euler`): the middle angle's sine between the
         sines of its range, the first and last angles as half-plane pairs on their (sin, cos) entries (scaled
-        by cos of the middle angle > 0), the middle joint likewise on (-x2·z1, x1·x2). For coman()'s
+        by cos of the middle angle > 0; a proper order: the middle angle's cosine, the pairs scaled by its sine
+        times the branch, on the frame's turn from `Limb.root_reference`), the middle joint likewise on
+        (-x2·z1, x1·x2). For coman()'s
         pitch-roll-yaw these are the expressions e2·x1, (-e1·x1, -e3·x1) and (e2·z1, e2·y1), in this order."""
         n = limb.name
-        torso, vectors = (frame.e1, frame.e2, frame.e3), (z1, y1, x1)
+        conv = limb.root
+        torso, vectors = (frame.e1, frame.e2, frame.e3), turned_vectors(conv, z1, y1, x1)
 
         def entry(e: Entry) -> ca.SX:
             d = ca.dot(torso[e.row], vectors[e.column])
             return d if e.sign > 0 else -d
 
         ent = order_entries(limb.root_order)
-        first, middle, last = (f"root_{r}" for r in limb.root_order)
+        first, middle, last = order_keys(limb.root_order)
         mid = limb.ranges[middle]
-        G.between(f"{n}.{middle}", entry(ent.middle), math.sin(mid.lower), math.sin(mid.upper))
+        if ent.proper:  # cos β between the cosines of its range (one side of 0); the pairs scaled by branch · sin β
+            lo, hi = sorted((math.cos(mid.lower), math.cos(mid.upper)))
+            # a bound at ±1 (a range ending at 0 or ±pi) always holds: left out, it would be active with a
+            # vanishing gradient at the singular configuration
+            G.between(f"{n}.{middle}", entry(ent.middle), -math.inf if lo <= -1 else lo, math.inf if hi >= 1 else hi)
+        else:
+            G.between(f"{n}.{middle}", entry(ent.middle), math.sin(mid.lower), math.sin(mid.upper))
         for key, (S, C) in ((first, ent.first), (last, ent.last)):
             rng = limb.ranges[key]
-            G.geq(f"{n}.{key}", angle_sector(entry(S), entry(C), rng.lower, rng.upper))
+            s, c = entry(S), entry(C)
+            if ent.proper and conv.branch < 0:
+                s, c = -s, -c
+            G.geq(f"{n}.{key}", angle_sector(s, c, rng.lower, rng.upper))
         G.geq(f"{n}.middle", angle_sector(-ca.dot(x2, z1), ca.dot(x1, x2), limb.middle.lower, limb.middle.upper))
 
     def bounds(self, V: BlockLayout, robot: RobotModel, joint_limits: bool) -> tuple[np.ndarray, np.ndarray]:

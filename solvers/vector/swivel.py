@@ -69,7 +69,7 @@ def _outside(a: np.ndarray | float, lower: float, upper: float) -> np.ndarray:
 
 def _root_excess(E: np.ndarray, X1: np.ndarray, Y1: np.ndarray, limb: Limb) -> np.ndarray:
     """Summed excess [rad] of each row's three root angles (in the limb's root order) over their ranges."""
-    angles = batch_root_angles(X1 @ E.T, Y1 @ E.T, limb.root_order)
+    angles = batch_root_angles(X1 @ E.T, Y1 @ E.T, limb.root)
     total = np.zeros(len(X1))
     for key, r in limb.ranges.items():
         if key != "middle":
