@@ -101,7 +101,7 @@ def posture_vector(nlp, torso: np.ndarray, limbs: dict[str, dict[str, float]], r
     for i in range(3):
         V.put(x, f"e{i + 1}", torso[i])
     for n, angles in limbs.items():
-        B = torso.T @ root_frame(angles, robot.limbs[n].root_order)
+        B = torso.T @ root_frame(angles, robot.limbs[n].root)
         z1, y1, x1 = B[:, 0], B[:, 1], -B[:, 2]
         x2 = np.cos(angles["middle"]) * x1 - np.sin(angles["middle"]) * z1
         for block, v in (("x1", x1), ("x2", x2), ("y1", y1), ("z1", z1)):

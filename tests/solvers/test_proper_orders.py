@@ -1,0 +1,160 @@
+"""Root joint limits in the six proper Euler orders (a, b, a) (solvers.robots.euler): the angles round-trip
+through the segment vectors on both branches of the middle angle and with a reference frame, the vector NLP's
+limit constraints hold inside the ranges and fail outside, the joint model turns the angles into the same
+vectors, and a middle range across 0 is refused."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from solvers import canonical_task, coman
+from solvers.errors import InvalidRobotError
+from solvers.joint.coordinates import N_BASE, coordinates_from_vectors, limb_vectors
+from solvers.robots.euler import PROPER_ORDERS, RootConvention, batch_root_angles, order_keys, root_angles, root_frame
+from solvers.robots.model import LIMB_NAMES, JointRange, RobotModel, robot_fingerprint
+from solvers.vector.nlp import build_posture_nlp
+from tests.solvers.test_root_orders import OUTSIDE, limit_values, violation
+
+ORDERS = list(PROPER_ORDERS)
+IDS = ["-".join(o) for o in ORDERS]
+FIRST, MIDDLE, LAST = (-1.0, 0.6), (0.3, 1.9), (-0.9, 0.7)  # the middle on one side of 0 (branch +1)
+REFERENCE = tuple(tuple(float(v) for v in row) for row in Rotation.from_rotvec([0.1, -0.2, 0.15]).as_matrix())
+
+
+def robot_with_proper_order(order: tuple[str, str, str], branch: int = 1, reference=REFERENCE) -> RobotModel:
+    """coman() with every limb's root in the proper `order`, the test's ranges by position (the middle negated
+    for branch −1) and the reference frame `reference`."""
+    base = coman()
+    middle = MIDDLE if branch > 0 else (-MIDDLE[1], -MIDDLE[0])
+    limbs = {}
+    for name, limb in base.limbs.items():
+        ranges = {k: JointRange(*r) for k, r in zip(order_keys(order), (FIRST, middle, LAST), strict=True)}
+        limbs[name] = dataclasses.replace(limb, root_order=order, root_reference=reference, **ranges)
+    return base.with_changes(limbs=limbs)
+
+
+def random_angles(rng: np.random.Generator, order: tuple[str, str, str], branch: int) -> dict[str, float]:
+    """First and last in (-pi, pi), the middle in (0, pi) times the branch, off the singular 0 and pi."""
+    first, middle, last = order_keys(order)
+    return {first: rng.uniform(-3.1, 3.1), middle: branch * rng.uniform(0.05, 3.09), last: rng.uniform(-3.1, 3.1)}
+
+
+@pytest.mark.parametrize("order", ORDERS, ids=IDS)
+@pytest.mark.parametrize("branch", [1, -1])
+def test_angles_round_trip_through_the_segment_vectors(order, branch):
+    rng = np.random.default_rng(0)
+    torso = Rotation.random(random_state=1).as_matrix().T  # rows e1, e2, e3 in the world
+    for reference in (None, REFERENCE):
+        conv = RootConvention(order, branch, reference)
+        X1, Y1, expected = [], [], []
+        for _ in range(50):
+            angles = random_angles(rng, order, branch)
+            B = root_frame(angles, conv)
+            y1, x1 = torso.T @ B[:, 1], -(torso.T @ B[:, 2])
+            assert root_angles(torso, x1, y1, conv) == pytest.approx(angles, abs=1e-9)
+            X1.append(torso @ x1)
+            Y1.append(torso @ y1)
+            expected.append(angles)
+        batch = batch_root_angles(np.array(X1), np.array(Y1), conv)
+        for k in order_keys(order):
+            assert batch[k] == pytest.approx([a[k] for a in expected], abs=1e-9)
+
+
+def test_the_frame_is_the_product_of_the_three_turns():
+    """yaw-roll-yaw is scipy's intrinsic ZXZ, roll-pitch-roll XYX (a wrong slot or product order fails)."""
+    angles = {"root_yaw": 0.4, "root_roll": 0.9, "root_pitch": -0.5}  # yaw-roll-yaw: the last yaw in root_pitch
+    expect = Rotation.from_euler("ZXZ", [0.4, 0.9, -0.5]).as_matrix()
+    assert root_frame(angles, ("yaw", "roll", "yaw")) == pytest.approx(expect, abs=1e-12)
+    angles = {"root_roll": 0.4, "root_pitch": 0.9, "root_yaw": -0.5}
+    expect = Rotation.from_euler("XYX", [0.4, 0.9, -0.5]).as_matrix()
+    assert root_frame(angles, ("roll", "pitch", "roll")) == pytest.approx(expect, abs=1e-12)
+
+
+@pytest.mark.parametrize("order", ORDERS[:2], ids=IDS[:2])
+def test_the_singular_frame_is_one_turn_about_the_first_axis(order):
+    """β = 0: only α + γ is defined; the numeric angles put it all on the last angle."""
+    first, middle, last = order_keys(order)
+    B = root_frame({first: 0.3, middle: 0.0, last: 0.4}, order)
+    back = root_angles(np.eye(3), -B[:, 2], B[:, 1], order)
+    assert back == pytest.approx({first: 0.0, middle: 0.0, last: 0.7}, abs=1e-12)
+
+
+@pytest.mark.parametrize("order", ORDERS, ids=IDS)
+@pytest.mark.parametrize("branch", [1, -1])
+def test_limit_constraints_hold_inside_the_ranges_and_fail_outside(order, branch):
+    robot = robot_with_proper_order(order, branch)
+    assert robot.limbs["lleg"].root.branch == branch
+    nlp = build_posture_nlp(robot, canonical_task("standing"), joint_limits=True)
+    torso = Rotation.random(random_state=2).as_matrix().T
+    rng = np.random.default_rng(3)
+
+    def vector(limbs: dict[str, dict[str, float]]) -> np.ndarray:
+        V, x = nlp.variables, np.zeros(nlp.variables.size)
+        for i in range(3):
+            V.put(x, f"e{i + 1}", torso[i])
+        for n, angles in limbs.items():
+            B = torso.T @ root_frame(angles, robot.limbs[n].root)
+            z1, y1, x1 = B[:, 0], B[:, 1], -B[:, 2]
+            x2 = np.cos(angles["middle"]) * x1 - np.sin(angles["middle"]) * z1
+            for block, v in (("x1", x1), ("x2", x2), ("y1", y1), ("z1", z1)):
+                V.put(x, f"{n}.{block}", v)
+        return x
+
+    for _ in range(10):
+        limbs = {
+            n: {k: rng.uniform(r.lower + 0.02, r.upper - 0.02) for k, r in robot.limbs[n].ranges.items()}
+            for n in LIMB_NAMES
+        }
+        values = limit_values(nlp, vector(limbs))
+        assert len(values) == 4 * len(LIMB_NAMES)
+        assert max(violation(v) for v in values.values()) < -1e-4
+    inside = {n: {k: 0.5 * (r.lower + r.upper) for k, r in robot.limbs[n].ranges.items()} for n in LIMB_NAMES}
+    for key, r in robot.limbs["lleg"].ranges.items():  # one angle outside: that block and only that one
+        for angle in (r.lower - OUTSIDE, r.upper + OUTSIDE):
+            limbs = {n: dict(inside[n]) for n in LIMB_NAMES}
+            limbs["lleg"][key] = angle
+            bad = {name for name, v in limit_values(nlp, vector(limbs)).items() if violation(v) > 1e-3}
+            assert bad == {f"lleg.{key}"}, (key, angle, bad)
+    # the other branch's frame (the middle angle's sign flipped) is outside too, in all three root blocks
+    limbs = {n: dict(inside[n]) for n in LIMB_NAMES}
+    limbs["lleg"][order_keys(order)[1]] *= -1
+    bad = {name for name, v in limit_values(nlp, vector(limbs)).items() if violation(v) > 1e-3}
+    assert bad and bad <= {f"lleg.{k}" for k in order_keys(order)}
+
+
+@pytest.mark.parametrize("order", ORDERS, ids=IDS)
+def test_joint_model_turns_the_angles_into_the_same_vectors(order):
+    for branch in (1, -1):
+        robot = robot_with_proper_order(order, branch)
+        rng = np.random.default_rng(4)
+        R = Rotation.random(random_state=5).as_matrix()  # columns e1, e2, e3
+        limbs, q = {}, []
+        for n in LIMB_NAMES:
+            angles = random_angles(rng, order, branch) | {"middle": rng.uniform(-1.0, 1.0)}
+            qn = np.array([angles[k] for k in ("root_pitch", "root_roll", "root_yaw", "middle")])
+            x1, x2, y1 = limb_vectors(R, qn, np, robot.limbs[n].root)
+            B = R.T @ np.column_stack([np.cross(x1, y1), y1, -x1])
+            assert np.allclose(B, root_frame(angles, robot.limbs[n].root), atol=1e-12)
+            limbs[n] = (x1, y1, x2)
+            q += list(qn)
+        back = coordinates_from_vectors(R.T, limbs, {n: robot.limbs[n].root for n in LIMB_NAMES})
+        assert back[N_BASE - 3 :] == pytest.approx(np.array(q), abs=1e-9)
+
+
+def test_a_middle_range_across_zero_is_refused_and_the_json_round_trips():
+    order = ("yaw", "roll", "yaw")
+    robot = robot_with_proper_order(order)
+    back = RobotModel.from_dict(robot.to_dict())
+    assert back.limbs["larm"].root == robot.limbs["larm"].root
+    assert robot_fingerprint(back) == robot_fingerprint(robot)
+    assert all("root_reference" not in d for d in coman().to_dict()["limbs"].values())
+    limb = robot.limbs["larm"]
+    with pytest.raises(InvalidRobotError, match=r"larm\.root_roll .* crosses 0"):
+        robot.with_changes(limbs={**robot.limbs, "larm": dataclasses.replace(limb, root_roll=JointRange(-0.2, 1.0))})
+    with pytest.raises(InvalidRobotError, match="root_reference"):
+        bad = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, -1.0))  # a reflection
+        robot.with_changes(limbs={**robot.limbs, "larm": dataclasses.replace(limb, root_reference=bad)})
