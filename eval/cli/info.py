@@ -94,6 +94,8 @@ def _echo_urdf_facts(lumped: Any) -> None:
         boxed = " (box)" if "bounding_box" in info.range_method.values() else ""
         order = "-".join(limb.root_order) + boxed
         typer.echo(f"{n:5s} {'-'.join(info.root_axes):19s} {order:24s} {_fmt(limb.root_offset):23s} {ranges}")
+    if any(a == c for a, _, c in (limb.root_order for limb in m.limbs.values())):
+        typer.echo("(a proper Euler order a-b-a: its last angle's range in the column of the axis it leaves out)")
     typer.echo("")
     typer.echo("fidelity (what the lumping loses):")
     typer.echo("segment      length [m]  mass [kg]  CoM ratio  CoM off axis [% L]  joint offsets [m]  axis tilt [deg]")

@@ -150,7 +150,6 @@ def posture_from_solution(sol: Solution, robot: RobotModel) -> Posture:
         limb, ls = robot.limbs[name], sol.limbs[name]
         x1, x2 = ls.directions
         y1 = solution_middle_axis(E, x1, x2, limb, ls.middle_axis)
-        first, second, third = (k.removeprefix("root_") for k in root_joints(limb))
         ang = root_and_middle_angles(E, x1, y1, x2, limb.root)
         for jname, excess in range_violations(ang, limb).items():
             post.range_violations[f"{name}_{jname}"] = excess
@@ -158,14 +157,18 @@ def posture_from_solution(sol: Solution, robot: RobotModel) -> Posture:
         R_lower = R_upper @ rot_y(ang["middle"])
         R_torso = post.base_rotation
         # the root joints' world axes, proximal first: the torso's, then turned by the first joint, the segment's
-        a_first = R_torso[:, AXIS_INDEX[first]]
-        a_second = (R_torso @ ROTATION[first](ang[f"root_{first}"]))[:, AXIS_INDEX[second]]
-        a_third = R_upper[:, AXIS_INDEX[third]]
+        # (a proper order's last axis is its first's role again, turned by the reference frame N into the segment)
+        k1, k2, k3 = root_joints(limb)
+        r1, r2, r3 = limb.root_order
+        N = np.eye(3) if limb.root_reference is None else np.asarray(limb.root_reference, dtype=float)
+        a_first = R_torso[:, AXIS_INDEX[r1]]
+        a_second = (R_torso @ ROTATION[r1](ang[k1]))[:, AXIS_INDEX[r2]]
+        a_third = (R_upper @ N.T)[:, AXIS_INDEX[r3]] if limb.root_reference is not None else R_upper[:, AXIS_INDEX[r3]]
         t1, t2 = np.asarray(ls.joint_torques, dtype=float)
         for jname, axis, t in (
-            (f"root_{first}", a_first, t1),
-            (f"root_{second}", a_second, t1),
-            (f"root_{third}", a_third, t1),
+            (k1, a_first, t1),
+            (k2, a_second, t1),
+            (k3, a_third, t1),
             ("middle", y1, t2),
         ):
             key = f"{name}_{jname}"

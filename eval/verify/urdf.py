@@ -48,10 +48,10 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from solvers.atomic import write_text_atomic
-from solvers.errors import InvalidRobotError
-from solvers.robots.euler import is_tait_bryan
+from solvers.robots.euler import order_keys
 from solvers.robots.model import LIMB_NAMES, Limb, RobotModel
 
 DUMMY_MASS = 0.01  # [kg] mass of each intermediate / end-effector link
@@ -71,14 +71,23 @@ ROOT_AXES = ((0.0, 1.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0))
 
 
 def root_joints(limb: Limb) -> tuple[str, str, str]:
-    """The root joints in the limb's `root_order`, proximal first (coman()'s `ROOT_JOINTS`): a Tait–Bryan order
-    without a reference frame, else `InvalidRobotError` (a proper Euler root verifies on its robot's own URDF)."""
-    if not is_tait_bryan(limb.root_order) or limb.root_reference is not None:
-        raise InvalidRobotError(
-            f"{limb.name}: the generated verifier URDF chains a Tait-Bryan root without a reference frame, got "
-            f"{'-'.join(limb.root_order)}; verify this robot on its own URDF"
-        )
-    return tuple(f"root_{r}" for r in limb.root_order)  # type: ignore[return-value]
+    """The root joints in the limb's `root_order`, proximal first (coman()'s `ROOT_JOINTS`), named by their angle's
+    slot (`solvers.robots.euler.order_keys`: a proper order's last joint by the axis it leaves out)."""
+    return order_keys(limb.root_order)
+
+
+def root_joint_axes(limb: Limb) -> tuple[tuple[float, float, float], ...]:
+    """The root joints' axes in their links, proximal first: the torso axes of the order's roles."""
+    return tuple(ROOT_AXES[ROOT_JOINTS.index(f"root_{r}")] for r in limb.root_order)  # type: ignore[misc]
+
+
+def reference_rpy(limb: Limb) -> tuple[float, float, float] | None:
+    """URDF roll-pitch-yaw [rad] of the limb's root reference frame N (`Limb.root_reference`; None: none): a fixed
+    joint turns the upper segment's link by it after the root joints."""
+    if limb.root_reference is None:
+        return None
+    rpy = Rotation.from_matrix(np.asarray(limb.root_reference, dtype=float)).as_euler("xyz")
+    return (float(rpy[0]), float(rpy[1]), float(rpy[2]))
 
 
 def joint_names(robot: RobotModel) -> list[str]:
@@ -148,10 +157,11 @@ def _joint(
     lower: float = 0.0,
     upper: float = 0.0,
     effort: float = 0.0,
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0),
 ) -> str:
     out = (
         f'  <joint name="{name}" type="{kind}">\n    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
-        f'    <origin xyz="{_v(xyz)}" rpy="0 0 0"/>\n'
+        f'    <origin xyz="{_v(xyz)}" rpy="{_v(rpy) if any(rpy) else "0 0 0"}"/>\n'
     )
     if kind == "revolute":
         out += (
@@ -240,10 +250,10 @@ def build_urdf(robot: RobotModel, hand_offsets: Mapping[str, tuple[float, float,
         radius = limb.segment_radius
         rng = limb.ranges
         parent = "torso"
-        chain = root_joints(limb)
-        for jname in chain:
-            axis = ROOT_AXES[ROOT_JOINTS.index(jname)]
-            child = f"{name}_upper" if jname == chain[-1] else f"{name}_{jname}_link"
+        chain, rpy = root_joints(limb), reference_rpy(limb)
+        for jname, axis in zip(chain, root_joint_axes(limb), strict=True):
+            last = jname == chain[-1] and rpy is None
+            child = f"{name}_upper" if last else f"{name}_{jname}_link"
             xyz = limb.root_offset if jname == chain[0] else (0.0, 0.0, 0.0)
             parts.append(
                 _joint(
@@ -261,6 +271,9 @@ def build_urdf(robot: RobotModel, hand_offsets: Mapping[str, tuple[float, float,
             if child != f"{name}_upper":
                 parts.append(_dummy_link(child))
             parent = child
+        if rpy is not None:  # the upper segment's link turned by the reference frame N after the root joints
+            parts.append(_joint(f"{name}_root_reference", "fixed", parent, f"{name}_upper", (0.0, 0.0, 0.0), rpy=rpy))
+            parent = f"{name}_upper"
         up, lo = limb.upper, limb.lower
         parts.append(
             _segment_link(

@@ -203,9 +203,13 @@ def _root_ranges(
 def limb_efforts(info: UrdfLimb) -> tuple[float, float, float, float]:
     """The per-joint torque limits [N·m] of a limb (`Limb.joint_efforts`: root pitch, roll, yaw, middle): each
     model axis takes the effort of the URDF root joint of that role (the distal one when two share it, as for
-    the ranges: the Talos shoulder's arm_3 for yaw), an axis no root joint has at the reference the smallest
-    root effort (the Talos shoulder's pitch); the middle joint its own."""
+    the ranges), an axis no root joint has at the reference the smallest root effort; a proper Euler order
+    (the Talos shoulder) each slot its joint's (`solvers.robots.euler.order_keys`: arm_3's in root_pitch);
+    the middle joint its own."""
     root = info.joints[:3]
+    if is_proper(info.root_order):  # each slot is one joint's turn (`order_keys`)
+        by_slot = dict(zip(order_keys(info.root_order), (j.effort for j in root), strict=True))
+        return (by_slot["root_pitch"], by_slot["root_roll"], by_slot["root_yaw"], info.joints[3].effort)
     smallest = min(j.effort for j in root)
     efforts = []
     for role in ("pitch", "roll", "yaw"):

@@ -36,7 +36,7 @@ def test_robot_table_shows_the_nlp_root_order():
     assert out.returncode == 0, out.stderr
     rows = {line.split()[0]: line.split()[1:3] for line in out.stdout.splitlines() if line[:4] in ("rleg", "rarm")}
     assert rows["rleg"] == ["yaw-roll-pitch", "yaw-roll-pitch"]  # the URDF's axes, the NLP's order
-    assert rows["rarm"] == ["yaw-roll-yaw", "pitch-roll-yaw"]  # + "(box)": no Tait-Bryan order, a bounding box
+    assert rows["rarm"] == ["yaw-roll-yaw", "yaw-roll-yaw"]  # a proper Euler order, no bounding box
 
 
 def test_robot_that_does_not_fit_exits_2_naming_its_joints(tmp_path):

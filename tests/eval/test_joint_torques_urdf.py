@@ -17,6 +17,7 @@ from solvers import PostureProblem, canonical_task
 from solvers.errors import InvalidRobotError
 from solvers.nlp.base import parameter_vector
 from solvers.nlp.joint_torques import joint_torques
+from solvers.robots.euler import is_proper, order_keys
 from solvers.robots.kinematics import root_and_middle_angles, solution_middle_axis
 from solvers.robots.model import JOINT_KEYS, LIMB_NAMES, RobotModel
 from solvers.vector.initial import vector_from_solution
@@ -87,10 +88,11 @@ def check_against_pinocchio(robot: RobotModel, task, sol) -> None:
     rows = constraint_rows(robot, task, sol)
     for n in LIMB_NAMES:
         limb = robot.limbs[n]
-        middle = f"root_{limb.root_order[1]}"
+        middle = order_keys(limb.root_order)[1]
         x1, x2 = sol.limbs[n].directions
         y1 = solution_middle_axis(sol.torso_frame, x1, x2, limb, sol.limbs[n].middle_axis)
-        cos_middle = np.cos(root_and_middle_angles(sol.torso_frame, x1, y1, x2, limb.root_order)[middle])
+        beta = root_and_middle_angles(sol.torso_frame, x1, y1, x2, limb.root)[middle]
+        cos_middle = np.sin(beta) if is_proper(limb.root_order) else np.cos(beta)  # |a1 × a3| (proper: |sin β|)
         for key in JOINT_KEYS:
             ratio = real[f"{n}_{key}"] / limb.joint_effort(key)
             row = rows[f"{n}.torque_{key.removeprefix('root_')}"]
@@ -115,7 +117,7 @@ def test_joint_torques_match_pinocchio_on_the_lumped_talos(ankle):
     moment arm is 7.9 N·m there on each foot."""
     from solvers.robots import load_robot
 
-    robot = load_robot("talos", joint_efforts=True, ankle=ankle)  # legs yaw-roll-pitch, arms pitch-roll-yaw
+    robot = load_robot("talos", joint_efforts=True, ankle=ankle)  # legs yaw-roll-pitch, arms yaw-roll-yaw
     assert robot.limbs["lleg"].root_order == ("yaw", "roll", "pitch")
     assert (robot.limbs["lleg"].sole_height > 0.1) == ankle
     for name in ("single_support", "pick_object"):
@@ -124,9 +126,9 @@ def test_joint_torques_match_pinocchio_on_the_lumped_talos(ankle):
 
 
 def test_urdf_efforts_by_joint_role():
-    """The Talos efforts as its file writes them (ElementTree): legs per role, the shoulder's pitch (no joint has
-    it at q = 0) the smallest root effort, its yaw the distal arm_3's; the G1's default model keeps its
-    fingerprint (its shipped warm-start model takes it), with efforts it has another."""
+    """The Talos efforts as its file writes them (ElementTree): legs per role, the shoulder (yaw-roll-yaw) per
+    slot: arm_1 on the first yaw, arm_2 on the roll, arm_3 on the last angle's slot (root_pitch); the G1's
+    default model keeps its fingerprint (its shipped warm-start model takes it), with efforts it has another."""
     import xml.etree.ElementTree as ET
 
     from solvers.robots import load_robot, resolve_robot
@@ -140,7 +142,7 @@ def test_urdf_efforts_by_joint_role():
     leg = [effort[f"leg_left_{i}_joint"] for i in (3, 2, 1, 4)]  # pitch, roll, yaw, knee
     arm = [effort[f"arm_right_{i}_joint"] for i in (1, 2, 3, 4)]
     assert talos.limbs["lleg"].joint_efforts == pytest.approx(leg)
-    assert talos.limbs["rarm"].joint_efforts == pytest.approx([min(arm[:3]), arm[1], arm[2], arm[3]])
+    assert talos.limbs["rarm"].joint_efforts == pytest.approx([arm[2], arm[1], arm[0], arm[3]])  # yaw-roll-yaw
     assert load_robot("talos").limbs["lleg"].joint_efforts is None
     margin = load_robot("talos", joint_efforts=True, effort_scale=0.97)
     assert margin.limbs["lleg"].joint_efforts == pytest.approx([0.97 * e for e in leg])

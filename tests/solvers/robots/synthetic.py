@@ -32,6 +32,7 @@ class Options:
     no_inertial: list[str] = field(default_factory=list)
     flipped: list[str] = field(default_factory=list)  # joints whose axis points the other way (xyz negated)
     sole_pitch: float = 0.0  # [rad] the sole boxes turned about y: their bottom corners at different heights
+    limits: dict[str, tuple[float, float]] = field(default_factory=dict)  # joint name → range [rad] (else -1.2, 0.8)
 
 
 def _inertial(mass: float, com: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> str:
@@ -64,7 +65,8 @@ class _Writer:
         text += f'<origin xyz="{xyz[0]} {xyz[1]} {xyz[2]}" rpy="0 0 0"/>'
         if axis is not None:
             xyz_axis = AXES[axis] if name not in self.opt.flipped else AXES[axis].replace("1", "-1")
-            text += f'<axis xyz="{xyz_axis}"/><limit lower="-1.2" upper="0.8" effort="50" velocity="5"/>'
+            lo, hi = self.opt.limits.get(name, (-1.2, 0.8))
+            text += f'<axis xyz="{xyz_axis}"/><limit lower="{lo}" upper="{hi}" effort="50" velocity="5"/>'
         self.parts.append(text + "</joint>")
 
 

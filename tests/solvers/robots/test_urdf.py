@@ -170,7 +170,7 @@ def test_axis_order_and_signs_are_read(tmp_path):
 
 def test_talos_legs_keep_their_yaw_roll_pitch_order_and_urdf_ranges(talos, g1):
     """The NLP reads the Talos hips in their own order with each joint's URDF range (no bounding box); the G1
-    (pitch-roll-yaw, like coman) and the Talos shoulders (yaw-roll-yaw, no Tait-Bryan order) keep the default."""
+    (pitch-roll-yaw, like coman) keeps the default; the Talos shoulders are read in their proper Euler order."""
     for leg in ("rleg", "lleg"):
         info, limb = talos.limbs[leg], talos.model.limbs[leg]
         assert limb.root_order == info.root_order == ("yaw", "roll", "pitch")
@@ -179,9 +179,18 @@ def test_talos_legs_keep_their_yaw_roll_pitch_order_and_urdf_ranges(talos, g1):
             assert joint.role == role and joint.sign == 1 and joint.reference == 0.0
             rng = limb.ranges[f"root_{role}"]
             assert (rng.lower, rng.upper) == pytest.approx(joint.urdf_range, abs=1e-12)
-    for arm in ("rarm", "larm"):
-        assert talos.model.limbs[arm].root_order == ("pitch", "roll", "yaw")
-        assert talos.limbs[arm].range_method["root_pitch"] == "bounding_box"
+    for arm in ("rarm", "larm"):  # yaw-roll-yaw: first, middle and last angle are arm_1, arm_2, arm_3's turns
+        info, limb = talos.limbs[arm], talos.model.limbs[arm]
+        assert limb.root_order == info.root_order == ("yaw", "roll", "yaw")
+        assert "bounding_box" not in info.range_method.values()
+        assert limb.root.branch == (-1 if arm == "rarm" else 1)  # arm_2's range: [-2.88, 0] right, [0, 2.88] left
+        for joint, key in zip(info.joints[:3], ("root_yaw", "root_roll", "root_pitch"), strict=True):
+            assert joint.sign == 1 and info.range_method[key] == f"joint:{joint.name}"
+            rng = limb.ranges[key]
+            if key == "root_pitch":  # arm_3's ±2.44 is wider than pi: shrunk about 0 like any such range
+                assert (rng.lower, rng.upper) == pytest.approx((-1.5458, 1.5458), abs=1e-4)
+            else:
+                assert (rng.lower, rng.upper) == pytest.approx(joint.urdf_range, abs=1e-12)
     assert all(limb.root_order == ("pitch", "roll", "yaw") for limb in g1.model.limbs.values())
     assert all("root_order" not in d for d in g1.model.to_dict()["limbs"].values())  # its fingerprint as before
 
