@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 from solvers import PostureProblem, canonical_task
+from solvers.errors import InvalidRobotError
 from solvers.robots import load_urdf_robot
+from solvers.robots.euler import order_keys
 from solvers.robots.kinematics import root_and_middle_angles
 from solvers.robots.posture import joint_configuration, model_frame, root_and_middle_joints
 from tests.solvers.robots import synthetic
@@ -45,12 +47,12 @@ def model_angles_from_pinocchio(
         q[model.joints[model.getJointId(name)].idx_q] = value
     turn_upper = rotation_of(info.chain.root[2], q) @ ref_upper.T
     turn_lower = rotation_of(info.chain.middle, q) @ ref_lower.T
-    frame = model_frame(info.reference_angles, info.root_order)  # columns z1, y1, -x1 at the reference
+    frame = model_frame(info.reference_angles, info.root)  # columns z1, y1, -x1 at the reference
     z1_ref, y1_ref, x1_ref = frame[:, 0], frame[:, 1], -frame[:, 2]
     c, s = np.cos(info.reference_angles["middle"]), np.sin(info.reference_angles["middle"])
     x2_ref = c * x1_ref - s * z1_ref  # x1 turned by the reference middle angle about y1
     x1, y1, x2 = turn_upper @ x1_ref, turn_upper @ y1_ref, turn_lower @ x2_ref
-    return root_and_middle_angles(np.eye(3), x1, y1, x2, info.root_order)
+    return root_and_middle_angles(np.eye(3), x1, y1, x2, info.root)
 
 
 def sample(info, rng: np.random.Generator, keep_away_from_zero: set[str] = frozenset()) -> dict[str, float]:
@@ -78,7 +80,68 @@ def test_root_angles_round_trip_in_every_axis_order(tmp_path, order):
         assert back == pytest.approx(q, abs=1e-6)
 
 
-@pytest.mark.parametrize(("robot", "limb"), [("g1", "lleg"), ("g1", "rarm"), ("talos", "rleg"), ("talos", "larm")])
+LETTERS = {"x": "roll", "y": "pitch", "z": "yaw"}
+PROPER = [(a, b, a) for a, b in itertools.permutations("xyz", 2)]
+
+
+def proper_hips(axes: tuple[str, str, str], sign: int) -> Options:
+    """Synthetic hips about a, b, a: the middle joint's range on one side of 0 (`sign`), away from the singular 0."""
+    middle = (0.2, 1.4) if sign > 0 else (-1.4, -0.2)
+    return Options(hip_axes=axes, limits={"left_hip_b_joint": middle, "right_hip_b_joint": middle})
+
+
+@pytest.mark.parametrize("order", PROPER, ids=["".join(o) for o in PROPER])
+def test_root_angles_round_trip_in_every_proper_euler_order(tmp_path, order):
+    """The leg read in its proper order (a, b, a) with the URDF's ranges, on both sides of 0 for the middle joint;
+    pinocchio's frame maps back to the same joint angles."""
+    for sign in (1, -1):
+        path = tmp_path / f"robot{sign}.urdf"
+        path.write_text(humanoid_urdf(proper_hips(order, sign)))
+        lumped = load_urdf_robot(path)
+        info, leg = lumped.limbs["lleg"], lumped.model.limbs["lleg"]
+        assert leg.root_order == tuple(LETTERS[a] for a in order) and leg.root.branch == sign
+        for joint, key in zip(info.joints[:3], order_keys(leg.root_order), strict=True):
+            assert (leg.ranges[key].lower, leg.ranges[key].upper) == pytest.approx(joint.urdf_range, abs=1e-12)
+        rng = np.random.default_rng(0)
+        for _ in range(5):
+            q = sample(info, rng)
+            angles = model_angles_from_pinocchio(lumped, "lleg", q)
+            assert angles == pytest.approx(
+                {k: q[j.name] for k, j in zip(order_keys(leg.root_order), info.joints[:3], strict=True)}
+                | {"middle": angles["middle"]},
+                abs=1e-9,
+            )  # the model angles are the joints' turns
+            back, miss = root_and_middle_joints(info, angles)
+            assert miss < 1e-6
+            assert back == pytest.approx(q, abs=1e-6)
+
+
+def test_a_proper_middle_range_across_zero_is_refused_naming_the_joint(tmp_path):
+    path = tmp_path / "robot.urdf"
+    path.write_text(humanoid_urdf(Options(hip_axes=("z", "x", "z"))))  # every joint in [-1.2, 0.8] rad
+    with pytest.raises(InvalidRobotError, match=r"hip_b_joint.*crosses its reference angle"):
+        load_urdf_robot(path)
+
+
+def test_a_proper_order_posture_beyond_the_real_ranges_is_a_miss(tmp_path):
+    """A last angle past its range and a middle angle below its range: the real joints, within their ranges,
+    miss those frames (the nearest reachable frame, all three joints free, is nearer than the one angle's
+    excess); the same angles inside the ranges are reached."""
+    path = tmp_path / "robot.urdf"
+    path.write_text(humanoid_urdf(proper_hips(("z", "x", "z"), 1)))
+    info = load_urdf_robot(path).limbs["lleg"]
+    inside = {"root_yaw": 0.3, "root_roll": 0.8, "root_pitch": -0.4, "middle": 0.5}
+    assert root_and_middle_joints(info, inside)[1] < 1e-6
+    _, miss = root_and_middle_joints(info, inside | {"root_pitch": -1.6})  # the last yaw: range [-1.2, 0.8]
+    assert 0.1 < miss <= 0.4 + 1e-9
+    _, miss = root_and_middle_joints(info, inside | {"root_roll": 0.05})  # below the middle's 0.2
+    assert 0.02 < miss <= 0.15 + 1e-9
+
+
+@pytest.mark.parametrize(
+    ("robot", "limb"),
+    [("g1", "lleg"), ("g1", "rarm"), ("talos", "rleg"), ("talos", "larm"), ("talos", "rarm")],
+)
 def test_root_angles_round_trip_on_real_robots(robot, limb):
     lumped = load_urdf_robot(robot)
     info = lumped.limbs[limb]
