@@ -146,10 +146,18 @@ def test_root_angles_round_trip_on_real_robots(robot, limb):
     lumped = load_urdf_robot(robot)
     info = lumped.limbs[limb]
     rng = np.random.default_rng(1)
-    away = {info.joints[1].name} if info.root_axes == ("yaw", "roll", "yaw") else set()  # off the singularity
+    proper = info.root_axes == ("yaw", "roll", "yaw")  # the Talos shoulder
+    root, middle = (np.asarray(p) for p in info.points[:2])
+    x1_ref = (middle - root) / np.linalg.norm(middle - root)  # the real upper segment at the reference
+    assert -model_frame(info.reference_angles, info.root)[:, 2] == pytest.approx(x1_ref, abs=1e-9)
+    away = {info.joints[1].name} if proper else set()  # off the singularity
     for _ in range(5):
         q = sample(info, rng, away)
-        back, miss = root_and_middle_joints(info, model_angles_from_pinocchio(lumped, limb, q))
+        angles = model_angles_from_pinocchio(lumped, limb, q)
+        if proper:  # read from the reference frame, the model angles are the joints' turns exactly
+            keys = order_keys(info.root_order)
+            assert [angles[k] for k in keys] == pytest.approx([q[j.name] for j in info.joints[:3]], abs=1e-9)
+        back, miss = root_and_middle_joints(info, angles)
         assert miss < 1e-6
         assert back == pytest.approx(q, abs=1e-6)
 
