@@ -21,6 +21,7 @@ import sys
 import numpy as np
 
 from solvers.robots import load_urdf_robot
+from solvers.robots.euler import order_keys
 from solvers.robots.geometry import rotations, wrap
 from solvers.robots.kinematics import root_and_middle_angles
 from solvers.robots.posture import model_frame, root_and_middle_joints
@@ -39,16 +40,16 @@ def model_to_real(info, limb, rng: np.random.Generator) -> str:
 
 def real_to_model(info, limb, rng: np.random.Generator) -> str:
     order, root = limb.root_order, info.joints[:3]
-    if len({j.role for j in root}) < 3 or "bounding_box" in info.range_method.values():
+    if tuple(j.role for j in root) != order or "bounding_box" in info.range_method.values():
         return "bounding box: no per-joint map"
-    L0 = model_frame(info.reference_angles, order)
+    L0 = model_frame(info.reference_angles, limb.root)
     x0, y0 = -L0[:, 2], L0[:, 1]
     ref = info.reference_angles
     errors, outside = [], 0
     for _ in range(SAMPLES):
         turns, expect = [], {}
-        for j in root:
-            key, r = f"root_{j.role}", limb.ranges[f"root_{j.role}"]
+        for j, key in zip(root, order_keys(order), strict=True):  # each joint's angle by position in the order
+            r = limb.ranges[key]
             lo, hi = sorted(((r.lower - ref[key]) * j.sign, (r.upper - ref[key]) * j.sign))
             turn = rng.uniform(max(lo, j.urdf_range[0] - j.reference), min(hi, j.urdf_range[1] - j.reference))
             turns.append(turn)
@@ -56,7 +57,7 @@ def real_to_model(info, limb, rng: np.random.Generator) -> str:
         R = np.eye(3)
         for j, turn in zip(root, turns, strict=True):
             R = R @ rotations(np.asarray(j.axis), np.array([turn]))[0]
-        got = root_and_middle_angles(np.eye(3), R @ x0, R @ y0, R @ x0, order)
+        got = root_and_middle_angles(np.eye(3), R @ x0, R @ y0, R @ x0, limb.root)
         errors.append(math.degrees(max(abs(float(wrap(got[k] - v))) for k, v in expect.items())))
         outside += any(not limb.ranges[k].contains(got[k]) for k in expect)
     e = np.array(errors)
