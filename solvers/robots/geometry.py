@@ -11,6 +11,7 @@ import numpy as np
 RANGE_MARGIN = 0.05  # [rad]
 MAX_WIDTH = math.pi - RANGE_MARGIN
 MAX_ROLL = math.pi / 2 - RANGE_MARGIN
+MAX_WIDE = 2 * math.pi - RANGE_MARGIN  # a proper Euler root's first and last angles ("wide", solvers.vector.nlp)
 PITCH_EXTENSION = 0.5  # [rad] backward swing kept beyond the reference when a root pitch range must shrink
 
 
@@ -52,18 +53,20 @@ def fit_range(lower: float, upper: float, reference: float, kind: str = "other")
       than MAX_WIDTH keeps up to PITCH_EXTENSION of backward swing beyond the reference and gives the rest of
       the width to the forward swing (flexion), which postures need (a quadruped stance, a deep squat).
     * otherwise a range wider than MAX_WIDTH shrinks towards `reference` (clipped into the range) by one
-      factor on both sides, keeping its asymmetry.
+      factor on both sides, keeping its asymmetry; "wide" (a proper Euler root's first and last angles) only
+      beyond MAX_WIDE (2 pi minus the margin).
     """
     lo, hi = float(lower), float(upper)
     if kind == "roll":
         lo, hi = max(lo, -MAX_ROLL), min(hi, MAX_ROLL)
-    if hi - lo > MAX_WIDTH:
+    limit = MAX_WIDE if kind == "wide" else MAX_WIDTH
+    if hi - lo > limit:
         c = min(max(reference, lo), hi)
         if kind == "pitch":
             hi = min(hi, c + PITCH_EXTENSION)
             lo = max(lo, hi - MAX_WIDTH)
         else:
-            k = MAX_WIDTH / (hi - lo)
+            k = limit / (hi - lo)
             lo, hi = c - (c - lo) * k, c + (hi - c) * k
     return lo, hi, (lo, hi) != (float(lower), float(upper))
 

@@ -112,8 +112,9 @@ class Limb:
             Tait–Bryan order's middle range must lie inside (-pi/2, pi/2); a proper order's on one side of 0
             (inside [0, pi) or (-pi, 0]: the sign of its sine, `RootConvention.branch`), and its last angle's
             range is the slot of the role the order leaves out (`solvers.robots.euler.order_keys`: root_pitch of
-            yaw-roll-yaw). Left out of `to_dict` when it is the default, so that a pitch-roll-yaw robot's JSON and
-            fingerprint are as before the field.
+            yaw-roll-yaw); its first and last ranges may be up to 2 pi wide (`solvers.vector.nlp`). Left out of
+            `to_dict` when it is the default, so that a pitch-roll-yaw robot's JSON and fingerprint are as before
+            the field.
         root_reference: a constant frame N (3 rows of a rotation, in the torso frame) the root angles are read
             from: those of B Nᵀ (`solvers.robots.euler.RootConvention`). A URDF limb in a proper order takes its
             upper segment's frame at the reference configuration, so that the angles are its joints' turns. None
@@ -442,7 +443,12 @@ def validate_robot(robot: RobotModel) -> None:
         for jname, rng in limb.ranges.items():
             if not rng.lower < rng.upper:
                 raise InvalidRobotError(f"{name}.{jname}: lower {rng.lower} must be below upper {rng.upper}")
-            if rng.upper - rng.lower >= math.pi:
+            wide = is_proper(limb.root_order) and jname in order_keys(limb.root_order)[::2]
+            if wide and rng.upper - rng.lower >= 2 * math.pi:
+                raise InvalidRobotError(
+                    f"{name}.{jname}: range width {rng.upper - rng.lower:.3f} rad must be below 2 pi"
+                )
+            if rng.upper - rng.lower >= math.pi and not wide:
                 raise InvalidRobotError(
                     f"{name}.{jname}: range width {rng.upper - rng.lower:.3f} rad must be below pi; "
                     "joint limits are encoded as two half-plane constraints on (sin, cos)"

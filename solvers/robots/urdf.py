@@ -37,7 +37,7 @@ import numpy as np
 
 from solvers.errors import InvalidRobotError
 from solvers.robots.ankles import AnkleFit, fit_ankle, sole_axes
-from solvers.robots.euler import is_proper
+from solvers.robots.euler import is_proper, order_keys
 from solvers.robots.geometry import axis_role, closest_point_of_lines, distance_to_line, fit_range
 from solvers.robots.joints import UrdfLimb, urdf_limb
 from solvers.robots.limbs import (
@@ -503,10 +503,10 @@ def _limb(
     fitted = {}
     for key, (lo, hi) in info.raw_ranges.items():
         # a Tait–Bryan order's middle angle (the roll in pitch-roll-yaw and yaw-roll-pitch) must lie inside ±pi/2;
-        # a proper order's angles are its joints' turns: each range only narrower than pi
+        # a proper order's angles are its joints' turns: its middle range narrower than pi, the other two 2 pi
         fit_kind = "roll" if key == f"root_{info.root_order[1]}" else {"root_pitch": "pitch"}.get(key, "other")
         if is_proper(info.root_order) and key != "middle":
-            fit_kind = "other"
+            fit_kind = "wide" if key in order_keys(info.root_order)[::2] else "other"
         lo2, hi2, _ = fit_range(lo, hi, info.reference_angles[key], fit_kind)
         if not lo2 < hi2:
             raise InvalidRobotError(f"{limb}.{key}: the range [{lo:.3f}, {hi:.3f}] rad from {chain.joints} is empty")

@@ -27,7 +27,7 @@ from collections.abc import Callable
 import casadi as ca
 import numpy as np
 
-from solvers.nlp.angles import angle_sector
+from solvers.nlp.angles import angle_sector, wide_sector
 from solvers.nlp.base import NLPBuilder, TorsoFrame, Variable
 from solvers.nlp.layout import BlockLayout
 from solvers.nlp.statics_terms import Constraints
@@ -111,7 +111,10 @@ class VectorPosture:
             s, c = entry(S), entry(C)
             if ent.proper and conv.branch < 0:
                 s, c = -s, -c
-            G.geq(f"{n}.{key}", angle_sector(s, c, rng.lower, rng.upper))
+            if rng.upper - rng.lower >= math.pi:  # a proper order's wide range (`wide_sector`)
+                G.geq(f"{n}.{key}", wide_sector(s, c, rng.lower, rng.upper))
+            else:
+                G.geq(f"{n}.{key}", angle_sector(s, c, rng.lower, rng.upper))
         G.geq(f"{n}.middle", angle_sector(-ca.dot(x2, z1), ca.dot(x1, x2), limb.middle.lower, limb.middle.upper))
 
     def bounds(self, V: BlockLayout, robot: RobotModel, joint_limits: bool) -> tuple[np.ndarray, np.ndarray]:

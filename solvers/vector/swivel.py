@@ -27,8 +27,8 @@ from typing import Literal
 import numpy as np
 
 from solvers.nlp.base import PostureNLP
-from solvers.robots.euler import batch_root_angles
-from solvers.robots.kinematics import middle_angle
+from solvers.robots.euler import batch_root_angles, is_proper, root_frame
+from solvers.robots.kinematics import middle_angle, root_and_middle_angles
 from solvers.robots.model import LIMB_NAMES, Limb, RobotModel
 from solvers.vector.feasible import project_wrenches
 from solvers.vectors import cross3
@@ -40,6 +40,7 @@ TURN_STEPS = 360  # the turns tried, evenly over (-π, π] (1° apart)
 # straight, 0.001-0.06 rad past their 0 bound, in up to half the random starts of a task; turning them (by about
 # 95°, the axis flip's price) cost coman's pick_object 28 more iterations in the 28 of 100 starts it touched.
 MIN_MIDDLE_EXCESS = 0.1
+PROPER_MARGIN = 0.1  # [rad] a free proper-Euler limb placed this far inside its ranges (`place_proper_limb`)
 
 
 @dataclass(frozen=True)
@@ -118,6 +119,46 @@ def turn_limb(
     return turn, X1[i], X2[i], Y1[i]
 
 
+def place_proper_limb(
+    E: np.ndarray, x1: np.ndarray, x2: np.ndarray, y1: np.ndarray, limb: Limb, free: bool, flat_sole: bool = False
+) -> tuple[LimbTurn | None, np.ndarray, np.ndarray, np.ndarray]:
+    """A limb with a proper Euler root (`Limb.root_order` a-b-a, the Talos shoulder) whose root angles leave their
+    ranges: a `free` limb (no task) is put at its angles clamped into their ranges, `PROPER_MARGIN` inside each
+    bound (so off the singular frames β = 0 and π where a range ends there; a free arm of stage II often points
+    straight up, β ≈ π); a limb with a task turned about its root-end line (its middle joint kept) by the φ whose
+    root angles leave their ranges least, if that is less. Otherwise (None, x1, x2, y1) unchanged."""
+    if not is_proper(limb.root_order):
+        return None, x1, x2, y1
+    conv = limb.root
+    angles = root_and_middle_angles(E, x1, y1, x2, conv)
+    before = float(_root_excess(E, x1[None], y1[None], limb)[0])
+    if before <= 0.0:
+        return None, x1, x2, y1
+    theta = angles["middle"]
+    if free:
+        placed = {}
+        for key, r in limb.ranges.items():
+            m = min(PROPER_MARGIN, 0.25 * (r.upper - r.lower))
+            placed[key] = float(np.clip(angles[key], r.lower + m, r.upper - m))
+        B = E.T @ root_frame(placed, conv)  # columns z1, y1, -x1 in the world
+        z1, Y1, X1 = B[:, 0], B[:, 1], -B[:, 2]
+        X2 = np.cos(placed["middle"]) * X1 - np.sin(placed["middle"]) * z1
+        after = float(_root_excess(E, X1[None], Y1[None], limb)[0])
+        return LimbTurn(limb.name, 0.0, before, after, theta, placed["middle"]), X1, X2, Y1
+    reach = limb.upper.length * x1 + limb.end_reach(flat_sole) * x2
+    dist = float(np.sqrt(reach @ reach))
+    if dist < 1e-9:
+        return None, x1, x2, y1
+    u = reach / dist
+    phi = (np.arange(TURN_STEPS) - TURN_STEPS // 2 + 1) * (2.0 * np.pi / TURN_STEPS)
+    X1s, X2s, Y1s = _rotate(x1, u, phi), _rotate(x2, u, phi), _rotate(y1, u, phi)
+    excess = _root_excess(E, X1s, Y1s, limb)
+    i = int(np.argmin(excess + 1e-9 * np.abs(phi)))
+    if excess[i] >= before - 1e-9:
+        return None, x1, x2, y1
+    return LimbTurn(limb.name, float(phi[i]), before, float(excess[i]), theta, theta), X1s[i], X2s[i], Y1s[i]
+
+
 def turn_into_range(
     nlp: PostureNLP, robot: RobotModel, x: np.ndarray, p: np.ndarray, mode: TurnMode = "nearest"
 ) -> tuple[np.ndarray, list[LimbTurn]]:
@@ -134,6 +175,9 @@ def turn_into_range(
             continue
         x1, x2, y1 = V.get(x, f"{n}.x1"), V.get(x, f"{n}.x2"), V.get(x, f"{n}.y1")
         turn, x1, x2, y1 = turn_limb(E, x1, x2, y1, robot.limbs[n], mode, flat_sole=f"{n}.T" in V)
+        if turn is None:  # a proper Euler root out of its ranges (`place_proper_limb`)
+            free = f"{n}.task" not in nlp.constraints.blocks
+            turn, x1, x2, y1 = place_proper_limb(E, x1, x2, y1, robot.limbs[n], free, flat_sole=f"{n}.T" in V)
         if turn is not None:
             V.put(x, f"{n}.x1", x1)
             V.put(x, f"{n}.x2", x2)

@@ -197,11 +197,8 @@ def test_talos_legs_keep_their_yaw_roll_pitch_order_and_urdf_ranges(talos, g1):
         assert limb.root.branch == (-1 if arm == "rarm" else 1)  # arm_2's range: [-2.88, 0] right, [0, 2.88] left
         for joint, key in zip(info.joints[:3], ("root_yaw", "root_roll", "root_pitch"), strict=True):
             assert joint.sign == 1 and info.range_method[key] == f"joint:{joint.name}"
-            rng = limb.ranges[key]
-            if key == "root_pitch":  # arm_3's ±2.44 is wider than pi: shrunk about 0 like any such range
-                assert (rng.lower, rng.upper) == pytest.approx((-1.5458, 1.5458), abs=1e-4)
-            else:
-                assert (rng.lower, rng.upper) == pytest.approx(joint.urdf_range, abs=1e-12)
+            rng = limb.ranges[key]  # arm_3's ±2.44 too: wider than pi, one smooth row (`wide_sector`)
+            assert (rng.lower, rng.upper) == pytest.approx(joint.urdf_range, abs=1e-12)
     assert all(limb.root_order == ("pitch", "roll", "yaw") for limb in g1.model.limbs.values())
     assert all("root_order" not in d for d in g1.model.to_dict()["limbs"].values())  # its fingerprint as before
 
