@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import casadi as ca
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -14,6 +15,7 @@ from scipy.spatial.transform import Rotation
 from solvers import canonical_task, coman
 from solvers.errors import InvalidRobotError
 from solvers.joint.coordinates import N_BASE, coordinates_from_vectors, limb_vectors
+from solvers.nlp.angles import WIDE_SECTOR_EPS, wide_sector
 from solvers.robots.euler import PROPER_ORDERS, RootConvention, batch_root_angles, order_keys, root_angles, root_frame
 from solvers.robots.model import LIMB_NAMES, JointRange, RobotModel, robot_fingerprint
 from solvers.vector.nlp import build_posture_nlp
@@ -25,14 +27,19 @@ FIRST, MIDDLE, LAST = (-1.0, 0.6), (0.3, 1.9), (-0.9, 0.7)  # the middle on one 
 REFERENCE = tuple(tuple(float(v) for v in row) for row in Rotation.from_rotvec([0.1, -0.2, 0.15]).as_matrix())
 
 
-def robot_with_proper_order(order: tuple[str, str, str], branch: int = 1, reference=REFERENCE) -> RobotModel:
+WIDE_LAST = (-2.3, 2.1)  # wider than pi: one smooth row (`wide_sector`)
+
+
+def robot_with_proper_order(
+    order: tuple[str, str, str], branch: int = 1, reference=REFERENCE, last: tuple[float, float] = LAST
+) -> RobotModel:
     """coman() with every limb's root in the proper `order`, the test's ranges by position (the middle negated
-    for branch −1) and the reference frame `reference`."""
+    for branch −1, the last `last`) and the reference frame `reference`."""
     base = coman()
     middle = MIDDLE if branch > 0 else (-MIDDLE[1], -MIDDLE[0])
     limbs = {}
     for name, limb in base.limbs.items():
-        ranges = {k: JointRange(*r) for k, r in zip(order_keys(order), (FIRST, middle, LAST), strict=True)}
+        ranges = {k: JointRange(*r) for k, r in zip(order_keys(order), (FIRST, middle, last), strict=True)}
         limbs[name] = dataclasses.replace(limb, root_order=order, root_reference=reference, **ranges)
     return base.with_changes(limbs=limbs)
 
@@ -84,9 +91,9 @@ def test_the_singular_frame_is_one_turn_about_the_first_axis(order):
 
 
 @pytest.mark.parametrize("order", ORDERS, ids=IDS)
-@pytest.mark.parametrize("branch", [1, -1])
-def test_limit_constraints_hold_inside_the_ranges_and_fail_outside(order, branch):
-    robot = robot_with_proper_order(order, branch)
+@pytest.mark.parametrize(("branch", "last"), [(1, LAST), (-1, LAST), (1, WIDE_LAST), (-1, WIDE_LAST)])
+def test_limit_constraints_hold_inside_the_ranges_and_fail_outside(order, branch, last):
+    robot = robot_with_proper_order(order, branch, last=last)
     assert robot.limbs["lleg"].root.branch == branch
     nlp = build_posture_nlp(robot, canonical_task("standing"), joint_limits=True)
     torso = Rotation.random(random_state=2).as_matrix().T
@@ -158,3 +165,27 @@ def test_a_middle_range_across_zero_is_refused_and_the_json_round_trips():
     with pytest.raises(InvalidRobotError, match="root_reference"):
         bad = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, -1.0))  # a reflection
         robot.with_changes(limbs={**robot.limbs, "larm": dataclasses.replace(limb, root_reference=bad)})
+
+
+def test_the_wide_sector_row_holds_exactly_inside_its_range():
+    """atan2(S, C) ∈ [lo, hi] with hi − lo ≥ pi: the row is ≥ 0 inside (up to the smoothing's k ε / r) and < 0
+    outside, for any scale r; 0 at r = 0 (the singular frame); a range narrower than pi is refused by the model
+    on a Tait–Bryan root and by every angle but a proper root's first and last."""
+    lo, hi = -2.3, 2.1
+    S, C = ca.SX.sym("S"), ca.SX.sym("C")
+    row = ca.Function("row", [S, C], [wide_sector(S, C, lo, hi)])
+    angles = np.linspace(-np.pi, np.pi, 721)
+    for r in (1.0, 0.3, 0.05):
+        values = np.array([float(row(r * np.sin(a), r * np.cos(a))) for a in angles])
+        inside = (angles >= lo) & (angles <= hi)
+        margin = 2 * WIDE_SECTOR_EPS / r  # [rad] the smoothing's conservative band at the bounds
+        clear_in = (angles >= lo + margin) & (angles <= hi - margin)
+        assert np.all(values[clear_in] > 0) and np.all(values[~inside] < 0), r
+    assert float(row(0.0, 0.0)) == pytest.approx(0.0, abs=1e-15)
+    limb = coman().limbs["larm"]
+    with pytest.raises(InvalidRobotError, match="below pi"):
+        coman().with_changes(limbs={**coman().limbs, "larm": dataclasses.replace(limb, root_yaw=JointRange(-2.0, 2.0))})
+    robot = robot_with_proper_order(("yaw", "roll", "yaw"))
+    with pytest.raises(InvalidRobotError, match="below pi"):  # the middle of a proper root stays narrower
+        larm = dataclasses.replace(robot.limbs["larm"], root_roll=JointRange(0.0, 3.2))
+        robot.with_changes(limbs={**robot.limbs, "larm": larm})

@@ -3,6 +3,8 @@ joint-limited stage (the Talos's pick_object, whose stage-II right elbow is 1.27
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -11,17 +13,36 @@ from solvers import PostureProblem, canonical_task
 from solvers.errors import MolEnvError
 from solvers.ipopt import violations
 from solvers.robots.catalog import load_robot
+from solvers.robots.euler import DEFAULT_ORDER
 from solvers.robots.kinematics import root_and_middle_angles
-from solvers.robots.model import LIMB_NAMES
+from solvers.robots.model import LIMB_NAMES, JointRange, RobotModel
 from solvers.vector.swivel import turn_into_range
 
 EQ_TOL = 1e-7
 
 
+BOX_SHOULDERS = {  # the Talos's shoulders as a pitch-roll-yaw box, as read before the proper Euler orders [rad]
+    "rarm": {"root_pitch": (-2.6647, 0.4269), "root_roll": (-1.5208, 0.0), "root_yaw": (-1.5458, 1.5458)},
+    "larm": {"root_pitch": (-2.6647, 0.4269), "root_roll": (0.0, 1.5208), "root_yaw": (-1.5458, 1.5458)},
+}
+
+
+def boxed_talos() -> RobotModel:
+    """The Talos with its shoulders in coman's pitch-roll-yaw and the bounding box of their reach: its stage-II
+    pick_object optimum reads the right elbow 1.27 rad past its range, the case the swivel turn is for (read in
+    its own yaw-roll-yaw, the middle axis of the other sign fits it; `test_proper_root_limbs_are_placed...`)."""
+    robot = load_robot("talos")
+    limbs = dict(robot.limbs)
+    for n, ranges in BOX_SHOULDERS.items():
+        box = {k: JointRange(*r) for k, r in ranges.items()}
+        limbs[n] = dataclasses.replace(limbs[n], root_order=DEFAULT_ORDER, root_reference=None, **box)
+    return robot.with_changes(limbs=limbs)
+
+
 @pytest.fixture(scope="module")
 def talos_start():
-    """The Talos's pick_object at seed 0: (variant III problem, stage II's optimum in stage I's layout, p)."""
-    robot = load_robot("talos")
+    """The boxed Talos's pick_object at seed 0: (variant III problem, stage II's optimum in stage I's layout, p)."""
+    robot = boxed_talos()
     pb = PostureProblem(robot, canonical_task("pick_object", robot), "III")
     stage_two = PostureProblem(robot, pb.task, "II").solve(seed=0)
     assert stage_two.success
@@ -126,3 +147,29 @@ def test_limb_turn_is_checked_and_the_joint_model_has_none():
     with pytest.raises(MolEnvError, match="limb_turn"):
         PostureProblem(robot, canonical_task("standing"), "III", limb_turn="sideways")
     assert PostureProblem(robot, canonical_task("standing"), "III", model="joint").solve(seed=0).success
+
+
+def test_proper_root_limbs_are_placed_in_range_with_every_target_and_balance_kept():
+    """The Talos read in its own yaw-roll-yaw: stage II's free left arm points up (out of its arm_2 range) and is
+    put inside its ranges; the reaching right arm, its arm_1 out of range, is turned about its root-end line to
+    less excess with its hand on the target; every equality of stage I still holds."""
+    robot = load_robot("talos")
+    pb = PostureProblem(robot, canonical_task("pick_object", robot), "III")
+    stage_two = PostureProblem(robot, pb.task, "II").solve(seed=0)
+    nlp, p = pb.stages[1].nlp, pb.parameters()
+    x = pb.formulation.from_solution(nlp, robot, stage_two, True)
+    turned, turns = turn_into_range(nlp, robot, x, p)
+    by_limb = {t.limb: t for t in turns}
+    assert set(by_limb) == {"rarm", "larm"}
+    assert by_limb["larm"].root_excess_before > 0.05 and by_limb["larm"].root_excess_after == 0.0
+    assert by_limb["rarm"].root_excess_after < by_limb["rarm"].root_excess_before - 0.5
+    V = nlp.variables
+    frame = np.stack([V.get(turned, f"e{i}") for i in (1, 2, 3)])
+    angles = root_and_middle_angles(
+        frame, *(V.get(turned, f"larm.{b}") for b in ("x1", "y1", "x2")), robot.limbs["larm"].root
+    )
+    assert all(r.lower + 0.09 < angles[k] < r.upper - 0.09 for k, r in robot.limbs["larm"].ranges.items())
+    before, after = end_points(pb, x), end_points(pb, turned)
+    for n in ("rleg", "lleg", "rarm"):  # the limbs with a task keep their end points
+        assert after[n] == pytest.approx(before[n], abs=1e-12), n
+    assert equality_violation(pb, turned, p) <= EQ_TOL
