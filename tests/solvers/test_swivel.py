@@ -3,8 +3,6 @@ joint-limited stage (the Talos's pick_object, whose stage-II right elbow is 1.27
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -13,36 +11,20 @@ from solvers import PostureProblem, canonical_task
 from solvers.errors import MolEnvError
 from solvers.ipopt import violations
 from solvers.robots.catalog import load_robot
-from solvers.robots.euler import DEFAULT_ORDER
 from solvers.robots.kinematics import root_and_middle_angles
-from solvers.robots.model import LIMB_NAMES, JointRange, RobotModel
+from solvers.robots.model import LIMB_NAMES
 from solvers.vector.swivel import turn_into_range
+from tests.robot_solutions import boxed_talos
 
 EQ_TOL = 1e-7
 
 
-BOX_SHOULDERS = {  # the Talos's shoulders as a pitch-roll-yaw box, as read before the proper Euler orders [rad]
-    "rarm": {"root_pitch": (-2.6647, 0.4269), "root_roll": (-1.5208, 0.0), "root_yaw": (-1.5458, 1.5458)},
-    "larm": {"root_pitch": (-2.6647, 0.4269), "root_roll": (0.0, 1.5208), "root_yaw": (-1.5458, 1.5458)},
-}
-
-
-def boxed_talos() -> RobotModel:
-    """The Talos with its shoulders in coman's pitch-roll-yaw and the bounding box of their reach: its stage-II
-    pick_object optimum reads the right elbow 1.27 rad past its range, the case the swivel turn is for (read in
-    its own yaw-roll-yaw, the middle axis of the other sign fits it; `test_proper_root_limbs_are_placed...`)."""
-    robot = load_robot("talos")
-    limbs = dict(robot.limbs)
-    for n, ranges in BOX_SHOULDERS.items():
-        box = {k: JointRange(*r) for k, r in ranges.items()}
-        limbs[n] = dataclasses.replace(limbs[n], root_order=DEFAULT_ORDER, root_reference=None, **box)
-    return robot.with_changes(limbs=limbs)
-
-
 @pytest.fixture(scope="module")
 def talos_start():
-    """The boxed Talos's pick_object at seed 0: (variant III problem, stage II's optimum in stage I's layout, p)."""
-    robot = boxed_talos()
+    """The Talos's pick_object at seed 0 with its shoulders boxed as before (`boxed_talos`: its stage-II optimum
+    reads the right elbow 1.27 rad past its range, the case the swivel turn is for; read in yaw-roll-yaw, the
+    middle axis of the other sign fits it): (variant III problem, stage II's optimum in stage I's layout, p)."""
+    robot = boxed_talos().model
     pb = PostureProblem(robot, canonical_task("pick_object", robot), "III")
     stage_two = PostureProblem(robot, pb.task, "II").solve(seed=0)
     assert stage_two.success

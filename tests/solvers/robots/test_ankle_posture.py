@@ -31,8 +31,9 @@ def test_talos_soles_land_on_their_targets_with_the_ankle_model():
     leg = lumped.model.limbs["lleg"]
     assert leg.sole_height == pytest.approx(0.1074, abs=1e-4)  # the sole frame 0.107 m, its mesh 0.4 mm lower
     assert leg.lower.length == pytest.approx(0.325, abs=1e-9)
-    assert real.q["leg_left_3_joint"] == pytest.approx(-2.095, abs=1e-6)  # the leg at its two bounds
-    assert real.q["leg_left_4_joint"] == pytest.approx(0.0, abs=1e-6)
+    # the leg at its two bounds (within IPOPT's interior approach: 1.1e-6 and 7e-6 rad with the yaw-roll-yaw arms)
+    assert real.q["leg_left_3_joint"] == pytest.approx(-2.095, abs=1e-5)
+    assert real.q["leg_left_4_joint"] == pytest.approx(0.0, abs=1e-5)
     for n in ("rleg", "lleg"):
         assert real.placement_errors[n] < 1e-5, n
         ls = sol.limbs[n]

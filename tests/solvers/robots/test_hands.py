@@ -9,19 +9,22 @@ import pytest
 
 from solvers import PostureProblem, canonical_task
 from solvers.robots import load_urdf_robot
-from tests.robot_solutions import canonical_solution
+from tests.robot_solutions import boxed_solution, boxed_talos
 
 pin = pytest.importorskip("pinocchio")
 
 
 @pytest.fixture(scope="module")
 def talos():
-    return load_urdf_robot("talos")
+    """The Talos with its shoulders boxed as before (`boxed_talos`): their solved frames are missed by the real
+    shoulder, which leaves the wrist the error to take up; read in its own yaw-roll-yaw, the position fit of
+    stairs_walls is within the arm's efforts already (0.91x at most)."""
+    return boxed_talos()
 
 
 @pytest.fixture(scope="module")
 def stairs_walls(talos):
-    return canonical_solution("talos", "stairs_walls")
+    return boxed_solution("stairs_walls")
 
 
 def hand_state(talos, solution, posture, limb: str) -> tuple[np.ndarray, np.ndarray, float]:
