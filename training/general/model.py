@@ -230,7 +230,7 @@ class GeneralNet(nn.Module):
                 return self.mlp.decode(self.mlp.features(z))
             return self.mlp.run_update(z, self.mlp.updates[first])
         if bool((update >= 0).all()):
-            y = torch.empty(z.shape[0], N_OUT)
+            y = z.new_empty(z.shape[0], N_OUT)
         else:
             y = self.mlp.decode(self.mlp.features(z)).clone()
         for k in torch.unique(update[update >= 0]).tolist():

@@ -70,18 +70,23 @@ class StructureUpdate(nn.Module):
             self.b[name] = nn.Parameter(torch.zeros(n_out, rank))
             self.c[name] = nn.Parameter(torch.zeros(n_out))
 
-        self._merged: dict[str, tuple[tuple[int, ...], torch.Tensor, torch.Tensor]] = {}  # inference's sums
+        self._merged: dict[str, tuple[tuple[Any, ...], torch.Tensor, torch.Tensor, tuple[torch.Tensor, ...]]] = {}
 
     def layer(self, name: str, weight: torch.Tensor, bias: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(W + B·A, b + c) of the layer `name` with shared weight W (out, in) and bias b (out). Without autograd
-        (inference) the sums are kept until a tensor they were made of changes (its version, which every
-        in-place write, optimiser step or `load_state_dict` raises): a prediction then costs what the shared
+        (inference) the sums are kept until a tensor they were made of changes: its storage, dtype, device or
+        layout (`module.to`, `.double()`, `vector_to_parameters`, `load_state_dict(assign=True)` give a tensor
+        new memory) or its version (every in-place write, optimiser step or `load_state_dict` raises it; a write
+        through `.data`, which autograd does not see either, does not). A prediction then costs what the shared
         network's does (the same numbers: the sums are computed once, the same way)."""
         a, b, c = self.a[name], self.b[name], self.c[name]
         if torch.is_grad_enabled():
             return weight + b @ a, bias + c
-        stamp = (id(weight), id(bias), weight._version, bias._version, a._version, b._version, c._version)
+        sources = (weight, bias, a, b, c)
+        stamp = tuple((t.data_ptr(), t.dtype, t.device, t.shape, t.stride(), t._version) for t in sources)
         cached = self._merged.get(name)
         if cached is None or cached[0] != stamp:
-            cached = self._merged[name] = (stamp, weight + b @ a, bias + c)
+            # the sources' storages are held with the sums, so that no other tensor takes their memory (and its
+            # address, the stamp's) while the sums are kept
+            cached = self._merged[name] = (stamp, weight + b @ a, bias + c, tuple(t.detach() for t in sources))
         return cached[1], cached[2]

@@ -204,3 +204,34 @@ def test_the_pipeline_on_a_base_model_gives_what_one_run_gives(data_dir, tmp_pat
         train_general_model(data_dir, tmp_path / "three", updates=updates, base=tmp_path / "base", fraction=0.5)
     with pytest.raises(TrainingError, match="heads or updates"):
         train_general_model(data_dir, tmp_path / "four", updates=updates, base=tmp_path / "two")
+
+
+def test_the_inference_sums_follow_a_change_of_the_weights_memory():
+    """The sums W + B·A kept for inference are made again when a tensor they came from gets new memory without a
+    new version: a dtype change (`net.double()`) and `vector_to_parameters`; each prediction equals the one
+    computed with autograd on (no kept sums)."""
+    enc, keys = _encodings()
+    two = (str(keys[0]), next(str(k) for k in keys if k != keys[0]))
+    net = _with_updates(_shared(), two)
+    with torch.no_grad():
+        for p in (*net.mlp.updates[0].b.values(), *net.mlp.updates[1].b.values()):
+            p.normal_()
+    rows = torch.as_tensor(enc[keys == two[0]])
+
+    def fresh(x: torch.Tensor) -> torch.Tensor:
+        with torch.enable_grad():
+            return net(x).detach()
+
+    with torch.no_grad():
+        net(rows)  # the sums are kept
+        torch.nn.utils.vector_to_parameters(torch.nn.utils.parameters_to_vector(net.parameters()) * 1.5,
+                                            net.parameters())  # fmt: skip
+        torch.testing.assert_close(net(rows), fresh(rows))
+        net.double()
+        y = net(rows.double())
+        assert y.dtype == torch.float64
+        torch.testing.assert_close(y, fresh(rows.double()))
+        both = torch.as_tensor(enc[np.isin(keys, two)]).double()  # two structures' updates in one batch
+        y = net(both)
+        assert y.dtype == torch.float64
+        torch.testing.assert_close(y, fresh(both))
