@@ -39,7 +39,7 @@ def robot(
         bool | None,
         typer.Option(
             "--ankle/--folded-ankle",
-            help="URDF robots: the legs end at the ankles (--ankle) or run to the soles; default: the robot's",
+            help="URDF robots: the legs end at the ankles (--ankle, the default) or run to the soles (--folded-ankle)",
         ),
     ] = None,
 ) -> None:

@@ -48,7 +48,7 @@ def verify(
         typer.Option(
             "--ankle/--folded-ankle",
             help="URDF robots: the legs end at the ankles, the sole's height below them along the surface normal "
-            "(--ankle), or run to the soles (--folded-ankle); default: the robot's (every robot but the g1: ankle)",
+            "(--ankle, the default for every URDF robot), or run to the soles (--folded-ankle)",
         ),
     ] = None,
 ) -> None:

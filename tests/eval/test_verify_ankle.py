@@ -40,3 +40,17 @@ def test_talos_pick_object_holds_on_flat_soles_and_0_9_fails():
     assert max(report.figures["model_to_robot"]["placement_error_m"].values()) < 1e-4
     scaled = verify_on_original(talos, sol, flat_soles=True, feedforward_scale=0.9, duration_s=0.3)
     assert "open_loop" in scaled.failed
+
+
+@pytest.mark.parametrize("command", ["verify", "robot"])
+def test_the_ankle_options_help_gives_the_default_of_every_urdf_robot(command):
+    """`--ankle/--folded-ankle` of `mol-env verify` and `mol-env robot`: the help says what None does
+    (`solvers.robots.load_robot`: the ankle model for every URDF robot, the G1 included), not the old G1 exception."""
+    import typer.main
+
+    from eval.cli import app
+    from solvers.robots import load_robot
+
+    option = next(p for p in typer.main.get_command(app).commands[command].params if p.name == "ankle")
+    assert "(--ankle, the default" in option.help and "g1" not in option.help.lower()
+    assert option.default is None and load_robot("g1").limbs["lleg"].sole_height > 0  # None: the ankle model
