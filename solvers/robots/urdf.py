@@ -130,15 +130,16 @@ def _reference_q(pin: Any, model: Any, mapping: RobotMapping) -> tuple[np.ndarra
 
 
 def robot_from_urdf(
-    path: str | Path, mapping: str | Path | None = None, name: str | None = None, ankle: bool = False
+    path: str | Path, mapping: str | Path | None = None, name: str | None = None, ankle: bool = True
 ) -> UrdfRobot:
     """Read the URDF at `path` (and the limb mapping file, if any) into a lumped `UrdfRobot`.
     `InvalidRobotError` names the file, limb and joints when the robot does not fit the model.
 
     `ankle`: each leg's lower segment ends at its ankle (where its last two end axes cross) and the model
     carries the ankle's height above the sole (`Limb.sole_height`, along the sole's normal at the reference),
-    so that a flat sole puts its ankle above the contact point; False folds the ankle-to-sole height into the
-    lower segment (it runs from the knee to the sole), as before the field existed."""
+    so that a flat sole puts its ankle above the contact point (the default, as `load_urdf_robot`'s); False folds
+    the ankle-to-sole height into the lower segment (it runs from the knee to the sole), as before the field
+    existed."""
     pin = _pinocchio()
     path = Path(path)
     try:

@@ -339,3 +339,16 @@ def test_a_published_robot_that_does_not_fit_is_refused_naming_its_joints():
     message = str(err.value)
     assert "does not fit a 3-DOF shoulder + 1-DOF elbow" in message
     assert all(j in message for j in ("RShoulderPitch", "RShoulderYaw", "RElbowRoll", "RElbowYaw"))
+
+
+def test_robot_from_urdf_reads_the_model_load_urdf_robot_reads(tmp_path):
+    """The exported reader's default is the catalog's: the legs end at the ankles (issue 16), so a model read
+    with `robot_from_urdf(path)` has the fingerprint of `load_robot(path)` (and of a warm-start model trained on it)."""
+    from solvers.robots import robot_from_urdf
+
+    path = write(tmp_path)
+    direct, loaded = robot_from_urdf(path).model, load_robot(path)
+    assert direct.limbs["lleg"].sole_height == pytest.approx(synthetic.ANKLE_TO_SOLE)
+    assert robot_fingerprint(direct) == robot_fingerprint(loaded)
+    folded = robot_from_urdf(path, ankle=False).model
+    assert robot_fingerprint(folded) == robot_fingerprint(load_robot(path, ankle=False)) != robot_fingerprint(direct)
