@@ -60,7 +60,7 @@ def robot(
         return
     from solvers.robots.urdf import robot_from_urdf
 
-    use_ankle = ankle is not False  # a URDF robot's legs end at their ankles unless --folded-ankle
+    use_ankle = ankle is None or bool(ankle)  # a URDF robot's legs end at their ankles unless --folded-ankle
     lumped = robot_from_urdf(source.urdf, mapping=source.mapping, name=source.name, ankle=use_ankle)
     if as_json:
         typer.echo(json.dumps(lumped.to_dict(), indent=2))

@@ -146,7 +146,7 @@ def load_urdf_robot(
         raise InvalidRobotError(f"{source.name!r} is embedded, not read from a URDF")
     files = [source.urdf.resolve(), *([source.mapping.resolve()] if source.mapping else [])]
     stamps = tuple((str(f), f.stat().st_mtime_ns, f.stat().st_size) for f in files)
-    return _read_cached(stamps, source.name, source.mapping is not None, ankle is not False)
+    return _read_cached(stamps, source.name, source.mapping is not None, ankle is None or bool(ankle))
 
 
 @functools.lru_cache(maxsize=16)

@@ -352,3 +352,13 @@ def test_robot_from_urdf_reads_the_model_load_urdf_robot_reads(tmp_path):
     assert robot_fingerprint(direct) == robot_fingerprint(loaded)
     folded = robot_from_urdf(path, ankle=False).model
     assert robot_fingerprint(folded) == robot_fingerprint(load_robot(path, ankle=False)) != robot_fingerprint(direct)
+
+
+def test_a_false_ankle_of_any_type_folds_the_legs(tmp_path):
+    """`ankle` is read as a truth value, as before issue 16 (`bool(ankle)`): 0 and numpy's False fold the legs as
+    False does; only None is the default (the ankle model)."""
+    path = write(tmp_path)
+    for falsy in (False, 0, np.False_):
+        assert load_urdf_robot(path, ankle=falsy).model.limbs["lleg"].sole_height == 0.0, repr(falsy)
+    for truthy in (None, True, 1, np.True_):
+        assert load_urdf_robot(path, ankle=truthy).model.limbs["lleg"].sole_height > 0.0, repr(truthy)
