@@ -362,3 +362,16 @@ def test_a_false_ankle_of_any_type_folds_the_legs(tmp_path):
         assert load_urdf_robot(path, ankle=falsy).model.limbs["lleg"].sole_height == 0.0, repr(falsy)
     for truthy in (None, True, 1, np.True_):
         assert load_urdf_robot(path, ankle=truthy).model.limbs["lleg"].sole_height > 0.0, repr(truthy)
+
+
+def test_the_lower_hulls_coplanar_triangles_are_one_face():
+    """A 0.2 m square sole (corners and edge midpoints in one plane) with a point 0.5 mm above its centre: the lower
+    hull's face is the whole square, triangulated by Qhull into several triangles that must be summed as one face
+    (not_flat by its spread, yet a foot rests on all of it)."""
+    from solvers.robots.soles import largest_lower_face, sole_flatness
+
+    rim = [(x, y, 0.0) for x in (-0.1, 0.0, 0.1) for y in (-0.1, 0.0, 0.1) if (x, y) != (0.0, 0.0)]
+    band = np.array([*rim, (0.0, 0.0, 0.0005)])
+    assert largest_lower_face(band) == pytest.approx(0.04, rel=1e-6)
+    flatness = sole_flatness(band)
+    assert not flatness.flat and flatness.largest_face_share == pytest.approx(1.0)
