@@ -375,3 +375,19 @@ def test_the_lower_hulls_coplanar_triangles_are_one_face():
     assert largest_lower_face(band) == pytest.approx(0.04, rel=1e-6)
     flatness = sole_flatness(band)
     assert not flatness.flat and flatness.largest_face_share == pytest.approx(1.0)
+
+
+def test_talos_box_is_the_talos_on_flat_box_soles(talos):
+    """`talos_box` (example-robot-data's talos_reduced_box.urdf): the Talos's tree and masses, a flat 210 × 130 mm
+    box under each foot, no `sole_not_flat` defect, the leg ending on the box's bottom: the sole frame's 0.107 m
+    below the ankle plus the 3.0 mm the frame lies above the box."""
+    box = load_urdf_robot("talos_box")
+    assert resolve_robot("talos_box").urdf.name == "talos_reduced_box.urdf"
+    assert box.model.total_mass == pytest.approx(talos.model.total_mass, rel=1e-12)
+    assert not [d for d in box.defects if d.kind == "sole_not_flat"]
+    assert {d.kind for d in talos.defects} - {d.kind for d in box.defects} == {"sole_not_flat"}
+    for n in ("lleg", "rleg"):
+        assert box.limbs[n].end_link.endswith("_sole_link")
+        assert box.model.limbs[n].sole_height == pytest.approx(0.110, abs=1e-6)
+        assert box.limbs[n].sole == pytest.approx((-0.105, 0.105, -0.065, 0.065), abs=1e-6)
+    assert box.model.limbs["lleg"].lower.length == talos.model.limbs["lleg"].lower.length
