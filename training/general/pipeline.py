@@ -80,6 +80,11 @@ def train_general_model(
     training one (module docstring; `net_config` and `config` are then its own)."""
     if heads is not None and updates is not None:
         raise TrainingError("give structure heads or structure updates, not both")
+    if base is not None and Path(base).resolve() == Path(out_dir).resolve():
+        raise TrainingError(
+            f"--base {base} is the --out folder: the new model would replace the shared network it is built on; "
+            "give another --out"
+        )
     net_config, config = net_config or GeneralConfig(), config or TrainConfig(epochs=1500, patience=150)
     shared, record = read_base(base) if base is not None else (None, {})
     if shared is not None:

@@ -235,3 +235,18 @@ def test_the_inference_sums_follow_a_change_of_the_weights_memory():
         y = net(both)
         assert y.dtype == torch.float64
         torch.testing.assert_close(y, fresh(both))
+
+
+def test_a_base_folder_is_not_its_own_output(data_dir, tmp_path):
+    """`--base X --out X` would replace the shared network of X by the network with its updates (and X could no
+    longer serve as a --base): refused before any work, X unchanged."""
+    from training.general.pipeline import train_general_model
+    from training.train import TrainConfig
+
+    base = tmp_path / "base"
+    train_general_model(data_dir, base, GeneralConfig(hidden=(8,)), TrainConfig(epochs=2, patience=2))
+    before = {p.name: p.read_bytes() for p in base.iterdir() if p.is_file()}
+    for out in (base, tmp_path / "." / "base"):
+        with pytest.raises(TrainingError, match="is the --out folder"):
+            train_general_model(data_dir, out, updates=UpdatesConfig(rank=2, epochs=2, min_val=1), base=base)
+    assert {p.name: p.read_bytes() for p in base.iterdir() if p.is_file()} == before
