@@ -57,8 +57,12 @@ def read_base(base: str | os.PathLike[str]) -> tuple[GeneralNet, dict[str, Any]]
     try:
         record = json.loads((folder / TRAIN_FILE).read_text())
         TrainConfig(**record["train_config"])
+        if missing := [k for k in RECORD if k not in record]:
+            raise KeyError(", ".join(missing))
     except (OSError, ValueError, KeyError, TypeError) as e:
-        raise TrainingError(f"--base {folder}: no readable {TRAIN_FILE} with its train_config ({e})") from None
+        raise TrainingError(
+            f"--base {folder}: no readable {TRAIN_FILE} with its train_config and training record ({e})"
+        ) from None
     return net, record
 
 

@@ -250,3 +250,20 @@ def test_a_base_folder_is_not_its_own_output(data_dir, tmp_path):
         with pytest.raises(TrainingError, match="is the --out folder"):
             train_general_model(data_dir, out, updates=UpdatesConfig(rank=2, epochs=2, min_val=1), base=base)
     assert {p.name: p.read_bytes() for p in base.iterdir() if p.is_file()} == before
+
+
+def test_a_base_without_its_training_record_is_one_error(data_dir, tmp_path):
+    """A base folder whose train.json lacks a field of the shared network's training record (copied into the new
+    train.json) is a TrainingError naming it, not a KeyError traceback."""
+    import json
+
+    from training.general.pipeline import train_general_model
+    from training.train import TrainConfig
+
+    base = tmp_path / "base"
+    train_general_model(data_dir, base, GeneralConfig(hidden=(8,)), TrainConfig(epochs=2, patience=2))
+    record = json.loads((base / "train.json").read_text())
+    del record["wall_time_s"]
+    (base / "train.json").write_text(json.dumps(record))
+    with pytest.raises(TrainingError, match="wall_time_s"):
+        train_general_model(data_dir, tmp_path / "out", updates=UpdatesConfig(rank=2, epochs=2, min_val=1), base=base)
