@@ -74,17 +74,25 @@ def _trainable(net: Any, part: str) -> list[nn.Parameter]:
 
 def _low_rank(args: argparse.Namespace, rank: int) -> None:
     """`finetune --part loraR`: the product's structure updates on the base model, one model folder."""
+    from solvers.atomic import write_text_atomic
     from training.general.guesser import GENERAL_FILE
     from training.general.model import save_general_checkpoint
     from training.general.train import fit_structure_updates
     from training.general.updates import UpdatesConfig
+    from training.owned_folder import OwnedFolder
 
-    enc, targets, masks, tr, va = _rows(args.data)
-    config = UpdatesConfig(rank=rank, lr=args.lr, epochs=args.epochs, patience=args.patience)
-    net, report = fit_structure_updates(_base(args.base), enc, targets, masks, tr, va, config)
-    args.out.mkdir(parents=True, exist_ok=True)
-    save_general_checkpoint(args.out / GENERAL_FILE, net, extra={"structure_updates": report})
-    (args.out / "report.json").write_text(json.dumps(report, indent=1))
+    if args.out.resolve() == args.base.resolve():
+        raise SystemExit(f"--out {args.out} is the --base folder: give another --out")
+    folder = OwnedFolder(args.out, "general-model")  # a model folder, as `mol-env general train` writes it
+    folder.check()
+    with folder.locked():
+        folder.claim()
+        ckpt, info = folder.will_write(GENERAL_FILE), folder.will_write("report.json")
+        enc, targets, masks, tr, va = _rows(args.data)
+        config = UpdatesConfig(rank=rank, lr=args.lr, epochs=args.epochs, patience=args.patience)
+        net, report = fit_structure_updates(_base(args.base), enc, targets, masks, tr, va, config)
+        save_general_checkpoint(ckpt, net, extra={"structure_updates": report})
+        write_text_atomic(info, json.dumps(report, indent=1))
 
 
 def finetune(args: argparse.Namespace) -> None:

@@ -47,3 +47,22 @@ def test_scaling_and_the_gauss_newton_step_on_a_real_guess():
         return float(np.abs(np.asarray(g(x, p)).ravel()[eq] - np.asarray(nlp.lbg)[eq]).max())
 
     assert violation(gn.x) < 0.5 * violation(g0.x)  # one step toward the equality constraints
+
+
+def test_the_low_rank_finetune_writes_only_a_folder_it_owns(tmp_path):
+    """`finetune --part loraR` writes a model folder (general.pt, report.json) as `mol-env general train` does:
+    a folder mol-env did not write, or the --base folder itself, is refused before any work, its files unchanged."""
+    import pytest
+
+    from eval.bench.general_probes import main
+    from training.errors import ForeignFolderError
+
+    foreign = tmp_path / "theirs"
+    foreign.mkdir()
+    (foreign / "general.pt").write_bytes(b"someone's model")
+    args = ["finetune", "--data", str(tmp_path / "no_data"), "--part", "lora2"]
+    with pytest.raises(ForeignFolderError):
+        main([*args, "--base", str(tmp_path / "base"), "--out", str(foreign)])
+    with pytest.raises(SystemExit, match="is the --base folder"):
+        main([*args, "--base", str(foreign), "--out", str(foreign)])
+    assert (foreign / "general.pt").read_bytes() == b"someone's model" and len(list(foreign.iterdir())) == 1
