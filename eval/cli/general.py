@@ -179,7 +179,7 @@ def evaluate(
 
     others = dict(c.split("=", 1) for c in compare or () if "=" in c)
     taken = {"random", "learned", "knn", "knn_general", "general"}
-    if len(others) != len(compare or ()) or taken & set(others) or not all(others.values()):
+    if len(others) != len(compare or ()) or taken & set(others) or not all(others) or not all(others.values()):
         fail(f"--compare takes NAME=FOLDER, NAME none of {sorted(taken)} and each once, got {compare}")
     for name, folder in others.items():
         if not (Path(folder) / "general.pt").is_file():

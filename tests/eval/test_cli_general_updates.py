@@ -17,6 +17,7 @@ from tests.eval.cli_run import run_cli
         (["evaluate", "--compare", "shipped"], "NAME=FOLDER"),
         (["evaluate", "--compare", "general=training/pretrained/general"], "NAME=FOLDER"),
         (["evaluate", "--compare", "a=x", "--compare", "a=y"], "NAME=FOLDER"),
+        (["evaluate", "--compare", "=training/pretrained/general"], "NAME=FOLDER"),
         (["evaluate", "--compare", "other=nowhere"], "no general.pt"),
     ],
 )
