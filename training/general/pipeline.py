@@ -57,8 +57,12 @@ def read_base(base: str | os.PathLike[str]) -> tuple[GeneralNet, dict[str, Any]]
     try:
         record = json.loads((folder / TRAIN_FILE).read_text())
         TrainConfig(**record["train_config"])
+        if missing := [k for k in RECORD if k not in record]:
+            raise KeyError(", ".join(missing))
     except (OSError, ValueError, KeyError, TypeError) as e:
-        raise TrainingError(f"--base {folder}: no readable {TRAIN_FILE} with its train_config ({e})") from None
+        raise TrainingError(
+            f"--base {folder}: no readable {TRAIN_FILE} with its train_config and training record ({e})"
+        ) from None
     return net, record
 
 
@@ -80,6 +84,11 @@ def train_general_model(
     training one (module docstring; `net_config` and `config` are then its own)."""
     if heads is not None and updates is not None:
         raise TrainingError("give structure heads or structure updates, not both")
+    if base is not None and Path(base).resolve() == Path(out_dir).resolve():
+        raise TrainingError(
+            f"--base {base} is the --out folder: the new model would replace the shared network it is built on; "
+            "give another --out"
+        )
     net_config, config = net_config or GeneralConfig(), config or TrainConfig(epochs=1500, patience=150)
     shared, record = read_base(base) if base is not None else (None, {})
     if shared is not None:

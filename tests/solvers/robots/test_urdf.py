@@ -345,3 +345,55 @@ def test_a_published_robot_that_does_not_fit_is_refused_naming_its_joints():
     message = str(err.value)
     assert "does not fit a 3-DOF shoulder + 1-DOF elbow" in message
     assert all(j in message for j in ("RShoulderPitch", "RShoulderYaw", "RElbowRoll", "RElbowYaw"))
+
+
+def test_robot_from_urdf_reads_the_model_load_urdf_robot_reads(tmp_path):
+    """The exported reader's default is the catalog's: the legs end at the ankles (issue 16), so a model read
+    with `robot_from_urdf(path)` has the fingerprint of `load_robot(path)` (and of a warm-start model trained on it)."""
+    from solvers.robots import robot_from_urdf
+
+    path = write(tmp_path)
+    direct, loaded = robot_from_urdf(path).model, load_robot(path)
+    assert direct.limbs["lleg"].sole_height == pytest.approx(synthetic.ANKLE_TO_SOLE)
+    assert robot_fingerprint(direct) == robot_fingerprint(loaded)
+    folded = robot_from_urdf(path, ankle=False).model
+    assert robot_fingerprint(folded) == robot_fingerprint(load_robot(path, ankle=False)) != robot_fingerprint(direct)
+
+
+def test_a_false_ankle_of_any_type_folds_the_legs(tmp_path):
+    """`ankle` is read as a truth value, as before issue 16 (`bool(ankle)`): 0 and numpy's False fold the legs as
+    False does; only None is the default (the ankle model)."""
+    path = write(tmp_path)
+    for falsy in (False, 0, np.False_):
+        assert load_urdf_robot(path, ankle=falsy).model.limbs["lleg"].sole_height == 0.0, repr(falsy)
+    for truthy in (None, True, 1, np.True_):
+        assert load_urdf_robot(path, ankle=truthy).model.limbs["lleg"].sole_height > 0.0, repr(truthy)
+
+
+def test_the_lower_hulls_coplanar_triangles_are_one_face():
+    """A 0.2 m square sole (corners and edge midpoints in one plane) with a point 0.5 mm above its centre: the lower
+    hull's face is the whole square, triangulated by Qhull into several triangles that must be summed as one face
+    (not_flat by its spread, yet a foot rests on all of it)."""
+    from solvers.robots.soles import largest_lower_face, sole_flatness
+
+    rim = [(x, y, 0.0) for x in (-0.1, 0.0, 0.1) for y in (-0.1, 0.0, 0.1) if (x, y) != (0.0, 0.0)]
+    band = np.array([*rim, (0.0, 0.0, 0.0005)])
+    assert largest_lower_face(band) == pytest.approx(0.04, rel=1e-6)
+    flatness = sole_flatness(band)
+    assert not flatness.flat and flatness.largest_face_share == pytest.approx(1.0)
+
+
+def test_talos_box_is_the_talos_on_flat_box_soles(talos):
+    """`talos_box` (example-robot-data's talos_reduced_box.urdf): the Talos's tree and masses, a flat 210 × 130 mm
+    box under each foot, no `sole_not_flat` defect, the leg ending on the box's bottom: the sole frame's 0.107 m
+    below the ankle plus the 3.0 mm the frame lies above the box."""
+    box = load_urdf_robot("talos_box")
+    assert resolve_robot("talos_box").urdf.name == "talos_reduced_box.urdf"
+    assert box.model.total_mass == pytest.approx(talos.model.total_mass, rel=1e-12)
+    assert not [d for d in box.defects if d.kind == "sole_not_flat"]
+    assert {d.kind for d in talos.defects} - {d.kind for d in box.defects} == {"sole_not_flat"}
+    for n in ("lleg", "rleg"):
+        assert box.limbs[n].end_link.endswith("_sole_link")
+        assert box.model.limbs[n].sole_height == pytest.approx(0.110, abs=1e-6)
+        assert box.limbs[n].sole == pytest.approx((-0.105, 0.105, -0.065, 0.065), abs=1e-6)
+    assert box.model.limbs["lleg"].lower.length == talos.model.limbs["lleg"].lower.length

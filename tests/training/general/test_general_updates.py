@@ -204,3 +204,66 @@ def test_the_pipeline_on_a_base_model_gives_what_one_run_gives(data_dir, tmp_pat
         train_general_model(data_dir, tmp_path / "three", updates=updates, base=tmp_path / "base", fraction=0.5)
     with pytest.raises(TrainingError, match="heads or updates"):
         train_general_model(data_dir, tmp_path / "four", updates=updates, base=tmp_path / "two")
+
+
+def test_the_inference_sums_follow_a_change_of_the_weights_memory():
+    """The sums W + B·A kept for inference are made again when a tensor they came from gets new memory without a
+    new version: a dtype change (`net.double()`) and `vector_to_parameters`; each prediction equals the one
+    computed with autograd on (no kept sums)."""
+    enc, keys = _encodings()
+    two = (str(keys[0]), next(str(k) for k in keys if k != keys[0]))
+    net = _with_updates(_shared(), two)
+    with torch.no_grad():
+        for p in (*net.mlp.updates[0].b.values(), *net.mlp.updates[1].b.values()):
+            p.normal_()
+    rows = torch.as_tensor(enc[keys == two[0]])
+
+    def fresh(x: torch.Tensor) -> torch.Tensor:
+        with torch.enable_grad():
+            return net(x).detach()
+
+    with torch.no_grad():
+        net(rows)  # the sums are kept
+        torch.nn.utils.vector_to_parameters(torch.nn.utils.parameters_to_vector(net.parameters()) * 1.5,
+                                            net.parameters())  # fmt: skip
+        torch.testing.assert_close(net(rows), fresh(rows))
+        net.double()
+        y = net(rows.double())
+        assert y.dtype == torch.float64
+        torch.testing.assert_close(y, fresh(rows.double()))
+        both = torch.as_tensor(enc[np.isin(keys, two)]).double()  # two structures' updates in one batch
+        y = net(both)
+        assert y.dtype == torch.float64
+        torch.testing.assert_close(y, fresh(both))
+
+
+def test_a_base_folder_is_not_its_own_output(data_dir, tmp_path):
+    """`--base X --out X` would replace the shared network of X by the network with its updates (and X could no
+    longer serve as a --base): refused before any work, X unchanged."""
+    from training.general.pipeline import train_general_model
+    from training.train import TrainConfig
+
+    base = tmp_path / "base"
+    train_general_model(data_dir, base, GeneralConfig(hidden=(8,)), TrainConfig(epochs=2, patience=2))
+    before = {p.name: p.read_bytes() for p in base.iterdir() if p.is_file()}
+    for out in (base, tmp_path / "." / "base"):
+        with pytest.raises(TrainingError, match="is the --out folder"):
+            train_general_model(data_dir, out, updates=UpdatesConfig(rank=2, epochs=2, min_val=1), base=base)
+    assert {p.name: p.read_bytes() for p in base.iterdir() if p.is_file()} == before
+
+
+def test_a_base_without_its_training_record_is_one_error(data_dir, tmp_path):
+    """A base folder whose train.json lacks a field of the shared network's training record (copied into the new
+    train.json) is a TrainingError naming it, not a KeyError traceback."""
+    import json
+
+    from training.general.pipeline import train_general_model
+    from training.train import TrainConfig
+
+    base = tmp_path / "base"
+    train_general_model(data_dir, base, GeneralConfig(hidden=(8,)), TrainConfig(epochs=2, patience=2))
+    record = json.loads((base / "train.json").read_text())
+    del record["wall_time_s"]
+    (base / "train.json").write_text(json.dumps(record))
+    with pytest.raises(TrainingError, match="wall_time_s"):
+        train_general_model(data_dir, tmp_path / "out", updates=UpdatesConfig(rank=2, epochs=2, min_val=1), base=base)
