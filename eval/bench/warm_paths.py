@@ -51,6 +51,8 @@ MONOTONE = {"mu_strategy": "monotone", "mu_init": 1e-9}
 MUMPS_NO_SCALING = {"mumps_permuting_scaling": 0, "mumps_scaling": 0}  # MUMPS' defaults: 7 and 77 (automatic)
 # "today": the warm instance's options before docs/speed.md made the MUMPS options default (every path adds its
 # options to these, so the recorded runs keep their meaning); "shipped" is `WARM_IPOPT` as it is now
+# SPRAL without a GPU or NUMA placement, the whole elimination tree as one small (serial) subtree
+SPRAL_SERIAL = {"spral_use_gpu": "no", "spral_ignore_numa": "yes", "spral_small_subtree_threshold": 1e9}
 TODAY_WARM = {k: v for k, v in WARM_IPOPT.items() if k not in MUMPS_NO_SCALING}
 
 
@@ -90,6 +92,8 @@ PATHS: dict[str, WarmPath] = {
         WarmPath("shipped+mehrotra", {"mehrotra_algorithm": "yes"}),
         WarmPath("today+mumps+jit", MUMPS_NO_SCALING, jit=True),
         WarmPath("monotone1e-6", {"mu_strategy": "monotone", "mu_init": 1e-6}),
+        WarmPath("shipped+spral", {"linear_solver": "spral"}),  # SPRAL's SSIDS instead of MUMPS (docs/speed.md)
+        WarmPath("shipped+spral1", {"linear_solver": "spral", **SPRAL_SERIAL}),  # with OMP_NUM_THREADS=1
     )
 }
 
