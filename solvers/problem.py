@@ -301,7 +301,9 @@ class PostureProblem:
                 prev = self._solution(Run(k - 1, x, result, summaries), task)
                 x, lam, label = self.formulation.from_solution(stage.nlp, self.robot, prev, True), None, "cold"
                 if self.limb_turn is not None and self.formulation.turn_into_range is not None:
-                    turned, turns = self.formulation.turn_into_range(stage.nlp, self.robot, x, p, self.limb_turn)
+                    turned, turns = self.formulation.turn_into_range(
+                        stage.nlp, self.robot, x, p, self.limb_turn, score=lambda y, s=stage: merit(s, y, p)
+                    )
                     if turns and merit(stage, turned, p) < merit(stage, x, p):  # a turn that looks worse is not made
                         x = turned
             result = run_stage(stage, x, p, lam, label)

@@ -43,9 +43,10 @@ class Formulation:
         from_solution: (nlp, robot, sol, staged) → the vector of `nlp` holding `sol`'s posture and forces;
             `staged`: `sol` is the previous stage's result within one variant III solve.
         state: (nlp, robot, task, x) → the SI statics (`solvers.assembly.StaticState`) of the vector `x`.
-        turn_into_range: (nlp, robot, x, p, mode) → (x, turns): the vector `x` of the joint-limited `nlp` with
-            the limbs bent the wrong way turned about their root-end lines (`solvers.vector.swivel`), or None
-            where the formulation has no such move.
+        turn_into_range: (nlp, robot, x, p, mode, score=None) → (x, turns): the vector `x` of the joint-limited
+            `nlp` with the limbs bent the wrong way turned about their root-end lines (`solvers.vector.swivel`;
+            `score`, a vector → its merit, chooses among equivalent turns), or None where the formulation has no
+            such move.
         stages_share_layout: the stages with and without joint limits have one layout (limits are bounds), so
             a solution's layout alone does not say which stage its multipliers belong to.
     """

@@ -16,13 +16,17 @@ reflected through the root-end line). Limbs whose middle angle is in range are l
 angles are out (a torso folded past the hips' range is not a limb's swivel to undo: turning such legs too made the
 Talos's pick_object worse, `docs/benchmarks.md`). Then, because the segments' masses moved, the wrenches are
 re-balanced by `solvers.vector.feasible.project_wrenches` (the least change of the contact forces onto static
-equilibrium, then the joint moments exactly). Units: the NLP's normalised ones; angles [rad].
+equilibrium, then the joint moments exactly). A limb with a proper Euler root (the Talos shoulder) out of its
+root ranges is placed by `place_proper_limb`: a free one clamped into them, one with a task turned to less root
+excess, the caller's score (the stage's merit, `PostureProblem`) choosing among near-equal turns. Units: the NLP's
+normalised ones; angles [rad].
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -41,6 +45,13 @@ TURN_STEPS = 360  # the turns tried, evenly over (-π, π] (1° apart)
 # 95°, the axis flip's price) cost coman's pick_object 28 more iterations in the 28 of 100 starts it touched.
 MIN_MIDDLE_EXCESS = 0.1
 PROPER_MARGIN = 0.1  # [rad] a free proper-Euler limb placed this far inside its ranges (`place_proper_limb`)
+# [rad] a proper-Euler limb with a task: the turns whose root excess is a local minimum over φ within this of the
+# least are the candidates (at most `PROPER_CANDIDATES`, 0.2 rad apart), and the caller's score (the stage's merit)
+# picks one. The excess is flat over φ there: the Talos's reaching arm in pick_object leaves its ranges by 0.755
+# rad at φ = 2.548 and by 0.758 at φ = 0.716, and stage I took 185 against 50 iterations from them
+# (docs/robots-proper-euler.md).
+PROPER_TIE = 0.1
+PROPER_CANDIDATES = 4
 
 
 @dataclass(frozen=True)
@@ -120,13 +131,21 @@ def turn_limb(
 
 
 def place_proper_limb(
-    E: np.ndarray, x1: np.ndarray, x2: np.ndarray, y1: np.ndarray, limb: Limb, free: bool, flat_sole: bool = False
+    E: np.ndarray,
+    x1: np.ndarray,
+    x2: np.ndarray,
+    y1: np.ndarray,
+    limb: Limb,
+    free: bool,
+    flat_sole: bool = False,
+    score: Callable[[np.ndarray, np.ndarray, np.ndarray], float] | None = None,
 ) -> tuple[LimbTurn | None, np.ndarray, np.ndarray, np.ndarray]:
     """A limb with a proper Euler root (`Limb.root_order` a-b-a, the Talos shoulder) whose root angles leave their
     ranges: a `free` limb (no task) is put at its angles clamped into their ranges, `PROPER_MARGIN` inside each
     bound (so off the singular frames β = 0 and π where a range ends there; a free arm of stage II often points
-    straight up, β ≈ π); a limb with a task turned about its root-end line (its middle joint kept) by the φ whose
-    root angles leave their ranges least, if that is less. Otherwise (None, x1, x2, y1) unchanged."""
+    straight up, β ≈ π); a limb with a task turned about its root-end line (its middle joint kept) by a φ whose
+    root angles leave their ranges less: the least excess, or with `score` ((x1, x2, y1) → a merit, lower is
+    better) the best scored of the candidate turns (`PROPER_TIE`). Otherwise (None, x1, x2, y1) unchanged."""
     if not is_proper(limb.root_order):
         return None, x1, x2, y1
     conv = limb.root
@@ -153,19 +172,47 @@ def place_proper_limb(
     phi = (np.arange(TURN_STEPS) - TURN_STEPS // 2 + 1) * (2.0 * np.pi / TURN_STEPS)
     X1s, X2s, Y1s = _rotate(x1, u, phi), _rotate(x2, u, phi), _rotate(y1, u, phi)
     excess = _root_excess(E, X1s, Y1s, limb)
-    i = int(np.argmin(excess + 1e-9 * np.abs(phi)))
-    if excess[i] >= before - 1e-9:
+    picks = [i for i in _proper_candidates(phi, excess) if excess[i] < before - 1e-9]
+    if not picks:
         return None, x1, x2, y1
+    if score is not None and len(picks) > 1:
+        merits = [score(X1s[i], X2s[i], Y1s[i]) for i in picks]
+        i = picks[int(np.argmin(merits))]
+    else:
+        i = picks[0]
     return LimbTurn(limb.name, float(phi[i]), before, float(excess[i]), theta, theta), X1s[i], X2s[i], Y1s[i]
 
 
+def _proper_candidates(phi: np.ndarray, excess: np.ndarray) -> list[int]:
+    """Indices of the turns `phi` [rad] (a circular grid) whose `excess` [rad] is a local minimum within
+    `PROPER_TIE` of the least, the least first (the nearest to φ = 0 among equals), at most `PROPER_CANDIDATES`,
+    each at least 0.2 rad from those before it."""
+    key = excess + 1e-9 * np.abs(phi)
+    local = (excess <= np.roll(excess, 1)) & (excess <= np.roll(excess, -1)) & (excess <= excess.min() + PROPER_TIE)
+    picks: list[int] = []
+    for i in (int(j) for j in np.argsort(key, kind="stable")):
+        if i == int(np.argmin(key)) or local[i]:
+            gap = np.abs(np.angle(np.exp(1j * (phi[i] - phi[picks])))) if picks else np.array([np.inf])
+            if float(gap.min()) >= 0.2:
+                picks.append(i)
+        if len(picks) == PROPER_CANDIDATES:
+            break
+    return picks
+
+
 def turn_into_range(
-    nlp: PostureNLP, robot: RobotModel, x: np.ndarray, p: np.ndarray, mode: TurnMode = "nearest"
+    nlp: PostureNLP,
+    robot: RobotModel,
+    x: np.ndarray,
+    p: np.ndarray,
+    mode: TurnMode = "nearest",
+    score: Callable[[np.ndarray], float] | None = None,
 ) -> tuple[np.ndarray, list[LimbTurn]]:
     """A copy of `x` (a normalised vector of the joint-limited vector NLP `nlp`, e.g. stage II's optimum read
     into stage I's layout) with every limb whose middle angle is out of its range turned about its root-end line
     (`turn_limb`, module docstring), and the turns made. The wrenches are re-balanced (`p`: the task's
-    parameter vector) when a limb turned."""
+    parameter vector) when a limb turned. `score` (a vector of `nlp` → its merit, lower is better) chooses among
+    the candidate turns of a proper-Euler limb with a task (`place_proper_limb`)."""
     V = nlp.variables
     x = np.array(x, dtype=float).reshape(-1)
     E = np.stack([V.get(x, f"e{i}") for i in (1, 2, 3)])
@@ -177,7 +224,10 @@ def turn_into_range(
         turn, x1, x2, y1 = turn_limb(E, x1, x2, y1, robot.limbs[n], mode, flat_sole=f"{n}.T" in V)
         if turn is None:  # a proper Euler root out of its ranges (`place_proper_limb`)
             free = f"{n}.task" not in nlp.constraints.blocks
-            turn, x1, x2, y1 = place_proper_limb(E, x1, x2, y1, robot.limbs[n], free, flat_sole=f"{n}.T" in V)
+            limb_score = None if score is None else _limb_score(V, x, n, score)
+            turn, x1, x2, y1 = place_proper_limb(
+                E, x1, x2, y1, robot.limbs[n], free, flat_sole=f"{n}.T" in V, score=limb_score
+            )
         if turn is not None:
             V.put(x, f"{n}.x1", x1)
             V.put(x, f"{n}.x2", x2)
@@ -188,3 +238,20 @@ def turn_into_range(
     if turns:
         x = project_wrenches(nlp, x, p)
     return x, turns
+
+
+def _limb_score(
+    V: Any, x: np.ndarray, limb: str, score: Callable[[np.ndarray], float]
+) -> Callable[[np.ndarray, np.ndarray, np.ndarray], float]:
+    """(x1, x2, y1) of `limb` → `score` of `x` with them (and z1 = x1 × y1) in place of the limb's."""
+
+    def limb_score(x1: np.ndarray, x2: np.ndarray, y1: np.ndarray) -> float:
+        y = x.copy()
+        V.put(y, f"{limb}.x1", x1)
+        V.put(y, f"{limb}.x2", x2)
+        V.put(y, f"{limb}.y1", y1)
+        if f"{limb}.z1" in V:
+            V.put(y, f"{limb}.z1", cross3(x1, y1))
+        return float(score(y))
+
+    return limb_score

@@ -155,3 +155,40 @@ def test_proper_root_limbs_are_placed_in_range_with_every_target_and_balance_kep
     for n in ("rleg", "lleg", "rarm"):  # the limbs with a task keep their end points
         assert after[n] == pytest.approx(before[n], abs=1e-12), n
     assert equality_violation(pb, turned, p) <= EQ_TOL
+
+
+def test_proper_candidates_are_the_near_least_local_minima_least_first():
+    """`_proper_candidates`: local minima of the excess over the circular grid within `PROPER_TIE` of the least,
+    the least first, 0.2 rad apart, at most `PROPER_CANDIDATES`; a minimum further above the least is not one."""
+    phi = (np.arange(360) - 179) * (2 * np.pi / 360)
+    excess = 1.0 + 0.5 * np.cos(2 * phi)  # minima at ±π/2, 0.5 each
+    excess[np.argmin(np.abs(phi - 1.0))] = 0.45  # a sharp local minimum at φ = 1: the least
+    excess[np.argmin(np.abs(phi + 2.5))] = 0.9  # a local minimum 0.45 above the least: out
+    picks = swivel._proper_candidates(phi, excess)
+    assert phi[picks[0]] == pytest.approx(1.0, abs=0.01)
+    assert sorted(round(float(phi[i]), 2) for i in picks[1:]) == pytest.approx([-1.57, 1.57], abs=0.02)
+    flat = np.zeros(360)  # every turn in range: the nearest to φ = 0, then others 0.2 rad apart, four at most
+    picks = swivel._proper_candidates(phi, flat)
+    assert len(picks) == swivel.PROPER_CANDIDATES and abs(phi[picks[0]]) < 0.02
+
+
+def test_a_proper_limb_with_a_task_takes_the_best_scored_of_its_candidate_turns():
+    """The Talos's pick_object at seed 0, shoulders in yaw-roll-yaw: the reaching right arm's candidate turns leave
+    its ranges about equally (within `PROPER_TIE`) but start stage I at different merits; with the stage's merit as
+    the score the turn taken is the candidate of the least merit, not the least excess (stage I from it: 47 against
+    129 iterations, docs/robots-proper-euler.md), and the hand stays on its target."""
+    from solvers.ipopt import merit
+
+    robot = load_robot("talos")
+    pb = PostureProblem(robot, canonical_task("pick_object", robot), "III")
+    stage_two = PostureProblem(robot, pb.task, "II").solve(seed=0)
+    nlp, p, stage = pb.stages[1].nlp, pb.parameters(), pb.stages[1]
+    x = pb.formulation.from_solution(nlp, robot, stage_two, True)
+    plain, plain_turns = turn_into_range(nlp, robot, x, p)
+    scored, scored_turns = turn_into_range(nlp, robot, x, p, score=lambda y: merit(stage, y, p))
+    arm = {t.limb: t for t in plain_turns}["rarm"], {t.limb: t for t in scored_turns}["rarm"]
+    assert arm[0].angle != pytest.approx(arm[1].angle, abs=0.1)  # another turn was taken
+    assert arm[1].root_excess_after <= arm[0].root_excess_after + swivel.PROPER_TIE
+    assert merit(stage, scored, p) < merit(stage, plain, p) - 0.1
+    assert end_points(pb, scored)["rarm"] == pytest.approx(end_points(pb, x)["rarm"], abs=1e-12)
+    assert equality_violation(pb, scored, p) <= EQ_TOL
