@@ -19,7 +19,12 @@ from solvers.nlp.angles import WIDE_SECTOR_EPS, wide_sector
 from solvers.robots.euler import PROPER_ORDERS, RootConvention, batch_root_angles, order_keys, root_angles, root_frame
 from solvers.robots.model import LIMB_NAMES, JointRange, RobotModel, robot_fingerprint
 from solvers.vector.nlp import build_posture_nlp
-from tests.solvers.test_root_orders import OUTSIDE, limit_values, violation
+from tests.solvers.test_root_orders import (
+    assert_rows_hold_inside_and_fail_outside,
+    limit_values,
+    posture_vector,
+    violation,
+)
 
 ORDERS = list(PROPER_ORDERS)
 IDS = ["-".join(o) for o in ORDERS]
@@ -97,35 +102,12 @@ def test_limit_constraints_hold_inside_the_ranges_and_fail_outside(order, branch
     assert robot.limbs["lleg"].root.branch == branch
     nlp = build_posture_nlp(robot, canonical_task("standing"), joint_limits=True)
     torso = Rotation.random(random_state=2).as_matrix().T
-    rng = np.random.default_rng(3)
+    assert_rows_hold_inside_and_fail_outside(nlp, torso, robot)
+    inside = {n: {k: 0.5 * (r.lower + r.upper) for k, r in robot.limbs[n].ranges.items()} for n in LIMB_NAMES}
 
     def vector(limbs: dict[str, dict[str, float]]) -> np.ndarray:
-        V, x = nlp.variables, np.zeros(nlp.variables.size)
-        for i in range(3):
-            V.put(x, f"e{i + 1}", torso[i])
-        for n, angles in limbs.items():
-            B = torso.T @ root_frame(angles, robot.limbs[n].root)
-            z1, y1, x1 = B[:, 0], B[:, 1], -B[:, 2]
-            x2 = np.cos(angles["middle"]) * x1 - np.sin(angles["middle"]) * z1
-            for block, v in (("x1", x1), ("x2", x2), ("y1", y1), ("z1", z1)):
-                V.put(x, f"{n}.{block}", v)
-        return x
+        return posture_vector(nlp, torso, limbs, robot)
 
-    for _ in range(10):
-        limbs = {
-            n: {k: rng.uniform(r.lower + 0.02, r.upper - 0.02) for k, r in robot.limbs[n].ranges.items()}
-            for n in LIMB_NAMES
-        }
-        values = limit_values(nlp, vector(limbs))
-        assert len(values) == 4 * len(LIMB_NAMES)
-        assert max(violation(v) for v in values.values()) < -1e-4
-    inside = {n: {k: 0.5 * (r.lower + r.upper) for k, r in robot.limbs[n].ranges.items()} for n in LIMB_NAMES}
-    for key, r in robot.limbs["lleg"].ranges.items():  # one angle outside: that block and only that one
-        for angle in (r.lower - OUTSIDE, r.upper + OUTSIDE):
-            limbs = {n: dict(inside[n]) for n in LIMB_NAMES}
-            limbs["lleg"][key] = angle
-            bad = {name for name, v in limit_values(nlp, vector(limbs)).items() if violation(v) > 1e-3}
-            assert bad == {f"lleg.{key}"}, (key, angle, bad)
     # the other branch's frame (the middle angle's sign flipped) is outside too, in all three root blocks
     limbs = {n: dict(inside[n]) for n in LIMB_NAMES}
     limbs["lleg"][order_keys(order)[1]] *= -1

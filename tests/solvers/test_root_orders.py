@@ -119,8 +119,14 @@ def test_limit_constraints_hold_inside_the_ranges_and_fail_outside(order):
     robot = robot_with_order(order)
     nlp = build_posture_nlp(robot, canonical_task("standing"), joint_limits=True)
     torso = Rotation.random(random_state=2).as_matrix().T
+    assert_rows_hold_inside_and_fail_outside(nlp, torso, robot)
+
+
+def assert_rows_hold_inside_and_fail_outside(nlp, torso: np.ndarray, robot: RobotModel) -> None:
+    """Every limit row holds at 10 random postures inside the ranges (seed 3), and with one left-leg angle
+    `OUTSIDE` a bound exactly that angle's block fails."""
     rng = np.random.default_rng(3)
-    for _ in range(10):  # inside: every limit row within its bounds
+    for _ in range(10):
         limbs = {}
         for n in LIMB_NAMES:
             limb = robot.limbs[n]
@@ -129,7 +135,7 @@ def test_limit_constraints_hold_inside_the_ranges_and_fail_outside(order):
         assert len(values) == 4 * len(LIMB_NAMES)
         assert max(violation(v) for v in values.values()) < -1e-4
     inside = {n: {k: 0.5 * (r.lower + r.upper) for k, r in robot.limbs[n].ranges.items()} for n in LIMB_NAMES}
-    for key, rng_ in robot.limbs["lleg"].ranges.items():  # one angle outside: that block and only that one
+    for key, rng_ in robot.limbs["lleg"].ranges.items():
         for angle in (rng_.lower - OUTSIDE, rng_.upper + OUTSIDE):
             limbs = {n: dict(inside[n]) for n in LIMB_NAMES}
             limbs["lleg"][key] = angle

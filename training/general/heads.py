@@ -81,16 +81,22 @@ def key_name(letters: str) -> str:
 
 
 @dataclass(frozen=True)
-class HeadsConfig:
-    """The structure heads' fit (JSON-able, stored in train.json)."""
+class StructureFitConfig:
+    """The settings of a per-structure fit on the shared network's rows (JSON-able, stored in train.json): the
+    heads' here, the updates' in `training.general.updates.UpdatesConfig`."""
 
     lr: float = 1e-3
     epochs: int = 600
     patience: int = 50
     batch_size: int = 128
     weight_decay: float = 1e-5
-    min_val: int = 5  # a structure with fewer validation rows gets no head
+    min_val: int = 5  # a structure with fewer validation rows gets no head (no update)
     seed: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+
+@dataclass(frozen=True)
+class HeadsConfig(StructureFitConfig):
+    """The structure heads' fit (JSON-able, stored in train.json)."""

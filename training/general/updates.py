@@ -21,34 +21,26 @@ origin finds its update; the keys of the kept updates are `GeneralConfig.structu
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
 
 import torch
 from torch import nn
 
 from solvers.errors import MolEnvError
+from training.general.heads import StructureFitConfig
 
 
 @dataclass(frozen=True)
-class UpdatesConfig:
-    """The structure updates' fit (JSON-able, stored in train.json)."""
+class UpdatesConfig(StructureFitConfig):
+    """The structure updates' fit (JSON-able, stored in train.json): the rank R of every layer's update and the
+    fit's settings (`StructureFitConfig`)."""
 
     rank: int = 16
-    lr: float = 1e-3
-    epochs: int = 600
-    patience: int = 50
-    batch_size: int = 128
-    weight_decay: float = 1e-5
-    min_val: int = 5  # a structure with fewer validation rows gets no update
-    seed: int = 0
 
     def __post_init__(self) -> None:
         if isinstance(self.rank, bool) or not isinstance(self.rank, int) or self.rank < 1:
             raise MolEnvError(f"the structure updates' rank must be an integer >= 1, got {self.rank!r}")
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
 
 
 def layer_name(part: str, index: int) -> str:
