@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -29,8 +30,10 @@ def run_mode(robot: Any, task: Any, mode: str, trials: int) -> list[dict[str, An
     pb = PostureProblem(robot, task, "III", limb_turn=None if mode == "none" else mode)  # type: ignore[arg-type]
     turned: list[list[str]] = []
 
-    def recorded(nlp: Any, rob: Any, x: np.ndarray, p: np.ndarray, m: Any) -> tuple[np.ndarray, list[Any]]:
-        x, turns = turn_into_range(nlp, rob, x, p, m)
+    def recorded(
+        nlp: Any, rob: Any, x: np.ndarray, p: np.ndarray, m: Any, score: Callable[[np.ndarray], float] | None = None
+    ) -> tuple[np.ndarray, list[Any]]:
+        x, turns = turn_into_range(nlp, rob, x, p, m, score=score)
         turned.append([t.limb for t in turns])
         return x, turns
 

@@ -3,6 +3,9 @@ joint-limited stage (the Talos's pick_object, whose stage-II right elbow is 1.27
 
 from __future__ import annotations
 
+import importlib.util
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -192,3 +195,19 @@ def test_a_proper_limb_with_a_task_takes_the_best_scored_of_its_candidate_turns(
     assert merit(stage, scored, p) < merit(stage, plain, p) - 0.1
     assert end_points(pb, scored)["rarm"] == pytest.approx(end_points(pb, x)["rarm"], abs=1e-12)
     assert equality_violation(pb, scored, p) <= EQ_TOL
+
+
+def test_the_limb_turn_example_hands_the_stages_score_on():
+    """examples/limb_turn.py records the turned limbs by wrapping `turn_into_range`: its wrapper takes the
+    `score` `PostureProblem` passes and hands it on, so the Talos's pick_object at seed 0 solves as unwrapped."""
+    path = Path(__file__).resolve().parents[2] / "examples" / "limb_turn.py"
+    spec = importlib.util.spec_from_file_location("limb_turn_example", path)
+    assert spec is not None and spec.loader is not None
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    robot = load_robot("talos")
+    task = canonical_task("pick_object", robot)
+    (row,) = example.run_mode(robot, task, "nearest", 1)
+    sol = PostureProblem(robot, task, "III").solve(seed=0)
+    assert sorted(row["turned"]) == ["larm", "rarm"]
+    assert (row["ok"], row["it"], row["obj"]) == (sol.success, sol.iterations, sol.objective)
