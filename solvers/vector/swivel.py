@@ -145,7 +145,8 @@ def place_proper_limb(
     bound (so off the singular frames β = 0 and π where a range ends there; a free arm of stage II often points
     straight up, β ≈ π); a limb with a task turned about its root-end line (its middle joint kept) by a φ whose
     root angles leave their ranges less: the least excess, or with `score` ((x1, x2, y1) → a merit, lower is
-    better) the best scored of the candidate turns (`PROPER_TIE`). Otherwise (None, x1, x2, y1) unchanged."""
+    better) the best scored of the candidate turns (`PROPER_TIE`; one scored NaN or ±inf is taken only if all are, then
+    the least excess). Otherwise (None, x1, x2, y1) unchanged."""
     if not is_proper(limb.root_order):
         return None, x1, x2, y1
     conv = limb.root
@@ -175,9 +176,9 @@ def place_proper_limb(
     picks = [i for i in _proper_candidates(phi, excess) if excess[i] < before - 1e-9]
     if not picks:
         return None, x1, x2, y1
-    if score is not None and len(picks) > 1:
-        merits = [score(X1s[i], X2s[i], Y1s[i]) for i in picks]
-        i = picks[int(np.argmin(merits))]
+    if score is not None and len(picks) > 1:  # a NaN score (`solvers.ipopt.merit` of a non-finite g) never wins
+        merits = np.array([score(X1s[i], X2s[i], Y1s[i]) for i in picks], dtype=float)
+        i = picks[int(np.argmin(np.where(np.isfinite(merits), merits, np.inf)))]
     else:
         i = picks[0]
     return LimbTurn(limb.name, float(phi[i]), before, float(excess[i]), theta, theta), X1s[i], X2s[i], Y1s[i]

@@ -4,6 +4,7 @@ joint-limited stage (the Talos's pick_object, whose stage-II right elbow is 1.27
 from __future__ import annotations
 
 import importlib.util
+import math
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +34,17 @@ def talos_start():
     assert stage_two.success
     nlp = pb.stages[1].nlp
     return pb, pb.formulation.from_solution(nlp, robot, stage_two, True), pb.parameters()
+
+
+@pytest.fixture(scope="module")
+def talos_pick():
+    """The Talos's pick_object at seed 0, shoulders in yaw-roll-yaw: (variant III problem, its joint-limited stage,
+    stage II's optimum in that stage's layout, p)."""
+    robot = load_robot("talos")
+    pb = PostureProblem(robot, canonical_task("pick_object", robot), "III")
+    stage_two = PostureProblem(robot, pb.task, "II").solve(seed=0)
+    stage = pb.stages[1]
+    return pb, stage, pb.formulation.from_solution(stage.nlp, robot, stage_two, True), pb.parameters()
 
 
 def end_points(pb: PostureProblem, x: np.ndarray) -> dict[str, np.ndarray]:
@@ -175,18 +187,15 @@ def test_proper_candidates_are_the_near_least_local_minima_least_first():
     assert len(picks) == swivel.PROPER_CANDIDATES and abs(phi[picks[0]]) < 0.02
 
 
-def test_a_proper_limb_with_a_task_takes_the_best_scored_of_its_candidate_turns():
+def test_a_proper_limb_with_a_task_takes_the_best_scored_of_its_candidate_turns(talos_pick):
     """The Talos's pick_object at seed 0, shoulders in yaw-roll-yaw: the reaching right arm's candidate turns leave
     its ranges about equally (within `PROPER_TIE`) but start stage I at different merits; with the stage's merit as
     the score the turn taken is the candidate of the least merit, not the least excess (stage I from it: 47 against
     129 iterations, docs/robots-proper-euler.md), and the hand stays on its target."""
     from solvers.ipopt import merit
 
-    robot = load_robot("talos")
-    pb = PostureProblem(robot, canonical_task("pick_object", robot), "III")
-    stage_two = PostureProblem(robot, pb.task, "II").solve(seed=0)
-    nlp, p, stage = pb.stages[1].nlp, pb.parameters(), pb.stages[1]
-    x = pb.formulation.from_solution(nlp, robot, stage_two, True)
+    pb, stage, x, p = talos_pick
+    nlp, robot = stage.nlp, pb.robot
     plain, plain_turns = turn_into_range(nlp, robot, x, p)
     scored, scored_turns = turn_into_range(nlp, robot, x, p, score=lambda y: merit(stage, y, p))
     arm = {t.limb: t for t in plain_turns}["rarm"], {t.limb: t for t in scored_turns}["rarm"]
@@ -211,3 +220,23 @@ def test_the_limb_turn_example_hands_the_stages_score_on():
     sol = PostureProblem(robot, task, "III").solve(seed=0)
     assert sorted(row["turned"]) == ["larm", "rarm"]
     assert (row["ok"], row["it"], row["obj"]) == (sol.success, sol.iterations, sol.objective)
+
+
+def test_a_candidate_turn_scored_nan_is_not_taken(talos_pick):
+    """`merit` is NaN where g is not finite: the Talos's reaching arm in pick_object (seed 0), its least-excess
+    candidate scored NaN, takes the other candidate; every candidate NaN, the least excess as without a score."""
+    from solvers.ipopt import merit
+
+    pb, stage, x, p = talos_pick
+    nlp, robot = stage.nlp, pb.robot
+    plain, plain_turns = turn_into_range(nlp, robot, x, p)
+    least = nlp.variables.get(plain, "rarm.x1").copy()
+
+    def nan_at_least(y: np.ndarray) -> float:
+        return math.nan if np.allclose(nlp.variables.get(y, "rarm.x1"), least) else merit(stage, y, p)
+
+    angle = {t.limb: t.angle for t in plain_turns}["rarm"]
+    _, turns = turn_into_range(nlp, robot, x, p, score=nan_at_least)
+    assert {t.limb: t.angle for t in turns}["rarm"] != pytest.approx(angle, abs=0.1)
+    _, turns = turn_into_range(nlp, robot, x, p, score=lambda y: math.nan)
+    assert {t.limb: t.angle for t in turns}["rarm"] == angle
