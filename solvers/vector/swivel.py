@@ -26,11 +26,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 
 from solvers.nlp.base import PostureNLP
+from solvers.nlp.layout import BlockLayout
 from solvers.robots.euler import batch_root_angles, is_proper, root_frame
 from solvers.robots.kinematics import middle_angle, root_and_middle_angles
 from solvers.robots.model import LIMB_NAMES, Limb, RobotModel
@@ -230,29 +231,32 @@ def turn_into_range(
                 E, x1, x2, y1, robot.limbs[n], free, flat_sole=f"{n}.T" in V, score=limb_score
             )
         if turn is not None:
-            V.put(x, f"{n}.x1", x1)
-            V.put(x, f"{n}.x2", x2)
-            V.put(x, f"{n}.y1", y1)
-            if f"{n}.z1" in V:
-                V.put(x, f"{n}.z1", cross3(x1, y1))
+            _put_limb(V, x, n, x1, x2, y1)
             turns.append(turn)
     if turns:
         x = project_wrenches(nlp, x, p)
     return x, turns
 
 
+def _put_limb(V: BlockLayout, x: np.ndarray, limb: str, x1: np.ndarray, x2: np.ndarray, y1: np.ndarray) -> None:
+    """`limb`'s unit segment vectors x1, x2 and middle-joint axis y1 written into the vector `x` (layout `V`), in
+    place, with its root frame's z1 = x1 × y1 where the layout has one."""
+    V.put(x, f"{limb}.x1", x1)
+    V.put(x, f"{limb}.x2", x2)
+    V.put(x, f"{limb}.y1", y1)
+    if f"{limb}.z1" in V:
+        V.put(x, f"{limb}.z1", cross3(x1, y1))
+
+
 def _limb_score(
-    V: Any, x: np.ndarray, limb: str, score: Callable[[np.ndarray], float]
+    V: BlockLayout, x: np.ndarray, limb: str, score: Callable[[np.ndarray], float]
 ) -> Callable[[np.ndarray, np.ndarray, np.ndarray], float]:
-    """(x1, x2, y1) of `limb` → `score` of `x` with them (and z1 = x1 × y1) in place of the limb's."""
+    """(x1, x2, y1) of `limb` → `score` of a copy of `x` with them in place of the limb's, written as
+    `turn_into_range` writes a turn (`_put_limb`)."""
 
     def limb_score(x1: np.ndarray, x2: np.ndarray, y1: np.ndarray) -> float:
         y = x.copy()
-        V.put(y, f"{limb}.x1", x1)
-        V.put(y, f"{limb}.x2", x2)
-        V.put(y, f"{limb}.y1", y1)
-        if f"{limb}.z1" in V:
-            V.put(y, f"{limb}.z1", cross3(x1, y1))
+        _put_limb(V, y, limb, x1, x2, y1)
         return float(score(y))
 
     return limb_score

@@ -18,6 +18,7 @@ from solvers.robots.catalog import load_robot
 from solvers.robots.kinematics import root_and_middle_angles
 from solvers.robots.model import LIMB_NAMES
 from solvers.vector.swivel import turn_into_range
+from solvers.vectors import cross3
 from tests.robot_solutions import boxed_talos
 
 EQ_TOL = 1e-7
@@ -240,3 +241,26 @@ def test_a_candidate_turn_scored_nan_is_not_taken(talos_pick):
     assert {t.limb: t.angle for t in turns}["rarm"] != pytest.approx(angle, abs=0.1)
     _, turns = turn_into_range(nlp, robot, x, p, score=lambda y: math.nan)
     assert {t.limb: t.angle for t in turns}["rarm"] == angle
+
+
+def test_proper_candidates_read_the_grid_as_a_circle():
+    """φ = 180° and -178° are 2° apart across the grid's wrap: of two minima there only the least is a candidate."""
+    phi = (np.arange(360) - 179) * (2 * np.pi / 360)
+    excess = np.ones(360)
+    excess[359], excess[1] = 0.5, 0.55  # φ = 180° and -178°
+    assert swivel._proper_candidates(phi, excess) == [359]
+
+
+def test_a_limb_score_reads_the_vector_as_turn_into_range_writes_it(talos_pick):
+    """`_limb_score` scores a copy of `x` with the limb's x1, x2, y1 and its root frame's z1 = x1 × y1 in place
+    (so a turn is scored as `turn_into_range` writes it), the rest of `x` as it was."""
+    _, stage, x, _ = talos_pick
+    V, x = stage.nlp.variables, x.copy()
+    u = np.array([0.0, 0.6, 0.8])
+    X1, X2, Y1 = (swivel._rotate(V.get(x, f"rarm.{b}"), u, np.array([0.7]))[0] for b in ("x1", "x2", "y1"))
+    seen: list[np.ndarray] = []
+    assert swivel._limb_score(V, x.copy(), "rarm", lambda y: seen.append(y) or 2.5)(X1, X2, Y1) == 2.5
+    for name, v in (("x1", X1), ("x2", X2), ("y1", Y1), ("z1", cross3(X1, Y1))):
+        assert V.get(seen[0], f"rarm.{name}") == pytest.approx(v, abs=1e-15), name
+        V.put(x, f"rarm.{name}", v)
+    assert np.array_equal(seen[0], x)
