@@ -48,9 +48,9 @@ MIN_MIDDLE_EXCESS = 0.1
 PROPER_MARGIN = 0.1  # [rad] a free proper-Euler limb placed this far inside its ranges (`place_proper_limb`)
 # [rad] a proper-Euler limb with a task: the turns whose root excess is a local minimum over φ within this of the
 # least are the candidates (at most `PROPER_CANDIDATES`, 0.2 rad apart), and the caller's score (the stage's merit)
-# picks one. The excess is flat over φ there: the Talos's reaching arm in pick_object leaves its ranges by 0.755
-# rad at φ = 2.548 and by 0.758 at φ = 0.716, and stage I took 185 against 50 iterations from them
-# (docs/robots-proper-euler.md).
+# picks one. The excess has near-equal minima over φ there: the Talos's reaching arm in pick_object (seed 0) leaves
+# its ranges by 0.755 rad at φ = 2.548 and by 0.758 at φ = 0.716, and stage I takes 153 against 61 iterations from
+# them (docs/robots-proper-euler.md).
 PROPER_TIE = 0.1
 PROPER_CANDIDATES = 4
 

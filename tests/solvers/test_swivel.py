@@ -191,8 +191,8 @@ def test_proper_candidates_are_the_near_least_local_minima_least_first():
 def test_a_proper_limb_with_a_task_takes_the_best_scored_of_its_candidate_turns(talos_pick):
     """The Talos's pick_object at seed 0, shoulders in yaw-roll-yaw: the reaching right arm's candidate turns leave
     its ranges about equally (within `PROPER_TIE`) but start stage I at different merits; with the stage's merit as
-    the score the turn taken is the candidate of the least merit, not the least excess (stage I from it: 47 against
-    129 iterations, docs/robots-proper-euler.md), and the hand stays on its target."""
+    the score the turn taken is the candidate of the least merit, not the least excess (stage I from it: 61 against
+    153 iterations, docs/robots-proper-euler.md), and the hand stays on its target."""
     from solvers.ipopt import merit
 
     pb, stage, x, p = talos_pick
