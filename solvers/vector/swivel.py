@@ -26,11 +26,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 
 from solvers.nlp.base import PostureNLP
+from solvers.nlp.layout import BlockLayout
 from solvers.robots.euler import batch_root_angles, is_proper, root_frame
 from solvers.robots.kinematics import middle_angle, root_and_middle_angles
 from solvers.robots.model import LIMB_NAMES, Limb, RobotModel
@@ -47,9 +48,9 @@ MIN_MIDDLE_EXCESS = 0.1
 PROPER_MARGIN = 0.1  # [rad] a free proper-Euler limb placed this far inside its ranges (`place_proper_limb`)
 # [rad] a proper-Euler limb with a task: the turns whose root excess is a local minimum over φ within this of the
 # least are the candidates (at most `PROPER_CANDIDATES`, 0.2 rad apart), and the caller's score (the stage's merit)
-# picks one. The excess is flat over φ there: the Talos's reaching arm in pick_object leaves its ranges by 0.755
-# rad at φ = 2.548 and by 0.758 at φ = 0.716, and stage I took 185 against 50 iterations from them
-# (docs/robots-proper-euler.md).
+# picks one. The excess has near-equal minima over φ there: the Talos's reaching arm in pick_object (seed 0) leaves
+# its ranges by 0.755 rad at φ = 2.548 and by 0.758 at φ = 0.716, and stage I takes 153 against 61 iterations from
+# them (docs/robots-proper-euler.md).
 PROPER_TIE = 0.1
 PROPER_CANDIDATES = 4
 
@@ -145,7 +146,8 @@ def place_proper_limb(
     bound (so off the singular frames β = 0 and π where a range ends there; a free arm of stage II often points
     straight up, β ≈ π); a limb with a task turned about its root-end line (its middle joint kept) by a φ whose
     root angles leave their ranges less: the least excess, or with `score` ((x1, x2, y1) → a merit, lower is
-    better) the best scored of the candidate turns (`PROPER_TIE`). Otherwise (None, x1, x2, y1) unchanged."""
+    better) the best scored of the candidate turns (`PROPER_TIE`; one scored NaN or ±inf is taken only if all are, then
+    the least excess). Otherwise (None, x1, x2, y1) unchanged."""
     if not is_proper(limb.root_order):
         return None, x1, x2, y1
     conv = limb.root
@@ -175,9 +177,9 @@ def place_proper_limb(
     picks = [i for i in _proper_candidates(phi, excess) if excess[i] < before - 1e-9]
     if not picks:
         return None, x1, x2, y1
-    if score is not None and len(picks) > 1:
-        merits = [score(X1s[i], X2s[i], Y1s[i]) for i in picks]
-        i = picks[int(np.argmin(merits))]
+    if score is not None and len(picks) > 1:  # a NaN score (`solvers.ipopt.merit` of a non-finite g) never wins
+        merits = np.array([score(X1s[i], X2s[i], Y1s[i]) for i in picks], dtype=float)
+        i = picks[int(np.argmin(np.where(np.isfinite(merits), merits, np.inf)))]
     else:
         i = picks[0]
     return LimbTurn(limb.name, float(phi[i]), before, float(excess[i]), theta, theta), X1s[i], X2s[i], Y1s[i]
@@ -229,29 +231,32 @@ def turn_into_range(
                 E, x1, x2, y1, robot.limbs[n], free, flat_sole=f"{n}.T" in V, score=limb_score
             )
         if turn is not None:
-            V.put(x, f"{n}.x1", x1)
-            V.put(x, f"{n}.x2", x2)
-            V.put(x, f"{n}.y1", y1)
-            if f"{n}.z1" in V:
-                V.put(x, f"{n}.z1", cross3(x1, y1))
+            _put_limb(V, x, n, x1, x2, y1)
             turns.append(turn)
     if turns:
         x = project_wrenches(nlp, x, p)
     return x, turns
 
 
+def _put_limb(V: BlockLayout, x: np.ndarray, limb: str, x1: np.ndarray, x2: np.ndarray, y1: np.ndarray) -> None:
+    """`limb`'s unit segment vectors x1, x2 and middle-joint axis y1 written into the vector `x` (layout `V`), in
+    place, with its root frame's z1 = x1 × y1 where the layout has one."""
+    V.put(x, f"{limb}.x1", x1)
+    V.put(x, f"{limb}.x2", x2)
+    V.put(x, f"{limb}.y1", y1)
+    if f"{limb}.z1" in V:
+        V.put(x, f"{limb}.z1", cross3(x1, y1))
+
+
 def _limb_score(
-    V: Any, x: np.ndarray, limb: str, score: Callable[[np.ndarray], float]
+    V: BlockLayout, x: np.ndarray, limb: str, score: Callable[[np.ndarray], float]
 ) -> Callable[[np.ndarray, np.ndarray, np.ndarray], float]:
-    """(x1, x2, y1) of `limb` → `score` of `x` with them (and z1 = x1 × y1) in place of the limb's."""
+    """(x1, x2, y1) of `limb` → `score` of a copy of `x` with them in place of the limb's, written as
+    `turn_into_range` writes a turn (`_put_limb`)."""
 
     def limb_score(x1: np.ndarray, x2: np.ndarray, y1: np.ndarray) -> float:
         y = x.copy()
-        V.put(y, f"{limb}.x1", x1)
-        V.put(y, f"{limb}.x2", x2)
-        V.put(y, f"{limb}.y1", y1)
-        if f"{limb}.z1" in V:
-            V.put(y, f"{limb}.z1", cross3(x1, y1))
+        _put_limb(V, y, limb, x1, x2, y1)
         return float(score(y))
 
     return limb_score

@@ -3,6 +3,10 @@ joint-limited stage (the Talos's pick_object, whose stage-II right elbow is 1.27
 
 from __future__ import annotations
 
+import importlib.util
+import math
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -14,6 +18,7 @@ from solvers.robots.catalog import load_robot
 from solvers.robots.kinematics import root_and_middle_angles
 from solvers.robots.model import LIMB_NAMES
 from solvers.vector.swivel import turn_into_range
+from solvers.vectors import cross3
 from tests.robot_solutions import boxed_talos
 
 EQ_TOL = 1e-7
@@ -30,6 +35,17 @@ def talos_start():
     assert stage_two.success
     nlp = pb.stages[1].nlp
     return pb, pb.formulation.from_solution(nlp, robot, stage_two, True), pb.parameters()
+
+
+@pytest.fixture(scope="module")
+def talos_pick():
+    """The Talos's pick_object at seed 0, shoulders in yaw-roll-yaw: (variant III problem, its joint-limited stage,
+    stage II's optimum in that stage's layout, p)."""
+    robot = load_robot("talos")
+    pb = PostureProblem(robot, canonical_task("pick_object", robot), "III")
+    stage_two = PostureProblem(robot, pb.task, "II").solve(seed=0)
+    stage = pb.stages[1]
+    return pb, stage, pb.formulation.from_solution(stage.nlp, robot, stage_two, True), pb.parameters()
 
 
 def end_points(pb: PostureProblem, x: np.ndarray) -> dict[str, np.ndarray]:
@@ -172,18 +188,15 @@ def test_proper_candidates_are_the_near_least_local_minima_least_first():
     assert len(picks) == swivel.PROPER_CANDIDATES and abs(phi[picks[0]]) < 0.02
 
 
-def test_a_proper_limb_with_a_task_takes_the_best_scored_of_its_candidate_turns():
+def test_a_proper_limb_with_a_task_takes_the_best_scored_of_its_candidate_turns(talos_pick):
     """The Talos's pick_object at seed 0, shoulders in yaw-roll-yaw: the reaching right arm's candidate turns leave
     its ranges about equally (within `PROPER_TIE`) but start stage I at different merits; with the stage's merit as
-    the score the turn taken is the candidate of the least merit, not the least excess (stage I from it: 47 against
-    129 iterations, docs/robots-proper-euler.md), and the hand stays on its target."""
+    the score the turn taken is the candidate of the least merit, not the least excess (stage I from it: 61 against
+    153 iterations, docs/robots-proper-euler.md), and the hand stays on its target."""
     from solvers.ipopt import merit
 
-    robot = load_robot("talos")
-    pb = PostureProblem(robot, canonical_task("pick_object", robot), "III")
-    stage_two = PostureProblem(robot, pb.task, "II").solve(seed=0)
-    nlp, p, stage = pb.stages[1].nlp, pb.parameters(), pb.stages[1]
-    x = pb.formulation.from_solution(nlp, robot, stage_two, True)
+    pb, stage, x, p = talos_pick
+    nlp, robot = stage.nlp, pb.robot
     plain, plain_turns = turn_into_range(nlp, robot, x, p)
     scored, scored_turns = turn_into_range(nlp, robot, x, p, score=lambda y: merit(stage, y, p))
     arm = {t.limb: t for t in plain_turns}["rarm"], {t.limb: t for t in scored_turns}["rarm"]
@@ -192,3 +205,62 @@ def test_a_proper_limb_with_a_task_takes_the_best_scored_of_its_candidate_turns(
     assert merit(stage, scored, p) < merit(stage, plain, p) - 0.1
     assert end_points(pb, scored)["rarm"] == pytest.approx(end_points(pb, x)["rarm"], abs=1e-12)
     assert equality_violation(pb, scored, p) <= EQ_TOL
+
+
+def test_the_limb_turn_example_hands_the_stages_score_on():
+    """examples/limb_turn.py records the turned limbs by wrapping `turn_into_range`: its wrapper takes the
+    `score` `PostureProblem` passes and hands it on, so the Talos's pick_object at seed 0 solves as unwrapped."""
+    path = Path(__file__).resolve().parents[2] / "examples" / "limb_turn.py"
+    spec = importlib.util.spec_from_file_location("limb_turn_example", path)
+    assert spec is not None and spec.loader is not None
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    robot = load_robot("talos")
+    task = canonical_task("pick_object", robot)
+    (row,) = example.run_mode(robot, task, "nearest", 1)
+    sol = PostureProblem(robot, task, "III").solve(seed=0)
+    assert sorted(row["turned"]) == ["larm", "rarm"]
+    assert (row["ok"], row["it"], row["obj"]) == (sol.success, sol.iterations, sol.objective)
+
+
+def test_a_candidate_turn_scored_nan_is_not_taken(talos_pick):
+    """`merit` is NaN where g is not finite: the Talos's reaching arm in pick_object (seed 0), its least-excess
+    candidate scored NaN, takes the other candidate; every candidate NaN, the least excess as without a score."""
+    from solvers.ipopt import merit
+
+    pb, stage, x, p = talos_pick
+    nlp, robot = stage.nlp, pb.robot
+    plain, plain_turns = turn_into_range(nlp, robot, x, p)
+    least = nlp.variables.get(plain, "rarm.x1").copy()
+
+    def nan_at_least(y: np.ndarray) -> float:
+        return math.nan if np.allclose(nlp.variables.get(y, "rarm.x1"), least) else merit(stage, y, p)
+
+    angle = {t.limb: t.angle for t in plain_turns}["rarm"]
+    _, turns = turn_into_range(nlp, robot, x, p, score=nan_at_least)
+    assert {t.limb: t.angle for t in turns}["rarm"] != pytest.approx(angle, abs=0.1)
+    _, turns = turn_into_range(nlp, robot, x, p, score=lambda y: math.nan)
+    assert {t.limb: t.angle for t in turns}["rarm"] == angle
+
+
+def test_proper_candidates_read_the_grid_as_a_circle():
+    """φ = 180° and -178° are 2° apart across the grid's wrap: of two minima there only the least is a candidate."""
+    phi = (np.arange(360) - 179) * (2 * np.pi / 360)
+    excess = np.ones(360)
+    excess[359], excess[1] = 0.5, 0.55  # φ = 180° and -178°
+    assert swivel._proper_candidates(phi, excess) == [359]
+
+
+def test_a_limb_score_reads_the_vector_as_turn_into_range_writes_it(talos_pick):
+    """`_limb_score` scores a copy of `x` with the limb's x1, x2, y1 and its root frame's z1 = x1 × y1 in place
+    (so a turn is scored as `turn_into_range` writes it), the rest of `x` as it was."""
+    _, stage, x, _ = talos_pick
+    V, x = stage.nlp.variables, x.copy()
+    u = np.array([0.0, 0.6, 0.8])
+    X1, X2, Y1 = (swivel._rotate(V.get(x, f"rarm.{b}"), u, np.array([0.7]))[0] for b in ("x1", "x2", "y1"))
+    seen: list[np.ndarray] = []
+    assert swivel._limb_score(V, x.copy(), "rarm", lambda y: seen.append(y) or 2.5)(X1, X2, Y1) == 2.5
+    for name, v in (("x1", X1), ("x2", X2), ("y1", Y1), ("z1", cross3(X1, Y1))):
+        assert V.get(seen[0], f"rarm.{name}") == pytest.approx(v, abs=1e-15), name
+        V.put(x, f"rarm.{name}", v)
+    assert np.array_equal(seen[0], x)
