@@ -118,10 +118,13 @@ evaluate: $(ROBOTSTAMP)
 		--json out/evaluate_$(ROBOT).json
 endif
 
+# The suite on TEST_WORKERS processes (pytest-xdist), each test file on one of them (its module fixtures built once):
+# 5 min 12 s against 10 min 19 s on one process, the same 1259 tests, on this 2-core machine (docs/development.md).
+TEST_WORKERS ?= 2
 test: $(DEVSTAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
-	$(PY) -m pytest
+	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile
 
 # Mutation testing of the core modules (targets and their tests: tests/mutation/targets.toml; scores and the mutants
 # judged equivalent: docs/mutation.md). Slow (about an hour on two cores), one worker, lowest priority; not part of
