@@ -29,7 +29,7 @@ import casadi as ca
 import numpy as np
 
 from solvers.errors import MolEnvError
-from solvers.robots.euler import AXIS_INDEX, is_proper, order_keys, parity, turned_vectors
+from solvers.robots.euler import AXIS_INDEX, SINGULAR_SIN, is_proper, order_keys, parity, turned_vectors
 from solvers.robots.model import Limb
 
 TorqueLimits = bool | Literal["joints"]
@@ -81,9 +81,14 @@ def joint_torques(limb: Limb, torso: tuple[Any, Any, Any], x1: Any, y1: Any, t1:
     z1 = np.cross(x1, y1)
     a1, c13, a3 = root_axes(limb, torso, z1, y1, x1)
     first, middle, last = order_keys(limb.root_order)
+    norm = float(np.linalg.norm(c13))
+    if norm < SINGULAR_SIN:  # a proper order at β = 0 or ±π: the middle axis at α = 0 (`euler.root_angles`)
+        a2 = np.asarray(torso[AXIS_INDEX[limb.root_order[1]]], dtype=float)
+    else:
+        a2 = _middle_sign(limb) * c13 / norm
     return {
         first: float(a1 @ t1),
-        middle: float(_middle_sign(limb) * (c13 @ t1) / np.linalg.norm(c13)),
+        middle: float(a2 @ t1),
         last: float(a3 @ t1),
         "middle": float(y1 @ t2),
     }

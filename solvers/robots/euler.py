@@ -30,7 +30,8 @@ the indices of a, b and the third axis, and ε the parity of (i, j, k):
 for β ∈ (0, π); `RootConvention.branch` −1 takes β ∈ (−π, 0) instead (both pairs negated), the side of 0 the
 limb's middle range lies on (a range across 0 is refused, `solvers.robots.model.validate_robot`). β = 0 (the
 limb along the torso axis a) is the singular configuration: only α + γ is defined there, and the numeric angles
-give α = 0 and γ that turn. The three angles of a proper order fill the three slots root_pitch, root_roll, root_yaw in
+give α = 0 and γ that turn; likewise β = ±π (the limb along −a: only α − γ is defined, α = 0 and
+γ = −(α − γ)). The three angles of a proper order fill the three slots root_pitch, root_roll, root_yaw in
 `order_keys`: the first and middle angles take their roles' slots, the last the slot of the role the order
 leaves out (root_pitch of yaw-roll-yaw holds the last yaw, about the segment's own axis).
 
@@ -200,7 +201,9 @@ def _angles(val: Callable[[Entry], Any], conv: RootConvention, m: Any) -> dict[s
     singular = m.hypot(S, C) < SINGULAR_SIN  # B = R_a(α + γ): α = 0, γ the whole turn
     i, j = AXIS_INDEX[conv.order[0]], AXIS_INDEX[conv.order[1]]
     k, eps = 3 - i - j, 1 if (j - i) % 3 == 1 else -1
+    # B[:, j] = R_a(α ± γ) e_j: + at β = 0 (B = R_a(α + γ)), − at β = ±π (B = R_a(α − γ) R_b(π)); α = 0
     turn = m.arctan2(eps * val(_entry(k, j, 1)), val(_entry(j, j, 1)))
+    turn = m.where(val(ent.middle) < 0.0, -turn, turn)
     return {
         middle: beta,
         first: m.where(singular, 0.0, m.arctan2(S, C)),

@@ -338,6 +338,11 @@ def _validate_root(limb: Limb) -> None:
                 f"{name}.{middle} [{rng.lower:.3f}, {rng.upper:.3f}] crosses 0: the middle angle of the proper "
                 f"Euler order {text} must keep one sign (0 is its singular configuration)"
             )
+        if rng.lower < -math.pi or rng.upper > math.pi:
+            raise InvalidRobotError(
+                f"{name}.{middle} [{rng.lower:.3f}, {rng.upper:.3f}] leaves [-pi, pi]: the middle angle of the "
+                f"proper Euler order {text} is read in (0, pi] or [-pi, 0) (its cosine and the sign of its sine)"
+            )
     elif not -math.pi / 2 < rng.lower < rng.upper < math.pi / 2:
         raise InvalidRobotError(f"{name}.{middle} must lie inside (-pi/2, pi/2) (the middle angle of {text})")
     if limb.root_reference is not None:

@@ -16,6 +16,7 @@ from solvers import canonical_task, coman
 from solvers.errors import InvalidRobotError
 from solvers.joint.coordinates import N_BASE, coordinates_from_vectors, limb_vectors
 from solvers.nlp.angles import WIDE_SECTOR_EPS, wide_sector
+from solvers.nlp.joint_torques import joint_torques
 from solvers.robots.euler import PROPER_ORDERS, RootConvention, batch_root_angles, order_keys, root_angles, root_frame
 from solvers.robots.model import LIMB_NAMES, JointRange, RobotModel, robot_fingerprint
 from solvers.vector.nlp import build_posture_nlp
@@ -96,6 +97,41 @@ def test_the_singular_frame_is_one_turn_about_the_first_axis(order):
 
 
 @pytest.mark.parametrize("order", ORDERS, ids=IDS)
+@pytest.mark.parametrize("branch", [1, -1])
+def test_the_frames_along_both_ends_of_the_first_axis_read_back_to_themselves(order, branch):
+    """β = 0 (B = R_a(α + γ)) and β = ±pi (B = R_a(α − γ) R_b(pi)): the numeric and batch angles (α = 0) rebuild
+    the same frame; at ±pi γ is −(α − γ), not α − γ."""
+    first, middle, last = order_keys(order)
+    for beta, expect_last in ((0.0, 0.3 + 0.4), (np.pi, -(0.3 - 0.4))):
+        conv = RootConvention(order, branch, REFERENCE)
+        B = root_frame({first: 0.3, middle: branch * beta, last: 0.4}, conv)
+        y1, x1 = B[:, 1], -B[:, 2]
+        back = root_angles(np.eye(3), x1, y1, conv)
+        assert back[first] == 0.0 and back[last] == pytest.approx(expect_last, abs=1e-12)
+        assert root_frame(back, conv) == pytest.approx(B, abs=1e-12)
+        batch = batch_root_angles(x1[None], y1[None], conv)
+        assert root_frame({k: float(v[0]) for k, v in batch.items()}, conv) == pytest.approx(B, abs=1e-12)
+
+
+@pytest.mark.parametrize("branch", [1, -1])
+def test_joint_torques_at_the_singular_frames_are_those_about_the_read_middle_axis(branch):
+    """a1 × a3 = 0 at β = 0 and ±pi: the middle joint's torque is about its axis at the read α = 0 (the torso's
+    axis b), finite, not 0 / 0; off the singular frame it is about R_a(α) e_b."""
+    order = ("yaw", "roll", "yaw")
+    limb = robot_with_proper_order(order, branch).limbs["larm"]
+    first, middle, last = order_keys(order)
+    torso = tuple(np.eye(3))
+    t1, t2 = np.array([1.0, 2.0, 3.0]), np.zeros(3)
+    for beta, alpha in ((0.0, 0.3), (np.pi, 0.3), (0.8, 0.3)):
+        angles = {first: alpha, middle: branch * beta, last: 0.4}
+        B = root_frame(angles, limb.root)
+        tau = joint_torques(limb, torso, -B[:, 2], B[:, 1], t1, t2)
+        read = root_angles(np.eye(3), -B[:, 2], B[:, 1], limb.root)
+        a2 = root_frame({first: read[first], middle: 0.0, last: 0.0}, order)[:, 0]  # R_z(α) e_x
+        assert np.isfinite(tau[middle]) and tau[middle] == pytest.approx(float(a2 @ t1), abs=1e-12)
+
+
+@pytest.mark.parametrize("order", ORDERS, ids=IDS)
 @pytest.mark.parametrize(("branch", "last"), [(1, LAST), (-1, LAST), (1, WIDE_LAST), (-1, WIDE_LAST)])
 def test_limit_constraints_hold_inside_the_ranges_and_fail_outside(order, branch, last):
     robot = robot_with_proper_order(order, branch, last=last)
@@ -144,13 +180,34 @@ def test_a_middle_range_across_zero_is_refused_and_the_json_round_trips():
     limb = robot.limbs["larm"]
     with pytest.raises(InvalidRobotError, match=r"larm\.root_roll .* crosses 0"):
         robot.with_changes(limbs={**robot.limbs, "larm": dataclasses.replace(limb, root_roll=JointRange(-0.2, 1.0))})
+    for beyond in (JointRange(2.0, 3.3), JointRange(-3.3, -2.0)):  # across ±pi: neither branch reads it
+        with pytest.raises(InvalidRobotError, match=r"larm\.root_roll .* leaves \[-pi, pi\]"):
+            robot.with_changes(limbs={**robot.limbs, "larm": dataclasses.replace(limb, root_roll=beyond)})
+    for edge in (JointRange(0.5, np.pi), JointRange(-np.pi, -0.5)):  # ending at ±pi itself is allowed
+        robot.with_changes(limbs={**robot.limbs, "larm": dataclasses.replace(limb, root_roll=edge)})
     with pytest.raises(InvalidRobotError, match="root_reference"):
         bad = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, -1.0))  # a reflection
         robot.with_changes(limbs={**robot.limbs, "larm": dataclasses.replace(limb, root_reference=bad)})
 
 
+@pytest.mark.parametrize("half_width", [2.2, 2.44, 2.9])
+def test_the_wide_sector_rows_conservative_band_is_cot_w_eps_over_r(half_width):
+    """The smoothing moves each bound inwards by up to |cot w| ε / r (w the half-width): the row is ≥ 0 beyond
+    that band and < 0 somewhere inside the band k ε / r, k = −cos w (which understates it for w > pi / 2)."""
+    lo, hi = -half_width + 0.1, half_width + 0.1
+    S, C = ca.SX.sym("S"), ca.SX.sym("C")
+    row = ca.Function("row", [S, C], [wide_sector(S, C, lo, hi)])
+    k, cot = -np.cos(half_width), abs(1.0 / np.tan(half_width))
+    for r in (1.0, 0.1, 0.02):
+        band = cot * WIDE_SECTOR_EPS / r
+        for a in (lo + 1.001 * band, hi - 1.001 * band):
+            assert float(row(r * np.sin(a), r * np.cos(a))) > 0, (r, a)
+        a = hi - 0.99 * k * WIDE_SECTOR_EPS / r
+        assert float(row(r * np.sin(a), r * np.cos(a))) < 0, r
+
+
 def test_the_wide_sector_row_holds_exactly_inside_its_range():
-    """atan2(S, C) ∈ [lo, hi] with hi − lo ≥ pi: the row is ≥ 0 inside (up to the smoothing's k ε / r) and < 0
+    """atan2(S, C) ∈ [lo, hi] with hi − lo ≥ pi: the row is ≥ 0 inside (up to the smoothing's |cot w| ε / r) and < 0
     outside, for any scale r; 0 at r = 0 (the singular frame); a range narrower than pi is refused by the model
     on a Tait–Bryan root and by every angle but a proper root's first and last."""
     lo, hi = -2.3, 2.1
