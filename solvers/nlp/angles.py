@@ -23,7 +23,9 @@ def wide_sector(S: ca.SX, C: ca.SX, lo: float, hi: float) -> ca.SX:
     no intersection of half-planes): with m the range's middle, u = r cos(angle − m) = C cos m + S sin m and
     k = −cos((hi − lo) / 2) ≥ 0, the angle is in range iff u + k r ≥ 0, r = |(S, C)| (S, C scaled by one r ≥ 0:
     a proper Euler root's sin β, `solvers.vector.nlp`). r is smoothed to sqrt(S² + C² + ε²) − ε (WIDE_SECTOR_EPS;
-    ≤ r, so the row is conservative by at most k ε / r rad in angle, and 0 ≥ 0 at r = 0, the singular frame) [rad]."""
+    ≤ r by at most ε, so the row is conservative: each bound moves inwards by at most |cot w| ε / r rad, w = (hi − lo)
+    / 2 the half-width (k / sin w to first order; 1.2 ε / r for the Talos arm_3's ±2.44, growing without bound as
+    the range nears 2π), and 0 ≥ 0 at r = 0, the singular frame) [rad]."""
     m, k = 0.5 * (lo + hi), -math.cos(0.5 * (hi - lo))
     r = ca.sqrt(S * S + C * C + WIDE_SECTOR_EPS**2) - WIDE_SECTOR_EPS
     return C * math.cos(m) + S * math.sin(m) + k * r
