@@ -83,8 +83,10 @@ def check_against_pinocchio(robot: RobotModel, task, sol) -> None:
     real, ours = pinocchio_torques(robot, sol), model_torques(robot, sol)
     scale = max(abs(v) for v in real.values())
     assert scale > 1.0  # the postures carry load
+    feedforward = posture_from_solution(sol, robot).feedforward  # the verifier's axes · moments, N included
     for key, value in ours.items():
         assert value == pytest.approx(real[key], abs=1e-4 * scale), key
+        assert feedforward[key] == pytest.approx(real[key], abs=1e-4 * scale), key
     rows = constraint_rows(robot, task, sol)
     for n in LIMB_NAMES:
         limb = robot.limbs[n]
