@@ -28,9 +28,9 @@ the indices of a, b and the third axis, and ε the parity of (i, j, k):
     γ = atan2(B[i, j], ε B[i, k])       (both entries are sin β times sin γ, cos γ)
 
 for β ∈ (0, π); `RootConvention.branch` −1 takes β ∈ (−π, 0) instead (both pairs negated), the side of 0 the
-limb's middle range lies on (a range across 0 is refused, `solvers.robots.model.validate_robot`). β = 0 (the
-limb along the torso axis a) is the singular configuration: only α + γ is defined there, and the numeric angles
-give α = 0 and γ that turn; likewise β = ±π (the limb along −a: only α − γ is defined, α = 0 and
+limb's middle range lies on (a range across 0 or beyond ±π is refused, `solvers.robots.model.validate_robot`).
+β = 0 (the limb along the torso axis a) is the singular configuration: only α + γ is defined there, and the
+numeric angles give α = 0 and γ that turn; likewise β = ±π (the limb along −a: only α − γ is defined, α = 0 and
 γ = −(α − γ)). The three angles of a proper order fill the three slots root_pitch, root_roll, root_yaw in
 `order_keys`: the first and middle angles take their roles' slots, the last the slot of the role the order
 leaves out (root_pitch of yaw-roll-yaw holds the last yaw, about the segment's own axis).

@@ -323,7 +323,7 @@ class RobotModel:
 
 def _validate_root(limb: Limb) -> None:
     """The root order is a Tait–Bryan order (its middle range inside ±pi/2) or a proper Euler order (its middle
-    range on one side of 0); the reference frame a rotation."""
+    range on one side of 0, inside [-pi, pi]); the reference frame a rotation."""
     name, order = limb.name, limb.root_order
     if not is_root_order(order):
         raise InvalidRobotError(
