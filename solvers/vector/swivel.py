@@ -41,6 +41,8 @@ from solvers.vectors import cross3
 TurnMode = Literal["nearest", "mirror"]
 TURN_MODES: tuple[TurnMode, ...] = ("nearest", "mirror")
 TURN_STEPS = 360  # the turns tried, evenly over (-π, π] (1° apart)
+# -179°, ..., 0, ..., 180° for 360 steps [rad]
+TURN_ANGLES = (np.arange(TURN_STEPS) - TURN_STEPS // 2 + 1) * (2.0 * np.pi / TURN_STEPS)
 # [rad] a middle angle this little past its range is left to the joint-limited stage: coman's arms end stage II
 # straight, 0.001-0.06 rad past their 0 bound, in up to half the random starts of a task; turning them (by about
 # 95°, the axis flip's price) cost coman's pick_object 28 more iterations in the 28 of 100 starts it touched.
@@ -90,6 +92,16 @@ def _root_excess(E: np.ndarray, X1: np.ndarray, Y1: np.ndarray, limb: Limb) -> n
     return total
 
 
+def _root_end_axis(x1: np.ndarray, x2: np.ndarray, limb: Limb, flat_sole: bool) -> np.ndarray | None:
+    """The unit line from the limb's root to its end effector (the swivel axis; `flat_sole`: to the ankle of a
+    sole in a patch contact, `Limb.end_reach`), or None for a limb folded onto its root (shorter than 1e-9 of its
+    reach)."""
+    L1, L2 = limb.upper.length, limb.end_reach(flat_sole)
+    reach = L1 * x1 + L2 * x2
+    dist = float(np.sqrt(reach @ reach))
+    return None if dist < 1e-9 * (L1 + L2) else reach / dist
+
+
 def turn_limb(
     E: np.ndarray,
     x1: np.ndarray,
@@ -105,7 +117,6 @@ def turn_limb(
     whose root angles then leave their ranges least, the nearest to 0 among equals ("nearest"; 1° steps), or by π
     ("mirror": the middle joint reflected through the root-end line). Otherwise (None, x1, x2, y1) unchanged.
     `flat_sole`: the limb is a sole in a patch contact, whose task point is its ankle (`Limb.end_reach`)."""
-    L1, L2 = limb.upper.length, limb.end_reach(flat_sole)
     theta = middle_angle(x1, x2, y1)
     rng = limb.middle
     if (
@@ -113,15 +124,10 @@ def turn_limb(
         or float(_outside(-theta, rng.lower, rng.upper)) > 0.0
     ):
         return None, x1, x2, y1
-    reach = L1 * x1 + L2 * x2
-    dist = float(np.sqrt(reach @ reach))
-    if dist < 1e-9 * (L1 + L2):
+    u = _root_end_axis(x1, x2, limb, flat_sole)
+    if u is None:
         return None, x1, x2, y1
-    u = reach / dist
-    if mode == "mirror":
-        phi = np.array([np.pi])
-    else:  # -179°, ..., 0, ..., 180° for 360 steps
-        phi = (np.arange(TURN_STEPS) - TURN_STEPS // 2 + 1) * (2.0 * np.pi / TURN_STEPS)
+    phi = np.array([np.pi]) if mode == "mirror" else TURN_ANGLES
     X1, X2, Y1 = _rotate(x1, u, phi), _rotate(x2, u, phi), -_rotate(y1, u, phi)
     excess = _root_excess(E, X1, Y1, limb)
     ok = np.flatnonzero(excess <= float(excess.min()) + 1e-12)
@@ -166,12 +172,10 @@ def place_proper_limb(
         X2 = np.cos(placed["middle"]) * X1 - np.sin(placed["middle"]) * z1
         after = float(_root_excess(E, X1[None], Y1[None], limb)[0])
         return LimbTurn(limb.name, 0.0, before, after, theta, placed["middle"]), X1, X2, Y1
-    reach = limb.upper.length * x1 + limb.end_reach(flat_sole) * x2
-    dist = float(np.sqrt(reach @ reach))
-    if dist < 1e-9:
+    u = _root_end_axis(x1, x2, limb, flat_sole)
+    if u is None:
         return None, x1, x2, y1
-    u = reach / dist
-    phi = (np.arange(TURN_STEPS) - TURN_STEPS // 2 + 1) * (2.0 * np.pi / TURN_STEPS)
+    phi = TURN_ANGLES
     X1s, X2s, Y1s = _rotate(x1, u, phi), _rotate(x2, u, phi), _rotate(y1, u, phi)
     excess = _root_excess(E, X1s, Y1s, limb)
     picks = [i for i in _proper_candidates(phi, excess) if excess[i] < before - 1e-9]
@@ -191,9 +195,10 @@ def _proper_candidates(phi: np.ndarray, excess: np.ndarray) -> list[int]:
     each at least 0.2 rad from those before it."""
     key = excess + 1e-9 * np.abs(phi)
     local = (excess <= np.roll(excess, 1)) & (excess <= np.roll(excess, -1)) & (excess <= excess.min() + PROPER_TIE)
+    first = int(np.argmin(key))
     picks: list[int] = []
     for i in (int(j) for j in np.argsort(key, kind="stable")):
-        if i == int(np.argmin(key)) or local[i]:
+        if i == first or local[i]:
             gap = np.abs(np.angle(np.exp(1j * (phi[i] - phi[picks])))) if picks else np.array([np.inf])
             if float(gap.min()) >= 0.2:
                 picks.append(i)
