@@ -15,12 +15,17 @@ from training.pretrained import learned_provider
 pytestmark = pytest.mark.skipif(c_compiler() is None, reason="needs a C compiler")
 
 
+@pytest.fixture(scope="module")
+def library(tmp_path_factory):
+    """The shim built once for the module."""
+    return shim.build_shim(tmp_path_factory.mktemp("ldl"))
+
+
 @pytest.mark.parametrize("family", ["quadruped_sym", "standing"])
-def test_the_shim_reaches_mumps_optima_from_learned_guesses(tmp_path, family):
+def test_the_shim_reaches_mumps_optima_from_learned_guesses(library, family):
     """Three unseen tasks, the learned guess with its multipliers, the joint-limited stage: IPOPT with the shim
     succeeds at MUMPS's objective (a wrong factorisation, solve or inertia does not: IPOPT then fails or stops
     elsewhere)."""
-    library = shim.build_shim(tmp_path)
     robot = coman()
     pb = PostureProblem(robot, TaskSampler(family).nominal, "III")
     stage, provider = pb.stages[-1], learned_provider(robot)
