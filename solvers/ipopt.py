@@ -17,8 +17,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import os
-import shutil
 import threading
 import time
 from collections.abc import Mapping
@@ -28,7 +26,9 @@ from typing import Any, Generic, Protocol, TypeVar
 import casadi as ca
 import numpy as np
 
+from solvers.compiler import c_compiler
 from solvers.errors import MolEnvError
+from solvers.linear.ldl import check_linear_solver, warm_linear_options
 from solvers.nlp.layout import BlockLayout
 
 RESIDUAL_TOL = 1e-5  # largest constraint violation [normalised units] for `success`
@@ -66,7 +66,7 @@ WARM_IPOPT: dict[str, Any] = {
 # 0.96x the wall time of a warm solve, 0.89-0.91x with the MUMPS options above).
 JIT_OPTIONS: dict[str, Any] = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
 MERIT_PENALTY = 10.0  # weight of the violations in `merit` (as Posture-v0's default penalty)
-TIMING_KEYS = ("status", "iterations", "solve_time_s", "ipopt_time_s")  # what a failed warm attempt keeps
+TIMING_KEYS = ("status", "iterations", "solve_time_s", "ipopt_time_s", "linear_solver")  # a failed warm attempt's
 SUMMARY_KEYS = (*TIMING_KEYS, "success", "max_residual", "objective", "start")  # a stage's entry in `stages`
 
 
@@ -106,14 +106,8 @@ class IpoptStage(Generic[N]):
     fg: ca.Function | None = None  # (w, p) -> (f, g), built on the first `merit` call, then kept
     merit_fn: ca.Function | None = None  # (w, p, bounds, penalty) -> merit, built with `fg`
     jit: bool = False
-
-
-def c_compiler() -> str | None:
-    """The C compiler CasADi's JIT would call (`$CC`, else gcc, else cc), or None when there is none."""
-    for name in (os.environ.get("CC"), "gcc", "cc"):
-        if name and shutil.which(name):
-            return name
-    return None
+    warm_linear_solver: str | None = None  # `solvers.linear.warm_linear_options`' choice; None: its default
+    warm_linear: str = ""  # the warm instance's linear solver once built: "ldl" or "mumps"
 
 
 def nlpsol(nlp: NLPLayout, ipopt: dict[str, Any], *, jit: bool = False) -> ca.Function:
@@ -130,16 +124,26 @@ def nlpsol(nlp: NLPLayout, ipopt: dict[str, Any], *, jit: bool = False) -> ca.Fu
     return ca.nlpsol("posture", "ipopt", problem, opts)
 
 
-def build_stage(nlp: N, options: dict[str, Any], *, jit: bool = False) -> IpoptStage[N]:
+def build_stage(
+    nlp: N, options: dict[str, Any], *, jit: bool = False, warm_linear_solver: str | None = None
+) -> IpoptStage[N]:
     """The stage of `nlp` with its cold instance built now (IPOPT `options`, e.g. `DEFAULT_IPOPT`; `jit`: see
-    `nlpsol`)."""
-    return IpoptStage(nlp, options, nlpsol(nlp, options, jit=jit), jit=jit)
+    `nlpsol`; `warm_linear_solver`: the warm instance's, see `warm_solver`)."""
+    check_linear_solver(warm_linear_solver)
+    stage = IpoptStage(nlp, options, nlpsol(nlp, options, jit=jit), jit=jit)
+    stage.warm_linear_solver = warm_linear_solver
+    return stage
 
 
 def warm_solver(stage: IpoptStage[Any]) -> ca.Function:
-    """The stage's second IPOPT instance, with `WARM_IPOPT` (built once, on first use; not an NLP build)."""
+    """The stage's second IPOPT instance, with `WARM_IPOPT` (built once, on first use; not an NLP build). Its
+    KKT systems are factored by the project's LDLᵀ where `stage.warm_linear_solver` asks for it ("auto", the
+    default: when it compiles here; `solvers.linear`), by MUMPS otherwise, or by the caller's own
+    `linear_solver` when the stage's options name one. `stage.warm_linear` says which."""
     if stage.warm_solver is None:
-        stage.warm_solver = nlpsol(stage.nlp, {**stage.options, **WARM_IPOPT}, jit=stage.jit)
+        linear = {} if "linear_solver" in stage.options else warm_linear_options(stage.warm_linear_solver)
+        stage.warm_solver = nlpsol(stage.nlp, {**stage.options, **WARM_IPOPT, **linear}, jit=stage.jit)
+        stage.warm_linear = "ldl" if linear else str(stage.options.get("linear_solver", "mumps"))
     return stage.warm_solver
 
 
@@ -200,12 +204,14 @@ def run_stage(
     Returns the result of `call` with "start" ("warm", "warm_fallback" or the given `start`), and after a
     fallback "warm_attempt" (the failed warm solve's `TIMING_KEYS`) with iterations and times summed.
     """
+    cold_linear = str(stage.options.get("linear_solver", "mumps"))
     if lam is None:
-        return call(stage.nlp, stage.solver, x0, p, {}) | {"start": start}
+        return call(stage.nlp, stage.solver, x0, p, {}) | {"start": start, "linear_solver": cold_linear}
     warm = call(stage.nlp, warm_solver(stage), x0, p, {"lam_g0": lam["lam_g"], "lam_x0": lam["lam_x"]})
+    warm["linear_solver"] = stage.warm_linear
     if warm["success"]:
         return warm | {"start": "warm"}
-    cold = call(stage.nlp, stage.solver, x0, p, {})
+    cold = call(stage.nlp, stage.solver, x0, p, {}) | {"linear_solver": cold_linear}
     attempt = {key: warm[key] for key in TIMING_KEYS}
     return cold | {
         "start": "warm_fallback",

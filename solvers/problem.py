@@ -49,6 +49,7 @@ from solvers.ipopt import (
     warm_solver,
 )
 from solvers.joint.formulation import JOINT
+from solvers.linear.ldl import check_linear_solver
 from solvers.nlp.base import PostureNLP, parameter_vector
 from solvers.nlp.contact_model import FrictionModel
 from solvers.nlp.formulation import Formulation
@@ -125,6 +126,11 @@ class PostureProblem:
             root-end line, which keeps every target (`solvers.vector.swivel`: "nearest", the default,
             the turn whose root angles leave their ranges least; "mirror", a half turn); None leaves stage II's
             posture as it is. The joint model has no such move and ignores it.
+        warm_linear_solver: the linear solver of the IPOPT instances that start from given multipliers (learned,
+            knn, general and warm starts): "auto" (the project's sparse LDLᵀ, compiled on first use with the
+            system's C compiler, else MUMPS), "ldl" (the LDLᵀ or a `LinearSolverBuildError`), "mumps"; None
+            (default): `MOL_ENV_WARM_LINEAR_SOLVER`, else "auto" (`solvers.linear`, docs/speed.md). Random and
+            default starts always use MUMPS; a failed warm solve falls back on them.
     """
 
     def __init__(
@@ -138,6 +144,7 @@ class PostureProblem:
         ipopt_options: dict[str, Any] | None = None,
         model: str = "vector",
         limb_turn: TurnMode | None = "nearest",
+        warm_linear_solver: str | None = None,
     ) -> None:
         if variant not in ("I", "II", "III"):
             raise MolEnvError(f"variant must be 'I', 'II' or 'III', got {variant!r}")
@@ -154,6 +161,7 @@ class PostureProblem:
         if limb_turn not in (None, *TURN_MODES):
             raise MolEnvError(f"limb_turn must be one of {TURN_MODES} or None, got {limb_turn!r}")
         self.limb_turn = limb_turn
+        self.warm_linear_solver = check_linear_solver(warm_linear_solver) if warm_linear_solver else None
         self.ipopt_options = {**DEFAULT_IPOPT, **(ipopt_options or {})}
         self.n_builds = 0
         self.stages: list[IpoptStage[PostureNLP]] = []
@@ -175,7 +183,7 @@ class PostureProblem:
             torque_limits=torque_limits,
         )
         self.n_builds += 1
-        return build_stage(nlp, self.ipopt_options)
+        return build_stage(nlp, self.ipopt_options, warm_linear_solver=self.warm_linear_solver)
 
     def warm_up(self) -> PostureProblem:
         """Build now what the stages would build on first use: each stage's IPOPT instance for warm starts

@@ -13,6 +13,10 @@ in an order that rotates from task to task, one timed call per method:
 * "floor": the learned solution re-solved on its own task from itself, with its multipliers: IPOPT's warm path
   at its optimum (0 iterations), the least a call on this path can cost.
 
+With `linear_solvers` ("auto", "ldl", "mumps": `PostureProblem(warm_linear_solver=...)`) of more than one, each
+task is timed on one problem per linear solver, in an order that rotates from task to task, and every summary
+row names its `linear_solver`: the before/after of the warm instances' linear solver in one process.
+
 Each record has the call's wall time (`time.perf_counter` around it), IPOPT's own time, iterations and success,
 and the breakdown of `Solution.timings`: plan (the starts: the provider's prediction and the merit selection),
 stages (the IPOPT runs with the Python around them) and assembly (the rest of the call: building the
@@ -22,6 +26,7 @@ lowest objective any method reached on the task (`BEST_TOL`).
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -90,8 +95,10 @@ def bench_wall(
     families: Sequence[str] | None = None,
     robot: RobotModel | None = None,
     progress: bool = True,
+    linear_solvers: Sequence[str] = ("auto",),
 ) -> dict[str, Any]:
-    """Records and summaries (module docstring) for `n_tasks` tasks per family and range setting."""
+    """Records and summaries (module docstring) for `n_tasks` tasks per family and range setting, per warm
+    linear solver of `linear_solvers`."""
     robot = robot or coman()
     fams = list(families) if families is not None else family_names()
     if n_tasks < 1 or any(r not in RANGE_SETTINGS for r in ranges) or any(f not in family_names() for f in fams):
@@ -103,20 +110,30 @@ def bench_wall(
         for f in fams:
             sampler = TaskSampler(f, rs, robot)  # type: ignore[arg-type]
             tasks = [sampler.sample(np.random.default_rng([seed, family_names().index(f), i])) for i in range(n_tasks)]
-            problem = PostureProblem(robot, tasks[0], "III")
-            problem.solve(init="learned", seed=0)  # loads the providers and builds the warm instances: untimed
-            problem.solve(init="knn", seed=0)
+            problems = {ls: _warm_problem(robot, tasks[0], ls) for ls in linear_solvers}
             for i, task in enumerate(tasks):
-                rng = np.random.default_rng([seed, family_names().index(f), i, 1])
-                per = _task_records(problem, task, SEED_STRIDE * j, rng, _order(j))
-                best = min(r["objective"] for m, r in per.items() if r["success"] and m in ("random", "learned", "knn"))
-                for m, r in per.items():
-                    r["best"] = bool(r["success"] and m != "warm_2cm" and r["objective"] <= best + BEST_TOL)
-                    records.append({"ranges": rs, "family": f, "task": i, "method": m, **r})
+                for k in range(len(linear_solvers)):
+                    ls = linear_solvers[(j + k) % len(linear_solvers)]
+                    rng = np.random.default_rng([seed, family_names().index(f), i, 1])
+                    per = _task_records(problems[ls], task, SEED_STRIDE * j, rng, _order(j))
+                    starts = ("random", "learned", "knn")
+                    best = min((r["objective"] for m, r in per.items() if r["success"] and m in starts), default=np.inf)
+                    for m, r in per.items():
+                        r["best"] = bool(r["success"] and m != "warm_2cm" and r["objective"] <= best + BEST_TOL)
+                        records.append({"ranges": rs, "family": f, "task": i, "method": m, "linear_solver": ls, **r})
                 j += 1
                 bar.update()
     bar.close()
     return {"schema": WALL_SCHEMA, "n_tasks": n_tasks, "seed": seed, "summary": summarise(records), "records": records}
+
+
+def _warm_problem(robot: RobotModel, task: Any, linear_solver: str) -> PostureProblem:
+    """A variant III problem of `task`'s structure with its providers loaded and its warm instances built by one
+    untimed learned and knn solve each."""
+    problem = PostureProblem(robot, task, "III", warm_linear_solver=linear_solver)
+    problem.solve(init="learned", seed=0)
+    problem.solve(init="knn", seed=0)
+    return problem
 
 
 def bench_batch(
@@ -161,13 +178,14 @@ def bench_batch(
 
 
 def summarise(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Per (ranges, method): medians and p90s [ms] of wall and IPOPT time, the breakdown, iterations, rates."""
+    """Per (ranges, method, linear solver): medians and p90s [ms] of wall and IPOPT time, the breakdown,
+    iterations, rates."""
     rows = []
-    for rs in dict.fromkeys(r["ranges"] for r in records):
-        for m in METHODS:
-            rr = [r for r in records if r["ranges"] == rs and r["method"] == m]
-            if not rr:
-                continue
+    for rs, m, ls in itertools.product(
+        dict.fromkeys(r["ranges"] for r in records), METHODS, dict.fromkeys(r.get("linear_solver") for r in records)
+    ):
+        rr = [r for r in records if r["ranges"] == rs and r["method"] == m and r.get("linear_solver") == ls]
+        if rr:
 
             def med(key: str, rr: list[dict[str, Any]] = rr) -> float:
                 return float(np.nanmedian([r[key] for r in rr]) * 1e3)
@@ -177,6 +195,7 @@ def summarise(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                 {
                     "ranges": rs,
                     "method": m,
+                    "linear_solver": ls,
                     "n": len(rr),
                     "median_wall_ms": float(np.median(wall)),
                     "p90_wall_ms": float(np.percentile(wall, 90)),
@@ -197,14 +216,15 @@ def summarise(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def format_wall_table(rows: Sequence[dict[str, Any]]) -> str:
     head = (
-        f"{'ranges':9s} {'method':9s} {'n':>4s} {'wall ms':>8s} {'p90':>6s} {'ipopt':>6s} {'plan':>5s} "
+        f"{'ranges':9s} {'method':9s} {'linear':6s} {'n':>4s} {'wall ms':>8s} {'p90':>6s} {'ipopt':>6s} {'plan':>5s} "
         f"{'stages':>6s} {'asm':>5s} {'iters':>5s} {'success':>7s} {'best':>5s}"
     )
     lines = [head, "-" * len(head)]
     for r in rows:
         best = "" if r["best_rate"] is None else f"{r['best_rate']:.0%}"
         lines.append(
-            f"{r['ranges']:9s} {r['method']:9s} {r['n']:4d} {r['median_wall_ms']:8.2f} {r['p90_wall_ms']:6.1f} "
+            f"{r['ranges']:9s} {r['method']:9s} {r.get('linear_solver') or '':6s} {r['n']:4d} "
+            f"{r['median_wall_ms']:8.2f} {r['p90_wall_ms']:6.1f} "
             f"{r['median_ipopt_ms']:6.2f} {r['median_plan_ms']:5.2f} {r['median_stages_ms']:6.2f} "
             f"{r['median_assemble_ms']:5.2f} {r['median_iterations']:5.1f} {r['success_rate']:7.0%} {best:>5s}"
         )

@@ -2,7 +2,7 @@
 
     python -m eval.bench.warm_paths --tasks 100 --ranges default held_out --refs 3 --json out/warm_paths.json
     python -m eval.bench.warm_paths --tasks 5 --floor --paths today,tuned --json out/warm_floor.json
-    python -m eval.bench.warm_paths --ldl-shim --tasks 20 --paths shipped,shipped+ldl --refs 2  # eval.bench.ldl_shim
+    python -m eval.bench.warm_paths --ldl-shim --tasks 20 --paths shipped,shipped+ldl --refs 2  # solvers.linear.ldl
 
 Per family and range setting, `--tasks` unseen tasks (`eval.evaluate.run.evaluation_tasks`, seed `--seed`; the
 shipped model was trained on seed 0) are solved on variant III's joint-limited stage from the shipped network's
@@ -101,14 +101,14 @@ PATHS: dict[str, WarmPath] = {
 
 
 def register_ldl_shim() -> None:
-    """The path "shipped+ldl": the shipped options with the project's sparse LDLᵀ in place of MUMPS, built into a
-    temporary folder that lives as long as the process (`eval.bench.ldl_shim`)."""
+    """The path "shipped+ldl": the shipped options with the project's sparse LDLᵀ (`solvers.linear.ldl`) in place of
+    MUMPS, this checkout's source built into a temporary folder that lives as long as the process."""
     import tempfile
 
-    from eval.bench.ldl_shim import build_shim, shim_options
+    from solvers.linear.ldl import build_ldl, ldl_options
 
     folder = Path(tempfile.mkdtemp(prefix="mol_env_ldl_"))
-    PATHS["shipped+ldl"] = WarmPath("shipped+ldl", shim_options(build_shim(folder)))
+    PATHS["shipped+ldl"] = WarmPath("shipped+ldl", ldl_options(build_ldl(folder)))
 
 
 def build_solver(stage: IpoptStage[Any], path: WarmPath) -> tuple[ca.Function, float]:
@@ -337,7 +337,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--floor", action="store_true", help="time the 0-iteration call at the optimum instead")
     ap.add_argument("--floor-repeats", type=int, default=5)
     ap.add_argument("--json", default=None, help="write the results here")
-    ap.add_argument("--ldl-shim", action="store_true", help="add the path shipped+ldl (eval/bench/ldl_shim.py)")
+    ap.add_argument("--ldl-shim", action="store_true", help="add the path shipped+ldl (solvers/linear/ldl.py)")
     a = ap.parse_args(argv)
     if a.ldl_shim:
         register_ldl_shim()

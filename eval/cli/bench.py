@@ -226,10 +226,14 @@ def bench_wall_command(
     ranges: Annotated[list[str] | None, typer.Option(help="range settings (default: default and held_out)")] = None,
     seed: Annotated[int, typer.Option(min=0)] = 11,
     batch: Annotated[int, typer.Option(min=0, help="tasks per family for solve_batch vs single calls (0: skip)")] = 0,
+    linear_solvers: Annotated[
+        str, typer.Option(help="warm linear solvers, comma-separated, interleaved task by task: auto, ldl, mumps")
+    ] = "auto",
     json_out: Annotated[Path | None, typer.Option("--json", help="write records and summary JSON here")] = None,
 ) -> None:
     """The wall time of the public solve call per start (random, learned, knn, a 2 cm neighbour warm-started
-    from the learned solution, and the floor: the optimum from itself), with IPOPT's own time beside it."""
+    from the learned solution, and the floor: the optimum from itself), with IPOPT's own time beside it; per
+    warm linear solver (`--linear-solvers mumps,ldl`: the two in one process)."""
     from solvers.tasks.sampling import RANGE_SETTINGS
 
     check_output(json_out, "--json")
@@ -237,10 +241,15 @@ def bench_wall_command(
     bad = [r for r in chosen if r not in RANGE_SETTINGS]
     if bad:
         fail(f"unknown --ranges {bad[0]!r}; choose among {list(RANGE_SETTINGS)}")
+    from solvers.linear.ldl import LINEAR_SOLVERS
+
+    solvers = [s.strip() for s in linear_solvers.split(",") if s.strip()]
+    if not solvers or any(s not in LINEAR_SOLVERS for s in solvers) or len(set(solvers)) < len(solvers):
+        fail(f"--linear-solvers {linear_solvers!r}: distinct names among {list(LINEAR_SOLVERS)}, comma-separated")
     from eval.bench.solve import machine_info
     from eval.bench.wall import bench_wall, format_wall_table
 
-    out = bench_wall(n_tasks=n_tasks, ranges=chosen, seed=seed)
+    out = bench_wall(n_tasks=n_tasks, ranges=chosen, seed=seed, linear_solvers=solvers)
     typer.echo(format_wall_table(out["summary"]))
     if batch:
         from eval.bench.wall import bench_batch

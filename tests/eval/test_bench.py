@@ -78,6 +78,29 @@ def test_bench_wall_times_the_public_call_and_its_parts():
     assert "floor" in format_wall_table(out["summary"])
 
 
+def test_bench_wall_interleaves_the_warm_linear_solvers_and_names_them():
+    """Two warm linear solvers: every task timed on both problems, every summary row per solver; the warm
+    instance of each problem ran its own solver (the stage's `linear_solver`), and both reach the same optima."""
+    from eval.bench.wall import METHODS, bench_wall
+
+    out = bench_wall(
+        n_tasks=2, ranges=("default",), families=["standing"], progress=False, linear_solvers=("mumps", "ldl")
+    )
+    records = out["records"]
+    assert len(records) == 2 * 2 * len(METHODS)
+    assert {(r["linear_solver"], r["method"]) for r in records} == {(s, m) for s in ("mumps", "ldl") for m in METHODS}
+    rows = {(r["linear_solver"], r["method"]): r for r in out["summary"]}
+    assert len(rows) == 2 * len(METHODS) and all(r["success_rate"] == 1.0 for r in rows.values())
+    for i in range(2):
+        obj = {r["linear_solver"]: r["objective"] for r in records if r["task"] == i and r["method"] == "learned"}
+        assert abs(obj["mumps"] - obj["ldl"]) < 1e-6
+
+
+def test_bench_wall_refuses_an_unknown_linear_solver():
+    res = run("bench", "wall", "--n-tasks", "1", "--linear-solvers", "mumps,ma57")
+    assert res.returncode == 2 and "--linear-solvers" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+
+
 def test_bench_warm_reports_the_wall_time_of_the_call(tmp_path):
     out = tmp_path / "warm.json"
     res = run("bench", "warm", "--trials", "2", "--task", "standing", "--json", str(out))

@@ -1,0 +1,256 @@
+/* A linear solver for IPOPT's HSL loader (`linear_solver ma27`, `hsllib` = this file built as a shared library):
+   MA27's four routines (ma27id_, ma27ad_, ma27bd_, ma27cd_) over a sparse LDL^T of the KKT matrix without
+   pivoting, for the small KKT systems of warm starts (solvers/linear/ldl.py builds it and selects it).
+
+   ma27ad_: the symbolic analysis of a pattern: a minimum-degree order (bitset elimination graph), the upper
+   triangle of P A P^T by columns (each input entry its own slot: duplicates are summed by the factorisation), the
+   elimination tree and the column counts of L. IPOPT calls it once per solve with the same pattern, so analyses
+   are cached per thread by pattern (its hash, then the whole pattern compared). ma27bd_: the up-looking LDL^T; a
+   pivot below STATIC_EPS times the largest entry is replaced by +-STATIC_EPS times it (minus for a row whose
+   diagonal is zero: a constraint row of the KKT system), a static pivot; INFO(15) = the negative entries of D
+   (the inertia, by Sylvester's law of the factored matrix). ma27cd_: the permuted triangular solves.
+
+   The numeric contexts live in a per-thread ring of CONTEXTS slots: IKEEP(1) names the slot and IKEEP(2) its
+   stamp, ma27bd_ copies both into IW(1..2), which IPOPT passes on to ma27cd_; a slot reused since (more than
+   CONTEXTS analyses on this thread in between) is an error (IFLAG -1), never another matrix's factor. The
+   library is linked with -z nodelete, so the cache outlives IPOPT's dlclose at the end of each solve. */
+#include <stdlib.h>
+#include <string.h>
+#include <stdint.h>
+#include <math.h>
+#ifndef STATIC_EPS
+#define STATIC_EPS 1e-12
+#endif
+#define CONTEXTS 64
+#define CACHED_PATTERNS 256
+
+typedef struct Sym {
+    int n, nz, cnz, cached; uint64_t hash;
+    int *irn, *icn, *zero, *perm, *pinv, *slot, *Ap, *Ai, *Lp, *Parent;
+    struct Sym *next;
+} Sym;
+
+typedef struct {
+    Sym *s; int owns, stamp, n, nz;
+    int *Li, *Lnz, *Flag, *Pattern, *zero_diag;
+    double *Ax, *Lx, *D, *Y, *X;
+} Ctx;
+
+static __thread Ctx ring[CONTEXTS];
+static __thread unsigned next_ctx = 0;
+static __thread int next_stamp = 1;
+static __thread Sym *cache = NULL;
+static __thread int n_cached = 0;
+
+static void free_sym(Sym *s) {
+    free(s->irn); free(s->icn); free(s->zero); free(s->perm); free(s->pinv); free(s->slot); free(s->Ap); free(s->Ai); free(s->Lp);
+    free(s->Parent); free(s);
+}
+
+static void free_ctx(Ctx *c) {
+    if (c->owns && c->s) free_sym(c->s);
+    free(c->Li); free(c->Lnz); free(c->Flag); free(c->Pattern); free(c->zero_diag);
+    free(c->Ax); free(c->Lx); free(c->D); free(c->Y); free(c->X);
+    memset(c, 0, sizeof(Ctx));
+}
+
+void ma27id_(int *icntl, double *cntl) {
+    memset(icntl, 0, 30 * sizeof(int)); memset(cntl, 0, 5 * sizeof(double)); cntl[0] = 0.1;
+}
+
+/* A minimum-degree order of the pattern (a bitset elimination graph). A node whose diagonal is zero (`zero`: a
+   constraint row of the KKT system with no regularisation, or a variable without curvature) is eligible only
+   while one of its neighbours in the pattern has been eliminated and still holds its credit: eliminating the zero
+   node spends that credit (two constraints of one variable would otherwise meet an exact zero pivot: after the
+   variable and the first, the second's pivot cancels to 0). Every eliminated node then holds a credit of its own.
+   When no node is eligible, the least degree of all. */
+static void min_degree(int n, int nz, const int *I, const int *J, const int *zero, int *perm) {
+    int w = (n + 63) / 64;
+    uint64_t *adj = calloc((size_t)n * w, 8), *orig = calloc((size_t)n * w, 8), *alive = calloc(w, 8);
+    uint64_t *credit = calloc(w, 8);
+    for (int k = 0; k < nz; k++) {
+        int i = I[k] - 1, j = J[k] - 1;
+        if (i == j) continue;
+        adj[(size_t)i * w + j / 64] |= 1ULL << (j % 64); adj[(size_t)j * w + i / 64] |= 1ULL << (i % 64);
+    }
+    memcpy(orig, adj, (size_t)n * w * 8);
+    for (int i = 0; i < n; i++) alive[i / 64] |= 1ULL << (i % 64);
+    for (int step = 0; step < n; step++) {
+        int best = -1, bd = 1 << 30, any = -1, ad = 1 << 30, spend = -1;
+        for (int i = 0; i < n; i++) {
+            if (!(alive[i / 64] >> (i % 64) & 1)) continue;
+            int d = 0, ok = !zero[i];
+            for (int q = 0; q < w; q++) {
+                d += __builtin_popcountll(adj[(size_t)i * w + q] & alive[q]);
+                if (!ok && (orig[(size_t)i * w + q] & credit[q])) ok = 1;
+            }
+            if (ok && d < bd) { bd = d; best = i; }
+            if (d < ad) { ad = d; any = i; }
+        }
+        int v = best >= 0 ? best : any; perm[step] = v; alive[v / 64] &= ~(1ULL << (v % 64));
+        if (zero[v] && best >= 0)
+            for (int q = 0; q < w && spend < 0; q++) {
+                uint64_t m = orig[(size_t)v * w + q] & credit[q];
+                if (m) spend = q * 64 + __builtin_ctzll(m);
+            }
+        if (spend >= 0) credit[spend / 64] &= ~(1ULL << (spend % 64));
+        credit[v / 64] |= 1ULL << (v % 64);
+        uint64_t *av = adj + (size_t)v * w;
+        for (int u = 0; u < n; u++) {
+            if (!(alive[u / 64] >> (u % 64) & 1) || !(av[u / 64] >> (u % 64) & 1)) continue;
+            uint64_t *au = adj + (size_t)u * w;
+            for (int q = 0; q < w; q++) au[q] |= av[q] & alive[q];
+            au[u / 64] &= ~(1ULL << (u % 64));
+        }
+    }
+    free(adj); free(orig); free(alive); free(credit);
+}
+
+static uint64_t pattern_hash(int n, int nz, const int *I, const int *J, const int *zero) {
+    uint64_t h = 1469598103934665603ULL ^ (uint64_t)n ^ ((uint64_t)nz << 32);
+    for (int k = 0; k < nz; k++) { h = (h ^ (uint32_t)I[k]) * 1099511628211ULL; h = (h ^ (uint32_t)J[k]) * 1099511628211ULL; }
+    for (int k = 0; k < n; k++) h = (h ^ (uint32_t)zero[k]) * 1099511628211ULL;
+    return h;
+}
+
+static Sym *analyse(int n, int nz, const int *IRN, const int *ICN, const int *zero, uint64_t hash) {
+    Sym *s = calloc(1, sizeof(Sym));
+    int m = nz ? nz : 1;
+    s->n = n; s->nz = nz; s->hash = hash;
+    s->irn = malloc(sizeof(int) * m); s->icn = malloc(sizeof(int) * m);
+    memcpy(s->irn, IRN, sizeof(int) * nz); memcpy(s->icn, ICN, sizeof(int) * nz);
+    s->zero = malloc(sizeof(int) * (n ? n : 1)); memcpy(s->zero, zero, sizeof(int) * n);
+    s->perm = malloc(sizeof(int) * n); s->pinv = malloc(sizeof(int) * n);
+    min_degree(n, nz, IRN, ICN, zero, s->perm);
+    for (int k = 0; k < n; k++) s->pinv[s->perm[k]] = k;
+    /* upper triangle of P A P^T by columns; each input entry k gets its own slot (duplicates summed by LDL) */
+    s->Ap = calloc(n + 1, sizeof(int)); s->Ai = malloc(sizeof(int) * m); s->slot = malloc(sizeof(int) * m);
+    int *cnt = calloc(n, sizeof(int));
+    for (int k = 0; k < nz; k++) {
+        int r = s->pinv[IRN[k] - 1], q = s->pinv[ICN[k] - 1]; if (r > q) { int t = r; r = q; q = t; }
+        cnt[q]++;
+    }
+    for (int j = 0; j < n; j++) s->Ap[j + 1] = s->Ap[j] + cnt[j];
+    memcpy(cnt, s->Ap, sizeof(int) * n);
+    for (int k = 0; k < nz; k++) {
+        int r = s->pinv[IRN[k] - 1], q = s->pinv[ICN[k] - 1]; if (r > q) { int t = r; r = q; q = t; }
+        int p = cnt[q]++; s->Ai[p] = r; s->slot[k] = p;
+    }
+    /* the elimination tree and the column counts of L */
+    int *flag = cnt, *lnz = calloc(n, sizeof(int));
+    s->Lp = malloc(sizeof(int) * (n + 1)); s->Parent = malloc(sizeof(int) * n);
+    for (int k = 0; k < n; k++) {
+        s->Parent[k] = -1; flag[k] = k;
+        for (int p = s->Ap[k]; p < s->Ap[k + 1]; p++) {
+            int i = s->Ai[p];
+            if (i < k) for (; flag[i] != k; i = s->Parent[i]) {
+                if (s->Parent[i] == -1) s->Parent[i] = k;
+                lnz[i]++; flag[i] = k;
+            }
+        }
+    }
+    s->Lp[0] = 0;
+    for (int k = 0; k < n; k++) s->Lp[k + 1] = s->Lp[k] + lnz[k];
+    s->cnz = s->Lp[n];
+    free(cnt); free(lnz);
+    return s;
+}
+
+static Sym *cached_analysis(int n, int nz, const int *IRN, const int *ICN, const int *zero, int *owns) {
+    uint64_t h = pattern_hash(n, nz, IRN, ICN, zero);
+    for (Sym *s = cache; s; s = s->next)
+        if (s->hash == h && s->n == n && s->nz == nz && !memcmp(s->irn, IRN, sizeof(int) * nz)
+            && !memcmp(s->icn, ICN, sizeof(int) * nz) && !memcmp(s->zero, zero, sizeof(int) * n)) { *owns = 0; return s; }
+    Sym *s = analyse(n, nz, IRN, ICN, zero, h);
+    if (n_cached < CACHED_PATTERNS) { s->cached = 1; s->next = cache; cache = s; n_cached++; *owns = 0; }
+    else *owns = 1;
+    return s;
+}
+
+void ma27ad_(int *N, int *NZ, int *IRN, int *ICN, int *IW, int *LIW, int *IKEEP, int *IW1, int *NSTEPS, int *IFLAG,
+             int *ICNTL, double *CNTL, int *INFO, double *OPS) {
+    int n = *N, nz = *NZ;
+    int h = (int)(next_ctx++ % CONTEXTS);
+    Ctx *c = &ring[h];
+    free_ctx(c);
+    c->Ax = malloc(sizeof(double) * (nz ? nz : 1));
+    c->Lnz = malloc(sizeof(int) * n); c->Flag = malloc(sizeof(int) * n); c->Pattern = malloc(sizeof(int) * n);
+    c->zero_diag = malloc(sizeof(int) * n);
+    c->D = malloc(sizeof(double) * n); c->Y = malloc(sizeof(double) * n); c->X = malloc(sizeof(double) * n);
+    c->n = n; c->nz = nz; c->stamp = next_stamp++;
+    IKEEP[0] = h; IKEEP[1] = c->stamp;
+    memset(INFO, 0, 20 * sizeof(int));
+    INFO[4] = nz; INFO[5] = 2 * n + 10;
+    *NSTEPS = 1; *IFLAG = 0; *OPS = 0.0;
+}
+
+/* The analysis for this matrix's pattern and zero diagonal (the last one of the context when they match). */
+static int select_analysis(Ctx *c, const int *IRN, const int *ICN, const double *A) {
+    int n = c->n, nz = c->nz;
+    for (int k = 0; k < n; k++) c->zero_diag[k] = 1;
+    for (int k = 0; k < nz; k++) if (IRN[k] == ICN[k] && A[k] != 0.0) c->zero_diag[IRN[k] - 1] = 0;
+    if (c->s && !memcmp(c->s->zero, c->zero_diag, sizeof(int) * n)) return 0;
+    if (c->owns && c->s) free_sym(c->s);
+    c->s = cached_analysis(n, nz, IRN, ICN, c->zero_diag, &c->owns);
+    int cnz = c->s->cnz ? c->s->cnz : 1;
+    free(c->Li); free(c->Lx);
+    c->Li = malloc(sizeof(int) * cnz); c->Lx = malloc(sizeof(double) * cnz);
+    return !c->Li || !c->Lx;
+}
+
+void ma27bd_(int *N, int *NZ, int *IRN, int *ICN, double *A, int *LA, int *IW, int *LIW, int *IKEEP, int *NSTEPS,
+             int *MAXFRT, int *IW1, int *ICNTL, double *CNTL, int *INFO) {
+    memset(INFO, 0, 20 * sizeof(int));
+    int h = IKEEP[0];
+    if (h < 0 || h >= CONTEXTS || ring[h].stamp != IKEEP[1] || !ring[h].Ax || *LIW < 2 || *N != ring[h].n) {
+        INFO[0] = -1; return;
+    }
+    Ctx *c = &ring[h];
+    if (select_analysis(c, IRN, ICN, A)) { INFO[0] = -1; return; }
+    const Sym *s = c->s;
+    int n = s->n;
+    IW[0] = h; IW[1] = c->stamp;
+    for (int k = 0; k < s->nz; k++) c->Ax[s->slot[k]] = A[k];
+    double amax = 0; for (int k = 0; k < s->nz; k++) if (fabs(A[k]) > amax) amax = fabs(A[k]);
+    double eps = STATIC_EPS * (amax > 0 ? amax : 1.0);
+    int neg = 0, bad = -1;
+    for (int k = 0; k < n; k++) {
+        int top = n; c->Y[k] = 0.0; c->Flag[k] = k; c->Lnz[k] = 0;
+        for (int p = s->Ap[k]; p < s->Ap[k + 1]; p++) {
+            int i = s->Ai[p]; c->Y[i] += c->Ax[p];
+            int len = 0;
+            for (; c->Flag[i] != k; i = s->Parent[i]) { c->Pattern[len++] = i; c->Flag[i] = k; }
+            while (len > 0) c->Pattern[--top] = c->Pattern[--len];
+        }
+        double dk = c->Y[k]; c->Y[k] = 0.0;
+        for (; top < n; top++) {
+            int i = c->Pattern[top]; double yi = c->Y[i]; c->Y[i] = 0.0;
+            int p2 = s->Lp[i] + c->Lnz[i];
+            for (int p = s->Lp[i]; p < p2; p++) c->Y[c->Li[p]] -= c->Lx[p] * yi;
+            double lki = yi / c->D[i];
+            dk -= lki * yi;
+            c->Li[p2] = k; c->Lx[p2] = lki; c->Lnz[i]++;
+        }
+        if (!isfinite(dk)) { bad = k; break; }
+        if (fabs(dk) < eps) dk = c->zero_diag[s->perm[k]] ? -eps : eps;  /* static pivot */
+        c->D[k] = dk;
+        if (dk < 0) neg++;
+    }
+    INFO[14] = neg; *MAXFRT = n; INFO[8] = s->cnz;
+    INFO[0] = bad >= 0 ? 3 : 0; INFO[1] = bad >= 0 ? bad : n;
+}
+
+void ma27cd_(int *N, double *A, int *LA, int *IW, int *LIW, double *W, int *MAXFRT, double *RHS, int *IW1,
+             int *NSTEPS, int *ICNTL, int *INFO) {
+    int h = IW[0];
+    if (h < 0 || h >= CONTEXTS || ring[h].stamp != IW[1] || !ring[h].s || !ring[h].Li) {
+        for (int k = 0; k < *N; k++) RHS[k] = NAN;  /* never another matrix's solve: IPOPT sees a failed step */
+        return;
+    }
+    Ctx *c = &ring[h]; const Sym *s = c->s; int n = s->n; double *X = c->X; const int *Lp = s->Lp;
+    for (int k = 0; k < n; k++) X[k] = RHS[s->perm[k]];
+    for (int j = 0; j < n; j++) for (int p = Lp[j]; p < Lp[j + 1]; p++) X[c->Li[p]] -= c->Lx[p] * X[j];
+    for (int j = 0; j < n; j++) X[j] /= c->D[j];
+    for (int j = n - 1; j >= 0; j--) for (int p = Lp[j]; p < Lp[j + 1]; p++) X[j] -= c->Lx[p] * X[c->Li[p]];
+    for (int k = 0; k < n; k++) RHS[s->perm[k]] = X[k];
+}

@@ -1,0 +1,262 @@
+"""`solvers.linear.ldl`: the project's sparse LDLᵀ, its four MA27 routines called directly (solves, inertia, the
+cache of orders, stale contexts) and behind IPOPT (the optima of MUMPS, the choice of a warm instance)."""
+
+from __future__ import annotations
+
+import ctypes
+import os
+
+import numpy as np
+import pytest
+
+import solvers.linear.ldl as ldl
+from solvers.compiler import c_compiler
+from solvers.errors import MolEnvError
+from solvers.ipopt import WARM_IPOPT, call, nlpsol, warm_solver
+from solvers.problem import PostureProblem
+from solvers.robots.model import coman
+from solvers.tasks.sampling import TaskSampler
+from solvers.tasks.task import Task, contact
+
+needs_cc = pytest.mark.skipif(c_compiler() is None, reason="needs a C compiler")
+I32 = ctypes.POINTER(ctypes.c_int)
+F64 = ctypes.POINTER(ctypes.c_double)
+
+
+@pytest.fixture(scope="module")
+def library(tmp_path_factory):
+    """This checkout's `ldl.c`, built once for the module."""
+    if c_compiler() is None:
+        pytest.skip("needs a C compiler")
+    return ldl.build_ldl(tmp_path_factory.mktemp("ldl"))
+
+
+class MA27:
+    """The library's routines called as IPOPT calls them (1-based coordinates of the upper triangle)."""
+
+    def __init__(self, path) -> None:
+        self.lib = ctypes.CDLL(str(path))
+
+    @staticmethod
+    def _i(a):
+        return a.ctypes.data_as(I32)
+
+    def analyse(self, rows, cols, n):
+        self.n, self.rows, self.cols = n, np.asarray(rows, np.int32) + 1, np.asarray(cols, np.int32) + 1
+        nz = len(self.rows)
+        self.ikeep = np.zeros(3 * n, np.int32)
+        self.iw = np.zeros(2 * (2 * nz + 3 * n + 1), np.int32)
+        info, nsteps, iflag, ops = np.zeros(20, np.int32), ctypes.c_int(), ctypes.c_int(), ctypes.c_double()
+        icntl, cntl = np.zeros(30, np.int32), np.zeros(5)
+        self.lib.ma27ad_(
+            ctypes.byref(ctypes.c_int(n)), ctypes.byref(ctypes.c_int(nz)), self._i(self.rows), self._i(self.cols),
+            self._i(self.iw), ctypes.byref(ctypes.c_int(len(self.iw))), self._i(self.ikeep),
+            self._i(np.zeros(2 * n, np.int32)), ctypes.byref(nsteps), ctypes.byref(iflag), self._i(icntl),
+            cntl.ctypes.data_as(F64), self._i(info), ctypes.byref(ops),
+        )  # fmt: skip
+        assert info[0] == 0
+
+    def factor(self, values):
+        """INFO(1) and INFO(15): the flag and the number of negative pivots."""
+        self.values = np.asarray(values, float).copy()
+        nz, info = len(self.values), np.zeros(20, np.int32)
+        self.lib.ma27bd_(
+            ctypes.byref(ctypes.c_int(self.n)), ctypes.byref(ctypes.c_int(nz)), self._i(self.rows), self._i(self.cols),
+            self.values.ctypes.data_as(F64), ctypes.byref(ctypes.c_int(nz)), self._i(self.iw),
+            ctypes.byref(ctypes.c_int(len(self.iw))), self._i(self.ikeep), ctypes.byref(ctypes.c_int(1)),
+            ctypes.byref(ctypes.c_int()), self._i(np.zeros(2 * self.n, np.int32)), self._i(np.zeros(30, np.int32)),
+            np.zeros(5).ctypes.data_as(F64), self._i(info),
+        )  # fmt: skip
+        return int(info[0]), int(info[14])
+
+    def solve(self, rhs):
+        x = np.asarray(rhs, float).copy()
+        self.lib.ma27cd_(
+            ctypes.byref(ctypes.c_int(self.n)), self.values.ctypes.data_as(F64), ctypes.byref(ctypes.c_int(0)),
+            self._i(self.iw), ctypes.byref(ctypes.c_int(len(self.iw))), np.zeros(self.n).ctypes.data_as(F64),
+            ctypes.byref(ctypes.c_int(self.n)), x.ctypes.data_as(F64), self._i(np.zeros(self.n, np.int32)),
+            ctypes.byref(ctypes.c_int(1)), self._i(np.zeros(30, np.int32)), np.zeros(5).ctypes.data_as(F64),
+        )  # fmt: skip
+        return x
+
+
+def kkt(rng, n_x, n_c, single_entry_rows=0):
+    """A KKT matrix [H Aᵀ; A 0] (H positive definite, A of full rank, its first `single_entry_rows` rows with one
+    entry: constraint nodes of degree 1, which a plain minimum-degree order eliminates first, on a zero pivot)."""
+    h = rng.normal(size=(n_x, n_x))
+    h = h @ h.T + n_x * np.eye(n_x)
+    a = rng.normal(size=(n_c, n_x)) * (rng.random((n_c, n_x)) < 0.4)
+    for r in range(single_entry_rows):
+        a[r] = 0.0
+        a[r, r] = 1.0 + r
+    a[single_entry_rows:, single_entry_rows:] += np.eye(n_c - single_entry_rows, n_x - single_entry_rows)
+    k = np.block([[h, a.T], [a, np.zeros((n_c, n_c))]])
+    return k
+
+
+def upper_triangle(k):
+    """The coordinates IPOPT passes: every upper-triangle entry, the whole diagonal (zeros too)."""
+    rows, cols = np.nonzero(np.triu(k) + np.eye(len(k)))
+    return rows, cols, k[rows, cols]
+
+
+@pytest.mark.parametrize("single", [0, 3])
+def test_a_kkt_system_is_solved_to_round_off_with_its_inertia(library, single):
+    """The solve matches numpy's and INFO(15) is the number of negative eigenvalues (n_c for a KKT matrix whose
+    H is positive definite). With degree-1 constraint rows a plain minimum-degree order takes one first, on an
+    exact zero pivot (its static pivot then wrecks the solve); the order waits for a neighbour."""
+    rng = np.random.default_rng(3)
+    k = kkt(rng, 12, 7, single)
+    rows, cols, vals = upper_triangle(k)
+    m = MA27(library)
+    m.analyse(rows, cols, len(k))
+    flag, negative = m.factor(vals)
+    b = rng.normal(size=len(k))
+    assert flag == 0
+    assert negative == int(np.sum(np.linalg.eigvalsh(k) < 0)) == 7
+    assert np.linalg.norm(k @ m.solve(b) - b) <= 1e-9 * np.linalg.norm(b)
+
+
+def test_two_patterns_interleaved_keep_their_own_orders(library):
+    """The cache of orders is keyed by the whole pattern and the zero diagonal: two systems of the same size and
+    number of entries but other patterns, analysed and factored in turn, each solve their own."""
+    rng = np.random.default_rng(5)
+    k1, k2 = kkt(rng, 10, 5), kkt(rng, 10, 5, 2)
+    b = rng.normal(size=15)
+    for _ in range(2):
+        for k in (k1, k2):
+            rows, cols, vals = upper_triangle(k)
+            m = MA27(library)
+            m.analyse(rows, cols, len(k))
+            assert m.factor(vals) == (0, 5)
+            assert np.linalg.norm(k @ m.solve(b) - b) <= 1e-9 * np.linalg.norm(b)
+
+
+def test_a_zero_diagonal_that_appears_is_ordered_anew(library):
+    """One pattern, factored with the constraint rows regularised (-1e-2 on their diagonal: the plain
+    minimum-degree order takes the degree-1 constraint rows first, which is fine then), then with those
+    diagonals 0 (IPOPT's δ_c back to 0): the zero diagonal is part of the order's key, so the second
+    factorisation is ordered anew instead of meeting exact zero pivots."""
+    rng = np.random.default_rng(11)
+    k = kkt(rng, 12, 7, 3)
+    rows, cols, _ = upper_triangle(k)
+    regularised = k - 1e-2 * np.diag(np.r_[np.zeros(12), np.ones(7)])
+    b = rng.normal(size=len(k))
+    m = MA27(library)
+    m.analyse(rows, cols, len(k))
+    for matrix in (regularised, k, regularised):
+        assert m.factor(matrix[rows, cols])[0] == 0
+        assert np.linalg.norm(matrix @ m.solve(b) - b) <= 1e-9 * np.linalg.norm(b)
+
+
+def test_a_context_reused_since_its_analysis_is_refused_not_used(library):
+    """After more analyses than the ring holds, the first one's factorisation is an error (IFLAG -1), and a solve
+    on a stale factor gives NaN, never another matrix's answer."""
+    rng = np.random.default_rng(7)
+    k = kkt(rng, 6, 3)
+    rows, cols, vals = upper_triangle(k)
+    first = MA27(library)
+    first.analyse(rows, cols, len(k))
+    assert first.factor(vals)[0] == 0
+    for _ in range(70):
+        other = MA27(library)
+        other.analyse(rows, cols, len(k))
+        assert other.factor(2.0 * vals)[0] == 0  # the slot's new matrix, factored
+    assert np.all(np.isnan(first.solve(np.ones(len(k)))))
+    assert first.factor(vals)[0] == -1
+
+
+def moved(task: Task, distance: float) -> Task:
+    """`task` with its first contact moved by `distance` [m] along the surface's first tangent."""
+    name = next(n for n, lt in task.limbs.items() if lt.mode == "contact")
+    lt = task.limbs[name]
+    new = contact(lt.point + distance * lt.frame[0], lt.frame[2], lt.frame[0], lt.friction, lt.contact_type)
+    return Task(f"{task.name} moved", {**task.limbs, name: new}, task.description)
+
+
+@needs_cc
+@pytest.mark.parametrize("family", ["quadruped_sym", "standing", "stairs_walls"])
+def test_the_ldl_reaches_mumps_optima_from_warm_starts(library, family):
+    """Sampled tasks of the family solved from random starts, then a neighbour (a contact moved 2 cm) solved from
+    the optimum with its multipliers on variant III's joint-limited stage: IPOPT with the LDLᵀ succeeds at
+    MUMPS's objective (a wrong solve, inertia or order does not: IPOPT fails or stops elsewhere)."""
+    sampler = TaskSampler(family)
+    pb = PostureProblem(coman(), sampler.nominal, "III")
+    stage = pb.stages[-1]
+    mumps = nlpsol(stage.nlp, {**stage.options, **WARM_IPOPT})
+    fast = nlpsol(stage.nlp, {**stage.options, **WARM_IPOPT, **ldl.ldl_options(library)})
+    for seed in range(2):
+        task = sampler.sample(np.random.default_rng(seed))
+        sol = pb.solve(task=task, seed=0)
+        assert sol.success
+        p = pb.parameters(moved(task, 0.02), checked=True)
+        duals = {"lam_g0": sol.lam_g, "lam_x0": sol.lam_x}
+        a, b = call(stage.nlp, mumps, sol.x, p, duals), call(stage.nlp, fast, sol.x, p, duals)
+        assert a["success"] and b["success"], (a["status"], b["status"])
+        assert b["objective"] == pytest.approx(a["objective"], abs=1e-6)
+
+
+def test_the_choices_of_a_warm_linear_solver(monkeypatch):
+    monkeypatch.delenv(ldl.ENV_CHOICE, raising=False)
+    assert ldl.check_linear_solver(None) == "auto"
+    assert ldl.warm_linear_options("mumps") == {}
+    monkeypatch.setenv(ldl.ENV_CHOICE, "mumps")
+    assert ldl.check_linear_solver(None) == "mumps"
+    assert ldl.check_linear_solver("ldl") == "ldl"  # the argument before the environment
+    monkeypatch.setenv(ldl.ENV_CHOICE, "ma57")
+    with pytest.raises(MolEnvError, match="MOL_ENV_WARM_LINEAR_SOLVER='ma57'"):
+        ldl.check_linear_solver(None)
+    with pytest.raises(MolEnvError, match="warm_linear_solver='fast'"):
+        PostureProblem(coman(), TaskSampler("standing").nominal, "II", warm_linear_solver="fast")
+
+
+def test_without_a_compiler_auto_is_mumps_and_ldl_a_typed_error(tmp_path, monkeypatch):
+    monkeypatch.setenv(ldl.ENV_CACHE, str(tmp_path))
+    monkeypatch.setattr(ldl, "c_compiler", lambda: None)
+    monkeypatch.setattr(ldl, "_built", {})
+    assert ldl.ldl_library() is None and "C compiler" in (ldl.ldl_unavailable() or "")
+    assert ldl.warm_linear_options("auto") == {}
+    with pytest.raises(ldl.LinearSolverBuildError, match=r"not available: .*C compiler"):
+        ldl.warm_linear_options("ldl")
+    assert not any(tmp_path.iterdir())
+
+
+@needs_cc
+def test_the_library_is_built_once_into_its_cache_folder_and_found_there(tmp_path, monkeypatch):
+    monkeypatch.setenv(ldl.ENV_CACHE, str(tmp_path))
+    monkeypatch.setattr(ldl, "_built", {})
+    path = ldl.ldl_library()
+    assert path is not None and path.parent.parent == tmp_path and path.parent.name.startswith("ldl-")
+    assert [p.name for p in path.parent.iterdir()] == [ldl.LIBRARY]  # no temporary file left
+    stamp = path.stat().st_mtime_ns
+    monkeypatch.setattr(ldl, "_built", {})  # another process: found, not built again
+    assert ldl.ldl_library() == path and path.stat().st_mtime_ns == stamp
+    assert ldl.warm_linear_options("ldl") == {"linear_solver": "ma27", "hsllib": str(path)}
+
+
+def test_a_source_that_does_not_compile_is_a_typed_error_with_the_message(tmp_path):
+    if c_compiler() is None:
+        pytest.skip("needs a C compiler")
+    bad = tmp_path / "bad.c"
+    bad.write_text("this is not C\n")
+    with pytest.raises(ldl.LinearSolverBuildError) as err:
+        ldl.build_ldl(tmp_path / "out", source=bad)
+    assert err.value.stderr and not any((tmp_path / "out").iterdir())
+
+
+@needs_cc
+def test_a_warm_solve_says_which_linear_solver_ran(monkeypatch):
+    """The stage entries name the linear solver: the LDLᵀ on the warm instance (auto), MUMPS on the cold one, and
+    the caller's own `linear_solver` is kept for both."""
+    monkeypatch.delenv(ldl.ENV_CHOICE, raising=False)
+    robot, task = coman(), TaskSampler("standing").nominal
+    pb = PostureProblem(robot, task, "II")
+    cold = pb.solve(task=task, seed=0)
+    warm = pb.solve(task=task, init=cold)
+    assert cold.stages[-1]["linear_solver"] == "mumps"
+    assert warm.stages[-1]["start"] == "warm" and warm.stages[-1]["linear_solver"] == "ldl"
+    assert warm.objective == pytest.approx(cold.objective, abs=1e-7)
+    own = PostureProblem(robot, task, "II", ipopt_options={"linear_solver": "mumps"})
+    assert own.solve(task=task, init=cold).stages[-1]["linear_solver"] == "mumps"
+    assert warm_solver(own.stages[-1]) is own.stages[-1].warm_solver and own.stages[-1].warm_linear == "mumps"
+    assert os.environ.get(ldl.ENV_CACHE)  # the suite's own cache folder (tests/conftest.py)
