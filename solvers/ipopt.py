@@ -103,6 +103,8 @@ class IpoptStage(Generic[N]):
     options: dict[str, Any]
     solver: ca.Function
     warm_solver: ca.Function | None = None  # built on the first warm start, then kept
+    mumps_warm_solver: ca.Function | None = None  # MUMPS's warm instance, when the warm one is the LDLᵀ's: built
+    # on the first LDLᵀ warm solve that fails, then kept
     fg: ca.Function | None = None  # (w, p) -> (f, g), built on the first `merit` call, then kept
     merit_fn: ca.Function | None = None  # (w, p, bounds, penalty) -> merit, built with `fg`
     jit: bool = False
@@ -145,6 +147,14 @@ def warm_solver(stage: IpoptStage[Any]) -> ca.Function:
         stage.warm_solver = nlpsol(stage.nlp, {**stage.options, **WARM_IPOPT, **linear}, jit=stage.jit)
         stage.warm_linear = "ldl" if linear else str(stage.options.get("linear_solver", "mumps"))
     return stage.warm_solver
+
+
+def mumps_warm_solver(stage: IpoptStage[Any]) -> ca.Function:
+    """The stage's warm instance with MUMPS (`WARM_IPOPT` alone): the retry of a failed LDLᵀ warm solve (built once,
+    on first use)."""
+    if stage.mumps_warm_solver is None:
+        stage.mumps_warm_solver = nlpsol(stage.nlp, {**stage.options, **WARM_IPOPT}, jit=stage.jit)
+    return stage.mumps_warm_solver
 
 
 def merit_function(stage: IpoptStage[Any]) -> ca.Function:
@@ -199,26 +209,37 @@ def merit(stage: IpoptStage[Any], x: np.ndarray, p: np.ndarray, penalty: float =
 def run_stage(
     stage: IpoptStage[Any], x0: np.ndarray, p: np.ndarray, lam: dict[str, np.ndarray] | None, start: str
 ) -> dict[str, Any]:
-    """One stage: the warm instance when `lam` is given, falling back on the cold one if it fails.
+    """One stage: the warm instance when `lam` is given; when its solve fails, MUMPS's warm instance if the failed
+    one was the LDLᵀ's (the path before it), then the cold one.
 
-    Returns the result of `call` with "start" ("warm", "warm_fallback" or the given `start`), and after a
-    fallback "warm_attempt" (the failed warm solve's `TIMING_KEYS`) with iterations and times summed.
+    Returns the result of `call` with "start" ("warm", "warm_fallback" or the given `start`) and "linear_solver";
+    after a failed attempt "warm_attempt" (the failed warm solve's `TIMING_KEYS`; the first one's when two
+    failed), with the iterations and times of every attempt summed.
     """
     cold_linear = str(stage.options.get("linear_solver", "mumps"))
     if lam is None:
         return call(stage.nlp, stage.solver, x0, p, {}) | {"start": start, "linear_solver": cold_linear}
-    warm = call(stage.nlp, warm_solver(stage), x0, p, {"lam_g0": lam["lam_g"], "lam_x0": lam["lam_x"]})
-    warm["linear_solver"] = stage.warm_linear
+    duals = {"lam_g0": lam["lam_g"], "lam_x0": lam["lam_x"]}
+    warm = call(stage.nlp, warm_solver(stage), x0, p, duals) | {"linear_solver": stage.warm_linear}
     if warm["success"]:
         return warm | {"start": "warm"}
+    failed = [warm]
+    if stage.warm_linear == "ldl":
+        retry = call(stage.nlp, mumps_warm_solver(stage), x0, p, duals) | {"linear_solver": "mumps"}
+        if retry["success"]:
+            return _after(retry | {"start": "warm"}, failed)
+        failed.append(retry)
     cold = call(stage.nlp, stage.solver, x0, p, {}) | {"linear_solver": cold_linear}
-    attempt = {key: warm[key] for key in TIMING_KEYS}
-    return cold | {
-        "start": "warm_fallback",
-        "warm_attempt": attempt,
-        "iterations": cold["iterations"] + warm["iterations"],
-        "solve_time_s": cold["solve_time_s"] + warm["solve_time_s"],
-        "ipopt_time_s": cold["ipopt_time_s"] + warm["ipopt_time_s"],
+    return _after(cold | {"start": "warm_fallback"}, failed)
+
+
+def _after(result: dict[str, Any], failed: list[dict[str, Any]]) -> dict[str, Any]:
+    """`result` after the `failed` attempts: the first one's `TIMING_KEYS` as "warm_attempt", every cost summed."""
+    return result | {
+        "warm_attempt": {key: failed[0][key] for key in TIMING_KEYS},
+        "iterations": result["iterations"] + sum(f["iterations"] for f in failed),
+        "solve_time_s": result["solve_time_s"] + sum(f["solve_time_s"] for f in failed),
+        "ipopt_time_s": result["ipopt_time_s"] + sum(f["ipopt_time_s"] for f in failed),
     }
 
 

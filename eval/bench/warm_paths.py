@@ -18,9 +18,12 @@ from the same start, and both costs count.
 Per path: success rate; best rate (the objective within `BEST_TOL` of the best known: the best over every path
 and `--refs` random starts of variant III, as `mol-env evaluate`; "best_rel": within 1e-6 · max(1, |best|));
 median and p90 of the wall time around the path [ms] (projection, IPOPT call(s), fallback), of IPOPT's own time, and of
-the iterations; the fallback rate; and against "today" (the shipped warm path) the median and p90 of the per-task
-wall-time ratio and the ratio of the median wall times. `--floor` instead times each path's warm instance started
-at today's optimum with its multipliers (0 iterations: the fixed cost per call), `--floor-repeats` times per task.
+the iterations; the fallback and retry rates (a retry: "shipped+ldl" after a failed solve tries the shipped MUMPS
+instance before the cold one, as `solvers.ipopt.run_stage`); and against "today" (or "shipped" when "today" is
+not run) the median and p90 of the per-task wall-time ratio and the ratio of the median wall times. The problems'
+own solves (references, the neighbours' base solutions) use MUMPS on their warm instances, as before the LDLᵀ.
+`--floor` instead times each path's warm instance started at today's optimum with its multipliers (0 iterations:
+the fixed cost per call), `--floor-repeats` times per task.
 `--neighbours 0.02` adds the `bench warm` case: each path re-solves the task with one target moved 2 cm from
 today's solution of the task and its multipliers.
 """
@@ -67,6 +70,7 @@ class WarmPath:
     project: bool = False
     jit: bool = False
     legacy_call: bool = False  # the IPOPT call as before docs/speed.md: numpy bounds converted on every call
+    retry_shipped: bool = False  # a failed solve retries the shipped (MUMPS) warm instance before the cold one
 
 
 PATHS: dict[str, WarmPath] = {
@@ -108,7 +112,7 @@ def register_ldl_shim() -> None:
     from solvers.linear.ldl import build_ldl, ldl_options
 
     folder = Path(tempfile.mkdtemp(prefix="mol_env_ldl_"))
-    PATHS["shipped+ldl"] = WarmPath("shipped+ldl", ldl_options(build_ldl(folder)))
+    PATHS["shipped+ldl"] = WarmPath("shipped+ldl", ldl_options(build_ldl(folder)), retry_shipped=True)
 
 
 def build_solver(stage: IpoptStage[Any], path: WarmPath) -> tuple[ca.Function, float]:
@@ -151,20 +155,33 @@ def legacy_call(
 
 
 def run_path(
-    problem: PostureProblem, solver: ca.Function, path: WarmPath, task: Any, x0: np.ndarray, p: np.ndarray, lam: Any
+    problem: PostureProblem,
+    solver: ca.Function,
+    path: WarmPath,
+    task: Any,
+    x0: np.ndarray,
+    p: np.ndarray,
+    lam: Any,
+    retry: ca.Function | None = None,
 ) -> dict[str, Any]:
-    """One warm solve of the joint-limited stage by `path`, with today's cold fallback; times summed."""
+    """One warm solve of the joint-limited stage by `path`, with today's cold fallback (after the shipped warm
+    instance `retry` when `path.retry_shipped`, as `solvers.ipopt.run_stage` after a failed LDLᵀ solve); every
+    attempt's iterations and times summed."""
     stage = problem.stages[-1]
     t0 = time.perf_counter()
     if path.project:
         x0 = feasible_guess(stage.nlp, problem.robot, task, x0)
-    r = (legacy_call if path.legacy_call else call)(
-        stage.nlp, solver, x0, p, {"lam_g0": lam["lam_g"], "lam_x0": lam["lam_x"]}
-    )
-    out = {"iterations": r["iterations"], "ipopt_s": r["ipopt_time_s"], "fallback": False}
+    duals = {"lam_g0": lam["lam_g"], "lam_x0": lam["lam_x"]}
+    r = (legacy_call if path.legacy_call else call)(stage.nlp, solver, x0, p, duals)
+    out = {"iterations": r["iterations"], "ipopt_s": r["ipopt_time_s"], "fallback": False, "retried": False}
+    if not r["success"] and path.retry_shipped and retry is not None:
+        r2 = call(stage.nlp, retry, x0, p, duals)
+        out = {**out, "iterations": r["iterations"] + r2["iterations"], "retried": True}
+        out["ipopt_s"] = r["ipopt_time_s"] + r2["ipopt_time_s"]
+        r = r2 | {"iterations": out["iterations"], "ipopt_time_s": out["ipopt_s"]}
     if not r["success"]:
         c = call(stage.nlp, stage.solver, x0, p, {})
-        out = {"iterations": r["iterations"] + c["iterations"], "ipopt_s": r["ipopt_time_s"] + c["ipopt_time_s"]}
+        out |= {"iterations": r["iterations"] + c["iterations"], "ipopt_s": r["ipopt_time_s"] + c["ipopt_time_s"]}
         out["fallback"], r = True, c
     return out | {"wall_s": time.perf_counter() - t0, "success": r["success"], "objective": r["objective"]}
 
@@ -183,9 +200,8 @@ def summarise(rows: list[dict[str, Any]], paths: Sequence[str]) -> dict[str, Any
         ok = [x["success"] for x in recs]
         reach = [s and x["objective"] <= b + BEST_TOL for s, x, b in zip(ok, recs, best, strict=True)]
         rel = [s and x["objective"] <= b + REL_TOL * max(1.0, abs(b)) for s, x, b in zip(ok, recs, best, strict=True)]
-        ratio = (
-            [x["wall_s"] / r["today"]["wall_s"] for x, r in zip(recs, rows, strict=True)] if "today" in paths else []
-        )
+        ref = "today" if "today" in paths else "shipped" if "shipped" in paths else None
+        ratio = [x["wall_s"] / r[ref]["wall_s"] for x, r in zip(recs, rows, strict=True)] if ref else []
         wall = [x["wall_s"] * 1e3 for x in recs]
         out[name] = {
             "n": len(recs),
@@ -193,6 +209,7 @@ def summarise(rows: list[dict[str, Any]], paths: Sequence[str]) -> dict[str, Any
             "best_rate": float(np.mean(reach)),
             "best_rel_rate": float(np.mean(rel)),
             "fallback_rate": float(np.mean([x["fallback"] for x in recs])),
+            "retry_rate": float(np.mean([x.get("retried", False) for x in recs])),
             "median_wall_ms": _pct(wall, 50),
             "p90_wall_ms": _pct(wall, 90),
             "median_ipopt_ms": _pct([x["ipopt_s"] * 1e3 for x in recs], 50),
@@ -201,8 +218,8 @@ def summarise(rows: list[dict[str, Any]], paths: Sequence[str]) -> dict[str, Any
             "median_ratio_vs_today": _pct(ratio, 50),
             "p90_ratio_vs_today": _pct(ratio, 90),
         }
-        if "today" in paths:
-            today = _pct([r["today"]["wall_s"] * 1e3 for r in rows], 50)
+        if ref:
+            today = _pct([r[ref]["wall_s"] * 1e3 for r in rows], 50)
             out[name]["ratio_of_medians_vs_today"] = (out[name]["median_wall_ms"] or math.nan) / (today or math.nan)
     return out
 
@@ -230,11 +247,16 @@ def bench(
 
     robot = coman()
     provider = learned_provider(robot)
-    problems = {f: PostureProblem(robot, TaskSampler(f).nominal, "III") for f in families}
+    # MUMPS on the warm instances of the problems' own solves (the references, the neighbours' base solutions)
+    problems = {f: PostureProblem(robot, TaskSampler(f).nominal, "III", warm_linear_solver="mumps") for f in families}
     solvers, builds = {}, {}
     for f in families:
         for name in paths:
             solvers[f, name], builds[f"{f}/{name}"] = build_solver(problems[f].stages[-1], PATHS[name])
+        if any(PATHS[name].retry_shipped for name in paths):
+            solvers[f, "retry"] = (
+                solvers.get((f, "shipped")) or build_solver(problems[f].stages[-1], PATHS["shipped"])[0]
+            )
     out: dict[str, Any] = {}
     near: dict[str, Any] = {}
     for r in ranges:
@@ -247,7 +269,16 @@ def bench(
             order = np.random.default_rng([seed, j]).permutation(len(paths))
             row: dict[str, Any] = {"task": i}
             for k in order:
-                row[paths[k]] = run_path(pb, solvers[f, paths[k]], PATHS[paths[k]], task, guess.x, p, guess.multipliers)
+                row[paths[k]] = run_path(
+                    pb,
+                    solvers[f, paths[k]],
+                    PATHS[paths[k]],
+                    task,
+                    guess.x,
+                    p,
+                    guess.multipliers,
+                    solvers.get((f, "retry")),
+                )
             ref = [pb.solve(task=task, init="random", seed=SEED_STRIDE * j + k) for k in range(1, refs + 1)]
             row["best"] = _best(row, paths, [s.objective for s in ref if s.success])
             rows[f].append(row)
@@ -260,7 +291,9 @@ def bench(
                 lam = {"lam_g": sol.lam_g, "lam_x": sol.lam_x}
                 nrow: dict[str, Any] = {"task": i}
                 for k in order:
-                    nrow[paths[k]] = run_path(pb, solvers[f, paths[k]], PATHS[paths[k]], other, sol.x, q, lam)
+                    nrow[paths[k]] = run_path(
+                        pb, solvers[f, paths[k]], PATHS[paths[k]], other, sol.x, q, lam, solvers.get((f, "retry"))
+                    )
                 nrow["best"] = _best(nrow, paths, [])
                 moved[f].append(nrow)
         out[r] = {"all": summarise([x for f in families for x in rows[f]], paths)}
@@ -313,7 +346,7 @@ def _print(summary: dict[str, Any], key: str = "ranges") -> None:
     head += f" {'p90it':>5s}"
     for r, by in summary[key].items():
         for f, table in by.items():
-            print(f"\n== {key} {r} / {f}\n{head} {'ratio':>6s} {'p90r':>6s} {'fb':>5s}")
+            print(f"\n== {key} {r} / {f}\n{head} {'ratio':>6s} {'p90r':>6s} {'fb':>5s} {'retry':>5s}")
             for name, s in table.items():
                 ratio, p90r = s["median_ratio_vs_today"], s["p90_ratio_vs_today"]
                 print(
@@ -321,7 +354,8 @@ def _print(summary: dict[str, Any], key: str = "ranges") -> None:
                     f"{s['median_wall_ms']:7.2f} "
                     f"{s['p90_wall_ms']:7.2f} {s['median_ipopt_ms']:6.2f} {s['median_iterations']:5.1f} "
                     f"{s['p90_iterations']:5.1f} {ratio if ratio is not None else math.nan:6.3f} "
-                    f"{p90r if p90r is not None else math.nan:6.3f} {100 * s['fallback_rate']:4.1f}%"
+                    f"{p90r if p90r is not None else math.nan:6.3f} {100 * s['fallback_rate']:4.1f}% "
+                    f"{100 * s.get('retry_rate', 0.0):4.1f}%"
                 )
 
 

@@ -260,3 +260,54 @@ def test_a_warm_solve_says_which_linear_solver_ran(monkeypatch):
     assert own.solve(task=task, init=cold).stages[-1]["linear_solver"] == "mumps"
     assert warm_solver(own.stages[-1]) is own.stages[-1].warm_solver and own.stages[-1].warm_linear == "mumps"
     assert os.environ.get(ldl.ENV_CACHE)  # the suite's own cache folder (tests/conftest.py)
+
+
+@needs_cc
+@pytest.mark.parametrize("failing", [("ldl",), ("ldl", "mumps")])
+def test_a_failed_ldl_warm_solve_retries_mumps_warm_then_cold(monkeypatch, failing):
+    """The fallback chain of `run_stage`: a failed warm solve with the LDLᵀ (its result marked failed here) is
+    retried on MUMPS's warm instance, the path before it, and only when that fails too on the cold one; every
+    attempt's iterations and times are summed, the first failure is kept as "warm_attempt"."""
+    import solvers.ipopt as ipopt
+
+    monkeypatch.delenv(ldl.ENV_CHOICE, raising=False)
+    task = TaskSampler("standing").nominal
+    pb = PostureProblem(coman(), task, "II")
+    cold = pb.solve(task=task, seed=0)
+    stage = pb.stages[-1]
+    real, seen = ipopt.call, []
+
+    def marked(nlp, solver, x0, p, duals):
+        out = real(nlp, solver, x0, p, duals)
+        which = {id(stage.warm_solver): "ldl", id(stage.mumps_warm_solver): "mumps"}.get(id(solver), "cold")
+        seen.append((which, out["iterations"]))
+        return out | {"success": False} if which in failing else out
+
+    monkeypatch.setattr(ipopt, "call", marked)
+    x0 = cold.x + 1e-3
+    lam = {"lam_g": cold.lam_g, "lam_x": cold.lam_x}
+    result = ipopt.run_stage(stage, x0, pb.parameters(task, checked=True), lam, "x")
+    assert [w for w, _ in seen] == ["ldl", "mumps"] + (["cold"] if "mumps" in failing else [])
+    assert result["success"] and result["warm_attempt"]["linear_solver"] == "ldl"
+    assert result["start"] == ("warm_fallback" if "mumps" in failing else "warm")
+    assert result["linear_solver"] == "mumps"
+    assert result["iterations"] == sum(i for _, i in seen)
+
+
+def test_a_failed_mumps_warm_solve_goes_straight_to_the_cold_one(monkeypatch):
+    import solvers.ipopt as ipopt
+
+    task = TaskSampler("standing").nominal
+    pb = PostureProblem(coman(), task, "II", warm_linear_solver="mumps")
+    cold = pb.solve(task=task, seed=0)
+    stage, real, seen = pb.stages[-1], ipopt.call, []
+
+    def marked(nlp, solver, x0, p, duals):
+        out = real(nlp, solver, x0, p, duals)
+        seen.append("warm" if solver is stage.warm_solver else "cold")
+        return out | {"success": False} if seen[-1] == "warm" else out
+
+    monkeypatch.setattr(ipopt, "call", marked)
+    lam = {"lam_g": cold.lam_g, "lam_x": cold.lam_x}
+    result = ipopt.run_stage(stage, cold.x, pb.parameters(task, checked=True), lam, "x")
+    assert seen == ["warm", "cold"] and result["start"] == "warm_fallback" and stage.mumps_warm_solver is None
