@@ -12,12 +12,17 @@
 
    The numeric contexts live in a per-thread ring of CONTEXTS slots: IKEEP(1) names the slot and IKEEP(2) its
    stamp, ma27bd_ copies both into IW(1..2), which IPOPT passes on to ma27cd_; a slot reused since (more than
-   CONTEXTS analyses on this thread in between) is an error (IFLAG -1), never another matrix's factor. The
-   library is linked with -z nodelete, so the cache outlives IPOPT's dlclose at the end of each solve. */
+   CONTEXTS analyses on this thread in between) is an error (IFLAG -1), never another matrix's factor; stamps are
+   unique across threads, so a context handed to another thread is refused too. A thread's contexts and cached
+   analyses are freed when it ends. Entries with an index outside 1..N are ignored (INFO(1) = 1 from ma27ad_, as
+   MA27's). The library is linked with -z nodelete, so the cache outlives IPOPT's dlclose at the end of each
+   solve. */
 #include <stdlib.h>
 #include <string.h>
 #include <stdint.h>
 #include <math.h>
+#include <limits.h>
+#include <pthread.h>
 #ifndef STATIC_EPS
 #define STATIC_EPS 1e-12
 #endif
@@ -38,9 +43,14 @@ typedef struct {
 
 static __thread Ctx ring[CONTEXTS];
 static __thread unsigned next_ctx = 0;
-static __thread int next_stamp = 1;
 static __thread Sym *cache = NULL;
 static __thread int n_cached = 0;
+static __thread int registered = 0;
+static unsigned stamps = 0;  /* the last stamp given, on any thread (atomic) */
+static pthread_key_t exit_key;
+static pthread_once_t exit_once = PTHREAD_ONCE_INIT;
+
+#define IN_RANGE(n, I, J, k) ((I)[k] >= 1 && (I)[k] <= (n) && (J)[k] >= 1 && (J)[k] <= (n))
 
 static void free_sym(Sym *s) {
     free(s->irn); free(s->icn); free(s->zero); free(s->perm); free(s->pinv); free(s->slot); free(s->Ap); free(s->Ai); free(s->Lp);
@@ -52,6 +62,22 @@ static void free_ctx(Ctx *c) {
     free(c->Li); free(c->Lnz); free(c->Flag); free(c->Pattern); free(c->zero_diag);
     free(c->Ax); free(c->Lx); free(c->D); free(c->Y); free(c->X);
     memset(c, 0, sizeof(Ctx));
+}
+
+/* A thread's contexts and cached analyses, freed as it ends (the key's destructor). */
+static void free_thread(void *unused) {
+    (void)unused;
+    for (int h = 0; h < CONTEXTS; h++) free_ctx(&ring[h]);
+    while (cache) { Sym *s = cache->next; free_sym(cache); cache = s; }
+    n_cached = 0; registered = 0;
+}
+
+static void make_exit_key(void) { pthread_key_create(&exit_key, free_thread); }
+
+static int new_stamp(void) {
+    unsigned s;
+    do s = __atomic_add_fetch(&stamps, 1u, __ATOMIC_RELAXED) & INT_MAX; while (s == 0);
+    return (int)s;
 }
 
 void ma27id_(int *icntl, double *cntl) {
@@ -70,7 +96,7 @@ static void min_degree(int n, int nz, const int *I, const int *J, const int *zer
     uint64_t *credit = calloc(w, 8);
     for (int k = 0; k < nz; k++) {
         int i = I[k] - 1, j = J[k] - 1;
-        if (i == j) continue;
+        if (!IN_RANGE(n, I, J, k) || i == j) continue;
         adj[(size_t)i * w + j / 64] |= 1ULL << (j % 64); adj[(size_t)j * w + i / 64] |= 1ULL << (i % 64);
     }
     memcpy(orig, adj, (size_t)n * w * 8);
@@ -127,12 +153,14 @@ static Sym *analyse(int n, int nz, const int *IRN, const int *ICN, const int *ze
     s->Ap = calloc(n + 1, sizeof(int)); s->Ai = malloc(sizeof(int) * m); s->slot = malloc(sizeof(int) * m);
     int *cnt = calloc(n, sizeof(int));
     for (int k = 0; k < nz; k++) {
+        if (!IN_RANGE(n, IRN, ICN, k)) continue;
         int r = s->pinv[IRN[k] - 1], q = s->pinv[ICN[k] - 1]; if (r > q) { int t = r; r = q; q = t; }
         cnt[q]++;
     }
     for (int j = 0; j < n; j++) s->Ap[j + 1] = s->Ap[j] + cnt[j];
     memcpy(cnt, s->Ap, sizeof(int) * n);
     for (int k = 0; k < nz; k++) {
+        if (!IN_RANGE(n, IRN, ICN, k)) { s->slot[k] = -1; continue; }
         int r = s->pinv[IRN[k] - 1], q = s->pinv[ICN[k] - 1]; if (r > q) { int t = r; r = q; q = t; }
         int p = cnt[q]++; s->Ai[p] = r; s->slot[k] = p;
     }
@@ -170,6 +198,10 @@ static Sym *cached_analysis(int n, int nz, const int *IRN, const int *ICN, const
 void ma27ad_(int *N, int *NZ, int *IRN, int *ICN, int *IW, int *LIW, int *IKEEP, int *IW1, int *NSTEPS, int *IFLAG,
              int *ICNTL, double *CNTL, int *INFO, double *OPS) {
     int n = *N, nz = *NZ;
+    memset(INFO, 0, 20 * sizeof(int));
+    *NSTEPS = 1; *OPS = 0.0;
+    if (n < 1 || nz < 0) { INFO[0] = *IFLAG = n < 1 ? -1 : -2; INFO[1] = n < 1 ? n : nz; return; }
+    if (!registered) { pthread_once(&exit_once, make_exit_key); pthread_setspecific(exit_key, ring); registered = 1; }
     int h = (int)(next_ctx++ % CONTEXTS);
     Ctx *c = &ring[h];
     free_ctx(c);
@@ -177,19 +209,23 @@ void ma27ad_(int *N, int *NZ, int *IRN, int *ICN, int *IW, int *LIW, int *IKEEP,
     c->Lnz = malloc(sizeof(int) * n); c->Flag = malloc(sizeof(int) * n); c->Pattern = malloc(sizeof(int) * n);
     c->zero_diag = malloc(sizeof(int) * n);
     c->D = malloc(sizeof(double) * n); c->Y = malloc(sizeof(double) * n); c->X = malloc(sizeof(double) * n);
-    c->n = n; c->nz = nz; c->stamp = next_stamp++;
+    c->n = n; c->nz = nz; c->stamp = new_stamp();
     IKEEP[0] = h; IKEEP[1] = c->stamp;
-    memset(INFO, 0, 20 * sizeof(int));
+    int out = 0;
+    for (int k = 0; k < nz; k++) out += !IN_RANGE(n, IRN, ICN, k);
+    INFO[0] = *IFLAG = out ? 1 : 0; INFO[1] = out;
     INFO[4] = nz; INFO[5] = 2 * n + 10;
-    *NSTEPS = 1; *IFLAG = 0; *OPS = 0.0;
 }
 
-/* The analysis for this matrix's pattern and zero diagonal (the last one of the context when they match). */
+/* The analysis for this matrix's pattern and zero diagonal (the last one of the context when both match). */
 static int select_analysis(Ctx *c, const int *IRN, const int *ICN, const double *A) {
     int n = c->n, nz = c->nz;
     for (int k = 0; k < n; k++) c->zero_diag[k] = 1;
-    for (int k = 0; k < nz; k++) if (IRN[k] == ICN[k] && A[k] != 0.0) c->zero_diag[IRN[k] - 1] = 0;
-    if (c->s && !memcmp(c->s->zero, c->zero_diag, sizeof(int) * n)) return 0;
+    for (int k = 0; k < nz; k++)
+        if (IRN[k] == ICN[k] && A[k] != 0.0 && IN_RANGE(n, IRN, ICN, k)) c->zero_diag[IRN[k] - 1] = 0;
+    if (c->s && !memcmp(c->s->zero, c->zero_diag, sizeof(int) * n) && !memcmp(c->s->irn, IRN, sizeof(int) * nz)
+        && !memcmp(c->s->icn, ICN, sizeof(int) * nz))
+        return 0;
     if (c->owns && c->s) free_sym(c->s);
     c->s = cached_analysis(n, nz, IRN, ICN, c->zero_diag, &c->owns);
     int cnz = c->s->cnz ? c->s->cnz : 1;
@@ -205,13 +241,15 @@ void ma27bd_(int *N, int *NZ, int *IRN, int *ICN, double *A, int *LA, int *IW, i
     if (h < 0 || h >= CONTEXTS || ring[h].stamp != IKEEP[1] || !ring[h].Ax || *LIW < 2 || *N != ring[h].n) {
         INFO[0] = -1; return;
     }
+    if (*NZ != ring[h].nz) { INFO[0] = -2; INFO[1] = *NZ; return; }
     Ctx *c = &ring[h];
     if (select_analysis(c, IRN, ICN, A)) { INFO[0] = -1; return; }
     const Sym *s = c->s;
     int n = s->n;
     IW[0] = h; IW[1] = c->stamp;
-    for (int k = 0; k < s->nz; k++) c->Ax[s->slot[k]] = A[k];
-    double amax = 0; for (int k = 0; k < s->nz; k++) if (fabs(A[k]) > amax) amax = fabs(A[k]);
+    double amax = 0;
+    for (int k = 0; k < s->nz; k++)
+        if (s->slot[k] >= 0) { c->Ax[s->slot[k]] = A[k]; if (fabs(A[k]) > amax) amax = fabs(A[k]); }
     double eps = STATIC_EPS * (amax > 0 ? amax : 1.0);
     int neg = 0, bad = -1;
     for (int k = 0; k < n; k++) {
@@ -243,7 +281,7 @@ void ma27bd_(int *N, int *NZ, int *IRN, int *ICN, double *A, int *LA, int *IW, i
 void ma27cd_(int *N, double *A, int *LA, int *IW, int *LIW, double *W, int *MAXFRT, double *RHS, int *IW1,
              int *NSTEPS, int *ICNTL, int *INFO) {
     int h = IW[0];
-    if (h < 0 || h >= CONTEXTS || ring[h].stamp != IW[1] || !ring[h].s || !ring[h].Li) {
+    if (h < 0 || h >= CONTEXTS || ring[h].stamp != IW[1] || !ring[h].s || !ring[h].Li || *N != ring[h].n) {
         for (int k = 0; k < *N; k++) RHS[k] = NAN;  /* never another matrix's solve: IPOPT sees a failed step */
         return;
     }

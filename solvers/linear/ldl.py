@@ -31,7 +31,7 @@ SOURCE = Path(__file__).with_name("ldl.c")
 LIBRARY = "libmol_env_ldl.so"
 STATIC_EPS = 1e-12  # a pivot below this times the matrix's largest entry is set to it (docs/speed.md) [-]
 # -z nodelete: IPOPT closes the library after each solve; kept loaded, its cached orders survive the next solve
-FLAGS = ("-O2", "-shared", "-fPIC", "-Wl,-z,nodelete")
+FLAGS = ("-O2", "-shared", "-fPIC", "-pthread", "-Wl,-z,nodelete")
 LINEAR_SOLVERS = ("auto", "ldl", "mumps")
 ENV_CHOICE = "MOL_ENV_WARM_LINEAR_SOLVER"
 ENV_CACHE = "MOL_ENV_CACHE"

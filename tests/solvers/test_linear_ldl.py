@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import ctypes
 import os
+import subprocess
+import sys
+import threading
 
 import numpy as np
 import pytest
@@ -41,7 +44,8 @@ class MA27:
     def _i(a):
         return a.ctypes.data_as(I32)
 
-    def analyse(self, rows, cols, n):
+    def analyse(self, rows, cols, n, check: bool = True) -> tuple[int, int]:
+        """INFO(1) and INFO(2) (asserted 0 and 0 when `check`)."""
         self.n, self.rows, self.cols = n, np.asarray(rows, np.int32) + 1, np.asarray(cols, np.int32) + 1
         nz = len(self.rows)
         self.ikeep = np.zeros(3 * n, np.int32)
@@ -54,7 +58,8 @@ class MA27:
             self._i(np.zeros(2 * n, np.int32)), ctypes.byref(nsteps), ctypes.byref(iflag), self._i(icntl),
             cntl.ctypes.data_as(F64), self._i(info), ctypes.byref(ops),
         )  # fmt: skip
-        assert info[0] == 0
+        assert not check or info[0] == 0
+        return int(info[0]), int(info[1])
 
     def factor(self, values):
         """INFO(1) and INFO(15): the flag and the number of negative pivots."""
@@ -311,3 +316,133 @@ def test_a_failed_mumps_warm_solve_goes_straight_to_the_cold_one(monkeypatch):
     lam = {"lam_g": cold.lam_g, "lam_x": cold.lam_x}
     result = ipopt.run_stage(stage, cold.x, pb.parameters(task, checked=True), lam, "x")
     assert seen == ["warm", "cold"] and result["start"] == "warm_fallback" and stage.mumps_warm_solver is None
+
+
+def moved_entry(k, n_x):
+    """`k` with one constraint row's entry moved to another column of that row: the same size, number of
+    entries and zero diagonal, another pattern."""
+    k = k.copy()
+    r = n_x + int(np.flatnonzero(np.count_nonzero(k[n_x:, :n_x], axis=1) < n_x)[0])
+    j, j_new = int(np.flatnonzero(k[r, :n_x])[0]), int(np.flatnonzero(k[r, :n_x] == 0)[0])
+    k[r, j_new] = k[j_new, r] = k[r, j]
+    k[r, j] = k[j, r] = 0.0
+    return k
+
+
+def test_a_refactorisation_with_another_pattern_is_ordered_anew_and_a_changed_nz_refused(library):
+    """ma27bd_ given another pattern (same size, number of entries and zero diagonal) than its last
+    factorisation factors that pattern, not the old one's slots; another NZ than the analysis' is an error."""
+    rng = np.random.default_rng(13)
+    k1 = kkt(rng, 10, 5)
+    k2 = moved_entry(k1, 10)
+    r1, c1, v1 = upper_triangle(k1)
+    r2, c2, v2 = upper_triangle(k2)
+    assert len(r1) == len(r2) and not (np.array_equal(r1, r2) and np.array_equal(c1, c2))
+    b = rng.normal(size=15)
+    m = MA27(library)
+    m.analyse(r1, c1, 15)
+    assert m.factor(v1) == (0, 5)
+    m.rows, m.cols = r2.astype(np.int32) + 1, c2.astype(np.int32) + 1
+    assert m.factor(v2) == (0, 5)
+    assert np.linalg.norm(k2 @ m.solve(b) - b) <= 1e-9 * np.linalg.norm(b)
+    m.rows, m.cols = m.rows[:-1].copy(), m.cols[:-1].copy()
+    assert m.factor(v2[:-1])[0] < 0
+
+
+def test_a_context_of_another_thread_is_refused_not_used(library):
+    """A context analysed on one thread is not found on another (each thread has its own ring): even where the
+    other thread's ring holds a factor in the same slot, its factorisation is an error and its solve NaN."""
+    rng = np.random.default_rng(17)
+    k1, k2 = kkt(rng, 8, 4), kkt(rng, 8, 4)
+    b = rng.normal(size=12)
+    made: dict[str, MA27] = {}
+    seen: dict[str, object] = {}
+
+    def first() -> None:
+        made["first"] = m = MA27(library)
+        m.analyse(*upper_triangle(k1)[:2], 12)
+        assert m.factor(upper_triangle(k1)[2]) == (0, 4)
+
+    def second() -> None:
+        m = MA27(library)
+        m.analyse(*upper_triangle(k2)[:2], 12)
+        assert m.factor(upper_triangle(k2)[2]) == (0, 4)
+        seen["solve"] = made["first"].solve(b)
+        seen["factor"] = made["first"].factor(upper_triangle(k1)[2])[0]
+
+    for target in (first, second):
+        t = threading.Thread(target=target)
+        t.start()
+        t.join()
+    assert np.all(np.isnan(seen["solve"])) and seen["factor"] == -1
+
+
+def test_a_thread_that_ends_leaves_no_contexts_behind(library):
+    """The contexts and cached orders of a thread are freed when it ends: threads that each factor a large
+    system, one after the other, do not add up in the heap (glibc's mallinfo2: bytes in use)."""
+    libc = ctypes.CDLL(None)
+    if not hasattr(libc, "mallinfo2"):
+        pytest.skip("needs glibc's mallinfo2")
+
+    class MallInfo2(ctypes.Structure):
+        _fields_ = [(name, ctypes.c_size_t) for name in ("arena", "ordblks", "smblks", "hblks", "hblkhd",
+                    "usmblks", "fsmblks", "uordblks", "fordblks", "keepcost")]  # fmt: skip
+
+    libc.mallinfo2.restype = MallInfo2
+
+    def in_use() -> int:
+        info = libc.mallinfo2()
+        return int(info.uordblks + info.hblkhd)
+
+    n = 500
+    a = np.random.default_rng(19).normal(size=(n, n))
+    k = a @ a.T + n * np.eye(n)
+    rows, cols, vals = upper_triangle(k)
+
+    def work() -> None:
+        m = MA27(library)
+        m.analyse(rows, cols, n)
+        assert m.factor(vals) == (0, 0)
+
+    def run_threads(count: int) -> None:
+        for _ in range(count):
+            t = threading.Thread(target=work)
+            t.start()
+            t.join()
+
+    run_threads(1)
+    before = in_use()
+    run_threads(8)
+    assert in_use() - before < 4e6  # each thread's context and order: about 6 MB
+
+
+BAD_INPUT = """
+import sys
+import numpy as np
+from tests.solvers.test_linear_ldl import MA27, kkt, upper_triangle
+m = MA27(sys.argv[1])
+k = kkt(np.random.default_rng(23), 10, 5)
+rows, cols, vals = upper_triangle(k)
+print(m.analyse([], [], 0, check=False), m.analyse([0], [0], 1, check=False)[0])
+m.analyse(np.r_[rows, 15, 3, 99], np.r_[cols, 2, 15, 0], 15, check=False)
+m.analyse(np.r_[rows, 15, 3, 99], np.r_[cols, 2, 15, 0], 15, check=False)  # a reused context
+out = m.analyse(np.r_[rows, 15, 3, 99], np.r_[cols, 2, 15, 0], 15, check=False)
+flag, negative = m.factor(np.r_[vals, 7.0, 7.0, 7.0])
+b = np.random.default_rng(1).normal(size=15)
+print(out, flag, negative, np.linalg.norm(k @ m.solve(b) - b) / np.linalg.norm(b))
+"""
+
+
+def test_an_index_out_of_range_is_ignored_and_n_below_one_refused(library):
+    """As MA27's: N < 1 is INFO(1) = -1 (nothing written to IKEEP, which then has no entries); entries with an
+    index outside 1..N are ignored, INFO(1) = 1 and INFO(2) their number, and the rest factored and solved (run
+    in a child process: an entry out of range must not write out of bounds)."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([os.getcwd(), os.environ.get("PYTHONPATH", "")])}
+    run = subprocess.run(
+        [sys.executable, "-c", BAD_INPUT, str(library)], capture_output=True, text=True, env=env, timeout=120
+    )
+    assert run.returncode == 0, run.stderr
+    first, second = run.stdout.splitlines()
+    assert first == "(-1, 0) 0"
+    out, flag, negative, residual = second.rsplit(" ", 3)[0], *second.rsplit(" ", 3)[1:]
+    assert out == "(1, 3)" and (int(flag), int(negative)) == (0, 5) and float(residual) <= 1e-9
