@@ -17,9 +17,12 @@ set-up (docs/speed.md, "The project's LDLᵀ").
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import os
+import platform
 import subprocess
+import sys
 import threading
 from pathlib import Path
 from typing import Any
@@ -75,10 +78,24 @@ def cache_root() -> Path:
 
 
 def library_folder(static_eps: float = STATIC_EPS) -> Path:
-    """The cache folder of this source, compiler and flags: a changed `ldl.c` is built anew, never loaded stale."""
+    """The cache folder of this source, compiler, flags and machine (OS and architecture: a home shared by two
+    machines keeps one library for each): a changed `ldl.c` is built anew, never loaded stale."""
     key = hashlib.sha256(SOURCE.read_bytes())
-    key.update(repr((c_compiler(), FLAGS, static_eps)).encode())
+    key.update(repr((c_compiler(), FLAGS, static_eps, sys.platform, platform.machine())).encode())
     return cache_root() / f"ldl-{key.hexdigest()[:16]}"
+
+
+ROUTINES = ("ma27id_", "ma27ad_", "ma27bd_", "ma27cd_")  # what IPOPT's HSL loader looks up
+
+
+def loads(library: Path) -> str | None:
+    """None when `library` loads in this process and exports MA27's four routines, else why not."""
+    try:
+        lib = ctypes.CDLL(str(library))
+    except OSError as err:
+        return f"{library} does not load: {err}"
+    missing = [name for name in ROUTINES if not hasattr(lib, name)]
+    return f"{library} does not load: no {', '.join(missing)}" if missing else None
 
 
 _lock = threading.Lock()
@@ -87,14 +104,20 @@ _why: dict[Path, str] = {}
 
 
 def ldl_library() -> Path | None:
-    """This machine's compiled LDLᵀ: found in, or built once into, `library_folder()`; None when there is no C
-    compiler or it fails (`ldl_unavailable()` says why). A process tries at most once per folder."""
+    """This machine's compiled LDLᵀ: found in, or built once into, `library_folder()` (a file found there that
+    does not load is built anew); None when there is no C compiler, it fails or its library does not load
+    (`ldl_unavailable()` says why). A process tries at most once per folder."""
     folder = library_folder()
     with _lock:
         if folder not in _built:
             path = folder / LIBRARY
             try:
-                _built[folder] = path if path.is_file() else build_ldl(folder)
+                if not path.is_file() or loads(path) is not None:
+                    path = build_ldl(folder)
+                why = loads(path)
+                if why is not None:
+                    raise LinearSolverBuildError(why)
+                _built[folder] = path
             except (LinearSolverBuildError, OSError) as err:
                 _built[folder], _why[folder] = None, str(err)
         return _built[folder]

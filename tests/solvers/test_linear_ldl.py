@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import ctypes
 import os
+import platform
 import subprocess
 import sys
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -410,10 +412,13 @@ def test_a_thread_that_ends_leaves_no_contexts_behind(library):
             t.start()
             t.join()
 
-    run_threads(1)
     before = in_use()
     run_threads(8)
-    assert in_use() - before < 4e6  # each thread's context and order: about 6 MB
+    # Python's join returns before the ending thread's destructors have run: wait for them (a few ms)
+    deadline = time.monotonic() + 10.0
+    while in_use() - before >= 4e6 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert in_use() - before < 4e6  # each thread's context and order: about 4.5 MB
 
 
 BAD_INPUT = """
@@ -446,3 +451,37 @@ def test_an_index_out_of_range_is_ignored_and_n_below_one_refused(library):
     assert first == "(-1, 0) 0"
     out, flag, negative, residual = second.rsplit(" ", 3)[0], *second.rsplit(" ", 3)[1:]
     assert out == "(1, 3)" and (int(flag), int(negative)) == (0, 5) and float(residual) <= 1e-9
+
+
+@needs_cc
+def test_a_cached_library_that_does_not_load_is_built_anew(tmp_path, monkeypatch):
+    """A file in the cache folder that is no library of this machine (cut short, another machine's on a shared
+    home) is not handed to IPOPT (its every warm solve would fail on the option and fall back): built anew; a build
+    that does not load either is None, with the reason, and "auto" is MUMPS."""
+    monkeypatch.setenv(ldl.ENV_CACHE, str(tmp_path))
+    monkeypatch.setattr(ldl, "_built", {})
+    folder = ldl.library_folder()
+    folder.mkdir(parents=True)
+    (folder / ldl.LIBRARY).write_bytes(b"\x7fELF cut short")
+    path = ldl.ldl_library()
+    assert path == folder / ldl.LIBRARY
+    ctypes.CDLL(str(path)).ma27bd_  # noqa: B018  (loads, and has the routines)
+
+    def garbage(out_folder, *args, **kwargs):
+        out_folder.mkdir(parents=True, exist_ok=True)
+        (out_folder / ldl.LIBRARY).write_bytes(b"not a library")
+        return out_folder / ldl.LIBRARY
+
+    monkeypatch.setenv(ldl.ENV_CACHE, str(tmp_path / "other"))  # a path this process has not loaded
+    monkeypatch.setattr(ldl, "_built", {})
+    monkeypatch.setattr(ldl, "build_ldl", garbage)
+    assert ldl.ldl_library() is None and "does not load" in (ldl.ldl_unavailable() or "")
+    assert ldl.warm_linear_options("auto") == {}
+
+
+def test_the_cache_folder_is_per_machine_architecture(tmp_path, monkeypatch):
+    """A cache folder shared by machines of two architectures (one home) keeps one library for each."""
+    monkeypatch.setenv(ldl.ENV_CACHE, str(tmp_path))
+    here = ldl.library_folder()
+    monkeypatch.setattr(platform, "machine", lambda: "some_other_arch")
+    assert ldl.library_folder() != here
