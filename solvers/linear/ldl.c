@@ -7,8 +7,9 @@
    elimination tree and the column counts of L. IPOPT calls it once per solve with the same pattern, so analyses
    are cached per thread by pattern (its hash, then the whole pattern compared). ma27bd_: the up-looking LDL^T; a
    pivot below STATIC_EPS times the largest entry is replaced by +-STATIC_EPS times it (minus for a row whose
-   diagonal is zero: a constraint row of the KKT system), a static pivot; INFO(15) = the negative entries of D
-   (the inertia, by Sylvester's law of the factored matrix). ma27cd_: the permuted triangular solves.
+   diagonal is zero: a constraint row of the KKT system, and for a negative pivot), a static pivot; INFO(15) =
+   the negative entries of D (the inertia, by Sylvester's law of the factored matrix). ma27cd_: the permuted
+   triangular solves.
 
    The numeric contexts live in a per-thread ring of CONTEXTS slots: IKEEP(1) names the slot and IKEEP(2) its
    stamp, ma27bd_ copies both into IW(1..2), which IPOPT passes on to ma27cd_; a slot reused since (more than
@@ -270,7 +271,9 @@ void ma27bd_(int *N, int *NZ, int *IRN, int *ICN, double *A, int *LA, int *IW, i
             c->Li[p2] = k; c->Lx[p2] = lki; c->Lnz[i]++;
         }
         if (!isfinite(dk)) { bad = k; break; }
-        if (fabs(dk) < eps) dk = c->zero_diag[s->perm[k]] ? -eps : eps;  /* static pivot */
+        /* static pivot; a negative one stays negative (counted as positive, IPOPT would skip its inertia
+           correction) */
+        if (fabs(dk) < eps) dk = c->zero_diag[s->perm[k]] || dk < 0 ? -eps : eps;
         c->D[k] = dk;
         if (dk < 0) neg++;
     }

@@ -485,3 +485,16 @@ def test_the_cache_folder_is_per_machine_architecture(tmp_path, monkeypatch):
     here = ldl.library_folder()
     monkeypatch.setattr(platform, "machine", lambda: "some_other_arch")
     assert ldl.library_folder() != here
+
+
+def test_a_small_negative_pivot_beside_a_large_entry_counts_as_negative(library):
+    """INFO(15) counts a negative curvature pivot as negative even where it is below the static pivot's threshold
+    (STATIC_EPS times the largest entry: here a barrier term 1e10 on another variable): counted positive, IPOPT
+    would take the matrix for one of the right inertia and skip its regularisation."""
+    for h in (-1e-3, -1e-6):
+        k = np.diag([1e10, h, 1.0, 0.0])
+        k[2, 3] = k[3, 2] = 1.0  # a constraint on the third variable
+        rows, cols, vals = upper_triangle(k)
+        m = MA27(library)
+        m.analyse(rows, cols, 4)
+        assert m.factor(vals) == (0, int(np.sum(np.linalg.eigvalsh(k) < 0))) == (0, 2)
