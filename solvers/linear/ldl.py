@@ -55,7 +55,10 @@ def build_ldl(folder: Path, static_eps: float = STATIC_EPS, source: Path = SOURC
     cc = c_compiler()
     if cc is None:
         raise LinearSolverBuildError("the LDLᵀ needs a C compiler ($CC, gcc or cc) on PATH")
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise LinearSolverBuildError(f"{folder} could not be made: {err}") from None
     out, tmp = folder / LIBRARY, folder / f".{LIBRARY}.{os.getpid()}.{threading.get_ident()}.tmp"
     cmd = [cc, *FLAGS, f"-DSTATIC_EPS={static_eps!r}", "-o", str(tmp), str(source), "-lm"]
     try:
@@ -65,7 +68,11 @@ def build_ldl(folder: Path, static_eps: float = STATIC_EPS, source: Path = SOURC
     if run.returncode != 0:
         tmp.unlink(missing_ok=True)
         raise LinearSolverBuildError(f"{cc} could not build {source.name}", run.stderr)
-    tmp.replace(out)
+    try:
+        tmp.replace(out)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        raise LinearSolverBuildError(f"{out} could not be written: {err}") from None
     return out
 
 

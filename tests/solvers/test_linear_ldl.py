@@ -498,3 +498,11 @@ def test_a_small_negative_pivot_beside_a_large_entry_counts_as_negative(library)
         m = MA27(library)
         m.analyse(rows, cols, 4)
         assert m.factor(vals) == (0, int(np.sum(np.linalg.eigvalsh(k) < 0))) == (0, 2)
+
+
+def test_a_folder_that_cannot_be_made_is_a_typed_error(tmp_path):
+    """`build_ldl` into a folder that cannot be made (here: under a file) is a `LinearSolverBuildError`, as its
+    docstring says of every failure, not the bare OSError."""
+    (tmp_path / "file").write_text("")
+    with pytest.raises(ldl.LinearSolverBuildError, match="could not"):
+        ldl.build_ldl(tmp_path / "file" / "ldl")
