@@ -163,6 +163,8 @@ class PostureProblem:
         self.limb_turn = limb_turn
         self.warm_linear_solver = check_linear_solver(warm_linear_solver) if warm_linear_solver else None
         self.ipopt_options = {**DEFAULT_IPOPT, **(ipopt_options or {})}
+        if warm_linear_solver and "linear_solver" in self.ipopt_options:
+            raise MolEnvError("give warm_linear_solver or ipopt_options['linear_solver'], not both")
         self.n_builds = 0
         self.stages: list[IpoptStage[PostureNLP]] = []
         if variant in ("II", "III"):

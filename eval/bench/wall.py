@@ -55,6 +55,7 @@ def _record(sol: Solution, wall_s: float) -> dict[str, Any]:
         "success": bool(sol.success),
         "objective": float(sol.objective),
         "start": sol.start,
+        "linear_solver_ran": sol.stages[-1].get("linear_solver") if sol.stages else None,
         **call_parts(sol, wall_s),
     }
 

@@ -259,6 +259,7 @@ def bench(
             )
     out: dict[str, Any] = {}
     near: dict[str, Any] = {}
+    records: list[dict[str, Any]] = []  # per task and path: what decides the rates, to look at task by task
     for r in ranges:
         rows: dict[str, list[dict[str, Any]]] = {f: [] for f in families}
         moved: dict[str, list[dict[str, Any]]] = {f: [] for f in families}
@@ -282,6 +283,7 @@ def bench(
             ref = [pb.solve(task=task, init="random", seed=SEED_STRIDE * j + k) for k in range(1, refs + 1)]
             row["best"] = _best(row, paths, [s.objective for s in ref if s.success])
             rows[f].append(row)
+            records += _records(row, paths, r, f, "learned")
             if neighbour_m > 0:
                 sol = pb.solve(task=task, init=guess)
                 if not (sol.success and sol.lam_g is not None and sol.lam_x is not None):
@@ -296,12 +298,21 @@ def bench(
                     )
                 nrow["best"] = _best(nrow, paths, [])
                 moved[f].append(nrow)
+                records += _records(nrow, paths, r, f, "neighbour")
         out[r] = {"all": summarise([x for f in families for x in rows[f]], paths)}
         out[r] |= {f: summarise(v, paths) for f, v in rows.items()}
         if neighbour_m > 0:
             near[r] = {"all": summarise([x for f in families for x in moved[f]], paths)}
             near[r] |= {f: summarise(v, paths) for f, v in moved.items() if v}
-    return {"builds_s": builds, "ranges": out} | ({"neighbours": near} if neighbour_m > 0 else {})
+    result = {"builds_s": builds, "ranges": out} | ({"neighbours": near} if neighbour_m > 0 else {})
+    return result | {"records": records}
+
+
+def _records(row: dict[str, Any], paths: Sequence[str], ranges: str, family: str, kind: str) -> list[dict[str, Any]]:
+    """One JSON record per path of a task's `row`: objective, success, iterations, fallback, retry, wall [s]."""
+    keys = ("objective", "success", "iterations", "fallback", "retried", "wall_s")
+    base = {"ranges": ranges, "family": family, "kind": kind, "task": row["task"], "best": row["best"]}
+    return [base | {"path": name} | {k: row[name].get(k) for k in keys} for name in paths]
 
 
 def floor(families: Sequence[str], n_tasks: int, paths: Sequence[str], repeats: int, seed: int) -> dict[str, Any]:

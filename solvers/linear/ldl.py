@@ -114,7 +114,11 @@ def ldl_library() -> Path | None:
     """This machine's compiled LDLᵀ: found in, or built once into, `library_folder()` (a file found there that
     does not load is built anew); None when there is no C compiler, it fails or its library does not load
     (`ldl_unavailable()` says why). A process tries at most once per folder."""
-    folder = library_folder()
+    try:
+        folder = library_folder()
+    except OSError as err:  # ldl.c missing or unreadable (a broken install): MUMPS, and the reason kept
+        _why[SOURCE] = f"{SOURCE} cannot be read: {err}"
+        return None
     with _lock:
         if folder not in _built:
             path = folder / LIBRARY
@@ -132,7 +136,10 @@ def ldl_library() -> Path | None:
 
 def ldl_unavailable() -> str | None:
     """Why `ldl_library()` gave None in this process (None when it gave a library or was not asked)."""
-    return _why.get(library_folder())
+    try:
+        return _why.get(library_folder())
+    except OSError:
+        return _why.get(SOURCE)
 
 
 def ldl_options(library: Path) -> dict[str, Any]:

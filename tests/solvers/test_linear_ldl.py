@@ -506,3 +506,25 @@ def test_a_folder_that_cannot_be_made_is_a_typed_error(tmp_path):
     (tmp_path / "file").write_text("")
     with pytest.raises(ldl.LinearSolverBuildError, match="could not"):
         ldl.build_ldl(tmp_path / "file" / "ldl")
+
+
+def test_a_missing_source_is_mumps_with_the_reason(tmp_path, monkeypatch):
+    """A broken install without ldl.c: "auto" is MUMPS, "ldl" a typed error that says why."""
+    monkeypatch.setattr(ldl, "SOURCE", tmp_path / "ldl.c")
+    monkeypatch.setattr(ldl, "_built", {})
+    monkeypatch.setattr(ldl, "_why", {})
+    assert ldl.ldl_library() is None and "cannot be read" in (ldl.ldl_unavailable() or "")
+    assert ldl.warm_linear_options("auto") == {}
+    with pytest.raises(ldl.LinearSolverBuildError, match="cannot be read"):
+        ldl.warm_linear_options("ldl")
+
+
+def test_two_linear_solver_choices_are_refused():
+    with pytest.raises(MolEnvError, match="not both"):
+        PostureProblem(
+            coman(),
+            TaskSampler("standing").nominal,
+            "II",
+            warm_linear_solver="ldl",
+            ipopt_options={"linear_solver": "mumps"},
+        )
