@@ -110,6 +110,7 @@ class IpoptStage(Generic[N]):
     jit: bool = False
     warm_linear_solver: str | None = None  # `solvers.linear.warm_linear_options`' choice; None: its default
     warm_linear: str = ""  # the warm instance's linear solver once built: "ldl" or "mumps"
+    warm_choice: str = ""  # the choice it was built for ("auto", "ldl", "mumps": `warm_linear_solver` resolved)
 
 
 def nlpsol(nlp: NLPLayout, ipopt: dict[str, Any], *, jit: bool = False) -> ca.Function:
@@ -143,10 +144,22 @@ def warm_solver(stage: IpoptStage[Any]) -> ca.Function:
     default: when it compiles here; `solvers.linear`), by MUMPS otherwise, or by the caller's own
     `linear_solver` when the stage's options name one. `stage.warm_linear` says which."""
     if stage.warm_solver is None:
-        linear = {} if "linear_solver" in stage.options else warm_linear_options(stage.warm_linear_solver)
+        stage.warm_choice = check_linear_solver(stage.warm_linear_solver)
+        linear = {} if "linear_solver" in stage.options else warm_linear_options(stage.warm_choice)
         stage.warm_solver = nlpsol(stage.nlp, {**stage.options, **WARM_IPOPT, **linear}, jit=stage.jit)
         stage.warm_linear = "ldl" if linear else str(stage.options.get("linear_solver", "mumps"))
     return stage.warm_solver
+
+
+def warm_instance(stage: IpoptStage[Any], predicted: bool) -> tuple[ca.Function, str]:
+    """(the warm instance, its linear solver's name) for a warm start: the LDLᵀ's when the stage has one and the
+    choice is "ldl", or "auto" and the start `predicted` (measured on 1 200 learned starts: the same success,
+    best optima as often or more, 0.64× MUMPS's time; on 1 200 neighbours one best optimum fewer, so their
+    default stays MUMPS, docs/speed.md); MUMPS's otherwise."""
+    solver = warm_solver(stage)
+    if stage.warm_linear == "ldl" and not predicted and stage.warm_choice == "auto":
+        return mumps_warm_solver(stage), "mumps"
+    return solver, stage.warm_linear
 
 
 def mumps_warm_solver(stage: IpoptStage[Any]) -> ca.Function:
@@ -207,10 +220,17 @@ def merit(stage: IpoptStage[Any], x: np.ndarray, p: np.ndarray, penalty: float =
 
 
 def run_stage(
-    stage: IpoptStage[Any], x0: np.ndarray, p: np.ndarray, lam: dict[str, np.ndarray] | None, start: str
+    stage: IpoptStage[Any],
+    x0: np.ndarray,
+    p: np.ndarray,
+    lam: dict[str, np.ndarray] | None,
+    start: str,
+    *,
+    predicted: bool = False,
 ) -> dict[str, Any]:
-    """One stage: the warm instance when `lam` is given; when its solve fails, MUMPS's warm instance if the failed
-    one was the LDLᵀ's (the path before it), then the cold one.
+    """One stage: the warm instance when `lam` is given (`warm_instance`: the LDLᵀ's for a `predicted` start under
+    "auto"); when its solve fails, MUMPS's warm instance if the failed one was the LDLᵀ's (the path before it),
+    then the cold one.
 
     Returns the result of `call` with "start" ("warm", "warm_fallback" or the given `start`) and "linear_solver";
     after a failed attempt "warm_attempt" (the failed warm solve's `TIMING_KEYS`; the first one's when two
@@ -220,11 +240,12 @@ def run_stage(
     if lam is None:
         return call(stage.nlp, stage.solver, x0, p, {}) | {"start": start, "linear_solver": cold_linear}
     duals = {"lam_g0": lam["lam_g"], "lam_x0": lam["lam_x"]}
-    warm = call(stage.nlp, warm_solver(stage), x0, p, duals) | {"linear_solver": stage.warm_linear}
+    solver, linear = warm_instance(stage, predicted)
+    warm = call(stage.nlp, solver, x0, p, duals) | {"linear_solver": linear}
     if warm["success"]:
         return warm | {"start": "warm"}
     failed = [warm]
-    if stage.warm_linear == "ldl":
+    if linear == "ldl":
         retry = call(stage.nlp, mumps_warm_solver(stage), x0, p, duals) | {"linear_solver": "mumps"}
         if retry["success"]:
             return _after(retry | {"start": "warm"}, failed)

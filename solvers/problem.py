@@ -43,6 +43,7 @@ from solvers.ipopt import (
     build_stage,
     merit,
     merit_function,
+    mumps_warm_solver,
     nlp_layout,
     run_stage,
     stage_summary,
@@ -126,11 +127,13 @@ class PostureProblem:
             root-end line, which keeps every target (`solvers.vector.swivel`: "nearest", the default,
             the turn whose root angles leave their ranges least; "mirror", a half turn); None leaves stage II's
             posture as it is. The joint model has no such move and ignores it.
-        warm_linear_solver: the linear solver of the IPOPT instances that start from given multipliers (learned,
-            knn, general and warm starts): "auto" (the project's sparse LDLᵀ, compiled on first use with the
-            system's C compiler, else MUMPS), "ldl" (the LDLᵀ or a `LinearSolverBuildError`), "mumps"; None
-            (default): `MOL_ENV_WARM_LINEAR_SOLVER`, else "auto" (`solvers.linear`, docs/speed.md). Random and
-            default starts always use MUMPS; a failed warm solve falls back on them.
+        warm_linear_solver: the linear solver of the IPOPT instances that start from given multipliers: "auto"
+            (the project's sparse LDLᵀ, compiled on first use with the system's C compiler, for the starts a
+            provider predicts, e.g. learned, knn, general; MUMPS for a `Solution`'s or an array's multipliers),
+            "ldl" (the LDLᵀ for every warm start, or a `LinearSolverBuildError` where it cannot be built),
+            "mumps"; None (default): `MOL_ENV_WARM_LINEAR_SOLVER`, else "auto" (`solvers.linear`,
+            docs/speed.md). Random and default starts always use MUMPS; a failed LDLᵀ solve is retried with
+            MUMPS's warm instance, then the cold one.
     """
 
     def __init__(
@@ -194,6 +197,8 @@ class PostureProblem:
         calls this once after the construction. The results of every solve are the same either way."""
         for stage in self.stages:
             warm_solver(stage)
+            if stage.warm_linear == "ldl":
+                mumps_warm_solver(stage)  # the warm starts of a Solution's multipliers, and the LDLᵀ's retry
             merit_function(stage)
         return self
 
@@ -316,7 +321,7 @@ class PostureProblem:
                     )
                     if turns and merit(stage, turned, p) < merit(stage, x, p):  # a turn that looks worse is not made
                         x = turned
-            result = run_stage(stage, x, p, lam, label)
+            result = run_stage(stage, x, p, lam, label, predicted=start.predicted and k == start.stage)
             x = result["x"]
             summaries.append(stage_summary(result, stage.nlp.joint_limits))
             if not result["success"]:

@@ -136,12 +136,14 @@ class SolvedRun(Protocol):
 
 @dataclass(frozen=True)
 class Start:
-    """One start: the index of the first stage to run, its primal vector, multipliers or None, and its label."""
+    """One start: the index of the first stage to run, its primal vector, multipliers or None, its label, and
+    whether a provider predicted it (`predicted`: its warm solve may take the LDLᵀ, `solvers.ipopt.run_stage`)."""
 
     stage: int
     x: np.ndarray
     multipliers: dict[str, np.ndarray] | None
     label: str
+    predicted: bool = False
 
 
 @dataclass(frozen=True)
@@ -368,7 +370,7 @@ def _guess_start(problem: StagedProblem, guess: InitialGuess) -> Start:
     lam = guess.multipliers
     if lam is None:
         return Start(k, x, None, "cold")
-    return Start(k, x, checked_multipliers(problem.stages[k].nlp, lam), "warm")
+    return Start(k, x, checked_multipliers(problem.stages[k].nlp, lam), "warm", predicted=True)
 
 
 # -- candidates and merits --------------------------------------------------------------------------------

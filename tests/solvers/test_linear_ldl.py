@@ -20,6 +20,7 @@ from solvers.errors import MolEnvError
 from solvers.ipopt import WARM_IPOPT, call, nlpsol, warm_solver
 from solvers.problem import PostureProblem
 from solvers.robots.model import coman
+from solvers.starts import InitialGuess
 from solvers.tasks.sampling import TaskSampler
 from solvers.tasks.task import Task, contact
 
@@ -253,18 +254,23 @@ def test_a_source_that_does_not_compile_is_a_typed_error_with_the_message(tmp_pa
 
 @needs_cc
 def test_a_warm_solve_says_which_linear_solver_ran(monkeypatch):
-    """The stage entries name the linear solver: the LDLᵀ on the warm instance (auto), MUMPS on the cold one, and
-    the caller's own `linear_solver` is kept for both."""
+    """The stage entries name the linear solver. Under "auto": the LDLᵀ for a predicted start (an
+    `InitialGuess`, as a provider gives), MUMPS for a `Solution`'s multipliers (a neighbour's re-plan), MUMPS on the
+    cold instance; "ldl" takes the LDLᵀ for both; the caller's own `linear_solver` is kept everywhere."""
     monkeypatch.delenv(ldl.ENV_CHOICE, raising=False)
     robot, task = coman(), TaskSampler("standing").nominal
     pb = PostureProblem(robot, task, "II")
     cold = pb.solve(task=task, seed=0)
-    warm = pb.solve(task=task, init=cold)
+    guess = InitialGuess(cold.x, cold.lam_g, cold.lam_x, "test")
+    predicted, again = pb.solve(task=task, init=guess), pb.solve(task=task, init=cold)
     assert cold.stages[-1]["linear_solver"] == "mumps"
-    assert warm.stages[-1]["start"] == "warm" and warm.stages[-1]["linear_solver"] == "ldl"
-    assert warm.objective == pytest.approx(cold.objective, abs=1e-7)
+    assert predicted.stages[-1]["start"] == "warm" and predicted.stages[-1]["linear_solver"] == "ldl"
+    assert again.stages[-1]["start"] == "warm" and again.stages[-1]["linear_solver"] == "mumps"
+    assert predicted.objective == pytest.approx(cold.objective, abs=1e-7)
+    every = PostureProblem(robot, task, "II", warm_linear_solver="ldl")
+    assert every.solve(task=task, init=cold).stages[-1]["linear_solver"] == "ldl"
     own = PostureProblem(robot, task, "II", ipopt_options={"linear_solver": "mumps"})
-    assert own.solve(task=task, init=cold).stages[-1]["linear_solver"] == "mumps"
+    assert own.solve(task=task, init=guess).stages[-1]["linear_solver"] == "mumps"
     assert warm_solver(own.stages[-1]) is own.stages[-1].warm_solver and own.stages[-1].warm_linear == "mumps"
     assert os.environ.get(ldl.ENV_CACHE)  # the suite's own cache folder (tests/conftest.py)
 
@@ -293,7 +299,7 @@ def test_a_failed_ldl_warm_solve_retries_mumps_warm_then_cold(monkeypatch, faili
     monkeypatch.setattr(ipopt, "call", marked)
     x0 = cold.x + 1e-3
     lam = {"lam_g": cold.lam_g, "lam_x": cold.lam_x}
-    result = ipopt.run_stage(stage, x0, pb.parameters(task, checked=True), lam, "x")
+    result = ipopt.run_stage(stage, x0, pb.parameters(task, checked=True), lam, "x", predicted=True)
     assert [w for w, _ in seen] == ["ldl", "mumps"] + (["cold"] if "mumps" in failing else [])
     assert result["success"] and result["warm_attempt"]["linear_solver"] == "ldl"
     assert result["start"] == ("warm_fallback" if "mumps" in failing else "warm")
