@@ -17,8 +17,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import os
-import shutil
 import threading
 import time
 from collections.abc import Mapping
@@ -28,7 +26,9 @@ from typing import Any, Generic, Protocol, TypeVar
 import casadi as ca
 import numpy as np
 
+from solvers.compiler import c_compiler
 from solvers.errors import MolEnvError
+from solvers.linear.ldl import check_linear_solver, warm_linear_options
 from solvers.nlp.layout import BlockLayout
 
 RESIDUAL_TOL = 1e-5  # largest constraint violation [normalised units] for `success`
@@ -66,7 +66,7 @@ WARM_IPOPT: dict[str, Any] = {
 # 0.96x the wall time of a warm solve, 0.89-0.91x with the MUMPS options above).
 JIT_OPTIONS: dict[str, Any] = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
 MERIT_PENALTY = 10.0  # weight of the violations in `merit` (as Posture-v0's default penalty)
-TIMING_KEYS = ("status", "iterations", "solve_time_s", "ipopt_time_s")  # what a failed warm attempt keeps
+TIMING_KEYS = ("status", "iterations", "solve_time_s", "ipopt_time_s", "linear_solver")  # a failed warm attempt's
 SUMMARY_KEYS = (*TIMING_KEYS, "success", "max_residual", "objective", "start")  # a stage's entry in `stages`
 
 
@@ -103,17 +103,14 @@ class IpoptStage(Generic[N]):
     options: dict[str, Any]
     solver: ca.Function
     warm_solver: ca.Function | None = None  # built on the first warm start, then kept
+    mumps_warm_solver: ca.Function | None = None  # MUMPS's warm instance, when the warm one is the LDLᵀ's: built
+    # on the first LDLᵀ warm solve that fails, then kept
     fg: ca.Function | None = None  # (w, p) -> (f, g), built on the first `merit` call, then kept
     merit_fn: ca.Function | None = None  # (w, p, bounds, penalty) -> merit, built with `fg`
     jit: bool = False
-
-
-def c_compiler() -> str | None:
-    """The C compiler CasADi's JIT would call (`$CC`, else gcc, else cc), or None when there is none."""
-    for name in (os.environ.get("CC"), "gcc", "cc"):
-        if name and shutil.which(name):
-            return name
-    return None
+    warm_linear_solver: str | None = None  # `solvers.linear.warm_linear_options`' choice; None: its default
+    warm_linear: str = ""  # the warm instance's linear solver once built: "ldl" or "mumps"
+    warm_choice: str = ""  # the choice it was built for ("auto", "ldl", "mumps": `warm_linear_solver` resolved)
 
 
 def nlpsol(nlp: NLPLayout, ipopt: dict[str, Any], *, jit: bool = False) -> ca.Function:
@@ -130,17 +127,47 @@ def nlpsol(nlp: NLPLayout, ipopt: dict[str, Any], *, jit: bool = False) -> ca.Fu
     return ca.nlpsol("posture", "ipopt", problem, opts)
 
 
-def build_stage(nlp: N, options: dict[str, Any], *, jit: bool = False) -> IpoptStage[N]:
+def build_stage(
+    nlp: N, options: dict[str, Any], *, jit: bool = False, warm_linear_solver: str | None = None
+) -> IpoptStage[N]:
     """The stage of `nlp` with its cold instance built now (IPOPT `options`, e.g. `DEFAULT_IPOPT`; `jit`: see
-    `nlpsol`)."""
-    return IpoptStage(nlp, options, nlpsol(nlp, options, jit=jit), jit=jit)
+    `nlpsol`; `warm_linear_solver`: the warm instance's, see `warm_solver`)."""
+    check_linear_solver(warm_linear_solver)
+    stage = IpoptStage(nlp, options, nlpsol(nlp, options, jit=jit), jit=jit)
+    stage.warm_linear_solver = warm_linear_solver
+    return stage
 
 
 def warm_solver(stage: IpoptStage[Any]) -> ca.Function:
-    """The stage's second IPOPT instance, with `WARM_IPOPT` (built once, on first use; not an NLP build)."""
+    """The stage's second IPOPT instance, with `WARM_IPOPT` (built once, on first use; not an NLP build). Its
+    KKT systems are factored by the project's LDLᵀ where `stage.warm_linear_solver` asks for it ("auto", the
+    default: when it compiles here; `solvers.linear`), by MUMPS otherwise, or by the caller's own
+    `linear_solver` when the stage's options name one. `stage.warm_linear` says which."""
     if stage.warm_solver is None:
-        stage.warm_solver = nlpsol(stage.nlp, {**stage.options, **WARM_IPOPT}, jit=stage.jit)
+        stage.warm_choice = check_linear_solver(stage.warm_linear_solver)
+        linear = {} if "linear_solver" in stage.options else warm_linear_options(stage.warm_choice)
+        stage.warm_solver = nlpsol(stage.nlp, {**stage.options, **WARM_IPOPT, **linear}, jit=stage.jit)
+        stage.warm_linear = "ldl" if linear else str(stage.options.get("linear_solver", "mumps"))
     return stage.warm_solver
+
+
+def warm_instance(stage: IpoptStage[Any], predicted: bool) -> tuple[ca.Function, str]:
+    """(the warm instance, its linear solver's name) for a warm start: the LDLᵀ's when the stage has one and the
+    choice is "ldl", or "auto" and the start `predicted` (measured on 1 200 learned starts: the same success,
+    best optima as often or more, 0.64× MUMPS's time; on 1 200 neighbours one best optimum fewer, so their
+    default stays MUMPS, docs/speed.md); MUMPS's otherwise."""
+    solver = warm_solver(stage)
+    if stage.warm_linear == "ldl" and not predicted and stage.warm_choice == "auto":
+        return mumps_warm_solver(stage), "mumps"
+    return solver, stage.warm_linear
+
+
+def mumps_warm_solver(stage: IpoptStage[Any]) -> ca.Function:
+    """The stage's warm instance with MUMPS (`WARM_IPOPT` alone): the retry of a failed LDLᵀ warm solve (built once,
+    on first use)."""
+    if stage.mumps_warm_solver is None:
+        stage.mumps_warm_solver = nlpsol(stage.nlp, {**stage.options, **WARM_IPOPT}, jit=stage.jit)
+    return stage.mumps_warm_solver
 
 
 def merit_function(stage: IpoptStage[Any]) -> ca.Function:
@@ -193,26 +220,47 @@ def merit(stage: IpoptStage[Any], x: np.ndarray, p: np.ndarray, penalty: float =
 
 
 def run_stage(
-    stage: IpoptStage[Any], x0: np.ndarray, p: np.ndarray, lam: dict[str, np.ndarray] | None, start: str
+    stage: IpoptStage[Any],
+    x0: np.ndarray,
+    p: np.ndarray,
+    lam: dict[str, np.ndarray] | None,
+    start: str,
+    *,
+    predicted: bool = False,
 ) -> dict[str, Any]:
-    """One stage: the warm instance when `lam` is given, falling back on the cold one if it fails.
+    """One stage: the warm instance when `lam` is given (`warm_instance`: the LDLᵀ's for a `predicted` start under
+    "auto"); when its solve fails, MUMPS's warm instance if the failed one was the LDLᵀ's (the path before it),
+    then the cold one.
 
-    Returns the result of `call` with "start" ("warm", "warm_fallback" or the given `start`), and after a
-    fallback "warm_attempt" (the failed warm solve's `TIMING_KEYS`) with iterations and times summed.
+    Returns the result of `call` with "start" ("warm", "warm_fallback" or the given `start`) and "linear_solver";
+    after a failed attempt "warm_attempt" (the failed warm solve's `TIMING_KEYS`; the first one's when two
+    failed), with the iterations and times of every attempt summed.
     """
+    cold_linear = str(stage.options.get("linear_solver", "mumps"))
     if lam is None:
-        return call(stage.nlp, stage.solver, x0, p, {}) | {"start": start}
-    warm = call(stage.nlp, warm_solver(stage), x0, p, {"lam_g0": lam["lam_g"], "lam_x0": lam["lam_x"]})
+        return call(stage.nlp, stage.solver, x0, p, {}) | {"start": start, "linear_solver": cold_linear}
+    duals = {"lam_g0": lam["lam_g"], "lam_x0": lam["lam_x"]}
+    solver, linear = warm_instance(stage, predicted)
+    warm = call(stage.nlp, solver, x0, p, duals) | {"linear_solver": linear}
     if warm["success"]:
         return warm | {"start": "warm"}
-    cold = call(stage.nlp, stage.solver, x0, p, {})
-    attempt = {key: warm[key] for key in TIMING_KEYS}
-    return cold | {
-        "start": "warm_fallback",
-        "warm_attempt": attempt,
-        "iterations": cold["iterations"] + warm["iterations"],
-        "solve_time_s": cold["solve_time_s"] + warm["solve_time_s"],
-        "ipopt_time_s": cold["ipopt_time_s"] + warm["ipopt_time_s"],
+    failed = [warm]
+    if linear == "ldl":
+        retry = call(stage.nlp, mumps_warm_solver(stage), x0, p, duals) | {"linear_solver": "mumps"}
+        if retry["success"]:
+            return _after(retry | {"start": "warm"}, failed)
+        failed.append(retry)
+    cold = call(stage.nlp, stage.solver, x0, p, {}) | {"linear_solver": cold_linear}
+    return _after(cold | {"start": "warm_fallback"}, failed)
+
+
+def _after(result: dict[str, Any], failed: list[dict[str, Any]]) -> dict[str, Any]:
+    """`result` after the `failed` attempts: the first one's `TIMING_KEYS` as "warm_attempt", every cost summed."""
+    return result | {
+        "warm_attempt": {key: failed[0][key] for key in TIMING_KEYS},
+        "iterations": result["iterations"] + sum(f["iterations"] for f in failed),
+        "solve_time_s": result["solve_time_s"] + sum(f["solve_time_s"] for f in failed),
+        "ipopt_time_s": result["ipopt_time_s"] + sum(f["ipopt_time_s"] for f in failed),
     }
 
 

@@ -43,12 +43,14 @@ from solvers.ipopt import (
     build_stage,
     merit,
     merit_function,
+    mumps_warm_solver,
     nlp_layout,
     run_stage,
     stage_summary,
     warm_solver,
 )
 from solvers.joint.formulation import JOINT
+from solvers.linear.ldl import check_linear_solver
 from solvers.nlp.base import PostureNLP, parameter_vector
 from solvers.nlp.contact_model import FrictionModel
 from solvers.nlp.formulation import Formulation
@@ -125,6 +127,13 @@ class PostureProblem:
             root-end line, which keeps every target (`solvers.vector.swivel`: "nearest", the default,
             the turn whose root angles leave their ranges least; "mirror", a half turn); None leaves stage II's
             posture as it is. The joint model has no such move and ignores it.
+        warm_linear_solver: the linear solver of the IPOPT instances that start from given multipliers: "auto"
+            (the project's sparse LDLᵀ, compiled on first use with the system's C compiler, for the starts a
+            provider predicts, e.g. learned, knn, general; MUMPS for a `Solution`'s or an array's multipliers),
+            "ldl" (the LDLᵀ for every warm start, or a `LinearSolverBuildError` where it cannot be built),
+            "mumps"; None (default): `MOL_ENV_WARM_LINEAR_SOLVER`, else "auto" (`solvers.linear`,
+            docs/speed.md). Random and default starts always use MUMPS; a failed LDLᵀ solve is retried with
+            MUMPS's warm instance, then the cold one.
     """
 
     def __init__(
@@ -138,6 +147,7 @@ class PostureProblem:
         ipopt_options: dict[str, Any] | None = None,
         model: str = "vector",
         limb_turn: TurnMode | None = "nearest",
+        warm_linear_solver: str | None = None,
     ) -> None:
         if variant not in ("I", "II", "III"):
             raise MolEnvError(f"variant must be 'I', 'II' or 'III', got {variant!r}")
@@ -154,7 +164,10 @@ class PostureProblem:
         if limb_turn not in (None, *TURN_MODES):
             raise MolEnvError(f"limb_turn must be one of {TURN_MODES} or None, got {limb_turn!r}")
         self.limb_turn = limb_turn
+        self.warm_linear_solver = check_linear_solver(warm_linear_solver) if warm_linear_solver else None
         self.ipopt_options = {**DEFAULT_IPOPT, **(ipopt_options or {})}
+        if warm_linear_solver and "linear_solver" in self.ipopt_options:
+            raise MolEnvError("give warm_linear_solver or ipopt_options['linear_solver'], not both")
         self.n_builds = 0
         self.stages: list[IpoptStage[PostureNLP]] = []
         if variant in ("II", "III"):
@@ -175,7 +188,7 @@ class PostureProblem:
             torque_limits=torque_limits,
         )
         self.n_builds += 1
-        return build_stage(nlp, self.ipopt_options)
+        return build_stage(nlp, self.ipopt_options, warm_linear_solver=self.warm_linear_solver)
 
     def warm_up(self) -> PostureProblem:
         """Build now what the stages would build on first use: each stage's IPOPT instance for warm starts
@@ -184,6 +197,8 @@ class PostureProblem:
         calls this once after the construction. The results of every solve are the same either way."""
         for stage in self.stages:
             warm_solver(stage)
+            if stage.warm_linear == "ldl":
+                mumps_warm_solver(stage)  # the warm starts of a Solution's multipliers, and the LDLᵀ's retry
             merit_function(stage)
         return self
 
@@ -306,7 +321,7 @@ class PostureProblem:
                     )
                     if turns and merit(stage, turned, p) < merit(stage, x, p):  # a turn that looks worse is not made
                         x = turned
-            result = run_stage(stage, x, p, lam, label)
+            result = run_stage(stage, x, p, lam, label, predicted=start.predicted and k == start.stage)
             x = result["x"]
             summaries.append(stage_summary(result, stage.nlp.joint_limits))
             if not result["success"]:
