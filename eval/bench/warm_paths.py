@@ -105,14 +105,17 @@ PATHS: dict[str, WarmPath] = {
 
 
 def register_ldl_shim() -> None:
-    """The path "shipped+ldl": the shipped options with the project's sparse LDLᵀ (`solvers.linear.ldl`) in place of
-    MUMPS, this checkout's source built into a temporary folder that lives as long as the process."""
+    """The paths "shipped+ldl": the shipped options with the project's sparse LDLᵀ (`solvers.linear.ldl`) in place
+    of MUMPS, this checkout's source built into a temporary folder that lives as long as the process, and
+    "shipped+ldl+tuned": the same with the monotone μ strategy from μ₀ 1e-9 (`MONOTONE`)."""
     import tempfile
 
     from solvers.linear.ldl import build_ldl, ldl_options
 
     folder = Path(tempfile.mkdtemp(prefix="mol_env_ldl_"))
-    PATHS["shipped+ldl"] = WarmPath("shipped+ldl", ldl_options(build_ldl(folder)), retry_shipped=True)
+    options = ldl_options(build_ldl(folder))
+    PATHS["shipped+ldl"] = WarmPath("shipped+ldl", options, retry_shipped=True)
+    PATHS["shipped+ldl+tuned"] = WarmPath("shipped+ldl+tuned", {**options, **MONOTONE}, retry_shipped=True)
 
 
 def build_solver(stage: IpoptStage[Any], path: WarmPath) -> tuple[ca.Function, float]:
