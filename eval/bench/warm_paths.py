@@ -107,7 +107,8 @@ PATHS: dict[str, WarmPath] = {
 def register_ldl_shim() -> None:
     """The paths "shipped+ldl": the shipped options with the project's sparse LDLᵀ (`solvers.linear.ldl`) in place
     of MUMPS, this checkout's source built into a temporary folder that lives as long as the process, and
-    "shipped+ldl+tuned": the same with the monotone μ strategy from μ₀ 1e-9 (`MONOTONE`)."""
+    "shipped+ldl+tuned": the same with the monotone μ strategy from μ₀ 1e-9 (`MONOTONE`), "shipped+ldl+jit": with
+    the NLP's functions compiled (`jit`)."""
     import tempfile
 
     from solvers.linear.ldl import build_ldl, ldl_options
@@ -116,6 +117,7 @@ def register_ldl_shim() -> None:
     options = ldl_options(build_ldl(folder))
     PATHS["shipped+ldl"] = WarmPath("shipped+ldl", options, retry_shipped=True)
     PATHS["shipped+ldl+tuned"] = WarmPath("shipped+ldl+tuned", {**options, **MONOTONE}, retry_shipped=True)
+    PATHS["shipped+ldl+jit"] = WarmPath("shipped+ldl+jit", options, jit=True, retry_shipped=True)
 
 
 def build_solver(stage: IpoptStage[Any], path: WarmPath) -> tuple[ca.Function, float]:
