@@ -133,9 +133,7 @@ def build_stage(
     """The stage of `nlp` with its cold instance built now (IPOPT `options`, e.g. `DEFAULT_IPOPT`; `jit`: see
     `nlpsol`; `warm_linear_solver`: the warm instance's, see `warm_solver`)."""
     check_linear_solver(warm_linear_solver)
-    stage = IpoptStage(nlp, options, nlpsol(nlp, options, jit=jit), jit=jit)
-    stage.warm_linear_solver = warm_linear_solver
-    return stage
+    return IpoptStage(nlp, options, nlpsol(nlp, options, jit=jit), jit=jit, warm_linear_solver=warm_linear_solver)
 
 
 def warm_solver(stage: IpoptStage[Any]) -> ca.Function:

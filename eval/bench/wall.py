@@ -45,6 +45,7 @@ from solvers.tasks.sampling import RANGE_SETTINGS, TaskSampler, family_names
 
 WALL_SCHEMA = "mol_env.bench_wall/1"
 METHODS = ("random", "learned", "knn", "warm_2cm", "floor")
+BEST_FROM = ("random", "learned", "knn")  # the methods whose optima set a task's best (not the re-solves)
 NEIGHBOUR_M = 0.02  # [m] how far "warm_2cm" moves one target
 
 
@@ -117,8 +118,9 @@ def bench_wall(
                     ls = linear_solvers[(j + k) % len(linear_solvers)]
                     rng = np.random.default_rng([seed, family_names().index(f), i, 1])
                     per = _task_records(problems[ls], task, SEED_STRIDE * j, rng, _order(j))
-                    starts = ("random", "learned", "knn")
-                    best = min((r["objective"] for m, r in per.items() if r["success"] and m in starts), default=np.inf)
+                    best = min(
+                        (r["objective"] for m, r in per.items() if r["success"] and m in BEST_FROM), default=np.inf
+                    )
                     for m, r in per.items():
                         r["best"] = bool(r["success"] and m != "warm_2cm" and r["objective"] <= best + BEST_TOL)
                         records.append({"ranges": rs, "family": f, "task": i, "method": m, "linear_solver": ls, **r})

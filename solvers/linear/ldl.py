@@ -123,9 +123,10 @@ def ldl_library() -> Path | None:
         if folder not in _built:
             path = folder / LIBRARY
             try:
-                if not path.is_file() or loads(path) is not None:
+                why = loads(path) if path.is_file() else "not built yet"
+                if why is not None:
                     path = build_ldl(folder)
-                why = loads(path)
+                    why = loads(path)
                 if why is not None:
                     raise LinearSolverBuildError(why)
                 _built[folder] = path
