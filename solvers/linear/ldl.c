@@ -4,7 +4,10 @@
 
    ma27ad_: the symbolic analysis of a pattern: a minimum-degree order (bitset elimination graph), the upper
    triangle of P A P^T by columns (each input entry its own slot: duplicates are summed by the factorisation), the
-   elimination tree and the column counts of L. IPOPT calls it once per solve with the same pattern, so analyses
+   elimination tree, the column counts of L, and what of the factorisation depends on the pattern only: each row's
+   nonzero pattern in L in the (topological) order the factorisation visits it, the position in L of each of its
+   entries and L's row indices, so that ma27bd_ is arithmetic only (the classic up-looking LDL^T's operations in
+   their order: the same results to the bit). IPOPT calls it once per solve with the same pattern, so analyses
    are cached per thread by pattern (its hash, then the whole pattern compared). ma27bd_: the up-looking LDL^T; a
    pivot below STATIC_EPS times the largest entry is replaced by +-STATIC_EPS times it (minus for a row whose
    diagonal is zero: a constraint row of the KKT system, and for a negative pivot), a static pivot; INFO(15) =
@@ -31,14 +34,17 @@
 #define CACHED_PATTERNS 256
 
 typedef struct Sym {
-    int n, nz, cnz, cached; uint64_t hash;
+    int n, nz, cnz, cached, ndiag; uint64_t hash, phash;  /* phash: the pattern's part of hash */
     int *irn, *icn, *zero, *perm, *pinv, *slot, *Ap, *Ai, *Lp, *Parent;
+    int *diag;          /* the input entries on the diagonal (in range), for a matrix's zero diagonal */
+    int *Li;            /* L's row indices by columns (each column's rows increasing) */
+    int *Rp, *Ri, *Rd;  /* row k of L: its columns Ri[Rp[k]..Rp[k+1]) in the order visited, their entries' Lx[Rd] */
     struct Sym *next;
 } Sym;
 
 typedef struct {
-    Sym *s; int owns, stamp, n, nz;
-    int *Li, *Lnz, *Flag, *Pattern, *zero_diag;
+    Sym *s; int owns, stamp, n, nz, lx_size;
+    int *zero_diag;
     double *Ax, *Lx, *D, *Y, *X;
 } Ctx;
 
@@ -55,12 +61,12 @@ static pthread_once_t exit_once = PTHREAD_ONCE_INIT;
 
 static void free_sym(Sym *s) {
     free(s->irn); free(s->icn); free(s->zero); free(s->perm); free(s->pinv); free(s->slot); free(s->Ap); free(s->Ai); free(s->Lp);
-    free(s->Parent); free(s);
+    free(s->Parent); free(s->diag); free(s->Li); free(s->Rp); free(s->Ri); free(s->Rd); free(s);
 }
 
 static void free_ctx(Ctx *c) {
     if (c->owns && c->s) free_sym(c->s);
-    free(c->Li); free(c->Lnz); free(c->Flag); free(c->Pattern); free(c->zero_diag);
+    free(c->zero_diag);
     free(c->Ax); free(c->Lx); free(c->D); free(c->Y); free(c->X);
     memset(c, 0, sizeof(Ctx));
 }
@@ -133,17 +139,22 @@ static void min_degree(int n, int nz, const int *I, const int *J, const int *zer
     free(adj); free(orig); free(alive); free(credit);
 }
 
-static uint64_t pattern_hash(int n, int nz, const int *I, const int *J, const int *zero) {
+/* FNV-1a of the pattern (`pattern_hash`), then continued over the zero diagonal (`zero_hash`): the cache's key */
+static uint64_t pattern_hash(int n, int nz, const int *I, const int *J) {
     uint64_t h = 1469598103934665603ULL ^ (uint64_t)n ^ ((uint64_t)nz << 32);
     for (int k = 0; k < nz; k++) { h = (h ^ (uint32_t)I[k]) * 1099511628211ULL; h = (h ^ (uint32_t)J[k]) * 1099511628211ULL; }
+    return h;
+}
+
+static uint64_t zero_hash(uint64_t h, int n, const int *zero) {
     for (int k = 0; k < n; k++) h = (h ^ (uint32_t)zero[k]) * 1099511628211ULL;
     return h;
 }
 
-static Sym *analyse(int n, int nz, const int *IRN, const int *ICN, const int *zero, uint64_t hash) {
+static Sym *analyse(int n, int nz, const int *IRN, const int *ICN, const int *zero, uint64_t phash, uint64_t hash) {
     Sym *s = calloc(1, sizeof(Sym));
     int m = nz ? nz : 1;
-    s->n = n; s->nz = nz; s->hash = hash;
+    s->n = n; s->nz = nz; s->phash = phash; s->hash = hash;
     s->irn = malloc(sizeof(int) * m); s->icn = malloc(sizeof(int) * m);
     memcpy(s->irn, IRN, sizeof(int) * nz); memcpy(s->icn, ICN, sizeof(int) * nz);
     s->zero = malloc(sizeof(int) * (n ? n : 1)); memcpy(s->zero, zero, sizeof(int) * n);
@@ -181,16 +192,41 @@ static Sym *analyse(int n, int nz, const int *IRN, const int *ICN, const int *ze
     s->Lp[0] = 0;
     for (int k = 0; k < n; k++) s->Lp[k + 1] = s->Lp[k] + lnz[k];
     s->cnz = s->Lp[n];
-    free(cnt); free(lnz);
+    /* each row's pattern as the up-looking LDL^T finds it (a walk up the elimination tree from each entry of
+       column k, every walk's path stored ahead of the previous ones: a topological order), the position of each
+       entry L(k,i) in Lx (column i's next) and its row index k */
+    int cnz = s->cnz ? s->cnz : 1, *pattern = malloc(sizeof(int) * n);
+    s->Li = malloc(sizeof(int) * cnz); s->Ri = malloc(sizeof(int) * cnz); s->Rd = malloc(sizeof(int) * cnz);
+    s->Rp = malloc(sizeof(int) * (n + 1));
+    for (int k = 0; k < n; k++) { lnz[k] = 0; flag[k] = -1; }
+    s->Rp[0] = 0;
+    for (int k = 0, q = 0; k < n; k++) {
+        int top = n; flag[k] = k;
+        for (int p = s->Ap[k]; p < s->Ap[k + 1]; p++) {
+            int i = s->Ai[p], len = 0;
+            for (; flag[i] != k; i = s->Parent[i]) { pattern[len++] = i; flag[i] = k; }
+            while (len > 0) pattern[--top] = pattern[--len];
+        }
+        for (; top < n; top++, q++) {
+            int i = pattern[top], p2 = s->Lp[i] + lnz[i]++;
+            s->Ri[q] = i; s->Rd[q] = p2; s->Li[p2] = k;
+        }
+        s->Rp[k + 1] = q;
+    }
+    for (int k = 0; k < nz; k++) s->ndiag += IRN[k] == ICN[k] && IN_RANGE(n, IRN, ICN, k);
+    s->diag = malloc(sizeof(int) * (s->ndiag ? s->ndiag : 1)); s->ndiag = 0;
+    for (int k = 0; k < nz; k++)
+        if (IRN[k] == ICN[k] && IN_RANGE(n, IRN, ICN, k)) s->diag[s->ndiag++] = k;
+    free(cnt); free(lnz); free(pattern);
     return s;
 }
 
-static Sym *cached_analysis(int n, int nz, const int *IRN, const int *ICN, const int *zero, int *owns) {
-    uint64_t h = pattern_hash(n, nz, IRN, ICN, zero);
+static Sym *cached_analysis(int n, int nz, const int *IRN, const int *ICN, const int *zero, uint64_t ph, int *owns) {
+    uint64_t h = zero_hash(ph, n, zero);
     for (Sym *s = cache; s; s = s->next)
         if (s->hash == h && s->n == n && s->nz == nz && !memcmp(s->irn, IRN, sizeof(int) * nz)
             && !memcmp(s->icn, ICN, sizeof(int) * nz) && !memcmp(s->zero, zero, sizeof(int) * n)) { *owns = 0; return s; }
-    Sym *s = analyse(n, nz, IRN, ICN, zero, h);
+    Sym *s = analyse(n, nz, IRN, ICN, zero, ph, h);
     if (n_cached < CACHED_PATTERNS) { s->cached = 1; s->next = cache; cache = s; n_cached++; *owns = 0; }
     else *owns = 1;
     return s;
@@ -207,7 +243,6 @@ void ma27ad_(int *N, int *NZ, int *IRN, int *ICN, int *IW, int *LIW, int *IKEEP,
     Ctx *c = &ring[h];
     free_ctx(c);
     c->Ax = malloc(sizeof(double) * (nz ? nz : 1));
-    c->Lnz = malloc(sizeof(int) * n); c->Flag = malloc(sizeof(int) * n); c->Pattern = malloc(sizeof(int) * n);
     c->zero_diag = malloc(sizeof(int) * n);
     c->D = malloc(sizeof(double) * n); c->Y = malloc(sizeof(double) * n); c->X = malloc(sizeof(double) * n);
     c->n = n; c->nz = nz; c->stamp = new_stamp();
@@ -218,21 +253,31 @@ void ma27ad_(int *N, int *NZ, int *IRN, int *ICN, int *IW, int *LIW, int *IKEEP,
     INFO[4] = nz; INFO[5] = 2 * n + 10;
 }
 
-/* The analysis for this matrix's pattern and zero diagonal (the last one of the context when both match). */
+/* The analysis for this matrix's pattern and zero diagonal (the last one of the context when both match: then
+   the zero diagonal is read from that pattern's diagonal entries only). */
 static int select_analysis(Ctx *c, const int *IRN, const int *ICN, const double *A) {
     int n = c->n, nz = c->nz;
+    const Sym *s = c->s;
+    uint64_t ph;
     for (int k = 0; k < n; k++) c->zero_diag[k] = 1;
-    for (int k = 0; k < nz; k++)
-        if (IRN[k] == ICN[k] && A[k] != 0.0 && IN_RANGE(n, IRN, ICN, k)) c->zero_diag[IRN[k] - 1] = 0;
-    if (c->s && !memcmp(c->s->zero, c->zero_diag, sizeof(int) * n) && !memcmp(c->s->irn, IRN, sizeof(int) * nz)
-        && !memcmp(c->s->icn, ICN, sizeof(int) * nz))
-        return 0;
+    if (s && !memcmp(s->irn, IRN, sizeof(int) * nz) && !memcmp(s->icn, ICN, sizeof(int) * nz)) {
+        for (int d = 0; d < s->ndiag; d++)
+            if (A[s->diag[d]] != 0.0) c->zero_diag[IRN[s->diag[d]] - 1] = 0;
+        if (!memcmp(s->zero, c->zero_diag, sizeof(int) * n)) return 0;
+        ph = s->phash;
+    } else {
+        for (int k = 0; k < nz; k++)
+            if (IRN[k] == ICN[k] && A[k] != 0.0 && IN_RANGE(n, IRN, ICN, k)) c->zero_diag[IRN[k] - 1] = 0;
+        ph = pattern_hash(n, nz, IRN, ICN);
+    }
     if (c->owns && c->s) free_sym(c->s);
-    c->s = cached_analysis(n, nz, IRN, ICN, c->zero_diag, &c->owns);
+    c->s = cached_analysis(n, nz, IRN, ICN, c->zero_diag, ph, &c->owns);
     int cnz = c->s->cnz ? c->s->cnz : 1;
-    free(c->Li); free(c->Lx);
-    c->Li = malloc(sizeof(int) * cnz); c->Lx = malloc(sizeof(double) * cnz);
-    return !c->Li || !c->Lx;
+    if (cnz > c->lx_size) {
+        free(c->Lx);
+        c->Lx = malloc(sizeof(double) * cnz); c->lx_size = c->Lx ? cnz : 0;
+    }
+    return !c->Lx;
 }
 
 void ma27bd_(int *N, int *NZ, int *IRN, int *ICN, double *A, int *LA, int *IW, int *LIW, int *IKEEP, int *NSTEPS,
@@ -253,22 +298,18 @@ void ma27bd_(int *N, int *NZ, int *IRN, int *ICN, double *A, int *LA, int *IW, i
         if (s->slot[k] >= 0) { c->Ax[s->slot[k]] = A[k]; if (fabs(A[k]) > amax) amax = fabs(A[k]); }
     double eps = STATIC_EPS * (amax > 0 ? amax : 1.0);
     int neg = 0, bad = -1;
+    double *Y = c->Y, *Lx = c->Lx, *D = c->D; const double *Ax = c->Ax;
+    const int *Ap = s->Ap, *Ai = s->Ai, *Lp = s->Lp, *Li = s->Li, *Rp = s->Rp, *Ri = s->Ri, *Rd = s->Rd;
     for (int k = 0; k < n; k++) {
-        int top = n; c->Y[k] = 0.0; c->Flag[k] = k; c->Lnz[k] = 0;
-        for (int p = s->Ap[k]; p < s->Ap[k + 1]; p++) {
-            int i = s->Ai[p]; c->Y[i] += c->Ax[p];
-            int len = 0;
-            for (; c->Flag[i] != k; i = s->Parent[i]) { c->Pattern[len++] = i; c->Flag[i] = k; }
-            while (len > 0) c->Pattern[--top] = c->Pattern[--len];
-        }
-        double dk = c->Y[k]; c->Y[k] = 0.0;
-        for (; top < n; top++) {
-            int i = c->Pattern[top]; double yi = c->Y[i]; c->Y[i] = 0.0;
-            int p2 = s->Lp[i] + c->Lnz[i];
-            for (int p = s->Lp[i]; p < p2; p++) c->Y[c->Li[p]] -= c->Lx[p] * yi;
-            double lki = yi / c->D[i];
+        Y[k] = 0.0;
+        for (int p = Ap[k]; p < Ap[k + 1]; p++) Y[Ai[p]] += Ax[p];
+        double dk = Y[k]; Y[k] = 0.0;
+        for (int q = Rp[k]; q < Rp[k + 1]; q++) {
+            int i = Ri[q], p2 = Rd[q]; double yi = Y[i]; Y[i] = 0.0;
+            for (int p = Lp[i]; p < p2; p++) Y[Li[p]] -= Lx[p] * yi;
+            double lki = yi / D[i];
             dk -= lki * yi;
-            c->Li[p2] = k; c->Lx[p2] = lki; c->Lnz[i]++;
+            Lx[p2] = lki;
         }
         if (!isfinite(dk)) { bad = k; break; }
         /* static pivot; a negative one stays negative (counted as positive, IPOPT would skip its inertia
@@ -284,14 +325,19 @@ void ma27bd_(int *N, int *NZ, int *IRN, int *ICN, double *A, int *LA, int *IW, i
 void ma27cd_(int *N, double *A, int *LA, int *IW, int *LIW, double *W, int *MAXFRT, double *RHS, int *IW1,
              int *NSTEPS, int *ICNTL, int *INFO) {
     int h = IW[0];
-    if (h < 0 || h >= CONTEXTS || ring[h].stamp != IW[1] || !ring[h].s || !ring[h].Li || *N != ring[h].n) {
+    if (h < 0 || h >= CONTEXTS || ring[h].stamp != IW[1] || !ring[h].s || !ring[h].Lx || *N != ring[h].n) {
         for (int k = 0; k < *N; k++) RHS[k] = NAN;  /* never another matrix's solve: IPOPT sees a failed step */
         return;
     }
-    Ctx *c = &ring[h]; const Sym *s = c->s; int n = s->n; double *X = c->X; const int *Lp = s->Lp;
-    for (int k = 0; k < n; k++) X[k] = RHS[s->perm[k]];
-    for (int j = 0; j < n; j++) for (int p = Lp[j]; p < Lp[j + 1]; p++) X[c->Li[p]] -= c->Lx[p] * X[j];
-    for (int j = 0; j < n; j++) X[j] /= c->D[j];
-    for (int j = n - 1; j >= 0; j--) for (int p = Lp[j]; p < Lp[j + 1]; p++) X[j] -= c->Lx[p] * X[c->Li[p]];
-    for (int k = 0; k < n; k++) RHS[s->perm[k]] = X[k];
+    Ctx *c = &ring[h]; const Sym *s = c->s; int n = s->n; double *X = c->X;
+    const int *Lp = s->Lp, *Li = s->Li, *perm = s->perm; const double *Lx = c->Lx, *D = c->D;
+    for (int k = 0; k < n; k++) X[k] = RHS[perm[k]];
+    /* L's rows below the diagonal only (Li[p] > j): X[j] kept in a register, the same operations in their order */
+    for (int j = 0; j < n; j++) { double xj = X[j]; for (int p = Lp[j]; p < Lp[j + 1]; p++) X[Li[p]] -= Lx[p] * xj; }
+    for (int j = n - 1; j >= 0; j--) {
+        double xj = X[j] / D[j];
+        for (int p = Lp[j]; p < Lp[j + 1]; p++) xj -= Lx[p] * X[Li[p]];
+        X[j] = xj;
+    }
+    for (int k = 0; k < n; k++) RHS[perm[k]] = X[k];
 }

@@ -157,6 +157,29 @@ def test_a_zero_diagonal_that_appears_is_ordered_anew(library):
         assert np.linalg.norm(matrix @ m.solve(b) - b) <= 1e-9 * np.linalg.norm(b)
 
 
+def test_live_contexts_that_share_an_analysis_each_solve_their_own_matrix(library):
+    """Contexts of one pattern share its analysis (the order, L's pattern, where each entry of L goes), not the
+    factor: two contexts of one pattern (other values: D K D) and one of another, all factored before any is
+    solved, their constraint rows' diagonals switched between -1e-2 and 0 out of phase (two analyses of one
+    pattern in use at once), each solves its own matrix to round-off with its inertia."""
+    rng = np.random.default_rng(29)
+    k1 = kkt(rng, 12, 7, 3)
+    scale = np.diag(rng.uniform(0.5, 2.0, 19))
+    matrices = [k1, scale @ k1 @ scale, kkt(rng, 12, 7, 2)]
+    regularised = -1e-2 * np.diag(np.r_[np.zeros(12), np.ones(7)])
+    ctxs = []
+    for k in matrices:
+        ctxs.append(MA27(library))
+        ctxs[-1].analyse(*upper_triangle(k)[:2], 19)
+    b = rng.normal(size=19)
+    for step in range(4):
+        systems = [k + regularised * ((step + i) % 2) for i, k in enumerate(matrices)]
+        for m, k in zip(ctxs, systems, strict=True):
+            assert m.factor(k[m.rows - 1, m.cols - 1]) == (0, int(np.sum(np.linalg.eigvalsh(k) < 0)))
+        for m, k in zip(ctxs, systems, strict=True):
+            assert np.linalg.norm(k @ m.solve(b) - b) <= 1e-9 * np.linalg.norm(b)
+
+
 def test_a_context_reused_since_its_analysis_is_refused_not_used(library):
     """After more analyses than the ring holds, the first one's factorisation is an error (IFLAG -1), and a solve
     on a stale factor gives NaN, never another matrix's answer."""
