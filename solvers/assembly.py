@@ -19,7 +19,7 @@ from solvers.nlp.objective import ObjectiveWeights
 from solvers.nlp.sole_polygon import polygon_on_surface
 from solvers.robots.kinematics import range_violations, root_and_middle_angles
 from solvers.robots.model import LIMB_NAMES, UP, Limb, RobotModel
-from solvers.solution import LimbSolution, Solution
+from solvers.solution import LazyLimbs, LimbSolution, Solution
 from solvers.tasks.task import LimbTask, Task
 from solvers.vectors import cross3
 
@@ -104,10 +104,59 @@ def _lower_end(limb: Limb, lt: LimbTask, mid: np.ndarray, x2: np.ndarray) -> tup
 
 
 def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record: SolveRecord) -> Solution:
-    """The `Solution` (SI units, world frame) of `state` for `task`, with the solver metadata of `record`."""
+    """The `Solution` (SI units, world frame) of `state` for `task`, with the solver metadata of `record`; its
+    limbs are worked out on first use (`solvers.solution.LazyLimbs`, `assemble_limbs`)."""
     base, E = state.base, state.torso_frame
     gvec = -UP * robot.gravity
-    mu_scale = friction_factor(record.friction)
+    result, stages, outcome = record.result, record.stages, record.outcome or Outcome(0)
+    ok = all(s["success"] for s in stages) if stages else bool(result.get("success"))
+    status = result.get("status", "not_solved")
+    if len(stages) > 1 and not stages[0]["success"]:
+        status = f"stage II: {stages[0]['status']}"
+    return Solution(
+        status=status if outcome.status is None else outcome.status,
+        success=ok,
+        objective=float(result.get("objective", math.nan)),
+        iterations=sum(s["iterations"] for s in stages) if outcome.iterations is None else outcome.iterations,
+        solve_time_s=sum(s["solve_time_s"] for s in stages) if outcome.solve_time_s is None else outcome.solve_time_s,
+        variant=record.variant,
+        friction_model=record.friction,
+        weights=record.weights.to_dict(),
+        robot=robot.name,
+        task=task.name,
+        gravity=gvec,
+        base=base,
+        torso_frame=E,
+        torso_mass=robot.torso.mass,
+        torso_com=base + E.T @ np.asarray(robot.torso.com_offset),
+        limbs=LazyLimbs(lambda: assemble_limbs(robot, task, state, record.friction, record.nlp_layout)),
+        max_residual=float(result.get("max_residual", math.nan)),
+        residuals=result.get("residuals", {}),
+        stages=stages,
+        x=record.x.copy(),
+        start=outcome.start or (stages[0]["start"] if stages else "random"),
+        lam_g=result.get("lam_g"),
+        lam_x=result.get("lam_x"),
+        nlp_layout=record.nlp_layout,
+        model=record.model,
+        guess=outcome.guess,
+        timings=record.timings,
+    )
+
+
+def assemble_limbs(
+    robot: RobotModel,
+    task: Task,
+    state: StaticState,
+    friction: FrictionModel,
+    nlp_layout: dict[str, dict[str, list[int]]],
+) -> dict[str, LimbSolution]:
+    """Every limb of `state` as a `LimbSolution` (SI units, world frame): joints, segments, the contact's data,
+    joint torques (by moment balance where the formulation has none) and joint angles (where it has the middle
+    axis); `nlp_layout`: the solved stage's (whether it has the CoP polygon's rows)."""
+    base, E = state.base, state.torso_frame
+    gvec = -UP * robot.gravity
+    mu_scale = friction_factor(friction)
     limbs: dict[str, LimbSolution] = {}
     for n in LIMB_NAMES:
         limb, lt, st = robot.limbs[n], task.limbs[n], state.limbs[n]
@@ -149,7 +198,7 @@ def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record:
         if ankle is not None:
             ls.ankle = ankle
         # the polygon bounds the CoP where this stage's NLP has its rows (the joint-limited stage), not the square
-        polygon_rows = f"{n}.cop_polygon" in record.nlp_layout.get("constraints", {})
+        polygon_rows = f"{n}.cop_polygon" in nlp_layout.get("constraints", {})
         if polygon_rows and limb.sole_polygon is not None and limb.ankle is not None and st.middle_axis is not None:
             ls.cop_polygon = polygon_on_surface(limb, np.asarray(lt.frame), x2, st.middle_axis)
         if st.middle_axis is not None:
@@ -157,37 +206,4 @@ def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record:
             ls.joint_angles = root_and_middle_angles(E, x1, st.middle_axis, x2, limb.root)
             ls.range_violations = range_violations(ls.joint_angles, limb)
         limbs[n] = ls
-    result, stages, outcome = record.result, record.stages, record.outcome or Outcome(0)
-    ok = all(s["success"] for s in stages) if stages else bool(result.get("success"))
-    status = result.get("status", "not_solved")
-    if len(stages) > 1 and not stages[0]["success"]:
-        status = f"stage II: {stages[0]['status']}"
-    return Solution(
-        status=status if outcome.status is None else outcome.status,
-        success=ok,
-        objective=float(result.get("objective", math.nan)),
-        iterations=sum(s["iterations"] for s in stages) if outcome.iterations is None else outcome.iterations,
-        solve_time_s=sum(s["solve_time_s"] for s in stages) if outcome.solve_time_s is None else outcome.solve_time_s,
-        variant=record.variant,
-        friction_model=record.friction,
-        weights=record.weights.to_dict(),
-        robot=robot.name,
-        task=task.name,
-        gravity=gvec,
-        base=base,
-        torso_frame=E,
-        torso_mass=robot.torso.mass,
-        torso_com=base + E.T @ np.asarray(robot.torso.com_offset),
-        limbs=limbs,
-        max_residual=float(result.get("max_residual", math.nan)),
-        residuals=result.get("residuals", {}),
-        stages=stages,
-        x=record.x.copy(),
-        start=outcome.start or (stages[0]["start"] if stages else "random"),
-        lam_g=result.get("lam_g"),
-        lam_x=result.get("lam_x"),
-        nlp_layout=record.nlp_layout,
-        model=record.model,
-        guess=outcome.guess,
-        timings=record.timings,
-    )
+    return limbs

@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -31,6 +32,54 @@ from solvers.vectors import cross3
 SOLUTION_SCHEMA = "mol_env.solution/1"
 MODELS = ("vector", "joint")  # the formulations that write solutions
 MAX_ABS = 1e6  # largest magnitude of any number in a solution file ([m], [N], [N·m], [kg], [s], …)
+
+
+class LazyLimbs(Mapping[str, "LimbSolution"]):
+    """A solution's limbs, assembled on first use: `PostureProblem.solve` returns before it works out the joint
+    positions, torques and angles of every limb (~0.5 ms a solution), which a caller that reads only `x`, the
+    objective and the status never needs. Read like the dict it stands for (`sol.limbs["rleg"]`, `.items()`);
+    it is built once, on the first read; `copy()`, `|`, a copy or a pickle of it is a plain dict."""
+
+    __slots__ = ("_build", "_limbs")
+
+    def __init__(self, build: Callable[[], dict[str, LimbSolution]]) -> None:
+        self._build: Callable[[], dict[str, LimbSolution]] | None = build
+        self._limbs: dict[str, LimbSolution] | None = None
+
+    def _data(self) -> dict[str, LimbSolution]:
+        if self._limbs is None:
+            assert self._build is not None
+            self._limbs, self._build = self._build(), None
+        return self._limbs
+
+    @property
+    def assembled(self) -> bool:
+        """Whether the limbs have been worked out (read at least once)."""
+        return self._limbs is not None
+
+    def __getitem__(self, name: str) -> LimbSolution:
+        return self._data()[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._data())
+
+    def __len__(self) -> int:
+        return len(self._data())
+
+    def __repr__(self) -> str:
+        return repr(self._data())
+
+    def copy(self) -> dict[str, LimbSolution]:
+        return dict(self._data())
+
+    def __or__(self, other: Mapping[str, LimbSolution]) -> dict[str, LimbSolution]:
+        return self._data() | dict(other)
+
+    def __ror__(self, other: Mapping[str, LimbSolution]) -> dict[str, LimbSolution]:
+        return dict(other) | self._data()
+
+    def __reduce__(self) -> tuple[type[dict[str, LimbSolution]], tuple[dict[str, LimbSolution]]]:
+        return dict, (self._data(),)
 
 
 @dataclass
@@ -184,6 +233,8 @@ class Solution:
         success: converged and every constraint holds within `residual_tol`.
         objective: final value of the normalised objective (eq. 8).
         iterations, solve_time_s: summed over stages; time is wall time inside the solver calls [s].
+        limbs: limb name → `LimbSolution` (joints [m], forces [N], torques [N·m], joint angles [rad]); from a
+            solve a `LazyLimbs`, worked out on its first read (~0.5 ms), a dict from a file.
         max_residual: largest constraint violation, normalised units.
         residuals: largest violation per constraint group (e.g. "static.moment").
         stages: per-stage status, iterations and time (two entries for variant III).
@@ -222,7 +273,7 @@ class Solution:
     torso_frame: np.ndarray
     torso_mass: float
     torso_com: np.ndarray
-    limbs: dict[str, LimbSolution]
+    limbs: Mapping[str, LimbSolution]  # a `LazyLimbs` from a solve (a dict from a file)
     max_residual: float = 0.0
     residuals: dict[str, float] = field(default_factory=dict)
     stages: list[dict[str, Any]] = field(default_factory=list)
