@@ -209,6 +209,7 @@ def summarise(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                     "median_select_ms": med("select_s"),
                     "median_stages_ms": med("stages_s"),
                     "median_assemble_ms": med("assemble_s"),
+                    "median_limbs_ms": med("limbs_s"),
                     "median_iterations": float(np.median([r["iterations"] for r in rr])),
                     "success_rate": float(np.mean([r["success"] for r in rr])),
                     "best_rate": float(np.mean([r["best"] for r in rr])) if m != "warm_2cm" else None,
@@ -220,7 +221,7 @@ def summarise(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 def format_wall_table(rows: Sequence[dict[str, Any]]) -> str:
     head = (
         f"{'ranges':9s} {'method':9s} {'linear':6s} {'n':>4s} {'wall ms':>8s} {'p90':>6s} {'ipopt':>6s} {'plan':>5s} "
-        f"{'stages':>6s} {'asm':>5s} {'iters':>5s} {'success':>7s} {'best':>5s}"
+        f"{'stages':>6s} {'asm':>5s} {'limbs':>5s} {'iters':>5s} {'success':>7s} {'best':>5s}"
     )
     lines = [head, "-" * len(head)]
     for r in rows:
@@ -229,6 +230,7 @@ def format_wall_table(rows: Sequence[dict[str, Any]]) -> str:
             f"{r['ranges']:9s} {r['method']:9s} {r.get('linear_solver') or '':6s} {r['n']:4d} "
             f"{r['median_wall_ms']:8.2f} {r['p90_wall_ms']:6.1f} "
             f"{r['median_ipopt_ms']:6.2f} {r['median_plan_ms']:5.2f} {r['median_stages_ms']:6.2f} "
-            f"{r['median_assemble_ms']:5.2f} {r['median_iterations']:5.1f} {r['success_rate']:7.0%} {best:>5s}"
+            f"{r['median_assemble_ms']:5.2f} {r['median_limbs_ms']:5.2f} {r['median_iterations']:5.1f} "
+            f"{r['success_rate']:7.0%} {best:>5s}"
         )
     return "\n".join(lines)

@@ -174,15 +174,16 @@ def wall_times(
 ) -> dict[str, dict[str, Any]]:
     """Per method, the wall time of the public call `problem.solve(task=task, init=..., seed=...)` in this
     process (the seeds of `_jobs`), methods interleaved in an order that rotates from task to task; with the
-    medians of its parts (`Solution.timings`: plan, stages, and the rest, the assembly)."""
-    rows: dict[str, list[tuple[float, float, float]]] = {m: [] for m in methods}
+    medians of its parts (`Solution.timings`: plan, stages, and the rest, the assembly) and of the first read of the
+    solution's limbs after the call (`eval.timed_call.call_parts`)."""
+    rows: dict[str, list[tuple[float, float, float, float]]] = {m: [] for m in methods}
     names = list(methods)
     for j, (_, fam, _, task) in enumerate(tqdm(tasks, desc="wall time", disable=not progress, leave=False)):
         for m in names[j % len(names) :] + names[: j % len(names)]:
             provider = methods[m]
             init = "random" if provider is None else provider
             parts = call_parts(*timed_solve(problems[fam], task=task, init=init, seed=SEED_STRIDE * j))
-            rows[m].append((parts["wall_s"], parts["plan_s"], parts["stages_s"]))
+            rows[m].append((parts["wall_s"], parts["plan_s"], parts["stages_s"], parts["limbs_s"]))
     out = {}
     for m, rr in rows.items():
         a = np.array(rr)
@@ -193,6 +194,7 @@ def wall_times(
             "median_plan_s": float(np.median(a[:, 1])),
             "median_stages_s": float(np.median(a[:, 2])),
             "median_assemble_s": float(np.median(a[:, 0] - a[:, 1] - a[:, 2])),
+            "median_limbs_s": float(np.median(a[:, 3])),  # the first read of the limbs, after the call
         }
     if "random" in out:
         for s in out.values():
