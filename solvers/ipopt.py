@@ -65,6 +65,16 @@ WARM_IPOPT: dict[str, Any] = {
 # `jit=True`: CasADi's C code of the NLP functions, compiled with the system's compiler (2-3.5 s per instance;
 # 0.96x the wall time of a warm solve, 0.89-0.91x with the MUMPS options above).
 JIT_OPTIONS: dict[str, Any] = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
+# CasADi's own options of every instance: SX expanded, IPOPT's timing recorded, a failure a status; no `lam_p` (the
+# parameters' multipliers, which nothing here reads: CasADi would evaluate the Lagrangian's gradient once more after
+# each solve; the same iterates and results bit for bit, 0.95-0.97x the time of a learned warm solve, docs/speed.md)
+NLPSOL_OPTIONS: dict[str, Any] = {
+    "expand": True,
+    "print_time": False,
+    "record_time": True,
+    "error_on_fail": False,
+    "calc_lam_p": False,
+}
 MERIT_PENALTY = 10.0  # weight of the violations in `merit` (as Posture-v0's default penalty)
 TIMING_KEYS = ("status", "iterations", "solve_time_s", "ipopt_time_s", "linear_solver")  # a failed warm attempt's
 SUMMARY_KEYS = (*TIMING_KEYS, "success", "max_residual", "objective", "start")  # a stage's entry in `stages`
@@ -118,7 +128,7 @@ def nlpsol(nlp: NLPLayout, ipopt: dict[str, Any], *, jit: bool = False) -> ca.Fu
     functions are compiled to C (`JIT_OPTIONS`) when a compiler is found and compiles them; otherwise, without a
     word, the interpreted instance: JIT changes the time, never the result."""
     problem = {"x": nlp.w, "p": nlp.p, "f": nlp.f, "g": nlp.g}
-    opts = {"expand": True, "print_time": False, "record_time": True, "error_on_fail": False, "ipopt": ipopt}
+    opts = {**NLPSOL_OPTIONS, "ipopt": ipopt}
     if jit and c_compiler() is not None:
         try:
             return ca.nlpsol("posture", "ipopt", problem, {**opts, **JIT_OPTIONS})

@@ -45,7 +45,7 @@ import numpy as np
 
 from eval.evaluate.run import BEST_TOL, SEED_STRIDE, evaluation_tasks
 from solvers.atomic import write_text_atomic
-from solvers.ipopt import WARM_IPOPT, IpoptStage, call
+from solvers.ipopt import NLPSOL_OPTIONS, WARM_IPOPT, IpoptStage, call
 from solvers.problem import PostureProblem
 from solvers.robots.model import coman
 from solvers.tasks.sampling import TaskSampler, family_names
@@ -132,10 +132,7 @@ def build_solver(stage: IpoptStage[Any], path: WarmPath) -> tuple[ca.Function, f
     """(the warm IPOPT instance of `path` for `stage`, its build time [s])."""
     nlp = stage.nlp
     opts: dict[str, Any] = {
-        "expand": True,
-        "print_time": False,
-        "record_time": True,
-        "error_on_fail": False,
+        **NLPSOL_OPTIONS,
         "ipopt": {**stage.options, **(WARM_IPOPT if path.name.startswith("shipped") else TODAY_WARM), **path.ipopt},
     }
     if path.jit:

@@ -183,3 +183,27 @@ def test_a_cold_call_after_a_warm_one_on_the_same_solver_starts_from_zero_duals(
     ref, stats = _keyword_call(nlp, warm, x0, p, {})
     assert again["iterations"] == stats["iter_count"] and np.array_equal(again["x"], ref["x"])
     assert first["status"]
+
+
+def test_no_instance_computes_the_parameters_multipliers(problem):
+    """`lam_p` is read nowhere, so CasADi is told not to compute it (`NLPSOL_OPTIONS`: no evaluation of the
+    Lagrangian's gradient after each solve), on the cold instance and the warm one alike: it comes out NaN; an
+    instance with it gives numbers and the same solution."""
+    stage = problem.stages[0]
+    nlp = stage.nlp
+    x0, p = problem.random_start(seed=0), problem.parameters()
+
+    def lam_p(solver):  # `call` runs the solver through its buffer, which holds the outputs
+        return ipopt._call_buffer(solver).res["lam_p"]
+
+    cold = ipopt.call(nlp, stage.solver, x0, p, {})
+    assert cold["success"] and lam_p(stage.solver).size == p.size and np.all(np.isnan(lam_p(stage.solver)))
+    warm = ipopt.warm_solver(stage)
+    ipopt.call(nlp, warm, cold["x"], p, {"lam_g0": cold["lam_g"], "lam_x0": cold["lam_x"]})
+    assert np.all(np.isnan(lam_p(warm)))
+    with_lam_p = ipopt.ca.nlpsol(
+        "posture", "ipopt", {"x": nlp.w, "p": nlp.p, "f": nlp.f, "g": nlp.g},
+        {**ipopt.NLPSOL_OPTIONS, "calc_lam_p": True, "ipopt": stage.options},
+    )  # fmt: skip
+    again = ipopt.call(nlp, with_lam_p, x0, p, {})
+    assert np.all(np.isfinite(lam_p(with_lam_p))) and np.array_equal(again["x"], cold["x"])
