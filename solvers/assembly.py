@@ -108,6 +108,7 @@ def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record:
     limbs are worked out on first use (`solvers.solution.LazyLimbs`, `assemble_limbs`)."""
     base, E = state.base, state.torso_frame
     gvec = -UP * robot.gravity
+    friction, nlp_layout = record.friction, record.nlp_layout  # what the limbs need of the record, not all of it
     result, stages, outcome = record.result, record.stages, record.outcome or Outcome(0)
     ok = all(s["success"] for s in stages) if stages else bool(result.get("success"))
     status = result.get("status", "not_solved")
@@ -129,7 +130,7 @@ def assemble_solution(robot: RobotModel, task: Task, state: StaticState, record:
         torso_frame=E,
         torso_mass=robot.torso.mass,
         torso_com=base + E.T @ np.asarray(robot.torso.com_offset),
-        limbs=LazyLimbs(lambda: assemble_limbs(robot, task, state, record.friction, record.nlp_layout)),
+        limbs=LazyLimbs(lambda: assemble_limbs(robot, task, state, friction, nlp_layout)),
         max_residual=float(result.get("max_residual", math.nan)),
         residuals=result.get("residuals", {}),
         stages=stages,

@@ -378,7 +378,10 @@ class PostureProblem:
             outcome=outcome,
             timings=timings,
         )
-        return assemble_solution(self.robot, task, self.formulation.state(nlp, self.robot, task, run.x), record)
+        # the state from a copy: its segment vectors are views of the vector it reads, and the limbs are worked out
+        # from them on first use (`solvers.solution.LazyLimbs`), so a caller's array reused later changes nothing
+        state = self.formulation.state(nlp, self.robot, task, np.array(run.x, dtype=float))
+        return assemble_solution(self.robot, task, state, record)
 
 
 def problem_size(

@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import threading
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,9 +35,12 @@ MODELS = ("vector", "joint")  # the formulations that write solutions
 MAX_ABS = 1e6  # largest magnitude of any number in a solution file ([m], [N], [N·m], [kg], [s], …)
 
 
+_LAZY_LOCK = threading.Lock()  # the first read of any solution's LazyLimbs (a build takes ~0.5 ms)
+
+
 class LazyLimbs(Mapping[str, "LimbSolution"]):
     """A solution's limbs, assembled on first use: `PostureProblem.solve` returns before it works out the joint
-    positions, torques and angles of every limb (~0.5 ms a solution), which a caller that reads only `x`, the
+    positions, torques and angles of every limb (0.5-0.6 ms a solution), which a caller that reads only `x`, the
     objective and the status never needs. Read like the dict it stands for (`sol.limbs["rleg"]`, `.items()`);
     it is built once, on the first read; `copy()`, `|`, a copy or a pickle of it is a plain dict."""
 
@@ -47,10 +51,15 @@ class LazyLimbs(Mapping[str, "LimbSolution"]):
         self._limbs: dict[str, LimbSolution] | None = None
 
     def _data(self) -> dict[str, LimbSolution]:
-        if self._limbs is None:
-            assert self._build is not None
-            self._limbs, self._build = self._build(), None
-        return self._limbs
+        limbs = self._limbs
+        if limbs is None:
+            with _LAZY_LOCK:  # two threads reading at once: one builds, the other reads what it built
+                limbs = self._limbs
+                if limbs is None:
+                    assert self._build is not None
+                    limbs = self._build()
+                    self._limbs, self._build = limbs, None
+        return limbs
 
     @property
     def assembled(self) -> bool:
@@ -234,7 +243,7 @@ class Solution:
         objective: final value of the normalised objective (eq. 8).
         iterations, solve_time_s: summed over stages; time is wall time inside the solver calls [s].
         limbs: limb name → `LimbSolution` (joints [m], forces [N], torques [N·m], joint angles [rad]); from a
-            solve a `LazyLimbs`, worked out on its first read (~0.5 ms), a dict from a file.
+            solve a `LazyLimbs`, worked out on its first read (0.5-0.6 ms), a dict from a file.
         max_residual: largest constraint violation, normalised units.
         residuals: largest violation per constraint group (e.g. "static.moment").
         stages: per-stage status, iterations and time (two entries for variant III).

@@ -59,6 +59,7 @@ MUMPS_NO_SCALING = {"mumps_permuting_scaling": 0, "mumps_scaling": 0}  # MUMPS' 
 # SPRAL without a GPU or NUMA placement, the whole elimination tree as one small (serial) subtree
 SPRAL_SERIAL = {"spral_use_gpu": "no", "spral_ignore_numa": "yes", "spral_small_subtree_threshold": 1e9}
 TODAY_WARM = {k: v for k, v in WARM_IPOPT.items() if k not in MUMPS_NO_SCALING}
+FAST_STEP = {"fast_step_computation": "yes"}  # IPOPT trusts the linear solve: no residual, no refinement
 # the Hessian regularisation's decay per iteration (IPOPT's default 1/3) and its first increase (100), on the LDLᵀ
 HESSIAN_PERTURBATION = {
     "shipped+ldl+dec0.1": {"perturb_dec_fact": 0.1},
@@ -102,6 +103,7 @@ PATHS: dict[str, WarmPath] = {
         WarmPath("shipped+never_monotone", {"adaptive_mu_globalization": "never-monotone-mode"}),
         WarmPath("shipped+no_soc", {"max_soc": 0}),
         WarmPath("shipped+mehrotra", {"mehrotra_algorithm": "yes"}),
+        WarmPath("shipped+fast", FAST_STEP),  # no KKT residuals nor iterative refinement (docs/speed.md)
         WarmPath("today+mumps+jit", MUMPS_NO_SCALING, jit=True),
         WarmPath("monotone1e-6", {"mu_strategy": "monotone", "mu_init": 1e-6}),
         WarmPath("shipped+spral", {"linear_solver": "spral"}),  # SPRAL's SSIDS instead of MUMPS (docs/speed.md)
@@ -114,7 +116,7 @@ def register_ldl_shim() -> None:
     """The paths "shipped+ldl": the shipped options with the project's sparse LDLᵀ (`solvers.linear.ldl`) in place
     of MUMPS, this checkout's source built into a temporary folder that lives as long as the process, and
     "shipped+ldl+tuned": the same with the monotone μ strategy from μ₀ 1e-9 (`MONOTONE`), "shipped+ldl+jit": with
-    the NLP's functions compiled (`jit`), and the `HESSIAN_PERTURBATION` paths."""
+    the NLP's functions compiled (`jit`), "shipped+ldl+fast" (`FAST_STEP`) and the `HESSIAN_PERTURBATION` paths."""
     import tempfile
 
     from solvers.linear.ldl import build_ldl, ldl_options
@@ -124,6 +126,7 @@ def register_ldl_shim() -> None:
     PATHS["shipped+ldl"] = WarmPath("shipped+ldl", options, retry_shipped=True)
     PATHS["shipped+ldl+tuned"] = WarmPath("shipped+ldl+tuned", {**options, **MONOTONE}, retry_shipped=True)
     PATHS["shipped+ldl+jit"] = WarmPath("shipped+ldl+jit", options, jit=True, retry_shipped=True)
+    PATHS["shipped+ldl+fast"] = WarmPath("shipped+ldl+fast", {**options, **FAST_STEP}, retry_shipped=True)
     for name, regularisation in HESSIAN_PERTURBATION.items():  # IPOPT's inertia correction (docs/speed.md)
         PATHS[name] = WarmPath(name, {**options, **regularisation}, retry_shipped=True)
 

@@ -107,3 +107,15 @@ def test_bench_warm_reports_the_wall_time_of_the_call(tmp_path):
     assert res.returncode == 0, res.stderr
     for row in json.loads(out.read_text())["rows"]:
         assert row["median_wall_ms"] >= row["median_ms"] > 0  # the call's wall time ≥ the solver calls' own
+
+
+def test_call_parts_works_out_the_limbs_a_caller_reads_after_the_call():
+    """`call_parts` times the first read of a solved `Solution`'s limbs (`limbs_s`): after it they are there."""
+    from eval.timed_call import call_parts, timed_solve
+    from solvers import PostureProblem, canonical_task, coman
+
+    problem = PostureProblem(coman(), canonical_task("standing"), "III")
+    sol, wall = timed_solve(problem, seed=0)
+    assert not sol.limbs.assembled
+    parts = call_parts(sol, wall)
+    assert sol.limbs.assembled and parts["limbs_s"] > 0 and parts["wall_s"] == wall

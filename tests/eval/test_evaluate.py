@@ -106,5 +106,5 @@ def test_evaluate_times_the_public_call(model_dir):
         assert stats["wall_tasks"] == 2
         assert stats["median_wall_s"] >= stats["median_stages_s"] > 0 and stats["median_plan_s"] > 0, m
         assert stats["median_assemble_s"] > 0, m  # every call's rest after plan and stages is positive
-        assert stats["median_limbs_s"] > 0, m  # the limbs are worked out at their first read, after the call
+        assert stats["median_limbs_s"] >= 0, m  # the first read of the limbs after the call (test_bench.py)
     assert summary["methods"]["learned"]["median_plan_s"] > summary["methods"]["random"]["median_plan_s"]
