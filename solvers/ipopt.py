@@ -62,6 +62,13 @@ WARM_IPOPT: dict[str, Any] = {
     "mumps_permuting_scaling": 0,
     "mumps_scaling": 0,
 }
+# Added to the warm instance when MUMPS factors its KKT systems (a `Solution`'s warm starts, the retry of a failed
+# LDLᵀ solve): IPOPT takes the linear solve as it comes, without the residual of the full system and iterative
+# refinement. Measured on 1 200 learned warm starts and 1 200 neighbours per range setting: the same success and
+# best optimum on every task, objectives within 3e-9, the iterations different on 1-3.5 % of the tasks (either
+# way), 0.96-0.97x the time of the solve. Not on the LDLᵀ's instance, whose static pivots the refinement corrects:
+# there 0.83x, but the best optimum reached on 96.0 % against 96.3 % of the held-out learned starts (docs/speed.md).
+MUMPS_WARM_IPOPT: dict[str, Any] = {"fast_step_computation": "yes"}
 # `jit=True`: CasADi's C code of the NLP functions, compiled with the system's compiler (2-3.5 s per instance;
 # 0.96x the wall time of a warm solve, 0.89-0.91x with the MUMPS options above).
 JIT_OPTIONS: dict[str, Any] = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
@@ -121,6 +128,8 @@ class IpoptStage(Generic[N]):
     warm_linear_solver: str | None = None  # `solvers.linear.warm_linear_options`' choice; None: its default
     warm_linear: str = ""  # the warm instance's linear solver once built: "ldl" or "mumps"
     warm_choice: str = ""  # the choice it was built for ("auto", "ldl", "mumps": `warm_linear_solver` resolved)
+    warm_options: dict[str, Any] | None = None  # IPOPT's options of the warm instance, once built
+    mumps_warm_options: dict[str, Any] | None = None  # and of MUMPS's warm instance, once built
 
 
 def nlpsol(nlp: NLPLayout, ipopt: dict[str, Any], *, jit: bool = False) -> ca.Function:
@@ -154,9 +163,15 @@ def warm_solver(stage: IpoptStage[Any]) -> ca.Function:
     if stage.warm_solver is None:
         stage.warm_choice = check_linear_solver(stage.warm_linear_solver)
         linear = {} if "linear_solver" in stage.options else warm_linear_options(stage.warm_choice)
-        stage.warm_solver = nlpsol(stage.nlp, {**stage.options, **WARM_IPOPT, **linear}, jit=stage.jit)
         stage.warm_linear = "ldl" if linear else str(stage.options.get("linear_solver", "mumps"))
+        stage.warm_options = {**stage.options, **WARM_IPOPT, **_mumps_extra(stage, stage.warm_linear), **linear}
+        stage.warm_solver = nlpsol(stage.nlp, stage.warm_options, jit=stage.jit)
     return stage.warm_solver
+
+
+def _mumps_extra(stage: IpoptStage[Any], linear: str) -> dict[str, Any]:
+    """`MUMPS_WARM_IPOPT` for a warm instance of MUMPS (IPOPT's default, not a caller's own linear solver)."""
+    return MUMPS_WARM_IPOPT if linear == "mumps" and "linear_solver" not in stage.options else {}
 
 
 def warm_instance(stage: IpoptStage[Any], predicted: bool) -> tuple[ca.Function, str]:
@@ -171,10 +186,11 @@ def warm_instance(stage: IpoptStage[Any], predicted: bool) -> tuple[ca.Function,
 
 
 def mumps_warm_solver(stage: IpoptStage[Any]) -> ca.Function:
-    """The stage's warm instance with MUMPS (`WARM_IPOPT` alone): the retry of a failed LDLᵀ warm solve (built once,
-    on first use)."""
+    """The stage's warm instance with MUMPS (`WARM_IPOPT`, `MUMPS_WARM_IPOPT`): the retry of a failed LDLᵀ warm
+    solve (built once, on first use)."""
     if stage.mumps_warm_solver is None:
-        stage.mumps_warm_solver = nlpsol(stage.nlp, {**stage.options, **WARM_IPOPT}, jit=stage.jit)
+        stage.mumps_warm_options = {**stage.options, **WARM_IPOPT, **_mumps_extra(stage, "mumps")}
+        stage.mumps_warm_solver = nlpsol(stage.nlp, stage.mumps_warm_options, jit=stage.jit)
     return stage.mumps_warm_solver
 
 

@@ -296,6 +296,15 @@ def test_a_warm_solve_says_which_linear_solver_ran(monkeypatch):
     assert own.solve(task=task, init=guess).stages[-1]["linear_solver"] == "mumps"
     assert warm_solver(own.stages[-1]) is own.stages[-1].warm_solver and own.stages[-1].warm_linear == "mumps"
     assert os.environ.get(ldl.ENV_CACHE)  # the suite's own cache folder (tests/conftest.py)
+    # IPOPT trusts MUMPS's solves on its warm instances (no full-system residual), never the LDLᵀ's (their static
+    # pivots need the refinement) nor a caller's own linear solver
+    fast = ("fast_step_computation", "yes")
+    stage = pb.stages[-1]
+    assert fast not in stage.warm_options.items() and fast in stage.mumps_warm_options.items()
+    assert fast not in own.stages[-1].warm_options.items()
+    assert (
+        fast in PostureProblem(robot, task, "II", warm_linear_solver="mumps").warm_up().stages[-1].warm_options.items()
+    )
 
 
 @needs_cc
