@@ -67,7 +67,7 @@ WARM_IPOPT: dict[str, Any] = {
 # refinement. Measured on 1 200 learned warm starts and 1 200 neighbours per range setting: the same success and
 # best optimum on every task, objectives within 3e-9, the iterations different on 1-3.5 % of the tasks (either
 # way), 0.96-0.97x the time of the solve. Not on the LDLᵀ's instance, whose static pivots the refinement corrects:
-# there 0.83x, but the best optimum reached on 96.0 % against 96.3 % of the held-out learned starts (docs/speed.md).
+# there 0.80x, but the best optimum reached on 95.3 % against 95.6 % of 3 000 held-out learned starts (docs/speed.md).
 MUMPS_WARM_IPOPT: dict[str, Any] = {"fast_step_computation": "yes"}
 # `jit=True`: CasADi's C code of the NLP functions, compiled with the system's compiler (2-3.5 s per instance;
 # 0.96x the wall time of a warm solve, 0.89-0.91x with the MUMPS options above).
