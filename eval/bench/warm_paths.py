@@ -45,7 +45,7 @@ import numpy as np
 
 from eval.evaluate.run import BEST_TOL, SEED_STRIDE, evaluation_tasks
 from solvers.atomic import write_text_atomic
-from solvers.ipopt import NLPSOL_OPTIONS, WARM_IPOPT, IpoptStage, call
+from solvers.ipopt import JIT_OPTIONS, NLPSOL_OPTIONS, WARM_IPOPT, IpoptStage, call
 from solvers.problem import PostureProblem
 from solvers.robots.model import coman
 from solvers.tasks.sampling import TaskSampler, family_names
@@ -139,7 +139,7 @@ def build_solver(stage: IpoptStage[Any], path: WarmPath) -> tuple[ca.Function, f
         "ipopt": {**stage.options, **(WARM_IPOPT if path.name.startswith("shipped") else TODAY_WARM), **path.ipopt},
     }
     if path.jit:
-        opts |= {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
+        opts |= JIT_OPTIONS
     t0 = time.perf_counter()
     solver = ca.nlpsol("posture", "ipopt", {"x": nlp.w, "p": nlp.p, "f": nlp.f, "g": nlp.g}, opts)
     return solver, time.perf_counter() - t0
